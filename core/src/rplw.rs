@@ -1,0 +1,225 @@
+//! The `.rplw` policy file: the weights with everything needed to run them as they were trained.
+//!
+//! ```text
+//! "RPLW"                    4 bytes, the magic
+//! version                   postcard varint u16 (this is version 1)
+//! sizes                     obs, hidden1, hidden2, lstm, action: postcard varint u16 each
+//! params                    Params: 20 f32, little-endian
+//! metadata                  seed u64, iteration u32, sigma f32, datasets str, note str (postcard)
+//! weights                   postcard byte string: varint length 4·N_PARAMS, then every f32 little-endian
+//!                           in the flat order of crate::policy
+//! crc32                     4 bytes little-endian, CRC-32/ISO-HDLC of every byte before it
+//! ```
+//!
+//! Decoding never panics: a file that is truncated, foreign, of another version, of other layer sizes,
+//! corrupted or followed by extra bytes is a typed [`RplwError`]. The checks run in that order, so a flipped
+//! byte in the magic says "not an rplw file" and any other flipped byte says "checksum".
+
+use crate::observation::OBS_DIM;
+use crate::params::Params;
+use crate::policy::{PolicyWeights, ACT, H1, H2, LSTM, N_PARAMS};
+use serde::{Deserialize, Serialize};
+
+pub const MAGIC: [u8; 4] = *b"RPLW";
+pub const VERSION: u16 = 1;
+const CRC: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
+
+/// The network's layer sizes as recorded in a file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LayerSizes {
+    pub obs: u16,
+    pub hidden1: u16,
+    pub hidden2: u16,
+    pub lstm: u16,
+    pub action: u16,
+}
+
+impl LayerSizes {
+    /// The sizes this build of rpl-core runs (the paper's).
+    pub const COMPILED: LayerSizes = LayerSizes {
+        obs: OBS_DIM as u16,
+        hidden1: H1 as u16,
+        hidden2: H2 as u16,
+        lstm: LSTM as u16,
+        action: ACT as u16,
+    };
+}
+
+/// Where the weights came from.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Metadata<'a> {
+    /// The training run's seed.
+    pub seed: u64,
+    /// The training iteration these weights are the result of.
+    pub iteration: u32,
+    /// The Gaussian's σ at that iteration (evaluation uses the mean).
+    pub sigma: f32,
+    /// The training scenes, comma-separated.
+    pub datasets: &'a str,
+    /// Free text (the tool and command that wrote the file).
+    pub note: &'a str,
+}
+
+#[derive(Serialize, Deserialize)]
+struct Header<'a> {
+    magic: [u8; 4],
+    version: u16,
+    sizes: LayerSizes,
+    params: Params,
+    #[serde(borrow)]
+    meta: Metadata<'a>,
+}
+
+/// What is wrong with a policy file.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RplwError {
+    /// Shorter than the smallest possible file, or the weights are cut short.
+    Truncated { len: usize },
+    /// Does not start with "RPLW".
+    NotRplw,
+    /// Written in a format version this build does not read.
+    UnsupportedVersion { found: u16 },
+    /// The CRC-32 of the contents does not match the stored one.
+    ChecksumMismatch { stored: u32, computed: u32 },
+    /// The checksum matches but the contents do not decode (a writer bug, not corruption).
+    Malformed,
+    /// The file's network has other layer sizes than this build's.
+    SizeMismatch { found: LayerSizes },
+    /// The output buffer is too small to encode into.
+    BufferTooSmall { needed: usize },
+}
+
+impl core::fmt::Display for RplwError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            RplwError::Truncated { len } => write!(f, "truncated policy file ({len} bytes)"),
+            RplwError::NotRplw => write!(f, "not an .rplw policy file (bad magic)"),
+            RplwError::UnsupportedVersion { found } => {
+                write!(f, "policy file format version {found}, this build reads version {VERSION}")
+            }
+            RplwError::ChecksumMismatch { stored, computed } => {
+                write!(f, "policy file is corrupted (CRC-32 stored {stored:08x}, computed {computed:08x})")
+            }
+            RplwError::Malformed => write!(f, "policy file has a valid checksum but does not decode"),
+            RplwError::SizeMismatch { found } => write!(
+                f,
+                "policy file has layer sizes {}-{}-{}-lstm{}-{}, this build runs {}-{}-{}-lstm{}-{}",
+                found.obs, found.hidden1, found.hidden2, found.lstm, found.action,
+                OBS_DIM, H1, H2, LSTM, ACT
+            ),
+            RplwError::BufferTooSmall { needed } => write!(f, "output buffer too small ({needed} bytes needed)"),
+        }
+    }
+}
+
+impl core::error::Error for RplwError {}
+
+/// What a decoded file says besides the weights (borrowing its strings from the file's bytes).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RplwInfo<'a> {
+    pub params: Params,
+    pub meta: Metadata<'a>,
+    /// The stored CRC-32 (verified).
+    pub checksum: u32,
+}
+
+const WEIGHT_BYTES: usize = 4 * N_PARAMS;
+
+/// The exact length of the encoding of `meta`'s file.
+pub fn encoded_len(params: &Params, meta: &Metadata<'_>) -> usize {
+    let header = Header {
+        magic: MAGIC,
+        version: VERSION,
+        sizes: LayerSizes::COMPILED,
+        params: *params,
+        meta: *meta,
+    };
+    let h = postcard::experimental::serialized_size(&header).unwrap_or(0);
+    let l = postcard::experimental::serialized_size(&WEIGHT_BYTES).unwrap_or(0);
+    h + l + WEIGHT_BYTES + 4
+}
+
+/// Writes the file into `out`, returning its length.
+pub fn encode(
+    weights: &PolicyWeights,
+    params: &Params,
+    meta: &Metadata<'_>,
+    out: &mut [u8],
+) -> Result<usize, RplwError> {
+    let needed = encoded_len(params, meta);
+    if out.len() < needed {
+        return Err(RplwError::BufferTooSmall { needed });
+    }
+    let header = Header {
+        magic: MAGIC,
+        version: VERSION,
+        sizes: LayerSizes::COMPILED,
+        params: *params,
+        meta: *meta,
+    };
+    let mut at = postcard::to_slice(&header, out)
+        .map_err(|_| RplwError::BufferTooSmall { needed })?
+        .len();
+    at += postcard::to_slice(&WEIGHT_BYTES, &mut out[at..])
+        .map_err(|_| RplwError::BufferTooSmall { needed })?
+        .len();
+    for v in weights.flat.iter() {
+        out[at..at + 4].copy_from_slice(&v.to_le_bytes());
+        at += 4;
+    }
+    let crc = CRC.checksum(&out[..at]);
+    out[at..at + 4].copy_from_slice(&crc.to_le_bytes());
+    Ok(at + 4)
+}
+
+/// Checks and decodes a file, writing its weights into `weights` (left unchanged on error).
+pub fn decode<'a>(bytes: &'a [u8], weights: &mut PolicyWeights) -> Result<RplwInfo<'a>, RplwError> {
+    let len = bytes.len();
+    // magic + version + 5 sizes + 20 f32 params + the smallest metadata + the checksum.
+    if len < 4 + 1 + 5 + 80 + 8 + 4 {
+        return Err(if bytes.len() >= 4 && bytes[..4] != MAGIC {
+            RplwError::NotRplw
+        } else {
+            RplwError::Truncated { len }
+        });
+    }
+    if bytes[..4] != MAGIC {
+        return Err(RplwError::NotRplw);
+    }
+    let (version, _) =
+        postcard::take_from_bytes::<u16>(&bytes[4..]).map_err(|_| RplwError::Malformed)?;
+    if version != VERSION {
+        return Err(RplwError::UnsupportedVersion { found: version });
+    }
+    let (body, tail) = bytes.split_at(len - 4);
+    let stored = u32::from_le_bytes([tail[0], tail[1], tail[2], tail[3]]);
+    let computed = CRC.checksum(body);
+    if stored != computed {
+        return Err(RplwError::ChecksumMismatch { stored, computed });
+    }
+    let (header, rest) =
+        postcard::take_from_bytes::<Header<'a>>(body).map_err(|_| RplwError::Malformed)?;
+    if header.sizes != LayerSizes::COMPILED {
+        return Err(RplwError::SizeMismatch {
+            found: header.sizes,
+        });
+    }
+    let (raw, rest) =
+        postcard::take_from_bytes::<&'a [u8]>(rest).map_err(|_| RplwError::Malformed)?;
+    if raw.len() != WEIGHT_BYTES || !rest.is_empty() {
+        return Err(RplwError::Malformed);
+    }
+    for (w, b) in weights.flat.iter_mut().zip(raw.chunks_exact(4)) {
+        *w = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+    }
+    Ok(RplwInfo {
+        params: header.params,
+        meta: header.meta,
+        checksum: stored,
+    })
+}
+
+/// The CRC-32 this format uses, for tools that report or bake it.
+pub fn crc32(bytes: &[u8]) -> u32 {
+    CRC.checksum(bytes)
+}

@@ -1,0 +1,182 @@
+//! The .rplw file: round trip, and every kind of damage rejected with a typed error.
+use rpl_core::policy::PolicyWeights;
+use rpl_core::rplw::{self, LayerSizes, Metadata, RplwError};
+use rpl_core::Params;
+
+const META: Metadata<'static> = Metadata {
+    seed: 17,
+    iteration: 1200,
+    sigma: 0.05,
+    datasets: "hotel,zara01,zara02",
+    note: "test",
+};
+
+fn encoded(weights: &PolicyWeights) -> Vec<u8> {
+    let mut out = vec![0u8; rplw::encoded_len(&Params::PAPER, &META)];
+    let n = rplw::encode(weights, &Params::PAPER, &META, &mut out).expect("encode");
+    assert_eq!(n, out.len());
+    out
+}
+
+fn header_len(file: &[u8]) -> usize {
+    // Everything before the weights' bytes: the file minus the weights and the checksum.
+    file.len() - 4 * rpl_core::N_PARAMS - 4
+}
+
+#[test]
+fn round_trip_is_exact() {
+    let w = Box::new(PolicyWeights::pseudorandom(3, 1.0));
+    let file = encoded(&w);
+    assert_eq!(&file[..4], b"RPLW");
+    let mut back = Box::new(PolicyWeights::zeroed());
+    let info = rplw::decode(&file, &mut back).expect("decode");
+    assert!(w
+        .flat
+        .iter()
+        .zip(back.flat.iter())
+        .all(|(a, b)| a.to_bits() == b.to_bits()));
+    assert_eq!(info.params, Params::PAPER);
+    assert_eq!(info.meta, META);
+    assert_eq!(info.checksum, rplw::crc32(&file[..file.len() - 4]));
+    // The same input gives the same bytes.
+    assert_eq!(encoded(&w), file);
+}
+
+#[test]
+fn special_values_survive() {
+    let mut w = Box::new(PolicyWeights::zeroed());
+    w.flat[0] = -0.0;
+    w.flat[1] = f32::MIN_POSITIVE / 2.0;
+    w.flat[2] = f32::NAN;
+    w.flat[3] = f32::INFINITY;
+    let file = encoded(&w);
+    let mut back = Box::new(PolicyWeights::zeroed());
+    rplw::decode(&file, &mut back).expect("decode");
+    for i in 0..4 {
+        assert_eq!(w.flat[i].to_bits(), back.flat[i].to_bits());
+    }
+}
+
+fn assert_rejected(bytes: &[u8], what: &str) {
+    let mut sink = Box::new(PolicyWeights::zeroed());
+    sink.flat[rpl_core::N_PARAMS / 2] = 42.0;
+    let before = sink.clone();
+    match rplw::decode(bytes, &mut sink) {
+        Ok(_) => panic!("{what}: accepted"),
+        Err(e) => assert!(!format!("{e}").is_empty()),
+    }
+    assert!(
+        *sink == *before,
+        "{what}: weights were written despite the error"
+    );
+}
+
+#[test]
+fn every_header_byte_flip_and_sampled_weight_flips_are_rejected() {
+    let file = encoded(&PolicyWeights::pseudorandom(5, 1.0));
+    let h = header_len(&file);
+    // Every byte of the header and the checksum; every 251st byte of the weights and their first and last 64
+    // (a full sweep costs a CRC of 221 KB per position; CRC-32 detects every burst of up to 32 bits anyway).
+    let positions = (0..h + 64)
+        .chain((h..file.len()).step_by(251))
+        .chain(file.len() - 68..file.len());
+    for at in positions {
+        for flip in [0x01u8, 0x80, 0xff] {
+            let mut bad = file.clone();
+            bad[at] ^= flip;
+            assert_rejected(&bad, &format!("flip {flip:#x} at byte {at}"));
+        }
+    }
+    let mut bad = file.clone();
+    bad[0] ^= 1;
+    assert_eq!(
+        rplw::decode(&bad, &mut PolicyWeights::zeroed()),
+        Err(RplwError::NotRplw)
+    );
+    let mut bad = file.clone();
+    bad[200] ^= 1;
+    assert!(matches!(
+        rplw::decode(&bad, &mut PolicyWeights::zeroed()),
+        Err(RplwError::ChecksumMismatch { .. })
+    ));
+}
+
+#[test]
+fn truncations_and_extensions_are_rejected() {
+    let file = encoded(&PolicyWeights::pseudorandom(6, 1.0));
+    let h = header_len(&file);
+    for len in (0..h + 16)
+        .chain((h..file.len()).step_by(97))
+        .chain(file.len() - 8..file.len())
+    {
+        assert_rejected(&file[..len], &format!("truncated to {len}"));
+    }
+    assert!(matches!(
+        rplw::decode(&file[..10], &mut PolicyWeights::zeroed()),
+        Err(RplwError::Truncated { len: 10 })
+    ));
+    let mut longer = file.clone();
+    longer.extend_from_slice(&[0, 0, 0, 0]);
+    assert_rejected(&longer, "4 bytes appended");
+}
+
+#[test]
+fn foreign_files_are_rejected() {
+    assert_eq!(
+        rplw::decode(b"", &mut PolicyWeights::zeroed()),
+        Err(RplwError::Truncated { len: 0 })
+    );
+    let png = b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR\0\0\0\x01\0\0\0\x01\x08\x06\0\0\0\x1f\x15\xc4\x89\0\0\0\rIDATx\x9cc\xf8\x0f\0\0\x01\x01\x00\x05\x18\xd8N\0\0\0\0IEND\xaeB`\x82\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0";
+    assert_eq!(
+        rplw::decode(png, &mut PolicyWeights::zeroed()),
+        Err(RplwError::NotRplw)
+    );
+}
+
+/// Re-seals a modified body with a valid checksum, as a writer of another version or size would.
+fn reseal(mut body: Vec<u8>) -> Vec<u8> {
+    let crc = rplw::crc32(&body);
+    body.extend_from_slice(&crc.to_le_bytes());
+    body
+}
+
+#[test]
+fn other_versions_and_sizes_are_typed_errors() {
+    let file = encoded(&PolicyWeights::pseudorandom(8, 1.0));
+    let body = file[..file.len() - 4].to_vec();
+    // Byte 4 is the version (varint 1).
+    let mut v2 = body.clone();
+    v2[4] = 2;
+    assert_eq!(
+        rplw::decode(&reseal(v2), &mut PolicyWeights::zeroed()),
+        Err(RplwError::UnsupportedVersion { found: 2 })
+    );
+    // Bytes 5.. are the sizes as varints: 21, then 256 (two bytes 0x80 0x02).
+    assert_eq!(&body[5..8], &[21, 0x80, 0x02]);
+    let mut other = body.clone();
+    other[5] = 22;
+    let expected = LayerSizes {
+        obs: 22,
+        ..LayerSizes::COMPILED
+    };
+    assert_eq!(
+        rplw::decode(&reseal(other), &mut PolicyWeights::zeroed()),
+        Err(RplwError::SizeMismatch { found: expected })
+    );
+    // A valid checksum over contents that do not decode.
+    let mut cut = body.clone();
+    cut.truncate(body.len() - 100);
+    assert_eq!(
+        rplw::decode(&reseal(cut), &mut PolicyWeights::zeroed()),
+        Err(RplwError::Malformed)
+    );
+}
+
+#[test]
+fn encoding_into_a_small_buffer_is_an_error() {
+    let mut out = vec![0u8; 1000];
+    assert!(matches!(
+        rplw::encode(&PolicyWeights::zeroed(), &Params::PAPER, &META, &mut out),
+        Err(RplwError::BufferTooSmall { .. })
+    ));
+}
