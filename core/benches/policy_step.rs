@@ -7,11 +7,7 @@ use std::hint::black_box;
 fn bench_step(c: &mut Criterion) {
     let weights = Box::new(PolicyWeights::pseudorandom(7, 1.0));
     let obs: Vec<Observation> = (0..64)
-        .map(|t| {
-            Observation(core::array::from_fn(|k| {
-                ((t * OBS_DIM + k) % 17) as f32 * 0.25 - 2.0
-            }))
-        })
+        .map(|t| Observation(core::array::from_fn(|k| ((t * OBS_DIM + k) % 17) as f32 * 0.25 - 2.0)))
         .collect();
     let mut state = LstmState::ZERO;
     let mut t = 0usize;

@@ -97,10 +97,7 @@ mod tests {
         assert!(libm::hypotf(p.x - 3.0, p.y + 1.0) < 1e-5, "{p:?}");
         assert!((wrap_angle(p.phi - 0.2)).abs() < 1e-5);
         // The diameter of the circle is 2 v_T / v_R.
-        assert!(
-            (max_dist - 2.0 * 0.7 / (PI / 3.0)).abs() < 1e-3,
-            "{max_dist}"
-        );
+        assert!((max_dist - 2.0 * 0.7 / (PI / 3.0)).abs() < 1e-3, "{max_dist}");
     }
 
     #[test]
@@ -112,32 +109,17 @@ mod tests {
             let gap = libm::hypotf(p.x - zero.x, p.y - zero.y);
             // The lateral offset of an arc of length s and curvature w/v is s²w/(2v).
             let expected = 0.07f32 * 0.07 * w.abs() / (2.0 * 0.7) + 1e-7;
-            assert!(
-                gap <= expected * 1.01 + 1e-7,
-                "w = {w}: gap {gap}, expected {expected}"
-            );
+            assert!(gap <= expected * 1.01 + 1e-7, "w = {w}: gap {gap}, expected {expected}");
         }
     }
 
     #[test]
     fn clamping_to_the_limits() {
         let params = Params::PAPER;
-        assert_eq!(
-            Action::new(1.0, 2.0).clamped(&params),
-            Action::new(0.7, PI / 3.0)
-        );
-        assert_eq!(
-            Action::new(-0.2, -2.0).clamped(&params),
-            Action::new(0.0, -PI / 3.0)
-        );
-        assert_eq!(
-            Action::new(0.3, 0.1).clamped(&params),
-            Action::new(0.3, 0.1)
-        );
-        assert_eq!(
-            Action::new(f32::NAN, f32::NAN).clamped(&params),
-            Action::STOP
-        );
+        assert_eq!(Action::new(1.0, 2.0).clamped(&params), Action::new(0.7, PI / 3.0));
+        assert_eq!(Action::new(-0.2, -2.0).clamped(&params), Action::new(0.0, -PI / 3.0));
+        assert_eq!(Action::new(0.3, 0.1).clamped(&params), Action::new(0.3, 0.1));
+        assert_eq!(Action::new(f32::NAN, f32::NAN).clamped(&params), Action::STOP);
         assert_eq!(
             Action::new(f32::INFINITY, f32::NEG_INFINITY).clamped(&params),
             Action::new(0.7, -PI / 3.0)

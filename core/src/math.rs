@@ -29,9 +29,7 @@ pub fn exp(x: f32) -> f32 {
     let p = 1.0
         + r * (1.0
             + r * (0.5
-                + r * (1.0 / 6.0
-                    + r * (1.0 / 24.0
-                        + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0)))))));
+                + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0)))))));
     // 2^k assembled from its exponent bits; k is in [-126, 127] after the clamp.
     // The low mantissa bits of `shifted` hold k itself: no float-to-int conversion needed.
     let k_int = (shifted.to_bits() as i32).wrapping_sub(ROUND_MAGIC.to_bits() as i32);
@@ -89,10 +87,7 @@ mod tests {
             let ours = exp(x);
             let reference = libm::exp(x as f64);
             let rel = ((ours as f64 - reference) / reference).abs();
-            assert!(
-                rel < 2.5e-7,
-                "exp({x}) = {ours}, libm {reference}, rel {rel}"
-            );
+            assert!(rel < 2.5e-7, "exp({x}) = {ours}, libm {reference}, rel {rel}");
         }
         assert_eq!(exp(0.0), 1.0);
     }

@@ -79,11 +79,7 @@ impl ObstacleFeatures {
         let mut f = ObstacleFeatures::empty(params);
         let (mut any_left, mut any_right) = (false, false);
         for p in points {
-            if !(p.d >= 0.0
-                && p.d <= params.obs_range
-                && p.phi >= params.obs_fov_min
-                && p.phi <= params.obs_fov_max)
-            {
+            if !(p.d >= 0.0 && p.d <= params.obs_range && p.phi >= params.obs_fov_min && p.phi <= params.obs_fov_max) {
                 continue;
             }
             if p.phi > params.eps_rho {
@@ -119,20 +115,13 @@ impl ObstacleFeatures {
 
 /// The `N_PED` nearest measured pedestrians inside the field of view [φ⁻_ped, φ⁺_ped] and within d⁺_ped,
 /// nearest first (ties keep input order); the remaining slots are (d⁺_ped, π) (Eqs. 12-14).
-pub fn nearest_pedestrians<I: IntoIterator<Item = Polar>>(
-    params: &Params,
-    pedestrians: I,
-) -> [Polar; N_PED] {
+pub fn nearest_pedestrians<I: IntoIterator<Item = Polar>>(params: &Params, pedestrians: I) -> [Polar; N_PED] {
     let unobserved = Polar::new(params.ped_range, PI);
     let mut slots = [unobserved; N_PED];
     let mut filled = 0usize;
     for p in pedestrians {
         let phi = wrap_angle(p.phi);
-        if !(p.d >= 0.0
-            && p.d <= params.ped_range
-            && phi >= params.ped_fov_min
-            && phi <= params.ped_fov_max)
-        {
+        if !(p.d >= 0.0 && p.d <= params.ped_range && phi >= params.ped_fov_min && phi <= params.ped_fov_max) {
             continue;
         }
         let p = Polar::new(p.d, phi);
@@ -283,11 +272,7 @@ mod tests {
         for (i, p) in pts.iter_mut().enumerate() {
             let a = -2.0943951 + (i as f32) * 0.0061359233;
             let (s, c) = (libm::sinf(a), libm::cosf(a));
-            let to_side = if s.abs() > 1e-6 {
-                0.78 / s.abs()
-            } else {
-                f32::INFINITY
-            };
+            let to_side = if s.abs() > 1e-6 { 0.78 / s.abs() } else { f32::INFINITY };
             let to_front = if c > 1e-6 { 3.0 / c } else { f32::INFINITY };
             *p = Polar::new(to_side.min(to_front).min(5.6), a);
         }
@@ -310,14 +295,7 @@ mod tests {
             Polar::new(1.5, -1.0),
         ];
         let s = nearest_pedestrians(&params, peds);
-        assert_eq!(
-            s,
-            [
-                Polar::new(1.0, -0.5),
-                Polar::new(1.5, -1.0),
-                Polar::new(2.0, 1.0)
-            ]
-        );
+        assert_eq!(s, [Polar::new(1.0, -0.5), Polar::new(1.5, -1.0), Polar::new(2.0, 1.0)]);
         let o = Observation::build(
             &params,
             Polar::new(5.0, 0.2),

@@ -83,9 +83,7 @@ impl core::fmt::Debug for PolicyWeights {
 impl PolicyWeights {
     /// All zero, with the identity normalisation (shift 0, scale 1).
     pub fn zeroed() -> Self {
-        let mut w = PolicyWeights {
-            flat: [0.0; N_PARAMS],
-        };
+        let mut w = PolicyWeights { flat: [0.0; N_PARAMS] };
         w.flat[layout::OBS_SCALE].fill(1.0);
         w
     }
@@ -227,12 +225,7 @@ pub fn step_traced(
     sigmoid_in_place(&mut a[..2 * LSTM]);
     tanh_in_place(&mut a[2 * LSTM..3 * LSTM]);
     sigmoid_in_place(&mut a[3 * LSTM..]);
-    let (i, f, g, o) = (
-        &a[..LSTM],
-        &a[LSTM..2 * LSTM],
-        &a[2 * LSTM..3 * LSTM],
-        &a[3 * LSTM..],
-    );
+    let (i, f, g, o) = (&a[..LSTM], &a[LSTM..2 * LSTM], &a[2 * LSTM..3 * LSTM], &a[3 * LSTM..]);
     let mut c = [0.0f32; LSTM];
     for u in 0..LSTM {
         c[u] = f[u] * state.c[u] + i[u] * g[u];
@@ -244,12 +237,7 @@ pub fn step_traced(
     }
 
     let mut mu = [0.0f32; ACT];
-    dense(
-        weights.view(W_HEAD),
-        weights.view(B_HEAD),
-        &state.h,
-        &mut mu,
-    );
+    dense(weights.view(W_HEAD), weights.view(B_HEAD), &state.h, &mut mu);
 
     if let Some(t) = trace {
         t.input = x;

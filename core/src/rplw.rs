@@ -95,17 +95,22 @@ impl core::fmt::Display for RplwError {
             RplwError::Truncated { len } => write!(f, "truncated policy file ({len} bytes)"),
             RplwError::NotRplw => write!(f, "not an .rplw policy file (bad magic)"),
             RplwError::UnsupportedVersion { found } => {
-                write!(f, "policy file format version {found}, this build reads version {VERSION}")
+                write!(
+                    f,
+                    "policy file format version {found}, this build reads version {VERSION}"
+                )
             }
             RplwError::ChecksumMismatch { stored, computed } => {
-                write!(f, "policy file is corrupted (CRC-32 stored {stored:08x}, computed {computed:08x})")
+                write!(
+                    f,
+                    "policy file is corrupted (CRC-32 stored {stored:08x}, computed {computed:08x})"
+                )
             }
             RplwError::Malformed => write!(f, "policy file has a valid checksum but does not decode"),
             RplwError::SizeMismatch { found } => write!(
                 f,
                 "policy file has layer sizes {}-{}-{}-lstm{}-{}, this build runs {}-{}-{}-lstm{}-{}",
-                found.obs, found.hidden1, found.hidden2, found.lstm, found.action,
-                OBS_DIM, H1, H2, LSTM, ACT
+                found.obs, found.hidden1, found.hidden2, found.lstm, found.action, OBS_DIM, H1, H2, LSTM, ACT
             ),
             RplwError::BufferTooSmall { needed } => write!(f, "output buffer too small ({needed} bytes needed)"),
         }
@@ -186,8 +191,7 @@ pub fn decode<'a>(bytes: &'a [u8], weights: &mut PolicyWeights) -> Result<RplwIn
     if bytes[..4] != MAGIC {
         return Err(RplwError::NotRplw);
     }
-    let (version, _) =
-        postcard::take_from_bytes::<u16>(&bytes[4..]).map_err(|_| RplwError::Malformed)?;
+    let (version, _) = postcard::take_from_bytes::<u16>(&bytes[4..]).map_err(|_| RplwError::Malformed)?;
     if version != VERSION {
         return Err(RplwError::UnsupportedVersion { found: version });
     }
@@ -197,15 +201,11 @@ pub fn decode<'a>(bytes: &'a [u8], weights: &mut PolicyWeights) -> Result<RplwIn
     if stored != computed {
         return Err(RplwError::ChecksumMismatch { stored, computed });
     }
-    let (header, rest) =
-        postcard::take_from_bytes::<Header<'a>>(body).map_err(|_| RplwError::Malformed)?;
+    let (header, rest) = postcard::take_from_bytes::<Header<'a>>(body).map_err(|_| RplwError::Malformed)?;
     if header.sizes != LayerSizes::COMPILED {
-        return Err(RplwError::SizeMismatch {
-            found: header.sizes,
-        });
+        return Err(RplwError::SizeMismatch { found: header.sizes });
     }
-    let (raw, rest) =
-        postcard::take_from_bytes::<&'a [u8]>(rest).map_err(|_| RplwError::Malformed)?;
+    let (raw, rest) = postcard::take_from_bytes::<&'a [u8]>(rest).map_err(|_| RplwError::Malformed)?;
     if raw.len() != WEIGHT_BYTES || !rest.is_empty() {
         return Err(RplwError::Malformed);
     }

@@ -117,10 +117,7 @@ mod tests {
             check(&p, &TrueDistances { goal: 0.8, ..FREE }, false),
             Some(Outcome::ReachedGoal)
         );
-        assert_eq!(
-            check(&p, &TrueDistances { goal: 0.81, ..FREE }, false),
-            None
-        );
+        assert_eq!(check(&p, &TrueDistances { goal: 0.81, ..FREE }, false), None);
         assert_eq!(
             check(
                 &p,

@@ -25,12 +25,7 @@ struct Reference {
 
 fn dense_f64(w: &[f32], b: &[f32], x: &[f64], n: usize) -> Vec<f64> {
     (0..n)
-        .map(|o| {
-            b[o] as f64
-                + (0..x.len())
-                    .map(|k| w[k * n + o] as f64 * x[k])
-                    .sum::<f64>()
-        })
+        .map(|o| b[o] as f64 + (0..x.len()).map(|k| w[k * n + o] as f64 * x[k]).sum::<f64>())
         .collect()
 }
 

@@ -65,10 +65,7 @@ fn assert_rejected(bytes: &[u8], what: &str) {
         Ok(_) => panic!("{what}: accepted"),
         Err(e) => assert!(!format!("{e}").is_empty()),
     }
-    assert!(
-        *sink == *before,
-        "{what}: weights were written despite the error"
-    );
+    assert!(*sink == *before, "{what}: weights were written despite the error");
 }
 
 #[test]
@@ -127,10 +124,7 @@ fn foreign_files_are_rejected() {
         Err(RplwError::Truncated { len: 0 })
     );
     let png = b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR\0\0\0\x01\0\0\0\x01\x08\x06\0\0\0\x1f\x15\xc4\x89\0\0\0\rIDATx\x9cc\xf8\x0f\0\0\x01\x01\x00\x05\x18\xd8N\0\0\0\0IEND\xaeB`\x82\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0";
-    assert_eq!(
-        rplw::decode(png, &mut PolicyWeights::zeroed()),
-        Err(RplwError::NotRplw)
-    );
+    assert_eq!(rplw::decode(png, &mut PolicyWeights::zeroed()), Err(RplwError::NotRplw));
 }
 
 /// Re-seals a modified body with a valid checksum, as a writer of another version or size would.
