@@ -6,6 +6,7 @@
 //! - [`params`]: every constant of the paper (Sec. III, V) in one [`Params`] value.
 //! - [`geometry`]: poses, points, polar coordinates relative to the robot (Eqs. 5-6), angle wrapping.
 //! - [`kinematics`]: actions, velocity limits, the exact unicycle step (Eqs. 1-4).
+//! - [`laser`]: the URG-04LX scan geometry (steps, beam angles, range limits).
 //! - [`observation`]: the 21-value observation (Eq. 11, Eqs. 12-18) and the obstacle features.
 //! - [`termination`]: the terminal conditions (Eqs. 19-23), their precedence, and the reward (Eq. 24).
 //! - [`policy`]: the MLP + LSTM forward pass over borrowed weights and a caller-held state.
@@ -39,6 +40,7 @@
 
 pub mod geometry;
 pub mod kinematics;
+pub mod laser;
 pub mod math;
 pub mod observation;
 pub mod params;

@@ -13,10 +13,12 @@
 //! | 19, 20 | d̂^R⁺, φ̂^R⁺: farthest on the right | 17 |
 //!
 //! Inputs are *measured* polar coordinates: on the robot, the sensors' readings; in the simulator, the true
-//! ones with the paper's noise already added (each simulated laser beam gets its own noise, which is Eq. 16-17's
-//! noise inside the min and max). The same functions serve both. Angles are expected in (-π, π], as
-//! [`crate::geometry::Pose::polar_of`] and a laser's beam angles give them; points with a non-finite or
-//! negative distance are ignored.
+//! ones with the paper's noise added. For pedestrians and the companion that is σ = 0.01 d on each distance
+//! (Eqs. 13, 18); for obstacles, Eqs. 16-17 add the noise d̃_obs to the result of the min and max, so the
+//! simulator computes [`ObstacleFeatures::from_points`] on the true scan and then perturbs the five distances
+//! (and [`Observation::from_parts`] assembles the result). Angles are expected in (-π, π], as
+//! [`crate::geometry::Pose::polar_of`] and a laser's beam angles give them; points with a NaN or negative
+//! distance are ignored.
 //!
 //! When nothing qualifies:
 //! - a pedestrian slot is (d⁺_ped, π) (Eqs. 13-14);

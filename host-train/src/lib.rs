@@ -1,1 +1,18 @@
-//! placeholder
+//! rpl-train: the host side of rpl. It links rpl-core with std for the simulator over real crowd data
+//! (Algorithm 1), training, baselines and evaluation. Module map:
+//!
+//! - [`world`]: obstacles as segments with a bucketed index; the simulated URG-04LX scan; the occupancy grid.
+//! - [`track`]: a person's trajectory on a scene's 0.1 s clock.
+//! - [`scene`]: scenes (recorded crowds, the embedded corridor) and how an episode is drawn (Algorithm 1).
+//! - [`sim`]: the episode loop: sensing with the paper's noise, rpl-core's kinematics, termination, reward.
+//! - [`planner`]: what drives the robot in an episode: straight to the goal, or a policy file.
+//! - [`rollout`]: running whole episodes, deterministic for a seed.
+//! - [`plot`]: episodes drawn like the paper's Fig. 4.
+
+pub mod planner;
+pub mod plot;
+pub mod rollout;
+pub mod scene;
+pub mod sim;
+pub mod track;
+pub mod world;

@@ -1,0 +1,140 @@
+//! The rpl-train command line.
+
+use clap::{Parser, Subcommand, ValueEnum};
+use rpl_core::Params;
+use rpl_train::planner::{self, Planner, PolicyPlanner, Straight};
+use rpl_train::rollout::{self, derive, NOISE};
+use rpl_train::scene::{corridor, EpisodeConfig, Mode, Scene};
+use rpl_train::sim::companion::CompanionPace;
+use rpl_train::sim::Simulator;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "rpl-train", version, about = "RPL simulator, training and evaluation (Role Playing Learning, Sec. IV-V)")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum PlannerKind {
+    Straight,
+    Policy,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run and draw episodes of a scene (the embedded `corridor` needs no data).
+    Sim {
+        #[arg(long, default_value = "corridor")]
+        scene: String,
+        /// The crowd data directory (for the recorded scenes).
+        #[arg(long, env = "RPL_DATA_DIR")]
+        data: Option<PathBuf>,
+        #[arg(long, value_enum, default_value = "straight")]
+        planner: PlannerKind,
+        /// A .rplw policy file (for --planner policy).
+        #[arg(long)]
+        policy: Option<PathBuf>,
+        #[arg(long, value_enum, default_value = "mixed")]
+        mode: Mode,
+        #[arg(long, value_enum, default_value = "capped-at-robot-limit")]
+        pace: CompanionPace,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value_t = 1)]
+        episodes: u64,
+        /// Draw the first episode as SVG to this file (like Fig. 4).
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// Print one JSON object per episode instead of a line of text.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn load_scene(name: &str, params: &Params, _data: Option<&PathBuf>) -> Result<Scene, String> {
+    match name {
+        "corridor" => Ok(corridor::scene(params)),
+        other => Err(format!("unknown scene '{other}' (available: corridor)")),
+    }
+}
+
+fn run(cli: Cli) -> Result<(), String> {
+    match cli.command {
+        Command::Sim { scene, data, planner, policy, mode, pace, seed, episodes, plot, json } => {
+            let (mut planner, params): (Box<dyn Planner>, Params) = match planner {
+                PlannerKind::Straight => (Box::new(Straight), Params::PAPER),
+                PlannerKind::Policy => {
+                    let path = policy.ok_or("--planner policy needs --policy FILE")?;
+                    let p = planner::load_policy(&path).map_err(|e| e.to_string())?;
+                    // The policy runs with the parameters it was trained with.
+                    (Box::new(PolicyPlanner::new(p.weights)), p.params)
+                }
+            };
+            let scene = load_scene(&scene, &params, data.as_ref())?;
+            let sim = Simulator::new(&scene, params);
+            let config = EpisodeConfig { mode, pace };
+            for k in 0..episodes {
+                let spec = rollout::episode_spec(&scene, &sim, &config, seed, k)
+                    .ok_or_else(|| format!("scene '{}' has no person who can stand in for the robot", scene.name))?;
+                let scn = spec.companion.is_some();
+                let log = rollout::run_episode(&sim, spec, derive(seed, k, NOISE), planner.as_mut());
+                let time = log.steps as f32 * params.dt;
+                if json {
+                    let v = serde_json::json!({
+                        "scene": scene.name, "planner": planner.name(), "seed": seed, "episode": k,
+                        "mode": if scn { "scn" } else { "solo" }, "outcome": log.outcome.code(),
+                        "steps": log.steps, "time_s": time, "return": log.total_reward,
+                        "min_pedestrian_distance_m": finite(log.min_pedestrian_distance),
+                        "max_companion_distance_m": log.max_companion_distance,
+                    });
+                    println!("{v}");
+                } else {
+                    println!(
+                        "episode {k}: {} {} after {time:.1} s ({} steps), return {:.1}, nearest pedestrian {}, farthest companion {}",
+                        if scn { "SCN" } else { "solo" },
+                        log.outcome.code(),
+                        log.steps,
+                        log.total_reward,
+                        fmt_m(finite(log.min_pedestrian_distance)),
+                        fmt_m(log.max_companion_distance),
+                    );
+                }
+                if k == 0 {
+                    if let Some(path) = &plot {
+                        let title = format!(
+                            "{} / {} / seed {seed} episode 0: {} in {time:.1} s",
+                            scene.name,
+                            planner.name(),
+                            log.outcome.code()
+                        );
+                        std::fs::write(path, rpl_train::plot::episode_svg(&scene, &log, &title))
+                            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+                        eprintln!("wrote {}", path.display());
+                    }
+                }
+            }
+            Ok(())
+        }
+    }
+}
+
+fn finite(x: f32) -> Option<f32> {
+    x.is_finite().then_some(x)
+}
+
+fn fmt_m(x: Option<f32>) -> String {
+    x.map_or("-".into(), |v| format!("{v:.2} m"))
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

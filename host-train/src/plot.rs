@@ -1,0 +1,124 @@
+//! Episodes drawn like the paper's Fig. 4, as SVG: the map's obstacles (grey), the robot's trajectory
+//! (black), its companion (orange), the pedestrians during the episode (blue), the goal (red) with its
+//! 0.8 m radius, and where each ended.
+//!
+//! Written directly as SVG rather than through a plotting crate: the picture has no axes to lay out, and
+//! SVG text is rendered by the viewer, so no font files are needed on the machine that draws it.
+
+use crate::rollout::EpisodeLog;
+use crate::scene::Scene;
+use rpl_core::Point;
+use std::fmt::Write;
+
+/// Pixels per metre.
+const SCALE: f32 = 60.0;
+
+struct Frame {
+    lo: Point,
+    hi: Point,
+}
+
+impl Frame {
+    fn x(&self, p: Point) -> f32 {
+        (p.x - self.lo.x) * SCALE
+    }
+    // SVG's y points down; the world's up.
+    fn y(&self, p: Point) -> f32 {
+        (self.hi.y - p.y) * SCALE
+    }
+    fn path(&self, pts: &[Point]) -> String {
+        let mut s = String::new();
+        for p in pts {
+            let _ = write!(s, "{:.1},{:.1} ", self.x(*p), self.y(*p));
+        }
+        s
+    }
+}
+
+/// An SVG picture of one episode.
+pub fn episode_svg(scene: &Scene, log: &EpisodeLog, title: &str) -> String {
+    // Frame: the trajectories plus 2 m, within the map's extent.
+    let mut lo = Point::new(f32::INFINITY, f32::INFINITY);
+    let mut hi = Point::new(f32::NEG_INFINITY, f32::NEG_INFINITY);
+    let mut grow = |p: Point| {
+        lo = Point::new(lo.x.min(p.x), lo.y.min(p.y));
+        hi = Point::new(hi.x.max(p.x), hi.y.max(p.y));
+    };
+    log.poses.iter().for_each(|p| grow(p.position()));
+    log.companion.iter().for_each(|&p| grow(p));
+    grow(log.spec.goal);
+    let margin = 2.0;
+    let g_lo = scene.grid.origin;
+    let g_hi = scene.grid.max_corner();
+    let f = Frame {
+        lo: Point::new((lo.x - margin).max(g_lo.x.min(lo.x)), (lo.y - margin).max(g_lo.y.min(lo.y))),
+        hi: Point::new((hi.x + margin).min(g_hi.x.max(hi.x)), (hi.y + margin).min(g_hi.y.max(hi.y))),
+    };
+    let (w, h) = ((f.hi.x - f.lo.x) * SCALE, (f.hi.y - f.lo.y) * SCALE + 30.0);
+    let mut s = String::new();
+    let _ = writeln!(s, r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w:.0}" height="{h:.0}" viewBox="0 -30 {w:.0} {h:.0}">"#);
+    let _ = writeln!(s, r#"<rect x="0" y="-30" width="{w:.0}" height="{h:.0}" fill="white"/>"#);
+    let _ = writeln!(s, r#"<text x="6" y="-10" font-family="sans-serif" font-size="14">{}</text>"#, escape(title));
+    // Obstacles: occupied cells in the frame, one rectangle per run of a row.
+    let grid = &scene.grid;
+    let _ = writeln!(s, r##"<g fill="#888">"##);
+    for j in 0..grid.height {
+        let mut i = 0;
+        while i < grid.width {
+            if !grid.get(i, j) {
+                i += 1;
+                continue;
+            }
+            let start = i;
+            while i < grid.width && grid.get(i, j) {
+                i += 1;
+            }
+            let a = Point::new(grid.origin.x + start as f32 * grid.resolution, grid.origin.y + (j + 1) as f32 * grid.resolution);
+            let b = Point::new(grid.origin.x + i as f32 * grid.resolution, grid.origin.y + j as f32 * grid.resolution);
+            if b.x < f.lo.x || a.x > f.hi.x || a.y < f.lo.y || b.y > f.hi.y {
+                continue;
+            }
+            let _ = writeln!(
+                s,
+                r#"<rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}"/>"#,
+                f.x(a),
+                f.y(a),
+                (b.x - a.x) * SCALE,
+                (a.y - b.y) * SCALE + 0.5
+            );
+        }
+    }
+    let _ = writeln!(s, "</g>");
+    // Pedestrians during the episode.
+    for t in &log.spec.pedestrians {
+        let pts: Vec<Point> = (0..=log.steps as i64).filter_map(|k| t.at(k)).collect();
+        if pts.is_empty() {
+            continue;
+        }
+        let _ = writeln!(s, r##"<polyline points="{}" fill="none" stroke="#3b6fd4" stroke-width="1.5" opacity="0.7"/>"##, f.path(&pts));
+        let last = pts[pts.len() - 1];
+        let _ = writeln!(s, r##"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="none" stroke="#3b6fd4"/>"##, f.x(last), f.y(last), 0.2 * SCALE);
+    }
+    // Goal.
+    let g = log.spec.goal;
+    let _ = writeln!(s, r##"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="#e33" opacity="0.15"/>"##, f.x(g), f.y(g), 0.8 * SCALE);
+    let _ = writeln!(s, r##"<circle cx="{:.1}" cy="{:.1}" r="5" fill="#e33"/>"##, f.x(g), f.y(g));
+    // Companion and robot.
+    if !log.companion.is_empty() {
+        let _ = writeln!(s, r##"<polyline points="{}" fill="none" stroke="#f0a000" stroke-width="2.5"/>"##, f.path(&log.companion));
+        let c = log.companion[log.companion.len() - 1];
+        let _ = writeln!(s, r##"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="none" stroke="#f0a000" stroke-width="2"/>"##, f.x(c), f.y(c), 0.2 * SCALE);
+    }
+    let robot: Vec<Point> = log.poses.iter().map(|p| p.position()).collect();
+    let _ = writeln!(s, r##"<polyline points="{}" fill="none" stroke="black" stroke-width="2.5"/>"##, f.path(&robot));
+    let end = log.poses[log.poses.len() - 1];
+    let tip = Point::new(end.x + 0.35 * end.phi.cos(), end.y + 0.35 * end.phi.sin());
+    let _ = writeln!(s, r#"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="none" stroke="black" stroke-width="2"/>"#, f.x(end.position()), f.y(end.position()), 0.177 * SCALE);
+    let _ = writeln!(s, r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="black" stroke-width="2"/>"#, f.x(end.position()), f.y(end.position()), f.x(tip), f.y(tip));
+    let _ = writeln!(s, "</svg>");
+    s
+}
+
+fn escape(t: &str) -> String {
+    t.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+}

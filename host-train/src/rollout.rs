@@ -1,0 +1,89 @@
+//! Running whole episodes, deterministic for a seed.
+//!
+//! Episode k of a run with seed S draws its setup from seed `derive(S, k, SETUP)` and its sensor noise from
+//! `derive(S, k, NOISE)` (splitmix64 of the three), so trial k is the same episode for every planner and on
+//! any number of threads.
+
+use crate::planner::{Planner, View};
+use crate::scene::{EpisodeConfig, EpisodeSpec, Scene};
+use crate::sim::{Episode, Simulator};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rpl_core::termination::Outcome;
+use rpl_core::{Point, Pose};
+
+pub const SETUP: u64 = 1;
+pub const NOISE: u64 = 2;
+pub const ACTIONS: u64 = 3;
+
+/// A well-mixed seed for stream `purpose` of episode `k` of a run with seed `seed` (splitmix64).
+pub fn derive(seed: u64, k: u64, purpose: u64) -> u64 {
+    let mut z = seed ^ k.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ purpose.wrapping_mul(0xD1B5_4A32_D192_ED03);
+    for _ in 0..2 {
+        z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+    }
+    z
+}
+
+/// Episode k's spec.
+pub fn episode_spec(scene: &Scene, sim: &Simulator<'_>, config: &EpisodeConfig, seed: u64, k: u64) -> Option<EpisodeSpec> {
+    let mut rng = ChaCha8Rng::seed_from_u64(derive(seed, k, SETUP));
+    scene.sample_episode(&sim.params, config, &mut rng)
+}
+
+/// What happened in one episode.
+#[derive(Clone, Debug)]
+pub struct EpisodeLog {
+    pub spec: EpisodeSpec,
+    /// The robot's pose at every step, the start included.
+    pub poses: Vec<Pose>,
+    /// The walking companion's position at every step (empty for the synthesized companion).
+    pub companion: Vec<Point>,
+    pub outcome: Outcome,
+    pub steps: u32,
+    /// The sum of rewards.
+    pub total_reward: f32,
+    /// The smallest true distance to any pedestrian (m); +inf when none was present.
+    pub min_pedestrian_distance: f32,
+    /// The largest true distance to the walking companion (m); None for the synthesized companion.
+    pub max_companion_distance: Option<f32>,
+}
+
+/// Runs one episode to its end with `planner`.
+pub fn run_episode(sim: &Simulator<'_>, spec: EpisodeSpec, noise_seed: u64, planner: &mut dyn Planner) -> EpisodeLog {
+    planner.reset();
+    let mut ep = Episode::new(sim, spec, noise_seed);
+    let mut poses = vec![ep.pose()];
+    let mut companion: Vec<Point> = ep.companion_position().into_iter().collect();
+    let (mut total, mut min_ped, mut max_com) = (0.0f32, f32::INFINITY, None::<f32>);
+    let outcome = loop {
+        let sensed = ep.sense();
+        let view = View { sensed: &sensed, pose: ep.pose(), goal: ep.spec.goal, params: &sim.params };
+        let action = planner.act(&view);
+        let r = ep.step(action);
+        total += r.reward;
+        poses.push(ep.pose());
+        companion.extend(ep.companion_position());
+        let d = ep.true_distances();
+        min_ped = min_ped.min(d.nearest_pedestrian);
+        if let Some(c) = d.companion {
+            max_com = Some(max_com.map_or(c, |m: f32| m.max(c)));
+        }
+        if let Some(o) = r.outcome {
+            break o;
+        }
+    };
+    EpisodeLog {
+        steps: ep.step_index(),
+        spec: ep.spec,
+        poses,
+        companion,
+        outcome,
+        total_reward: total,
+        min_pedestrian_distance: min_ped,
+        max_companion_distance: max_com,
+    }
+}

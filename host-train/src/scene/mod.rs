@@ -1,0 +1,147 @@
+//! Scenes: a map and the people in it, and how an episode is drawn from them (Algorithm 1).
+
+pub mod corridor;
+
+use crate::sim::companion::CompanionPace;
+use crate::track::Track;
+use crate::world::grid::OccupancyGrid;
+use crate::world::ObstacleMap;
+use rand::{Rng, RngExt};
+use rpl_core::{Params, Point, Pose};
+
+/// A simulation environment E_j = (T_j, M_j).
+#[derive(Clone, Debug)]
+pub struct Scene {
+    pub name: String,
+    pub grid: OccupancyGrid,
+    pub map: ObstacleMap,
+    pub kind: SceneKind,
+}
+
+#[derive(Clone, Debug)]
+pub enum SceneKind {
+    /// Replayed crowd recordings: the robot takes a recorded person's place.
+    Recorded { tracks: Vec<Track>, companion_eligible: Vec<bool> },
+    /// The embedded corridor of the paper's experiments (Sec. VI), with scripted people.
+    Corridor,
+}
+
+/// How episodes choose the companion mode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+pub enum Mode {
+    /// SCN with probability 0.5, as in training (Algorithm 1).
+    Mixed,
+    /// Always SCN (a walking companion).
+    Scn,
+    /// Never: the synthesized companion (traditional social navigation).
+    Solo,
+}
+
+/// Options of episode generation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EpisodeConfig {
+    pub mode: Mode,
+    pub pace: CompanionPace,
+}
+
+impl Default for EpisodeConfig {
+    fn default() -> Self {
+        EpisodeConfig { mode: Mode::Mixed, pace: CompanionPace::CappedAtRobotLimit }
+    }
+}
+
+/// Everything that defines one episode before the robot moves.
+#[derive(Clone, Debug)]
+pub struct EpisodeSpec {
+    pub start: Pose,
+    pub goal: Point,
+    /// The companion's path (0.1 s samples of its recording) in SCN mode; `None`: the synthesized companion.
+    pub companion: Option<Vec<Point>>,
+    pub pace: CompanionPace,
+    /// The other people, on the episode's clock (step 0 is the episode's start).
+    pub pedestrians: Vec<Track>,
+    /// The episode cap (steps).
+    pub max_steps: u32,
+    /// The recorded person the robot replaces, if any.
+    pub person: Option<u32>,
+}
+
+/// The episode cap: twice the time the robot needs for the recorded path at full speed, and at least 10 s.
+pub fn episode_cap(params: &Params, path_length: f32) -> u32 {
+    let full_speed_steps = path_length / params.v_t_max / params.dt;
+    ((2.0 * full_speed_steps).ceil() as u32).max(100)
+}
+
+impl Scene {
+    /// The scene's recorded tracks (empty for the corridor).
+    pub fn tracks(&self) -> &[Track] {
+        match &self.kind {
+            SceneKind::Recorded { tracks, .. } => tracks,
+            SceneKind::Corridor => &[],
+        }
+    }
+
+    /// Draws an episode (Algorithm 1's initialisation). Returns `None` when the scene has no person who can
+    /// stand in for the robot.
+    pub fn sample_episode<R: Rng>(&self, params: &Params, config: &EpisodeConfig, rng: &mut R) -> Option<EpisodeSpec> {
+        let scn = match config.mode {
+            Mode::Mixed => rng.random_bool(0.5),
+            Mode::Scn => true,
+            Mode::Solo => false,
+        };
+        match &self.kind {
+            SceneKind::Corridor => Some(corridor::sample_episode(params, scn, config.pace, rng)),
+            SceneKind::Recorded { tracks, companion_eligible } => {
+                recorded_episode(params, tracks, companion_eligible, scn, config.pace, rng)
+            }
+        }
+    }
+}
+
+/// Algorithm 1 on recorded tracks: a random person's first point is the start, the last the goal, the heading
+/// faces the goal (φ_g = 0). In SCN mode the person is drawn among the companion-eligible ones and the
+/// companion walks the same recording from the first point at least 0.6 m from the start (the paper writes
+/// the distance to ρ_{T_k}, the goal, which would start the companion at the goal's edge: a typo). Every
+/// other person whose time overlaps the episode is a pedestrian. People whose start and goal are within the
+/// goal radius never stand in for the robot (the episode would end at once).
+fn recorded_episode<R: Rng>(
+    params: &Params,
+    tracks: &[Track],
+    eligible: &[bool],
+    scn: bool,
+    pace: CompanionPace,
+    rng: &mut R,
+) -> Option<EpisodeSpec> {
+    let can_be_robot = |t: &Track| t.points.len() >= 2 && t.points[0].distance(t.points[t.points.len() - 1]) > params.goal_radius;
+    let candidates: Vec<usize> =
+        (0..tracks.len()).filter(|&i| can_be_robot(&tracks[i]) && (!scn || eligible[i])).collect();
+    if candidates.is_empty() {
+        return None;
+    }
+    let k = candidates[rng.random_range(0..candidates.len())];
+    let me = &tracks[k];
+    let start_pt = me.points[0];
+    let goal = me.points[me.points.len() - 1];
+    let heading = libm::atan2f(goal.y - start_pt.y, goal.x - start_pt.x);
+    let companion = scn.then(|| {
+        let t0 = me.points.iter().position(|p| p.distance(start_pt) >= 0.6).unwrap_or(me.points.len() - 1);
+        me.points[t0..].to_vec()
+    });
+    let max_steps = episode_cap(params, me.length());
+    let (from, to) = (me.start, me.start + max_steps as i64);
+    let pedestrians = tracks
+        .iter()
+        .enumerate()
+        .filter(|&(i, t)| i != k && t.end() >= from && t.start <= to)
+        .map(|(_, t)| t.shifted(from))
+        .collect();
+    Some(EpisodeSpec {
+        start: Pose::new(start_pt.x, start_pt.y, heading),
+        goal,
+        companion,
+        pace,
+        pedestrians,
+        max_steps,
+        person: Some(me.id),
+    })
+}

@@ -1,0 +1,210 @@
+//! The RPL simulator (Algorithm 1): one episode at a time, every observation, kinematic step, termination
+//! and reward computed by rpl-core.
+//!
+//! A step of [`Episode::step`] runs, in order: the robot executes its (clamped) action for Δt (Eqs. 1-4);
+//! the companion and the pedestrians move to the next step of their recordings; the termination conditions
+//! (Eqs. 19-23) are judged on the new true state and the reward (Eq. 24) follows. The paper's pseudo-code
+//! computes the reward before the others move and checks termination after; judging both on the same,
+//! newest state keeps a pedestrian who walks into the robot from going unpunished for a step.
+//!
+//! Randomness: an episode is a pure function of its [`EpisodeSpec`] and its noise seed. The sensor noise is
+//! drawn in a fixed order each step (one value per pedestrian present, in the spec's order, then the
+//! companion, then the five obstacle distances), whatever the planner does, so the same seed gives every
+//! planner the same noise at the same step.
+
+pub mod companion;
+
+use crate::scene::{EpisodeSpec, Scene};
+use crate::world::scan::{Laser, Ranges};
+use companion::Walker;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use rpl_core::laser::N_BEAMS;
+use rpl_core::observation::{nearest_pedestrians, ObstacleFeatures};
+use rpl_core::termination::{self, Outcome, TrueDistances};
+use rpl_core::{kinematics, Action, Observation, Params, Point, Polar, Pose};
+
+/// The immutable part shared by every episode of a scene (Sync, so episodes run on many threads).
+pub struct Simulator<'a> {
+    pub scene: &'a Scene,
+    pub params: Params,
+    pub laser: Laser,
+}
+
+impl<'a> Simulator<'a> {
+    pub fn new(scene: &'a Scene, params: Params) -> Self {
+        Simulator { scene, params, laser: Laser::new(params.obs_range) }
+    }
+}
+
+/// What the robot senses at one step.
+#[derive(Clone, Copy, Debug)]
+pub struct Sensed {
+    /// The observation o (Eq. 11), with the paper's noise and fields of view: the policy's input.
+    pub obs: Observation,
+    /// The true state s (Eq. 7) in the same layout: no noise, the three nearest pedestrians in every
+    /// direction, the true companion, and the obstacle features of the noise-free scan. The value network's
+    /// input.
+    pub state: Observation,
+}
+
+/// The result of one step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepResult {
+    pub reward: f32,
+    pub outcome: Option<Outcome>,
+}
+
+/// A running episode.
+pub struct Episode<'s, 'a> {
+    sim: &'s Simulator<'a>,
+    pub spec: EpisodeSpec,
+    pose: Pose,
+    action: Action,
+    step: u32,
+    companion: Option<Walker>,
+    noise: ChaCha8Rng,
+    ranges: Box<Ranges>,
+    outcome: Option<Outcome>,
+}
+
+impl<'s, 'a> Episode<'s, 'a> {
+    pub fn new(sim: &'s Simulator<'a>, spec: EpisodeSpec, noise_seed: u64) -> Self {
+        let companion = spec.companion.clone().map(|p| Walker::new(p, spec.pace, sim.params.v_t_max));
+        Episode {
+            sim,
+            pose: spec.start,
+            action: Action::STOP,
+            step: 0,
+            companion,
+            noise: ChaCha8Rng::seed_from_u64(noise_seed),
+            ranges: Box::new([f32::INFINITY; N_BEAMS]),
+            outcome: None,
+            spec,
+        }
+    }
+
+    pub fn pose(&self) -> Pose {
+        self.pose
+    }
+
+    pub fn step_index(&self) -> u32 {
+        self.step
+    }
+
+    pub fn outcome(&self) -> Option<Outcome> {
+        self.outcome
+    }
+
+    /// The walking companion's position (None for the synthesized companion).
+    pub fn companion_position(&self) -> Option<Point> {
+        self.companion.as_ref().map(Walker::position)
+    }
+
+    pub fn companion_velocity(&self) -> Option<Point> {
+        self.companion.as_ref().map(|w| w.velocity(self.sim.params.dt))
+    }
+
+    /// The pedestrians present now, with their true positions.
+    pub fn pedestrians(&self) -> impl Iterator<Item = (u32, Point)> + '_ {
+        let now = self.step as i64;
+        self.spec.pedestrians.iter().filter_map(move |t| t.at(now).map(|p| (t.id, p)))
+    }
+
+    /// Pedestrians' velocities now (m/s) from their tracks.
+    pub fn pedestrian_velocities(&self) -> impl Iterator<Item = (u32, Point, Point)> + '_ {
+        let now = self.step as i64;
+        let dt = self.sim.params.dt;
+        self.spec.pedestrians.iter().filter_map(move |t| Some((t.id, t.at(now)?, t.velocity_at(now, dt)?)))
+    }
+
+    /// The latest laser scan (true ranges), valid after [`Episode::sense`].
+    pub fn ranges(&self) -> &Ranges {
+        &self.ranges
+    }
+
+    fn noisy(&mut self, d: f32) -> f32 {
+        let z: f32 = StandardNormal.sample(&mut self.noise);
+        (d + self.sim.params.noise_fraction * d * z).max(0.0)
+    }
+
+    /// Senses the current state: scans, then builds the observation and the true state.
+    pub fn sense(&mut self) -> Sensed {
+        let params = self.sim.params;
+        let pose = self.pose;
+        let goal = pose.polar_of(self.spec.goal);
+
+        let true_peds: Vec<Polar> = self.pedestrians().map(|(_, p)| pose.polar_of(p)).collect();
+        let noisy_peds: Vec<Polar> = true_peds.iter().map(|q| Polar::new(self.noisy(q.d), q.phi)).collect();
+
+        let (true_com, noisy_com) = match self.companion_position() {
+            Some(p) => {
+                let q = pose.polar_of(p);
+                (q, Polar::new(self.noisy(q.d), q.phi))
+            }
+            // Synthesized companion (Sec. IV): d = d̂ = 0.8 at φ_g, drawn noise unused but still drawn.
+            None => {
+                let q = Polar::new(params.synthetic_companion_distance, goal.phi);
+                let _ = self.noisy(1.0);
+                (q, q)
+            }
+        };
+
+        self.sim.laser.scan(&self.sim.scene.map, pose, &mut self.ranges);
+        let true_obs = ObstacleFeatures::from_points(&params, self.sim.laser.points(&self.ranges));
+        // Eqs. 16-17: the noise is added to the min and max (features with no point keep their defined value).
+        let empty = ObstacleFeatures::empty(&params);
+        let mut noisy_obs = true_obs;
+        let noise: [f32; 5] = core::array::from_fn(|_| StandardNormal.sample(&mut self.noise));
+        let perturb = |d: f32, none: f32, z: f32| if d == none { d } else { (d + params.noise_fraction * d * z).max(0.0) };
+        noisy_obs.front = perturb(true_obs.front, empty.front, noise[0]);
+        noisy_obs.left_near.d = perturb(true_obs.left_near.d, empty.left_near.d, noise[1]);
+        noisy_obs.right_near.d = perturb(true_obs.right_near.d, empty.right_near.d, noise[2]);
+        noisy_obs.left_far.d = perturb(true_obs.left_far.d, empty.left_far.d, noise[3]);
+        noisy_obs.right_far.d = perturb(true_obs.right_far.d, empty.right_far.d, noise[4]);
+
+        let obs = Observation::from_parts(
+            goal,
+            self.action,
+            &nearest_pedestrians(&params, noisy_peds),
+            noisy_com,
+            &noisy_obs,
+        );
+        // The state sees pedestrians in every direction (Eq. 12 without a field of view).
+        let all_around = Params { ped_fov_min: -core::f32::consts::PI, ped_fov_max: core::f32::consts::PI, ..params };
+        let state =
+            Observation::from_parts(goal, self.action, &nearest_pedestrians(&all_around, true_peds), true_com, &true_obs);
+        Sensed { obs, state }
+    }
+
+    /// The distances the terminal conditions judge, on the true state now.
+    pub fn true_distances(&self) -> TrueDistances {
+        let here = self.pose.position();
+        TrueDistances {
+            goal: here.distance(self.spec.goal),
+            nearest_pedestrian: self.pedestrians().map(|(_, p)| here.distance(p)).fold(f32::INFINITY, f32::min),
+            companion: self.companion_position().map(|p| here.distance(p)),
+            nearest_obstacle: self.sim.scene.map.nearest_distance(here),
+        }
+    }
+
+    /// Executes `action` (clamped to the limits first) for one period. Calling it after the episode ended
+    /// returns the final outcome again with zero reward.
+    pub fn step(&mut self, action: Action) -> StepResult {
+        if let Some(o) = self.outcome {
+            return StepResult { reward: 0.0, outcome: Some(o) };
+        }
+        let params = self.sim.params;
+        let action = action.clamped(&params);
+        self.pose = kinematics::step(self.pose, action, params.dt);
+        self.action = action;
+        if let Some(c) = self.companion.as_mut() {
+            c.advance(params.dt);
+        }
+        self.step += 1;
+        let outcome = termination::check(&params, &self.true_distances(), self.step >= self.spec.max_steps);
+        self.outcome = outcome;
+        StepResult { reward: termination::reward(&params, outcome, action), outcome }
+    }
+}
