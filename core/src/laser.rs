@@ -38,6 +38,6 @@ mod tests {
         assert_eq!(N_BEAMS, 682);
         assert!((beam_angle(0) + 2.086214).abs() < 1e-6);
         assert_eq!(step_angle(FRONT_STEP), 0.0);
-        assert!((beam_angle(N_BEAMS - 1) - 2.092350).abs() < 1e-6);
+        assert!((beam_angle(N_BEAMS - 1) - 2.09235).abs() < 1e-6);
     }
 }

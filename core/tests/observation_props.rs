@@ -1,6 +1,5 @@
 //! Property tests of the observation: field of view, order of the three nearest, angle wrap, and invariance
 //! under translating and rotating the whole world.
-#![allow(clippy::needless_range_loop)] // index loops over fixed slots read clearer here
 use core::f32::consts::PI;
 use proptest::prelude::*;
 use rpl_core::observation::{nearest_pedestrians, Observation, ObstacleFeatures, OBS_DIM};

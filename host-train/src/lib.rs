@@ -1,6 +1,7 @@
 //! rpl-train: the host side of rpl. It links rpl-core with std for the simulator over real crowd data
 //! (Algorithm 1), training, baselines and evaluation. Module map:
 //!
+//! - [`data`]: loaders of the original crowd files (EWAP obsmat, UCY vsp) and their maps.
 //! - [`world`]: obstacles as segments with a bucketed index; the simulated URG-04LX scan; the occupancy grid.
 //! - [`track`]: a person's trajectory on a scene's 0.1 s clock.
 //! - [`scene`]: scenes (recorded crowds, the embedded corridor) and how an episode is drawn (Algorithm 1).
@@ -9,6 +10,7 @@
 //! - [`rollout`]: running whole episodes, deterministic for a seed.
 //! - [`plot`]: episodes drawn like the paper's Fig. 4.
 
+pub mod data;
 pub mod planner;
 pub mod plot;
 pub mod rollout;

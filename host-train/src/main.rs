@@ -4,14 +4,18 @@ use clap::{Parser, Subcommand, ValueEnum};
 use rpl_core::Params;
 use rpl_train::planner::{self, Planner, PolicyPlanner, Straight};
 use rpl_train::rollout::{self, derive, NOISE};
-use rpl_train::scene::{corridor, EpisodeConfig, Mode, Scene};
+use rpl_train::scene::{corridor, registry, EpisodeConfig, Mode, Scene};
 use rpl_train::sim::companion::CompanionPace;
 use rpl_train::sim::Simulator;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "rpl-train", version, about = "RPL simulator, training and evaluation (Role Playing Learning, Sec. IV-V)")]
+#[command(
+    name = "rpl-train",
+    version,
+    about = "RPL simulator, training and evaluation (Role Playing Learning, Sec. IV-V)"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -24,7 +28,25 @@ enum PlannerKind {
 }
 
 #[derive(Subcommand)]
+enum DatasetCommand {
+    /// Per scene: trajectories, companions, duration, map size and occupancy, and how many samples fall on
+    /// obstacles (the check that a map and its trajectories are aligned).
+    Info {
+        /// The crowd data directory (`../shared/datasets` beside the repository in CI).
+        #[arg(long, env = "RPL_DATA_DIR")]
+        data: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Subcommand)]
 enum Command {
+    /// The crowd data sets.
+    Dataset {
+        #[command(subcommand)]
+        command: DatasetCommand,
+    },
     /// Run and draw episodes of a scene (the embedded `corridor` needs no data).
     Sim {
         #[arg(long, default_value = "corridor")]
@@ -54,16 +76,70 @@ enum Command {
     },
 }
 
-fn load_scene(name: &str, params: &Params, _data: Option<&PathBuf>) -> Result<Scene, String> {
-    match name {
-        "corridor" => Ok(corridor::scene(params)),
-        other => Err(format!("unknown scene '{other}' (available: corridor)")),
+fn load_scene(name: &str, params: &Params, data: Option<&PathBuf>) -> Result<Scene, String> {
+    if name == "corridor" {
+        return Ok(corridor::scene(params));
     }
+    if name == "mc" {
+        return Err("the paper's MC scene (motion capture, Kretzschmar et al. 2016) is not public".into());
+    }
+    let def = registry::find(name).ok_or_else(|| {
+        let names: Vec<&str> = registry::SCENES.iter().map(|s| s.name).collect();
+        format!("unknown scene '{name}' (available: corridor, {})", names.join(", "))
+    })?;
+    let data = data.ok_or_else(|| format!("scene '{name}' needs the data directory: --data DIR or RPL_DATA_DIR"))?;
+    def.load(data, params).map(|(s, _)| s).map_err(|e| e.to_string())
 }
 
 fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
-        Command::Sim { scene, data, planner, policy, mode, pace, seed, episodes, plot, json } => {
+        Command::Dataset {
+            command: DatasetCommand::Info { data, json },
+        } => {
+            let params = Params::PAPER;
+            let mut rows = Vec::new();
+            for def in registry::SCENES {
+                let (scene, report) = def.load(&data, &params).map_err(|e| e.to_string())?;
+                rows.push(registry::SceneSummary::of(def, &scene, &report, params.dt));
+            }
+            if json {
+                println!("{}", serde_json::to_string_pretty(&rows).map_err(|e| e.to_string())?);
+            } else {
+                println!("| scene | paper | role | people in file | trajectories | companions | duration (s) | median speed (m/s) | map (m) | occupied | samples on obstacles |");
+                println!("|---|---|---|---|---|---|---|---|---|---|---|");
+                for r in &rows {
+                    println!(
+                        "| {} | {} | {} | {} | {} | {} | {:.0} | {:.2} | {:.1} x {:.1} | {:.1}% | {:.2}% |",
+                        r.scene,
+                        r.paper_name,
+                        r.role,
+                        r.people_in_file,
+                        r.trajectories,
+                        r.companion_eligible,
+                        r.duration_s,
+                        r.median_speed_mps,
+                        r.map_width_m,
+                        r.map_height_m,
+                        100.0 * r.map_occupancy,
+                        100.0 * r.samples_on_obstacles
+                    );
+                }
+                println!("\nMC (the paper's motion-capture scene) is not public and not available.");
+            }
+            Ok(())
+        }
+        Command::Sim {
+            scene,
+            data,
+            planner,
+            policy,
+            mode,
+            pace,
+            seed,
+            episodes,
+            plot,
+            json,
+        } => {
             let (mut planner, params): (Box<dyn Planner>, Params) = match planner {
                 PlannerKind::Straight => (Box::new(Straight), Params::PAPER),
                 PlannerKind::Policy => {

@@ -49,7 +49,10 @@ pub struct PolicyPlanner {
 
 impl PolicyPlanner {
     pub fn new(weights: Box<PolicyWeights>) -> Self {
-        PolicyPlanner { weights, state: LstmState::ZERO }
+        PolicyPlanner {
+            weights,
+            state: LstmState::ZERO,
+        }
     }
 }
 
@@ -90,9 +93,15 @@ pub struct LoadedPolicy {
 
 /// Reads and checks a `.rplw` file.
 pub fn load_policy(path: &Path) -> Result<LoadedPolicy, PolicyFileError> {
-    let bytes = std::fs::read(path).map_err(|source| PolicyFileError::Io { path: path.into(), source })?;
+    let bytes = std::fs::read(path).map_err(|source| PolicyFileError::Io {
+        path: path.into(),
+        source,
+    })?;
     let mut weights = Box::new(PolicyWeights::zeroed());
-    let info = rplw::decode(&bytes, &mut weights).map_err(|source| PolicyFileError::Format { path: path.into(), source })?;
+    let info = rplw::decode(&bytes, &mut weights).map_err(|source| PolicyFileError::Format {
+        path: path.into(),
+        source,
+    })?;
     Ok(LoadedPolicy {
         weights,
         params: info.params,
@@ -106,7 +115,12 @@ pub fn load_policy(path: &Path) -> Result<LoadedPolicy, PolicyFileError> {
 }
 
 /// Writes a `.rplw` file atomically (a temporary file renamed into place).
-pub fn save_policy(path: &Path, weights: &PolicyWeights, params: &Params, meta: &rplw::Metadata<'_>) -> std::io::Result<()> {
+pub fn save_policy(
+    path: &Path,
+    weights: &PolicyWeights,
+    params: &Params,
+    meta: &rplw::Metadata<'_>,
+) -> std::io::Result<()> {
     let mut bytes = vec![0u8; rplw::encoded_len(params, meta)];
     let n = rplw::encode(weights, params, meta, &mut bytes).map_err(|e| std::io::Error::other(e.to_string()))?;
     bytes.truncate(n);

@@ -51,14 +51,30 @@ pub fn episode_svg(scene: &Scene, log: &EpisodeLog, title: &str) -> String {
     let g_lo = scene.grid.origin;
     let g_hi = scene.grid.max_corner();
     let f = Frame {
-        lo: Point::new((lo.x - margin).max(g_lo.x.min(lo.x)), (lo.y - margin).max(g_lo.y.min(lo.y))),
-        hi: Point::new((hi.x + margin).min(g_hi.x.max(hi.x)), (hi.y + margin).min(g_hi.y.max(hi.y))),
+        lo: Point::new(
+            (lo.x - margin).max(g_lo.x.min(lo.x)),
+            (lo.y - margin).max(g_lo.y.min(lo.y)),
+        ),
+        hi: Point::new(
+            (hi.x + margin).min(g_hi.x.max(hi.x)),
+            (hi.y + margin).min(g_hi.y.max(hi.y)),
+        ),
     };
     let (w, h) = ((f.hi.x - f.lo.x) * SCALE, (f.hi.y - f.lo.y) * SCALE + 30.0);
     let mut s = String::new();
-    let _ = writeln!(s, r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w:.0}" height="{h:.0}" viewBox="0 -30 {w:.0} {h:.0}">"#);
-    let _ = writeln!(s, r#"<rect x="0" y="-30" width="{w:.0}" height="{h:.0}" fill="white"/>"#);
-    let _ = writeln!(s, r#"<text x="6" y="-10" font-family="sans-serif" font-size="14">{}</text>"#, escape(title));
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w:.0}" height="{h:.0}" viewBox="0 -30 {w:.0} {h:.0}">"#
+    );
+    let _ = writeln!(
+        s,
+        r#"<rect x="0" y="-30" width="{w:.0}" height="{h:.0}" fill="white"/>"#
+    );
+    let _ = writeln!(
+        s,
+        r#"<text x="6" y="-10" font-family="sans-serif" font-size="14">{}</text>"#,
+        escape(title)
+    );
     // Obstacles: occupied cells in the frame, one rectangle per run of a row.
     let grid = &scene.grid;
     let _ = writeln!(s, r##"<g fill="#888">"##);
@@ -73,8 +89,14 @@ pub fn episode_svg(scene: &Scene, log: &EpisodeLog, title: &str) -> String {
             while i < grid.width && grid.get(i, j) {
                 i += 1;
             }
-            let a = Point::new(grid.origin.x + start as f32 * grid.resolution, grid.origin.y + (j + 1) as f32 * grid.resolution);
-            let b = Point::new(grid.origin.x + i as f32 * grid.resolution, grid.origin.y + j as f32 * grid.resolution);
+            let a = Point::new(
+                grid.origin.x + start as f32 * grid.resolution,
+                grid.origin.y + (j + 1) as f32 * grid.resolution,
+            );
+            let b = Point::new(
+                grid.origin.x + i as f32 * grid.resolution,
+                grid.origin.y + j as f32 * grid.resolution,
+            );
             if b.x < f.lo.x || a.x > f.hi.x || a.y < f.lo.y || b.y > f.hi.y {
                 continue;
             }
@@ -95,26 +117,74 @@ pub fn episode_svg(scene: &Scene, log: &EpisodeLog, title: &str) -> String {
         if pts.is_empty() {
             continue;
         }
-        let _ = writeln!(s, r##"<polyline points="{}" fill="none" stroke="#3b6fd4" stroke-width="1.5" opacity="0.7"/>"##, f.path(&pts));
+        let _ = writeln!(
+            s,
+            r##"<polyline points="{}" fill="none" stroke="#3b6fd4" stroke-width="1.5" opacity="0.7"/>"##,
+            f.path(&pts)
+        );
         let last = pts[pts.len() - 1];
-        let _ = writeln!(s, r##"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="none" stroke="#3b6fd4"/>"##, f.x(last), f.y(last), 0.2 * SCALE);
+        let _ = writeln!(
+            s,
+            r##"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="none" stroke="#3b6fd4"/>"##,
+            f.x(last),
+            f.y(last),
+            0.2 * SCALE
+        );
     }
     // Goal.
     let g = log.spec.goal;
-    let _ = writeln!(s, r##"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="#e33" opacity="0.15"/>"##, f.x(g), f.y(g), 0.8 * SCALE);
-    let _ = writeln!(s, r##"<circle cx="{:.1}" cy="{:.1}" r="5" fill="#e33"/>"##, f.x(g), f.y(g));
+    let _ = writeln!(
+        s,
+        r##"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="#e33" opacity="0.15"/>"##,
+        f.x(g),
+        f.y(g),
+        0.8 * SCALE
+    );
+    let _ = writeln!(
+        s,
+        r##"<circle cx="{:.1}" cy="{:.1}" r="5" fill="#e33"/>"##,
+        f.x(g),
+        f.y(g)
+    );
     // Companion and robot.
     if !log.companion.is_empty() {
-        let _ = writeln!(s, r##"<polyline points="{}" fill="none" stroke="#f0a000" stroke-width="2.5"/>"##, f.path(&log.companion));
+        let _ = writeln!(
+            s,
+            r##"<polyline points="{}" fill="none" stroke="#f0a000" stroke-width="2.5"/>"##,
+            f.path(&log.companion)
+        );
         let c = log.companion[log.companion.len() - 1];
-        let _ = writeln!(s, r##"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="none" stroke="#f0a000" stroke-width="2"/>"##, f.x(c), f.y(c), 0.2 * SCALE);
+        let _ = writeln!(
+            s,
+            r##"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="none" stroke="#f0a000" stroke-width="2"/>"##,
+            f.x(c),
+            f.y(c),
+            0.2 * SCALE
+        );
     }
     let robot: Vec<Point> = log.poses.iter().map(|p| p.position()).collect();
-    let _ = writeln!(s, r##"<polyline points="{}" fill="none" stroke="black" stroke-width="2.5"/>"##, f.path(&robot));
+    let _ = writeln!(
+        s,
+        r##"<polyline points="{}" fill="none" stroke="black" stroke-width="2.5"/>"##,
+        f.path(&robot)
+    );
     let end = log.poses[log.poses.len() - 1];
     let tip = Point::new(end.x + 0.35 * end.phi.cos(), end.y + 0.35 * end.phi.sin());
-    let _ = writeln!(s, r#"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="none" stroke="black" stroke-width="2"/>"#, f.x(end.position()), f.y(end.position()), 0.177 * SCALE);
-    let _ = writeln!(s, r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="black" stroke-width="2"/>"#, f.x(end.position()), f.y(end.position()), f.x(tip), f.y(tip));
+    let _ = writeln!(
+        s,
+        r#"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="none" stroke="black" stroke-width="2"/>"#,
+        f.x(end.position()),
+        f.y(end.position()),
+        0.177 * SCALE
+    );
+    let _ = writeln!(
+        s,
+        r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="black" stroke-width="2"/>"#,
+        f.x(end.position()),
+        f.y(end.position()),
+        f.x(tip),
+        f.y(tip)
+    );
     let _ = writeln!(s, "</svg>");
     s
 }

@@ -29,7 +29,13 @@ pub fn derive(seed: u64, k: u64, purpose: u64) -> u64 {
 }
 
 /// Episode k's spec.
-pub fn episode_spec(scene: &Scene, sim: &Simulator<'_>, config: &EpisodeConfig, seed: u64, k: u64) -> Option<EpisodeSpec> {
+pub fn episode_spec(
+    scene: &Scene,
+    sim: &Simulator<'_>,
+    config: &EpisodeConfig,
+    seed: u64,
+    k: u64,
+) -> Option<EpisodeSpec> {
     let mut rng = ChaCha8Rng::seed_from_u64(derive(seed, k, SETUP));
     scene.sample_episode(&sim.params, config, &mut rng)
 }
@@ -61,7 +67,12 @@ pub fn run_episode(sim: &Simulator<'_>, spec: EpisodeSpec, noise_seed: u64, plan
     let (mut total, mut min_ped, mut max_com) = (0.0f32, f32::INFINITY, None::<f32>);
     let outcome = loop {
         let sensed = ep.sense();
-        let view = View { sensed: &sensed, pose: ep.pose(), goal: ep.spec.goal, params: &sim.params };
+        let view = View {
+            sensed: &sensed,
+            pose: ep.pose(),
+            goal: ep.spec.goal,
+            params: &sim.params,
+        };
         let action = planner.act(&view);
         let r = ep.step(action);
         total += r.reward;
@@ -85,5 +96,63 @@ pub fn run_episode(sim: &Simulator<'_>, spec: EpisodeSpec, noise_seed: u64, plan
         total_reward: total,
         min_pedestrian_distance: min_ped,
         max_companion_distance: max_com,
+    }
+}
+
+/// Runs episodes `0..count` of a run with seed `seed` on `threads` threads (0: rayon's default), one fresh
+/// planner per episode from `make_planner`, and returns their logs in episode order. The result does not
+/// depend on the number of threads: every episode is a pure function of (scene, seed, k, planner).
+pub fn run_batch<P, F>(
+    sim: &Simulator<'_>,
+    config: &EpisodeConfig,
+    seed: u64,
+    count: u64,
+    threads: usize,
+    make_planner: F,
+) -> Result<Vec<EpisodeLog>, rayon::ThreadPoolBuildError>
+where
+    P: Planner,
+    F: Fn() -> P + Sync,
+{
+    use rayon::prelude::*;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+    Ok(pool.install(|| {
+        (0..count)
+            .into_par_iter()
+            .filter_map(|k| {
+                let spec = episode_spec(sim.scene, sim, config, seed, k)?;
+                let mut planner = make_planner();
+                Some(run_episode(sim, spec, derive(seed, k, NOISE), &mut planner))
+            })
+            .collect()
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planner::Straight;
+    use crate::scene::corridor;
+    use rpl_core::Params;
+
+    #[test]
+    fn corridor_batches_are_the_same_on_one_and_two_threads() {
+        let params = Params::PAPER;
+        let scene = corridor::scene(&params);
+        let sim = Simulator::new(&scene, params);
+        let config = EpisodeConfig::default();
+        let a = run_batch(&sim, &config, 5, 16, 1, || Straight).unwrap();
+        let b = run_batch(&sim, &config, 5, 16, 2, || Straight).unwrap();
+        assert_eq!(a.len(), 16);
+        for (x, y) in a.iter().zip(b.iter()) {
+            assert_eq!(
+                (x.outcome, x.steps, x.total_reward.to_bits()),
+                (y.outcome, y.steps, y.total_reward.to_bits())
+            );
+            assert_eq!(x.poses, y.poses);
+        }
+        // Different seeds give different episodes.
+        let c = run_batch(&sim, &config, 6, 16, 2, || Straight).unwrap();
+        assert!(a.iter().zip(c.iter()).any(|(x, z)| x.poses != z.poses));
     }
 }

@@ -29,7 +29,11 @@ impl Track {
         let (a, ta) = self.at(step - 1).map_or((here, step), |p| (p, step - 1));
         let (b, tb) = self.at(step + 1).map_or((here, step), |p| (p, step + 1));
         let span = (tb - ta) as f32 * dt;
-        Some(if span > 0.0 { Point::new((b.x - a.x) / span, (b.y - a.y) / span) } else { Point::default() })
+        Some(if span > 0.0 {
+            Point::new((b.x - a.x) / span, (b.y - a.y) / span)
+        } else {
+            Point::default()
+        })
     }
 
     /// Length of the path (m).
@@ -39,7 +43,11 @@ impl Track {
 
     /// The same track `offset` steps earlier on the clock (so scene step `offset` becomes step 0).
     pub fn shifted(&self, offset: i64) -> Track {
-        Track { id: self.id, start: self.start - offset, points: self.points.clone() }
+        Track {
+            id: self.id,
+            start: self.start - offset,
+            points: self.points.clone(),
+        }
     }
 }
 
@@ -49,7 +57,11 @@ mod tests {
 
     #[test]
     fn positions_and_velocities() {
-        let t = Track { id: 1, start: 10, points: vec![Point::new(0.0, 0.0), Point::new(0.1, 0.0), Point::new(0.3, 0.0)] };
+        let t = Track {
+            id: 1,
+            start: 10,
+            points: vec![Point::new(0.0, 0.0), Point::new(0.1, 0.0), Point::new(0.3, 0.0)],
+        };
         assert_eq!(t.end(), 12);
         assert_eq!(t.at(9), None);
         assert_eq!(t.at(11), Some(Point::new(0.1, 0.0)));

@@ -32,7 +32,12 @@ pub fn scene(params: &Params) -> Scene {
     let mut grid = OccupancyGrid::new(lo, hi, RESOLUTION);
     grid.fill_where(lo, hi, |p| p.y.abs() > HALF_WIDTH || p.x < X_MIN || p.x > X_MAX);
     let map = ObstacleMap::new(grid.boundary_segments(), params.obs_range);
-    Scene { name: "corridor".into(), grid, map, kind: SceneKind::Corridor }
+    Scene {
+        name: "corridor".into(),
+        grid,
+        map,
+        kind: SceneKind::Corridor,
+    }
 }
 
 fn straight_track(id: u32, start: i64, from: Point, to: Point, speed: f32, dt: f32) -> Track {
@@ -67,14 +72,29 @@ pub(super) fn sample_episode<R: Rng>(params: &Params, scn: bool, pace: Companion
     let end_x = X_MIN + 0.3;
     let pedestrians = vec![
         straight_track(1, 0, Point::new(x_first, lane1), Point::new(end_x, lane1), speed1, dt),
-        straight_track(2, delay, Point::new(x_first, lane2), Point::new(end_x, lane2), speed2, dt),
+        straight_track(
+            2,
+            delay,
+            Point::new(x_first, lane2),
+            Point::new(end_x, lane2),
+            speed2,
+            dt,
+        ),
     ];
     let companion = scn.then(|| {
         let yc = rng.random_range(-0.45f32..-0.2);
         let speed = rng.random_range(0.5f32..0.8);
         straight_track(0, 0, Point::new(0.6, yc), Point::new(goal.x, yc), speed, dt).points
     });
-    EpisodeSpec { start, goal, companion, pace, pedestrians, max_steps: 200, person: None }
+    EpisodeSpec {
+        start,
+        goal,
+        companion,
+        pace,
+        pedestrians,
+        max_steps: 200,
+        person: None,
+    }
 }
 
 #[cfg(test)]

@@ -1,6 +1,7 @@
 //! Scenes: a map and the people in it, and how an episode is drawn from them (Algorithm 1).
 
 pub mod corridor;
+pub mod registry;
 
 use crate::sim::companion::CompanionPace;
 use crate::track::Track;
@@ -21,7 +22,13 @@ pub struct Scene {
 #[derive(Clone, Debug)]
 pub enum SceneKind {
     /// Replayed crowd recordings: the robot takes a recorded person's place.
-    Recorded { tracks: Vec<Track>, companion_eligible: Vec<bool> },
+    Recorded {
+        tracks: Vec<Track>,
+        /// Per track: may this person be the companion ([`companion_eligible`])?
+        companion_eligible: Vec<bool>,
+        /// Groups of person ids who walk together (ETH's and Hotel's `groups.txt`).
+        groups: Vec<Vec<u32>>,
+    },
     /// The embedded corridor of the paper's experiments (Sec. VI), with scripted people.
     Corridor,
 }
@@ -46,7 +53,10 @@ pub struct EpisodeConfig {
 
 impl Default for EpisodeConfig {
     fn default() -> Self {
-        EpisodeConfig { mode: Mode::Mixed, pace: CompanionPace::CappedAtRobotLimit }
+        EpisodeConfig {
+            mode: Mode::Mixed,
+            pace: CompanionPace::CappedAtRobotLimit,
+        }
     }
 }
 
@@ -91,30 +101,55 @@ impl Scene {
         };
         match &self.kind {
             SceneKind::Corridor => Some(corridor::sample_episode(params, scn, config.pace, rng)),
-            SceneKind::Recorded { tracks, companion_eligible } => {
-                recorded_episode(params, tracks, companion_eligible, scn, config.pace, rng)
-            }
+            SceneKind::Recorded {
+                tracks,
+                companion_eligible,
+                groups,
+            } => recorded_episode(params, tracks, companion_eligible, groups, scn, config.pace, rng),
         }
     }
+}
+
+/// Wanderers and near-stationary people are never companions (Sec. V). The rule: a recorded person may be
+/// the companion when they are in the scene for at least 4 s, their first and last positions are at least
+/// 3 m apart (somewhere to walk to together), their path is at most 1.5 times that distance (not wandering),
+/// and their median speed is at least 0.3 m/s (not standing).
+pub fn companion_eligible(track: &Track, dt: f32) -> bool {
+    let n = track.points.len();
+    if (n as f32) * dt < 4.0 {
+        return false;
+    }
+    let displacement = track.points[0].distance(track.points[n - 1]);
+    if displacement < 3.0 || track.length() > 1.5 * displacement {
+        return false;
+    }
+    let mut speeds: Vec<f32> = track.points.windows(2).map(|w| w[0].distance(w[1]) / dt).collect();
+    speeds.sort_by(f32::total_cmp);
+    speeds[speeds.len() / 2] >= 0.3
 }
 
 /// Algorithm 1 on recorded tracks: a random person's first point is the start, the last the goal, the heading
 /// faces the goal (φ_g = 0). In SCN mode the person is drawn among the companion-eligible ones and the
 /// companion walks the same recording from the first point at least 0.6 m from the start (the paper writes
 /// the distance to ρ_{T_k}, the goal, which would start the companion at the goal's edge: a typo). Every
-/// other person whose time overlaps the episode is a pedestrian. People whose start and goal are within the
+/// other person whose time overlaps the episode is a pedestrian, except the replayed person's group mates
+/// (ETH, Hotel): they walk beside the replayed person, so they would start within about half a metre of the
+/// robot and count as a pedestrian hit before any planner could act; they leave the scene instead. People whose start and goal are within the
 /// goal radius never stand in for the robot (the episode would end at once).
 fn recorded_episode<R: Rng>(
     params: &Params,
     tracks: &[Track],
     eligible: &[bool],
+    groups: &[Vec<u32>],
     scn: bool,
     pace: CompanionPace,
     rng: &mut R,
 ) -> Option<EpisodeSpec> {
-    let can_be_robot = |t: &Track| t.points.len() >= 2 && t.points[0].distance(t.points[t.points.len() - 1]) > params.goal_radius;
-    let candidates: Vec<usize> =
-        (0..tracks.len()).filter(|&i| can_be_robot(&tracks[i]) && (!scn || eligible[i])).collect();
+    let can_be_robot =
+        |t: &Track| t.points.len() >= 2 && t.points[0].distance(t.points[t.points.len() - 1]) > params.goal_radius;
+    let candidates: Vec<usize> = (0..tracks.len())
+        .filter(|&i| can_be_robot(&tracks[i]) && (!scn || eligible[i]))
+        .collect();
     if candidates.is_empty() {
         return None;
     }
@@ -124,15 +159,25 @@ fn recorded_episode<R: Rng>(
     let goal = me.points[me.points.len() - 1];
     let heading = libm::atan2f(goal.y - start_pt.y, goal.x - start_pt.x);
     let companion = scn.then(|| {
-        let t0 = me.points.iter().position(|p| p.distance(start_pt) >= 0.6).unwrap_or(me.points.len() - 1);
+        let t0 = me
+            .points
+            .iter()
+            .position(|p| p.distance(start_pt) >= 0.6)
+            .unwrap_or(me.points.len() - 1);
         me.points[t0..].to_vec()
     });
     let max_steps = episode_cap(params, me.length());
     let (from, to) = (me.start, me.start + max_steps as i64);
+    let mates: Vec<u32> = groups
+        .iter()
+        .filter(|g| g.contains(&me.id))
+        .flatten()
+        .copied()
+        .collect();
     let pedestrians = tracks
         .iter()
         .enumerate()
-        .filter(|&(i, t)| i != k && t.end() >= from && t.start <= to)
+        .filter(|&(i, t)| i != k && !mates.contains(&t.id) && t.end() >= from && t.start <= to)
         .map(|(_, t)| t.shifted(from))
         .collect();
     Some(EpisodeSpec {

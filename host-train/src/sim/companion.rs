@@ -32,7 +32,12 @@ impl Walker {
     /// `cap` is the speed limit of the capped pace (m/s). `path` must not be empty.
     pub fn new(path: Vec<Point>, pace: CompanionPace, cap: f32) -> Self {
         assert!(!path.is_empty(), "a companion needs a path");
-        Walker { path, tau: 0.0, pace, cap }
+        Walker {
+            path,
+            tau: 0.0,
+            pace,
+            cap,
+        }
     }
 
     pub fn position(&self) -> Point {

@@ -34,7 +34,11 @@ pub struct Simulator<'a> {
 
 impl<'a> Simulator<'a> {
     pub fn new(scene: &'a Scene, params: Params) -> Self {
-        Simulator { scene, params, laser: Laser::new(params.obs_range) }
+        Simulator {
+            scene,
+            params,
+            laser: Laser::new(params.obs_range),
+        }
     }
 }
 
@@ -71,7 +75,10 @@ pub struct Episode<'s, 'a> {
 
 impl<'s, 'a> Episode<'s, 'a> {
     pub fn new(sim: &'s Simulator<'a>, spec: EpisodeSpec, noise_seed: u64) -> Self {
-        let companion = spec.companion.clone().map(|p| Walker::new(p, spec.pace, sim.params.v_t_max));
+        let companion = spec
+            .companion
+            .clone()
+            .map(|p| Walker::new(p, spec.pace, sim.params.v_t_max));
         Episode {
             sim,
             pose: spec.start,
@@ -109,14 +116,20 @@ impl<'s, 'a> Episode<'s, 'a> {
     /// The pedestrians present now, with their true positions.
     pub fn pedestrians(&self) -> impl Iterator<Item = (u32, Point)> + '_ {
         let now = self.step as i64;
-        self.spec.pedestrians.iter().filter_map(move |t| t.at(now).map(|p| (t.id, p)))
+        self.spec
+            .pedestrians
+            .iter()
+            .filter_map(move |t| t.at(now).map(|p| (t.id, p)))
     }
 
     /// Pedestrians' velocities now (m/s) from their tracks.
     pub fn pedestrian_velocities(&self) -> impl Iterator<Item = (u32, Point, Point)> + '_ {
         let now = self.step as i64;
         let dt = self.sim.params.dt;
-        self.spec.pedestrians.iter().filter_map(move |t| Some((t.id, t.at(now)?, t.velocity_at(now, dt)?)))
+        self.spec
+            .pedestrians
+            .iter()
+            .filter_map(move |t| Some((t.id, t.at(now)?, t.velocity_at(now, dt)?)))
     }
 
     /// The latest laser scan (true ranges), valid after [`Episode::sense`].
@@ -157,7 +170,13 @@ impl<'s, 'a> Episode<'s, 'a> {
         let empty = ObstacleFeatures::empty(&params);
         let mut noisy_obs = true_obs;
         let noise: [f32; 5] = core::array::from_fn(|_| StandardNormal.sample(&mut self.noise));
-        let perturb = |d: f32, none: f32, z: f32| if d == none { d } else { (d + params.noise_fraction * d * z).max(0.0) };
+        let perturb = |d: f32, none: f32, z: f32| {
+            if d == none {
+                d
+            } else {
+                (d + params.noise_fraction * d * z).max(0.0)
+            }
+        };
         noisy_obs.front = perturb(true_obs.front, empty.front, noise[0]);
         noisy_obs.left_near.d = perturb(true_obs.left_near.d, empty.left_near.d, noise[1]);
         noisy_obs.right_near.d = perturb(true_obs.right_near.d, empty.right_near.d, noise[2]);
@@ -172,9 +191,18 @@ impl<'s, 'a> Episode<'s, 'a> {
             &noisy_obs,
         );
         // The state sees pedestrians in every direction (Eq. 12 without a field of view).
-        let all_around = Params { ped_fov_min: -core::f32::consts::PI, ped_fov_max: core::f32::consts::PI, ..params };
-        let state =
-            Observation::from_parts(goal, self.action, &nearest_pedestrians(&all_around, true_peds), true_com, &true_obs);
+        let all_around = Params {
+            ped_fov_min: -core::f32::consts::PI,
+            ped_fov_max: core::f32::consts::PI,
+            ..params
+        };
+        let state = Observation::from_parts(
+            goal,
+            self.action,
+            &nearest_pedestrians(&all_around, true_peds),
+            true_com,
+            &true_obs,
+        );
         Sensed { obs, state }
     }
 
@@ -183,7 +211,10 @@ impl<'s, 'a> Episode<'s, 'a> {
         let here = self.pose.position();
         TrueDistances {
             goal: here.distance(self.spec.goal),
-            nearest_pedestrian: self.pedestrians().map(|(_, p)| here.distance(p)).fold(f32::INFINITY, f32::min),
+            nearest_pedestrian: self
+                .pedestrians()
+                .map(|(_, p)| here.distance(p))
+                .fold(f32::INFINITY, f32::min),
             companion: self.companion_position().map(|p| here.distance(p)),
             nearest_obstacle: self.sim.scene.map.nearest_distance(here),
         }
@@ -193,7 +224,10 @@ impl<'s, 'a> Episode<'s, 'a> {
     /// returns the final outcome again with zero reward.
     pub fn step(&mut self, action: Action) -> StepResult {
         if let Some(o) = self.outcome {
-            return StepResult { reward: 0.0, outcome: Some(o) };
+            return StepResult {
+                reward: 0.0,
+                outcome: Some(o),
+            };
         }
         let params = self.sim.params;
         let action = action.clamped(&params);
@@ -205,6 +239,9 @@ impl<'s, 'a> Episode<'s, 'a> {
         self.step += 1;
         let outcome = termination::check(&params, &self.true_distances(), self.step >= self.spec.max_steps);
         self.outcome = outcome;
-        StepResult { reward: termination::reward(&params, outcome, action), outcome }
+        StepResult {
+            reward: termination::reward(&params, outcome, action),
+            outcome,
+        }
     }
 }

@@ -25,18 +25,28 @@ impl OccupancyGrid {
     pub fn new(lo: Point, hi: Point, resolution: f32) -> Self {
         let width = (((hi.x - lo.x) / resolution).ceil().max(1.0)) as usize;
         let height = (((hi.y - lo.y) / resolution).ceil().max(1.0)) as usize;
-        OccupancyGrid { origin: lo, resolution, width, height, cells: vec![false; width * height] }
+        OccupancyGrid {
+            origin: lo,
+            resolution,
+            width,
+            height,
+            cells: vec![false; width * height],
+        }
     }
 
     /// The cell containing `p`, if inside the grid.
     pub fn cell_of(&self, p: Point) -> Option<(usize, usize)> {
         let i = ((p.x - self.origin.x) / self.resolution).floor();
         let j = ((p.y - self.origin.y) / self.resolution).floor();
-        (i >= 0.0 && j >= 0.0 && (i as usize) < self.width && (j as usize) < self.height).then(|| (i as usize, j as usize))
+        (i >= 0.0 && j >= 0.0 && (i as usize) < self.width && (j as usize) < self.height)
+            .then_some((i as usize, j as usize))
     }
 
     pub fn cell_centre(&self, i: usize, j: usize) -> Point {
-        Point::new(self.origin.x + (i as f32 + 0.5) * self.resolution, self.origin.y + (j as f32 + 0.5) * self.resolution)
+        Point::new(
+            self.origin.x + (i as f32 + 0.5) * self.resolution,
+            self.origin.y + (j as f32 + 0.5) * self.resolution,
+        )
     }
 
     pub fn get(&self, i: usize, j: usize) -> bool {
@@ -68,23 +78,32 @@ impl OccupancyGrid {
     /// Marks every cell whose centre is within `half_width` (at least half a cell) of the segment a-b.
     pub fn fill_segment(&mut self, a: Point, b: Point, half_width: f32) {
         let r = half_width.max(0.5 * self.resolution);
-        self.fill_where(Point::new(a.x.min(b.x) - r, a.y.min(b.y) - r), Point::new(a.x.max(b.x) + r, a.y.max(b.y) + r), |p| {
-            Segment::new(a, b).distance_to(p) <= r
-        });
+        self.fill_where(
+            Point::new(a.x.min(b.x) - r, a.y.min(b.y) - r),
+            Point::new(a.x.max(b.x) + r, a.y.max(b.y) + r),
+            |p| Segment::new(a, b).distance_to(p) <= r,
+        );
     }
 
     /// Marks every cell whose centre is within `radius` of `c`.
     pub fn fill_circle(&mut self, c: Point, radius: f32) {
         let r = radius.max(0.5 * self.resolution);
-        self.fill_where(Point::new(c.x - r, c.y - r), Point::new(c.x + r, c.y + r), |p| p.distance(c) <= r);
+        self.fill_where(Point::new(c.x - r, c.y - r), Point::new(c.x + r, c.y + r), |p| {
+            p.distance(c) <= r
+        });
     }
 
     /// Marks the cells in the box [lo, hi] whose centre satisfies `inside`.
     pub fn fill_where(&mut self, lo: Point, hi: Point, inside: impl Fn(Point) -> bool) {
         let clamp_i = |v: f32, n: usize| ((v / self.resolution).floor().max(0.0) as usize).min(n);
-        let (i0, i1) = (clamp_i(lo.x - self.origin.x, self.width), clamp_i(hi.x - self.origin.x + self.resolution, self.width));
-        let (j0, j1) =
-            (clamp_i(lo.y - self.origin.y, self.height), clamp_i(hi.y - self.origin.y + self.resolution, self.height));
+        let (i0, i1) = (
+            clamp_i(lo.x - self.origin.x, self.width),
+            clamp_i(hi.x - self.origin.x + self.resolution, self.width),
+        );
+        let (j0, j1) = (
+            clamp_i(lo.y - self.origin.y, self.height),
+            clamp_i(hi.y - self.origin.y + self.resolution, self.height),
+        );
         for j in j0..j1 {
             for i in i0..i1 {
                 if inside(self.cell_centre(i, j)) {
@@ -98,21 +117,41 @@ impl OccupancyGrid {
     /// (cells outside the grid count as free, so obstacles at the border are closed).
     pub fn boundary_segments(&self) -> Vec<Segment> {
         let occ = |i: isize, j: isize| {
-            i >= 0 && j >= 0 && (i as usize) < self.width && (j as usize) < self.height && self.get(i as usize, j as usize)
+            i >= 0
+                && j >= 0
+                && (i as usize) < self.width
+                && (j as usize) < self.height
+                && self.get(i as usize, j as usize)
         };
         let (w, h) = (self.width as isize, self.height as isize);
         let res = self.resolution;
         let (x0, y0) = (self.origin.x, self.origin.y);
         let mut out = Vec::new();
         // Vertical edges at x = x0 + bx·res lie between cells bx-1 and bx; horizontal ones likewise in y.
-        edge_runs(w, h, |bx, j| (occ(bx - 1, j) != occ(bx, j)).then(|| occ(bx, j)), |bx, j0, j1| {
-            let x = x0 + bx as f32 * res;
-            out.push(Segment::new(Point::new(x, y0 + j0 as f32 * res), Point::new(x, y0 + j1 as f32 * res)));
-        });
-        edge_runs(h, w, |by, i| (occ(i, by - 1) != occ(i, by)).then(|| occ(i, by)), |by, i0, i1| {
-            let y = y0 + by as f32 * res;
-            out.push(Segment::new(Point::new(x0 + i0 as f32 * res, y), Point::new(x0 + i1 as f32 * res, y)));
-        });
+        edge_runs(
+            w,
+            h,
+            |bx, j| (occ(bx - 1, j) != occ(bx, j)).then(|| occ(bx, j)),
+            |bx, j0, j1| {
+                let x = x0 + bx as f32 * res;
+                out.push(Segment::new(
+                    Point::new(x, y0 + j0 as f32 * res),
+                    Point::new(x, y0 + j1 as f32 * res),
+                ));
+            },
+        );
+        edge_runs(
+            h,
+            w,
+            |by, i| (occ(i, by - 1) != occ(i, by)).then(|| occ(i, by)),
+            |by, i0, i1| {
+                let y = y0 + by as f32 * res;
+                out.push(Segment::new(
+                    Point::new(x0 + i0 as f32 * res, y),
+                    Point::new(x0 + i1 as f32 * res, y),
+                ));
+            },
+        );
         out
     }
 }

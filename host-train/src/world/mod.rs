@@ -28,7 +28,11 @@ impl Segment {
         let (ex, ey) = (self.b.x - self.a.x, self.b.y - self.a.y);
         let (px, py) = (p.x - self.a.x, p.y - self.a.y);
         let len2 = ex * ex + ey * ey;
-        let s = if len2 > 0.0 { ((px * ex + py * ey) / len2).clamp(0.0, 1.0) } else { 0.0 };
+        let s = if len2 > 0.0 {
+            ((px * ex + py * ey) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         libm::hypotf(px - s * ex, py - s * ey)
     }
 }
@@ -54,7 +58,10 @@ impl ObstacleMap {
     /// obstacle query both stay within it). Points outside the segments' bounding box grown by `reach` see no
     /// obstacle.
     pub fn new(segments: Vec<Segment>, reach: f32) -> Self {
-        let (mut lo, mut hi) = (Point::new(f32::INFINITY, f32::INFINITY), Point::new(f32::NEG_INFINITY, f32::NEG_INFINITY));
+        let (mut lo, mut hi) = (
+            Point::new(f32::INFINITY, f32::INFINITY),
+            Point::new(f32::NEG_INFINITY, f32::NEG_INFINITY),
+        );
         for s in &segments {
             for p in [s.a, s.b] {
                 lo = Point::new(lo.x.min(p.x), lo.y.min(p.y));
@@ -62,7 +69,15 @@ impl ObstacleMap {
             }
         }
         if segments.is_empty() {
-            return ObstacleMap { segments, origin: Point::default(), bucket: Self::BUCKET, nx: 0, ny: 0, near: Vec::new(), reach };
+            return ObstacleMap {
+                segments,
+                origin: Point::default(),
+                bucket: Self::BUCKET,
+                nx: 0,
+                ny: 0,
+                near: Vec::new(),
+                reach,
+            };
         }
         let bucket = Self::BUCKET;
         let origin = Point::new(lo.x - reach, lo.y - reach);
@@ -78,14 +93,25 @@ impl ObstacleMap {
             let by1 = ((((s.a.y.max(s.b.y) + grow) - origin.y) / bucket).ceil() as usize).min(ny - 1);
             for by in by0..=by1 {
                 for bx in bx0..=bx1 {
-                    let c = Point::new(origin.x + (bx as f32 + 0.5) * bucket, origin.y + (by as f32 + 0.5) * bucket);
+                    let c = Point::new(
+                        origin.x + (bx as f32 + 0.5) * bucket,
+                        origin.y + (by as f32 + 0.5) * bucket,
+                    );
                     if s.distance_to(c) <= grow {
                         near[by * nx + bx].push(i as u32);
                     }
                 }
             }
         }
-        ObstacleMap { segments, origin, bucket, nx, ny, near, reach }
+        ObstacleMap {
+            segments,
+            origin,
+            bucket,
+            nx,
+            ny,
+            near,
+            reach,
+        }
     }
 
     pub fn segments(&self) -> &[Segment] {
@@ -111,7 +137,10 @@ impl ObstacleMap {
 
     /// Distance from `p` to the nearest obstacle, or +inf when none is within `reach`.
     pub fn nearest_distance(&self, p: Point) -> f32 {
-        let d = self.candidates(p).map(|s| s.distance_to(p)).fold(f32::INFINITY, f32::min);
+        let d = self
+            .candidates(p)
+            .map(|s| s.distance_to(p))
+            .fold(f32::INFINITY, f32::min);
         if d <= self.reach {
             d
         } else {

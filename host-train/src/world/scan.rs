@@ -21,7 +21,11 @@ impl Laser {
     pub fn new(max_range: f32) -> Self {
         let angles: [f32; N_BEAMS] = core::array::from_fn(beam_angle);
         let dirs = core::array::from_fn(|i| (libm::cosf(angles[i]), libm::sinf(angles[i])));
-        Laser { angles, dirs, max_range }
+        Laser {
+            angles,
+            dirs,
+            max_range,
+        }
     }
 
     pub fn angle(&self, beam: usize) -> f32 {
@@ -83,7 +87,11 @@ impl Laser {
 
     /// The scan's returns as polar points (beams without a return are left out).
     pub fn points<'a>(&'a self, ranges: &'a Ranges) -> impl Iterator<Item = Polar> + 'a {
-        ranges.iter().zip(self.angles.iter()).filter(|(r, _)| r.is_finite()).map(|(&r, &a)| Polar::new(r, a))
+        ranges
+            .iter()
+            .zip(self.angles.iter())
+            .filter(|(r, _)| r.is_finite())
+            .map(|(&r, &a)| Polar::new(r, a))
     }
 }
 
@@ -142,7 +150,10 @@ mod tests {
             // The polygon lies inside the circle by at most R (1 - cos(π/n)) = 1.8 mm radially; seen from
             // off-centre, obliquely, a beam's shortfall is at most about twice that.
             let sagitta = 1.5 * (1.0 - (core::f32::consts::PI / n as f32).cos());
-            assert!(ri <= t + 1e-4 && ri >= t - 2.0 * sagitta - 1e-4, "beam {i}: {ri} vs {t}");
+            assert!(
+                ri <= t + 1e-4 && ri >= t - 2.0 * sagitta - 1e-4,
+                "beam {i}: {ri} vs {t}"
+            );
         }
     }
 

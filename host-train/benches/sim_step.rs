@@ -1,0 +1,44 @@
+//! Simulator steps per second without a policy (the straight planner's arithmetic is negligible), including
+//! the 682-beam laser scan, the observation and the termination check, on one core.
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use rpl_core::Params;
+use rpl_train::planner::{Planner, Straight, View};
+use rpl_train::rollout::{derive, episode_spec, NOISE};
+use rpl_train::scene::{corridor, EpisodeConfig};
+use rpl_train::sim::{Episode, Simulator};
+
+fn bench(c: &mut Criterion) {
+    let params = Params::PAPER;
+    let scene = corridor::scene(&params);
+    let sim = Simulator::new(&scene, params);
+    let config = EpisodeConfig::default();
+    let specs: Vec<_> = (0..16)
+        .filter_map(|k| episode_spec(&scene, &sim, &config, 7, k))
+        .collect();
+    let mut group = c.benchmark_group("sim");
+    group.throughput(Throughput::Elements(1));
+    let mut k = 0usize;
+    let mut ep = Episode::new(&sim, specs[0].clone(), derive(7, 0, NOISE));
+    let mut planner = Straight;
+    group.bench_function("corridor_step_with_scan", |b| {
+        b.iter(|| {
+            if ep.outcome().is_some() {
+                k = (k + 1) % specs.len();
+                ep = Episode::new(&sim, specs[k].clone(), derive(7, k as u64, NOISE));
+            }
+            let sensed = ep.sense();
+            let view = View {
+                sensed: &sensed,
+                pose: ep.pose(),
+                goal: ep.spec.goal,
+                params: &params,
+            };
+            let a = planner.act(&view);
+            ep.step(a)
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

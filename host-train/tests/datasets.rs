@@ -1,0 +1,118 @@
+//! Tests on the real crowd data. They read the data directory from RPL_DATA_DIR; without it they are
+//! skipped with a message, and under CI (CI set) a missing directory is a failure.
+use rpl_core::{Params, Point};
+use rpl_train::data::maps::{self, Homography};
+use rpl_train::planner::Straight;
+use rpl_train::rollout::run_batch;
+use rpl_train::scene::registry::{self, SceneSummary};
+use rpl_train::scene::{EpisodeConfig, Scene, SceneKind};
+use rpl_train::sim::Simulator;
+use std::path::PathBuf;
+
+fn data_dir() -> Option<PathBuf> {
+    match std::env::var_os("RPL_DATA_DIR") {
+        Some(d) => {
+            let d = PathBuf::from(d);
+            assert!(d.is_dir(), "RPL_DATA_DIR={} is not a directory", d.display());
+            Some(d)
+        }
+        None if std::env::var_os("CI").is_some() => {
+            panic!("CI is set but RPL_DATA_DIR is not: the data tests cannot run")
+        }
+        None => {
+            eprintln!("skipped: set RPL_DATA_DIR to the crowd data directory to run this test");
+            None
+        }
+    }
+}
+
+fn load(name: &str) -> Option<(Scene, SceneSummary)> {
+    let data = data_dir()?;
+    let def = registry::find(name).expect("registered");
+    let (scene, report) = def.load(&data, &Params::PAPER).expect("loads");
+    let summary = SceneSummary::of(def, &scene, &report, Params::PAPER.dt);
+    Some((scene, summary))
+}
+
+#[test]
+fn trajectory_counts_per_scene() {
+    let expected = [
+        ("eth", 360, 360),
+        ("hotel", 390, 389),
+        ("zara01", 148, 148),
+        ("zara02", 204, 204),
+        ("zara03", 137, 137),
+        ("students001", 415, 413),
+        ("students003", 434, 434),
+    ];
+    for (name, in_file, loaded) in expected {
+        let Some((_, s)) = load(name) else { return };
+        assert_eq!((s.people_in_file, s.trajectories), (in_file, loaded), "{name}");
+        assert!(
+            s.companion_eligible > 0 && s.companion_eligible < s.trajectories,
+            "{name}: {}",
+            s.companion_eligible
+        );
+    }
+}
+
+#[test]
+fn eth_check_point_and_time_base() {
+    let Some(data) = data_dir() else { return };
+    let Some((scene, summary)) = load("eth") else { return };
+    // Frame 780, id 1 is at (8.457, 3.588) m: t = 780 · 0.4 / 6 = 52 s, step 520.
+    let t = scene.tracks().iter().find(|t| t.id == 1).expect("id 1");
+    let p = t.at(520).expect("present at frame 780");
+    assert!((p.x - 8.457).abs() < 1e-3 && (p.y - 3.588).abs() < 1e-3, "{p:?}");
+    // ... which is pixel row 327, col 276 of map.png, a free pixel.
+    let h = Homography::load(&data.join("eth/seq_eth/H.txt")).unwrap();
+    let (r, c) = h.inverse().unwrap().apply(p.x as f64, p.y as f64);
+    assert!((r - 327.0).abs() < 1.0 && (c - 276.0).abs() < 1.0, "({r}, {c})");
+    let image = maps::load_png(&data.join("eth/seq_eth/map.png")).unwrap();
+    assert!(!image.get(327, 276));
+    assert!(!scene.grid.is_occupied(Point::new(p.x, p.y)));
+    // With the right time base the median walking speed is about 1.47 m/s (25 fps would give 2.45).
+    assert!(
+        (1.40..1.55).contains(&summary.median_speed_mps),
+        "{}",
+        summary.median_speed_mps
+    );
+}
+
+#[test]
+fn maps_and_trajectories_are_aligned() {
+    for (name, limit) in [
+        ("eth", 0.01),
+        ("hotel", 0.01),
+        ("zara01", 0.01),
+        ("zara02", 0.01),
+        ("students003", 0.01),
+    ] {
+        let Some((scene, s)) = load(name) else { return };
+        assert!(
+            s.samples_on_obstacles < limit,
+            "{name}: {:.3}% of samples on obstacles",
+            100.0 * s.samples_on_obstacles
+        );
+        assert!(s.map_occupancy > 0.001, "{name} has an empty map");
+        assert!(!scene.map.segments().is_empty());
+    }
+}
+
+#[test]
+fn episodes_do_not_depend_on_the_thread_count() {
+    let Some((scene, _)) = load("eth") else { return };
+    let params = Params::PAPER;
+    let sim = Simulator::new(&scene, params);
+    let config = EpisodeConfig::default();
+    let one = run_batch(&sim, &config, 11, 24, 1, || Straight).unwrap();
+    let two = run_batch(&sim, &config, 11, 24, 2, || Straight).unwrap();
+    assert_eq!(one.len(), 24);
+    for (a, b) in one.iter().zip(two.iter()) {
+        assert_eq!(a.outcome, b.outcome);
+        assert_eq!(a.steps, b.steps);
+        assert_eq!(a.total_reward.to_bits(), b.total_reward.to_bits());
+        assert!(a.poses.iter().zip(b.poses.iter()).all(|(p, q)| p == q));
+    }
+    assert!(matches!(scene.kind, SceneKind::Recorded { .. }));
+}
