@@ -71,6 +71,7 @@ impl Homography {
 }
 
 /// A binary image: `true` where the map shows an obstacle.
+#[derive(Debug)]
 pub struct BinaryImage {
     pub width: usize,
     pub height: usize,
