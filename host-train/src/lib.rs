@@ -6,11 +6,13 @@
 //! - [`track`]: a person's trajectory on a scene's 0.1 s clock.
 //! - [`scene`]: scenes (recorded crowds, the embedded corridor) and how an episode is drawn (Algorithm 1).
 //! - [`sim`]: the episode loop: sensing with the paper's noise, rpl-core's kinematics, termination, reward.
+//! - [`nn`]: the trainable policy and value networks (forward, backward through time, forward-mode).
 //! - [`planner`]: what drives the robot in an episode: straight to the goal, or a policy file.
 //! - [`rollout`]: running whole episodes, deterministic for a seed.
 //! - [`plot`]: episodes drawn like the paper's Fig. 4.
 
 pub mod data;
+pub mod nn;
 pub mod planner;
 pub mod plot;
 pub mod rollout;

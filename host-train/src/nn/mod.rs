@@ -1,0 +1,88 @@
+//! The trainable networks: forward, backward (through time) and forward-mode (Jacobian-vector) passes
+//! over whole batches, with every parameter in one flat vector.
+//!
+//! Layers are written llm.c-style: each has its forward, backward and tangent (JVP) pass side by side with
+//! the same shape comments, activations kept for the backward pass live in explicit buffers, and the
+//! parameters are named views ([`rpl_core::policy::layout`] for the policy, [`value::layout`] for the value
+//! network). tanh and sigmoid are rpl-core's own ([`rpl_core::math`]), so the trained network is the one the
+//! robot runs.
+
+pub mod gemm;
+pub mod policy;
+pub mod value;
+
+use gemm::{gemm, Mat};
+use rayon::prelude::*;
+
+/// Rows per parallel chunk of element-wise work.
+const ROWS: usize = 512;
+
+/// y (rows × out) = x (rows × in) · W (in × out, input-major as in rpl-core) + b.
+pub fn dense_forward(x: &[f32], rows: usize, w: &[f32], b: &[f32], y: &mut [f32]) {
+    let (n_in, n_out) = (w.len() / b.len(), b.len());
+    y[..rows * n_out].par_chunks_mut(ROWS * n_out).for_each(|blk| {
+        for r in blk.chunks_exact_mut(n_out) {
+            r.copy_from_slice(b);
+        }
+    });
+    gemm(1.0, Mat::new(x, rows, n_in), Mat::new(w, n_in, n_out), 1.0, y, n_out);
+}
+
+/// Backward of [`dense_forward`]: dW = xᵀ dy and db = Σ dy are written (not accumulated); dx = dy Wᵀ when
+/// asked for.
+pub fn dense_backward(x: &[f32], rows: usize, w: &[f32], dy: &[f32], dw: &mut [f32], db: &mut [f32], dx: Option<&mut [f32]>) {
+    let (n_in, n_out) = (w.len() / db.len(), db.len());
+    gemm(1.0, Mat::new(x, rows, n_in).t(), Mat::new(dy, rows, n_out), 0.0, dw, n_out);
+    column_sums(dy, rows, n_out, db);
+    if let Some(dx) = dx {
+        gemm(1.0, Mat::new(dy, rows, n_out), Mat::new(w, n_in, n_out).t(), 0.0, dx, n_in);
+    }
+}
+
+/// Tangent of [`dense_forward`]: dy = x dW + dx W + db (dx = None: the input does not vary).
+pub fn dense_tangent(x: &[f32], dx: Option<&[f32]>, rows: usize, w: &[f32], dw: &[f32], db: &[f32], dy: &mut [f32]) {
+    let (n_in, n_out) = (w.len() / db.len(), db.len());
+    dense_forward(x, rows, dw, db, dy);
+    if let Some(dx) = dx {
+        gemm(1.0, Mat::new(dx, rows, n_in), Mat::new(w, n_in, n_out), 1.0, dy, n_out);
+    }
+}
+
+/// Σ over rows, in row order (a fixed order: the same bits on any thread count).
+pub fn column_sums(m: &[f32], rows: usize, cols: usize, out: &mut [f32]) {
+    // Fixed blocks of rows summed in parallel, then the block sums in block order.
+    let partial: Vec<Vec<f64>> = m[..rows * cols]
+        .par_chunks(ROWS * cols)
+        .map(|blk| {
+            let mut s = vec![0.0f64; cols];
+            for r in blk.chunks_exact(cols) {
+                for (a, &v) in s.iter_mut().zip(r) {
+                    *a += v as f64;
+                }
+            }
+            s
+        })
+        .collect();
+    for (j, o) in out.iter_mut().enumerate() {
+        *o = partial.iter().map(|p| p[j]).sum::<f64>() as f32;
+    }
+}
+
+/// In place: v = tanh(v).
+pub fn tanh_rows(v: &mut [f32]) {
+    v.par_chunks_mut(ROWS * 64).for_each(rpl_core::math::tanh_in_place);
+}
+
+/// In place: d = d ⊙ (1 - y²), the backward (and tangent) of y = tanh(z).
+pub fn tanh_grad(y: &[f32], d: &mut [f32]) {
+    d.par_chunks_mut(ROWS * 64).zip(y.par_chunks(ROWS * 64)).for_each(|(d, y)| {
+        for (d, &y) in d.iter_mut().zip(y) {
+            *d *= 1.0 - y * y;
+        }
+    });
+}
+
+/// Σ a_i b_i in f64, in a fixed order.
+pub fn dot(a: &[f32], b: &[f32]) -> f64 {
+    a.par_chunks(4096).zip(b.par_chunks(4096)).map(|(x, y)| x.iter().zip(y).map(|(&p, &q)| p as f64 * q as f64).sum::<f64>()).collect::<Vec<f64>>().iter().sum()
+}
