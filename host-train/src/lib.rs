@@ -9,6 +9,7 @@
 //! - [`nn`]: the trainable policy and value networks (forward, backward through time, forward-mode).
 //! - [`planner`]: what drives the robot in an episode: straight to the goal, or a policy file.
 //! - [`rollout`]: running whole episodes, deterministic for a seed.
+//! - [`trpo`]: PO-TRPO (Algorithm 2): batches, GAE, the policy and value trust-region steps, training runs.
 //! - [`plot`]: episodes drawn like the paper's Fig. 4.
 
 pub mod data;
@@ -19,4 +20,5 @@ pub mod rollout;
 pub mod scene;
 pub mod sim;
 pub mod track;
+pub mod trpo;
 pub mod world;

@@ -8,6 +8,8 @@ use rpl_train::scene::{corridor, registry, EpisodeConfig, Mode, Scene};
 use rpl_train::sim::companion::CompanionPace;
 use rpl_train::sim::Simulator;
 use std::path::PathBuf;
+
+mod bench;
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -42,6 +44,46 @@ enum DatasetCommand {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Train the policy with PO-TRPO (Algorithms 1-2); checkpoints after every iteration.
+    Train {
+        /// The crowd data directory (not needed for --scenes corridor).
+        #[arg(long, env = "RPL_DATA_DIR")]
+        data: Option<PathBuf>,
+        /// The run directory to create.
+        #[arg(long, required_unless_present = "resume")]
+        out: Option<PathBuf>,
+        /// Continue the run in this directory (bit-identically); --iterations may raise its target.
+        #[arg(long, conflicts_with = "out")]
+        resume: Option<PathBuf>,
+        /// Training scenes, comma-separated (default: the paper's public ones; `corridor` needs no data).
+        #[arg(long, value_delimiter = ',')]
+        scenes: Option<Vec<String>>,
+        #[arg(long)]
+        iterations: Option<u32>,
+        #[arg(long, default_value_t = 50_000)]
+        batch_steps: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Worker threads (0: one per core). The run is the same for any number.
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        #[arg(long, value_enum, default_value = "mixed")]
+        mode: Mode,
+        #[arg(long, value_enum, default_value = "capped-at-robot-limit")]
+        pace: CompanionPace,
+    },
+    /// Measure the trainer on the real network sizes: (a) surrogate forward+backward through time over a
+    /// 50,000-step batch, (b) one Fisher-vector product on 5,000 steps, (c) one training iteration with its
+    /// rollouts, (d) rollout steps per second.
+    Bench {
+        /// Use the paper's training scenes from this data directory for (c) and (d) (default: the corridor).
+        #[arg(long)]
+        data: Option<PathBuf>,
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        #[arg(long)]
+        json: bool,
+    },
     /// The crowd data sets.
     Dataset {
         #[command(subcommand)]
@@ -93,6 +135,32 @@ fn load_scene(name: &str, params: &Params, data: Option<&PathBuf>) -> Result<Sce
 
 fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
+        Command::Train {
+            data,
+            out,
+            resume,
+            scenes,
+            iterations,
+            batch_steps,
+            seed,
+            threads,
+            mode,
+            pace,
+        } => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .map_err(|e| e.to_string())?;
+            pool.install(|| train(data, out, resume, scenes, iterations, batch_steps, seed, mode, pace))
+        }
+        Command::Bench { data, threads, json } => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .map_err(|e| e.to_string())?;
+            let threads_used = pool.current_num_threads();
+            pool.install(|| bench::run(data.as_ref(), threads_used, json))
+        }
         Command::Dataset {
             command: DatasetCommand::Info { data, json },
         } => {
@@ -195,6 +263,98 @@ fn run(cli: Cli) -> Result<(), String> {
             Ok(())
         }
     }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn train(
+    data: Option<PathBuf>,
+    out: Option<PathBuf>,
+    resume: Option<PathBuf>,
+    scenes: Option<Vec<String>>,
+    iterations: Option<u32>,
+    batch_steps: usize,
+    seed: u64,
+    mode: Mode,
+    pace: CompanionPace,
+) -> Result<(), String> {
+    use rpl_train::trpo::train::{iteration, Checkpoint, RunConfig, RunDir};
+    let params = Params::PAPER;
+    let (run, mut ck) = match resume {
+        Some(dir) => {
+            let run = RunDir { dir };
+            let mut ck = Checkpoint::load(&run.checkpoint())?;
+            if let Some(n) = iterations {
+                ck.config.iterations = n;
+            }
+            (run, ck)
+        }
+        None => {
+            let dir = out.ok_or("--out RUN is needed for a new run")?;
+            let run = RunDir { dir };
+            if run.checkpoint().exists() {
+                return Err(format!(
+                    "{} already holds a run: continue it with --resume {}",
+                    run.dir.display(),
+                    run.dir.display()
+                ));
+            }
+            std::fs::create_dir_all(&run.dir).map_err(|e| format!("cannot create {}: {e}", run.dir.display()))?;
+            let scenes = scenes.unwrap_or_else(|| registry::training_scenes().map(|s| s.name.to_owned()).collect());
+            let config = RunConfig {
+                seed,
+                iterations: iterations.unwrap_or(1200),
+                batch_steps,
+                scenes,
+                mode,
+                pace,
+                trpo: Default::default(),
+            };
+            let json = serde_json::to_string_pretty(&config).map_err(|e| e.to_string())?;
+            std::fs::write(run.config(), json).map_err(|e| format!("cannot write {}: {e}", run.config().display()))?;
+            (run, Checkpoint::new(config, &params))
+        }
+    };
+    let scenes: Vec<Scene> = ck
+        .config
+        .scenes
+        .iter()
+        .map(|n| load_scene(n, &params, data.as_ref()))
+        .collect::<Result<_, _>>()?;
+    let sims: Vec<Simulator<'_>> = scenes.iter().map(|s| Simulator::new(s, params)).collect();
+    let datasets = ck.config.scenes.join(",");
+    let mut rows = run.read_log(ck.iterations_done)?;
+    let total = ck.config.iterations;
+    let bar = indicatif::ProgressBar::new(total as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} iterations, eta {eta} {msg}")
+            .map_err(|e| e.to_string())?,
+    );
+    bar.set_position(ck.iterations_done as u64);
+    while ck.iterations_done < total {
+        let log = iteration(&mut ck, &sims);
+        rows.push(log.csv_row());
+        run.save(&ck, &rows, &params, &datasets)
+            .map_err(|e| format!("cannot save the run in {}: {e}", run.dir.display()))?;
+        bar.set_message(format!(
+            "return {:.0}, RG {:.1}% LC {:.1}% HC {:.1}% HP {:.1}% HO {:.1}%, {:.1} s/it",
+            log.avg_discounted_return,
+            log.rates[0],
+            log.rates[1],
+            log.rates[2],
+            log.rates[3],
+            log.rates[4],
+            log.seconds
+        ));
+        bar.inc(1);
+    }
+    bar.finish();
+    eprintln!(
+        "run in {}: {} iterations; policy {}",
+        run.dir.display(),
+        ck.iterations_done,
+        run.policy().display()
+    );
+    Ok(())
 }
 
 fn finite(x: f32) -> Option<f32> {

@@ -192,3 +192,106 @@ pub fn episode_svg(scene: &Scene, log: &EpisodeLog, title: &str) -> String {
 fn escape(t: &str) -> String {
     t.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
+
+/// A line chart of (x, y) points with axes and tick labels, as SVG.
+pub fn line_chart_svg(points: &[(f32, f32)], title: &str, xlabel: &str, ylabel: &str) -> String {
+    let (w, h) = (720.0f32, 420.0f32);
+    let (left, right, top, bottom) = (80.0f32, 20.0f32, 40.0f32, 50.0f32);
+    let finite: Vec<(f32, f32)> = points
+        .iter()
+        .copied()
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .collect();
+    let (mut x0, mut x1) = (0.0f32, 1.0f32);
+    let (mut y0, mut y1) = (0.0f32, 1.0f32);
+    if let Some(&(fx, fy)) = finite.first() {
+        (x0, x1, y0, y1) = (fx, fx, fy, fy);
+        for &(x, y) in &finite {
+            (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+        }
+    }
+    if x1 - x0 < 1e-6 {
+        x1 = x0 + 1.0;
+    }
+    if y1 - y0 < 1e-6 {
+        (y0, y1) = (y0 - 1.0, y1 + 1.0);
+    }
+    let px = |x: f32| left + (x - x0) / (x1 - x0) * (w - left - right);
+    let py = |y: f32| h - bottom - (y - y0) / (y1 - y0) * (h - top - bottom);
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12">"#
+    );
+    let _ = writeln!(s, r#"<rect width="{w}" height="{h}" fill="white"/>"#);
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="22" font-size="15" text-anchor="middle">{}</text>"#,
+        w / 2.0,
+        escape(title)
+    );
+    let _ = writeln!(
+        s,
+        r##"<g stroke="#444"><line x1="{left}" y1="{}" x2="{}" y2="{}"/><line x1="{left}" y1="{top}" x2="{left}" y2="{}"/></g>"##,
+        h - bottom,
+        w - right,
+        h - bottom,
+        h - bottom
+    );
+    for k in 0..=5 {
+        let (xv, yv) = (x0 + (x1 - x0) * k as f32 / 5.0, y0 + (y1 - y0) * k as f32 / 5.0);
+        let _ = writeln!(
+            s,
+            r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{}</text>"#,
+            px(xv),
+            h - bottom + 18.0,
+            tick(xv)
+        );
+        let _ = writeln!(
+            s,
+            r#"<text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"#,
+            left - 6.0,
+            py(yv) + 4.0,
+            tick(yv)
+        );
+        let _ = writeln!(
+            s,
+            r##"<line x1="{left}" y1="{:.1}" x2="{}" y2="{:.1}" stroke="#ddd"/>"##,
+            py(yv),
+            w - right,
+            py(yv)
+        );
+    }
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#,
+        (left + w - right) / 2.0,
+        h - 12.0,
+        escape(xlabel)
+    );
+    let _ = writeln!(
+        s,
+        r#"<text x="16" y="{}" text-anchor="middle" transform="rotate(-90 16 {})">{}</text>"#,
+        (top + h - bottom) / 2.0,
+        (top + h - bottom) / 2.0,
+        escape(ylabel)
+    );
+    let pts: String = finite
+        .iter()
+        .map(|&(x, y)| format!("{:.1},{:.1} ", px(x), py(y)))
+        .collect();
+    let _ = writeln!(
+        s,
+        r##"<polyline points="{pts}" fill="none" stroke="#1f5fbf" stroke-width="2"/>"##
+    );
+    let _ = writeln!(s, "</svg>");
+    s
+}
+
+fn tick(v: f32) -> String {
+    if v.abs() >= 1000.0 || v.fract().abs() < 1e-6 {
+        format!("{v:.0}")
+    } else {
+        format!("{v:.2}")
+    }
+}

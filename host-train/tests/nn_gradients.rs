@@ -59,29 +59,56 @@ fn policy_gradient_matches_finite_differences() {
     policy::forward(&p, &pack, &obs, &mut c);
     let mut g = vec![0.0f32; N_PARAMS];
     policy::backward(&p, &pack, &c, &w, &mut g);
-    assert!(g[layout::OBS_SHIFT].iter().chain(&g[layout::OBS_SCALE]).all(|&x| x == 0.0));
+    assert!(g[layout::OBS_SHIFT]
+        .iter()
+        .chain(&g[layout::OBS_SCALE])
+        .all(|&x| x == 0.0));
     let eps = 1e-2f32;
     // Each named view on its own, then all at once.
-    let views = [layout::W1, layout::B1, layout::W2, layout::B2, layout::W_LSTM, layout::B_LSTM, layout::W_HEAD, layout::B_HEAD];
-    for (i, r) in views.iter().cloned().chain([layout::W1.start..layout::B_HEAD.end]).enumerate() {
+    let views = [
+        layout::W1,
+        layout::B1,
+        layout::W2,
+        layout::B2,
+        layout::W_LSTM,
+        layout::B_LSTM,
+        layout::W_HEAD,
+        layout::B_HEAD,
+    ];
+    for (i, r) in views
+        .iter()
+        .cloned()
+        .chain([layout::W1.start..layout::B_HEAD.end])
+        .enumerate()
+    {
         let mut v = vec![0.0f32; N_PARAMS];
         v[r.clone()].copy_from_slice(&direction(r.len(), 100 + i as u64));
         let plus: Vec<f32> = p.iter().zip(&v).map(|(a, b)| a + eps * b).collect();
         let minus: Vec<f32> = p.iter().zip(&v).map(|(a, b)| a - eps * b).collect();
         let fd = (objective(&plus, &pack, &obs, &w) - objective(&minus, &pack, &obs, &w)) / (2.0 * eps as f64);
         let an: f64 = g.iter().zip(&v).map(|(a, b)| *a as f64 * *b as f64).sum();
-        assert!((fd - an).abs() <= 1e-3 * (1e-2 + an.abs()), "view {i} ({r:?}): finite difference {fd}, backward {an}");
+        assert!(
+            (fd - an).abs() <= 1e-3 * (1e-2 + an.abs()),
+            "view {i} ({r:?}): finite difference {fd}, backward {an}"
+        );
         // Forward mode agrees too: Σ w · (J v) = gᵀ v.
         let jv = policy::tangent(&p, &pack, &c, &v);
         let wjv: f64 = jv.iter().zip(&w).map(|(a, b)| *a as f64 * *b as f64).sum();
-        assert!((wjv - an).abs() <= 1e-4 * (1.0 + an.abs()), "view {i}: tangent {wjv}, backward {an}");
+        assert!(
+            (wjv - an).abs() <= 1e-4 * (1.0 + an.abs()),
+            "view {i}: tangent {wjv}, backward {an}"
+        );
         // And the tangent itself against finite differences of the mean.
         let (mut cp, mut cm) = (policy::Cache::default(), policy::Cache::default());
         policy::forward(&plus, &pack, &obs, &mut cp);
         policy::forward(&minus, &pack, &obs, &mut cm);
         for k in 0..jv.len() {
             let fdk = (cp.mu[k] - cm.mu[k]) / (2.0 * eps);
-            assert!((fdk - jv[k]).abs() <= 2e-3 * (1.0 + jv[k].abs()), "view {i} row value {k}: {fdk} vs {}", jv[k]);
+            assert!(
+                (fdk - jv[k]).abs() <= 2e-3 * (1.0 + jv[k].abs()),
+                "view {i} row value {k}: {fdk} vs {}",
+                jv[k]
+            );
         }
     }
     let _ = trainable(&p);
@@ -97,7 +124,11 @@ fn value_gradient_matches_finite_differences() {
     let obj = |p: &[f32]| {
         let mut c = value::Cache::default();
         value::forward(p, &x, rows, &mut c);
-        c.values().iter().zip(&w).map(|(v, w)| (*v / value::OUTPUT_SCALE) as f64 * *w as f64).sum::<f64>()
+        c.values()
+            .iter()
+            .zip(&w)
+            .map(|(v, w)| (*v / value::OUTPUT_SCALE) as f64 * *w as f64)
+            .sum::<f64>()
     };
     let mut c = value::Cache::default();
     value::forward(&p, &x, rows, &mut c);
@@ -112,10 +143,16 @@ fn value_gradient_matches_finite_differences() {
             let minus: Vec<f32> = p.iter().zip(&v).map(|(a, b)| a - eps * b).collect();
             let fd = (obj(&plus) - obj(&minus)) / (2.0 * eps as f64);
             let an: f64 = g.iter().zip(&v).map(|(a, b)| *a as f64 * *b as f64).sum();
-            assert!((fd - an).abs() <= 1e-3 * (1e-2 + an.abs()), "layer {l} {r:?}: {fd} vs {an}");
+            assert!(
+                (fd - an).abs() <= 1e-3 * (1e-2 + an.abs()),
+                "layer {l} {r:?}: {fd} vs {an}"
+            );
             let jv = value::tangent(&p, &c, &v);
             let wjv: f64 = jv.iter().zip(&w).map(|(a, b)| *a as f64 * *b as f64).sum();
-            assert!((wjv - an).abs() <= 1e-4 * (1.0 + an.abs()), "layer {l}: tangent {wjv} vs {an}");
+            assert!(
+                (wjv - an).abs() <= 1e-4 * (1.0 + an.abs()),
+                "layer {l}: tangent {wjv} vs {an}"
+            );
         }
     }
 }
@@ -125,7 +162,11 @@ fn trainable_forward_matches_rpl_core_within_1e_5() {
     let p = params();
     let lengths = [100usize, 60, 80];
     let pack = policy::Packed::new(&lengths);
-    let per_traj: Vec<Vec<f32>> = lengths.iter().enumerate().map(|(i, &l)| pseudo(l * OBS_DIM, 30 + i as u64, 2.0)).collect();
+    let per_traj: Vec<Vec<f32>> = lengths
+        .iter()
+        .enumerate()
+        .map(|(i, &l)| pseudo(l * OBS_DIM, 30 + i as u64, 2.0))
+        .collect();
     let mut obs = vec![0.0f32; pack.rows() * OBS_DIM];
     for (j, &orig) in pack.order.iter().enumerate() {
         for t in 0..lengths[orig] {
@@ -144,7 +185,9 @@ fn trainable_forward_matches_rpl_core_within_1e_5() {
             let o = Observation(core::array::from_fn(|k| per_traj[orig][t * OBS_DIM + k]));
             let a = core_policy::step(&weights, &mut state, &o);
             let row = pack.row(j, t);
-            worst = worst.max((a.v_t - c.mu[row * 2]).abs()).max((a.v_r - c.mu[row * 2 + 1]).abs());
+            worst = worst
+                .max((a.v_t - c.mu[row * 2]).abs())
+                .max((a.v_r - c.mu[row * 2 + 1]).abs());
         }
     }
     assert!(worst < 1e-5, "largest difference {worst}");

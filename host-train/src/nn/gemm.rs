@@ -26,13 +26,29 @@ pub struct Mat<'a> {
 impl<'a> Mat<'a> {
     /// A row-major rows × cols matrix.
     pub fn new(data: &'a [f32], rows: usize, cols: usize) -> Self {
-        assert!(data.len() >= rows * cols, "matrix data too short: {} < {rows}x{cols}", data.len());
-        Mat { data, rows, cols, rs: cols as isize, cs: 1 }
+        assert!(
+            data.len() >= rows * cols,
+            "matrix data too short: {} < {rows}x{cols}",
+            data.len()
+        );
+        Mat {
+            data,
+            rows,
+            cols,
+            rs: cols as isize,
+            cs: 1,
+        }
     }
 
     /// The transpose (no copy).
     pub fn t(self) -> Self {
-        Mat { data: self.data, rows: self.cols, cols: self.rows, rs: self.cs, cs: self.rs }
+        Mat {
+            data: self.data,
+            rows: self.cols,
+            cols: self.rows,
+            rs: self.cs,
+            cs: self.rs,
+        }
     }
 
     fn offset(&self, r: usize, c: usize) -> usize {
@@ -43,7 +59,12 @@ impl<'a> Mat<'a> {
 /// C (row-major m × n) = α A B + β C.
 pub fn gemm(alpha: f32, a: Mat<'_>, b: Mat<'_>, beta: f32, c: &mut [f32], n_cols: usize) {
     let (m, k, n) = (a.rows, a.cols, b.cols);
-    assert!(b.rows == k && n_cols == n && c.len() >= m * n, "gemm shapes: {m}x{k} by {}x{n} into {}", b.rows, c.len());
+    assert!(
+        b.rows == k && n_cols == n && c.len() >= m * n,
+        "gemm shapes: {m}x{k} by {}x{n} into {}",
+        b.rows,
+        c.len()
+    );
     if m == 0 || n == 0 {
         return;
     }
@@ -151,7 +172,9 @@ mod tests {
                 }
                 results.push(c);
             }
-            assert!(results.iter().all(|r| r.iter().zip(results[0].iter()).all(|(x, y)| x.to_bits() == y.to_bits())));
+            assert!(results
+                .iter()
+                .all(|r| r.iter().zip(results[0].iter()).all(|(x, y)| x.to_bits() == y.to_bits())));
             // Aᵀ-shaped operand: (Aᵀ)ᵀ B via the transposed view of a k × m buffer.
             let at: Vec<f32> = (0..k * m).map(|i| a[(i % m) * k + i / m]).collect();
             let mut c = vec![1.0f32; m * n];

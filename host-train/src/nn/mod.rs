@@ -30,12 +30,34 @@ pub fn dense_forward(x: &[f32], rows: usize, w: &[f32], b: &[f32], y: &mut [f32]
 
 /// Backward of [`dense_forward`]: dW = xᵀ dy and db = Σ dy are written (not accumulated); dx = dy Wᵀ when
 /// asked for.
-pub fn dense_backward(x: &[f32], rows: usize, w: &[f32], dy: &[f32], dw: &mut [f32], db: &mut [f32], dx: Option<&mut [f32]>) {
+pub fn dense_backward(
+    x: &[f32],
+    rows: usize,
+    w: &[f32],
+    dy: &[f32],
+    dw: &mut [f32],
+    db: &mut [f32],
+    dx: Option<&mut [f32]>,
+) {
     let (n_in, n_out) = (w.len() / db.len(), db.len());
-    gemm(1.0, Mat::new(x, rows, n_in).t(), Mat::new(dy, rows, n_out), 0.0, dw, n_out);
+    gemm(
+        1.0,
+        Mat::new(x, rows, n_in).t(),
+        Mat::new(dy, rows, n_out),
+        0.0,
+        dw,
+        n_out,
+    );
     column_sums(dy, rows, n_out, db);
     if let Some(dx) = dx {
-        gemm(1.0, Mat::new(dy, rows, n_out), Mat::new(w, n_in, n_out).t(), 0.0, dx, n_in);
+        gemm(
+            1.0,
+            Mat::new(dy, rows, n_out),
+            Mat::new(w, n_in, n_out).t(),
+            0.0,
+            dx,
+            n_in,
+        );
     }
 }
 
@@ -75,14 +97,21 @@ pub fn tanh_rows(v: &mut [f32]) {
 
 /// In place: d = d ⊙ (1 - y²), the backward (and tangent) of y = tanh(z).
 pub fn tanh_grad(y: &[f32], d: &mut [f32]) {
-    d.par_chunks_mut(ROWS * 64).zip(y.par_chunks(ROWS * 64)).for_each(|(d, y)| {
-        for (d, &y) in d.iter_mut().zip(y) {
-            *d *= 1.0 - y * y;
-        }
-    });
+    d.par_chunks_mut(ROWS * 64)
+        .zip(y.par_chunks(ROWS * 64))
+        .for_each(|(d, y)| {
+            for (d, &y) in d.iter_mut().zip(y) {
+                *d *= 1.0 - y * y;
+            }
+        });
 }
 
 /// Σ a_i b_i in f64, in a fixed order.
 pub fn dot(a: &[f32], b: &[f32]) -> f64 {
-    a.par_chunks(4096).zip(b.par_chunks(4096)).map(|(x, y)| x.iter().zip(y).map(|(&p, &q)| p as f64 * q as f64).sum::<f64>()).collect::<Vec<f64>>().iter().sum()
+    a.par_chunks(4096)
+        .zip(b.par_chunks(4096))
+        .map(|(x, y)| x.iter().zip(y).map(|(&p, &q)| p as f64 * q as f64).sum::<f64>())
+        .collect::<Vec<f64>>()
+        .iter()
+        .sum()
 }

@@ -14,8 +14,8 @@
 //! multiply-adds where the CPU has them, while rpl-core sums each output bias-first in input order; the
 //! tests bound the difference of the mean action at 1e-5 over 100 steps.
 
-use super::{column_sums, dense_backward, dense_forward, dense_tangent, tanh_grad, tanh_rows};
 use super::gemm::{gemm, Mat};
+use super::{column_sums, dense_backward, dense_forward, dense_tangent, tanh_grad, tanh_rows};
 use rpl_core::math::{sigmoid, tanh};
 use rpl_core::observation::OBS_DIM;
 use rpl_core::policy::{layout, ACT, GATES, H1, H2, LSTM, N_PARAMS};
@@ -45,7 +45,11 @@ impl Packed {
             at += sorted.iter().take_while(|&&l| l > t).count();
         }
         offsets.push(at);
-        Packed { order, offsets, lengths: sorted }
+        Packed {
+            order,
+            offsets,
+            lengths: sorted,
+        }
     }
 
     pub fn rows(&self) -> usize {
@@ -133,7 +137,10 @@ pub fn forward(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache) {
         if t > 0 {
             let prev = pack.offsets[t - 1];
             cache.h_prev[r.start * LSTM..r.end * LSTM].copy_from_slice(&cache.h[prev * LSTM..(prev + b) * LSTM]);
-            let (hp, z) = (&cache.h_prev[r.start * LSTM..r.end * LSTM], &mut cache.gates[r.start * GATES..r.end * GATES]);
+            let (hp, z) = (
+                &cache.h_prev[r.start * LSTM..r.end * LSTM],
+                &mut cache.gates[r.start * GATES..r.end * GATES],
+            );
             gemm(1.0, Mat::new(hp, b, LSTM), Mat::new(wh, LSTM, GATES), 1.0, z, GATES);
         } else {
             cache.h_prev[r.start * LSTM..r.end * LSTM].fill(0.0);
@@ -158,7 +165,13 @@ pub fn forward(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache) {
         }
     }
     // mu = h W_head + b_head   [rows × 2]
-    dense_forward(&cache.h, rows, view(p, layout::W_HEAD), view(p, layout::B_HEAD), &mut cache.mu);
+    dense_forward(
+        &cache.h,
+        rows,
+        view(p, layout::W_HEAD),
+        view(p, layout::B_HEAD),
+        &mut cache.mu,
+    );
 }
 
 /// The row at step t-1 of the trajectory that is at `row` at step t.
@@ -190,7 +203,11 @@ pub fn backward(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut
                 let tc = cache.tc[k];
                 let dhv = dh[k];
                 let dc = dhv * o * (1.0 - tc * tc) + dc_carry[k];
-                let cp = if t > 0 { cache.c[row_c_prev(pack, t, row) * LSTM + u] } else { 0.0 };
+                let cp = if t > 0 {
+                    cache.c[row_c_prev(pack, t, row) * LSTM + u]
+                } else {
+                    0.0
+                };
                 let z = &mut dz[row * GATES..(row + 1) * GATES];
                 z[u] = dc * gg * i * (1.0 - i);
                 z[LSTM + u] = dc * cp * f * (1.0 - f);
@@ -206,7 +223,14 @@ pub fn backward(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut
             let prev = pack.offsets[t - 1];
             let b = r.len();
             let mut add = vec![0.0f32; b * LSTM];
-            gemm(1.0, Mat::new(&dz[r.start * GATES..r.end * GATES], b, GATES), Mat::new(wh, LSTM, GATES).t(), 0.0, &mut add, LSTM);
+            gemm(
+                1.0,
+                Mat::new(&dz[r.start * GATES..r.end * GATES], b, GATES),
+                Mat::new(wh, LSTM, GATES).t(),
+                0.0,
+                &mut add,
+                LSTM,
+            );
             for (d, a) in dh[prev * LSTM..(prev + b) * LSTM].iter_mut().zip(&add) {
                 *d += a;
             }
@@ -217,10 +241,31 @@ pub fn backward(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut
     {
         let w = &mut grad[layout::W_LSTM];
         let (wx, whg) = w.split_at_mut(H2 * GATES);
-        gemm(1.0, Mat::new(&cache.h2, rows, H2).t(), Mat::new(&dz, rows, GATES), 0.0, wx, GATES);
-        gemm(1.0, Mat::new(&cache.h_prev, rows, LSTM).t(), Mat::new(&dz, rows, GATES), 0.0, whg, GATES);
+        gemm(
+            1.0,
+            Mat::new(&cache.h2, rows, H2).t(),
+            Mat::new(&dz, rows, GATES),
+            0.0,
+            wx,
+            GATES,
+        );
+        gemm(
+            1.0,
+            Mat::new(&cache.h_prev, rows, LSTM).t(),
+            Mat::new(&dz, rows, GATES),
+            0.0,
+            whg,
+            GATES,
+        );
         column_sums(&dz, rows, GATES, &mut grad[layout::B_LSTM]);
-        gemm(1.0, Mat::new(&dz, rows, GATES), Mat::new(lstm_x(p), H2, GATES).t(), 0.0, &mut dh2, H2);
+        gemm(
+            1.0,
+            Mat::new(&dz, rows, GATES),
+            Mat::new(lstm_x(p), H2, GATES).t(),
+            0.0,
+            &mut dh2,
+            H2,
+        );
     }
     tanh_grad(&cache.h2, &mut dh2);
     let mut dh1 = vec![0.0f32; rows * H1];
@@ -238,15 +283,46 @@ pub fn backward(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut
 pub fn tangent(p: &[f32], pack: &Packed, cache: &Cache, v: &[f32]) -> Vec<f32> {
     let rows = cache.rows;
     let mut d1 = vec![0.0f32; rows * H1];
-    dense_tangent(&cache.x, None, rows, view(p, layout::W1), view(v, layout::W1), view(v, layout::B1), &mut d1);
+    dense_tangent(
+        &cache.x,
+        None,
+        rows,
+        view(p, layout::W1),
+        view(v, layout::W1),
+        view(v, layout::B1),
+        &mut d1,
+    );
     tanh_grad(&cache.h1, &mut d1);
     let mut d2 = vec![0.0f32; rows * H2];
-    dense_tangent(&cache.h1, Some(&d1), rows, view(p, layout::W2), view(v, layout::W2), view(v, layout::B2), &mut d2);
+    dense_tangent(
+        &cache.h1,
+        Some(&d1),
+        rows,
+        view(p, layout::W2),
+        view(v, layout::W2),
+        view(v, layout::B2),
+        &mut d2,
+    );
     tanh_grad(&cache.h2, &mut d2);
     let mut dz = vec![0.0f32; rows * GATES];
-    dense_tangent(&cache.h2, Some(&d2), rows, lstm_x(p), lstm_x(v), view(v, layout::B_LSTM), &mut dz);
+    dense_tangent(
+        &cache.h2,
+        Some(&d2),
+        rows,
+        lstm_x(p),
+        lstm_x(v),
+        view(v, layout::B_LSTM),
+        &mut dz,
+    );
     // The recurrent half: dz_t += h_{t-1} dWh (all rows at once) + dh_{t-1} Wh (step by step).
-    gemm(1.0, Mat::new(&cache.h_prev, rows, LSTM), Mat::new(lstm_h(v), LSTM, GATES), 1.0, &mut dz, GATES);
+    gemm(
+        1.0,
+        Mat::new(&cache.h_prev, rows, LSTM),
+        Mat::new(lstm_h(v), LSTM, GATES),
+        1.0,
+        &mut dz,
+        GATES,
+    );
     let wh = lstm_h(p);
     let mut dh = vec![0.0f32; rows * LSTM];
     let mut dc = vec![0.0f32; rows * LSTM];
@@ -256,15 +332,26 @@ pub fn tangent(p: &[f32], pack: &Packed, cache: &Cache, v: &[f32]) -> Vec<f32> {
         if t > 0 {
             let prev = pack.offsets[t - 1];
             let dhp = dh[prev * LSTM..(prev + b) * LSTM].to_vec();
-            gemm(1.0, Mat::new(&dhp, b, LSTM), Mat::new(wh, LSTM, GATES), 1.0, &mut dz[r.start * GATES..r.end * GATES], GATES);
+            gemm(
+                1.0,
+                Mat::new(&dhp, b, LSTM),
+                Mat::new(wh, LSTM, GATES),
+                1.0,
+                &mut dz[r.start * GATES..r.end * GATES],
+                GATES,
+            );
         }
         for row in r {
             let g = &cache.gates[row * GATES..(row + 1) * GATES];
             let z = &dz[row * GATES..(row + 1) * GATES];
             for u in 0..LSTM {
                 let (i, f, gg, o) = (g[u], g[LSTM + u], g[2 * LSTM + u], g[3 * LSTM + u]);
-                let (di, df, dg, d_o) =
-                    (z[u] * i * (1.0 - i), z[LSTM + u] * f * (1.0 - f), z[2 * LSTM + u] * (1.0 - gg * gg), z[3 * LSTM + u] * o * (1.0 - o));
+                let (di, df, dg, d_o) = (
+                    z[u] * i * (1.0 - i),
+                    z[LSTM + u] * f * (1.0 - f),
+                    z[2 * LSTM + u] * (1.0 - gg * gg),
+                    z[3 * LSTM + u] * o * (1.0 - o),
+                );
                 let (cp, dcp) = if t > 0 {
                     let pr = row_c_prev(pack, t, row) * LSTM + u;
                     (cache.c[pr], dc[pr])
@@ -280,7 +367,15 @@ pub fn tangent(p: &[f32], pack: &Packed, cache: &Cache, v: &[f32]) -> Vec<f32> {
         }
     }
     let mut dmu = vec![0.0f32; rows * ACT];
-    dense_tangent(&cache.h, Some(&dh), rows, view(p, layout::W_HEAD), view(v, layout::W_HEAD), view(v, layout::B_HEAD), &mut dmu);
+    dense_tangent(
+        &cache.h,
+        Some(&dh),
+        rows,
+        view(p, layout::W_HEAD),
+        view(v, layout::W_HEAD),
+        view(v, layout::B_HEAD),
+        &mut dmu,
+    );
     dmu
 }
 

@@ -54,7 +54,13 @@ pub fn forward(p: &[f32], x: &[f32], rows: usize, cache: &mut Cache) {
     for l in 0..layout::LAYERS {
         let (done, rest) = cache.acts.split_at_mut(l + 1);
         rest[0].resize(rows * SIZES[l + 1], 0.0);
-        dense_forward(&done[l], rows, &p[layout::weights(l)], &p[layout::bias(l)], &mut rest[0]);
+        dense_forward(
+            &done[l],
+            rows,
+            &p[layout::weights(l)],
+            &p[layout::bias(l)],
+            &mut rest[0],
+        );
         if l + 1 < layout::LAYERS {
             tanh_rows(&mut rest[0]);
         }
@@ -83,7 +89,15 @@ pub fn tangent(p: &[f32], cache: &Cache, v: &[f32]) -> Vec<f32> {
     let mut d: Option<Vec<f32>> = None;
     for l in 0..layout::LAYERS {
         let mut out = vec![0.0f32; rows * SIZES[l + 1]];
-        dense_tangent(&cache.acts[l], d.as_deref(), rows, &p[layout::weights(l)], &v[layout::weights(l)], &v[layout::bias(l)], &mut out);
+        dense_tangent(
+            &cache.acts[l],
+            d.as_deref(),
+            rows,
+            &p[layout::weights(l)],
+            &v[layout::weights(l)],
+            &v[layout::bias(l)],
+            &mut out,
+        );
         if l + 1 < layout::LAYERS {
             tanh_grad(&cache.acts[l + 1], &mut out);
         }

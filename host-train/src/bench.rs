@@ -1,0 +1,113 @@
+//! `rpl-train bench`: the trainer's speed on the real network sizes.
+
+use rpl_core::observation::OBS_DIM;
+use rpl_core::policy::N_PARAMS;
+use rpl_core::Params;
+use rpl_train::nn::policy;
+use rpl_train::scene::{corridor, registry, EpisodeConfig, Scene};
+use rpl_train::sim::Simulator;
+use rpl_train::trpo::batch;
+use rpl_train::trpo::train::{iteration, Checkpoint, RunConfig};
+use std::path::PathBuf;
+use std::time::Instant;
+
+fn pseudo(n: usize, seed: u64) -> Vec<f32> {
+    let mut s = seed;
+    (0..n)
+        .map(|_| {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+        })
+        .collect()
+}
+
+/// The best of `n` timings of `f`, in seconds.
+fn best_of(n: usize, mut f: impl FnMut()) -> f64 {
+    (0..n)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+pub fn run(data: Option<&PathBuf>, threads: usize, json: bool) -> Result<(), String> {
+    let params = Params::PAPER;
+    let theta = {
+        let mut p = rpl_train::trpo::train::init_policy(&params, 1);
+        // Break the small head so every layer carries real signal.
+        for (v, r) in p.iter_mut().zip(pseudo(N_PARAMS, 3)) {
+            *v += 0.01 * r;
+        }
+        p
+    };
+    // (a) 250 trajectories of 200 steps.
+    let pack = policy::Packed::new(&[200; 250]);
+    let obs = pseudo(pack.rows() * OBS_DIM, 5);
+    let dmu = pseudo(pack.rows() * 2, 6);
+    let mut cache = policy::Cache::default();
+    let mut grad = vec![0.0f32; N_PARAMS];
+    let a = best_of(3, || {
+        policy::forward(&theta, &pack, &obs, &mut cache);
+        policy::backward(&theta, &pack, &cache, &dmu, &mut grad);
+    });
+    // (b) one Fisher-vector product on 25 trajectories of 200 steps (10% of the batch).
+    let sub = policy::Packed::new(&[200; 25]);
+    let sub_obs = pseudo(sub.rows() * OBS_DIM, 7);
+    let mut sub_cache = policy::Cache::default();
+    policy::forward(&theta, &sub, &sub_obs, &mut sub_cache);
+    let v = pseudo(N_PARAMS, 8);
+    let b = best_of(5, || {
+        let jv = policy::tangent(&theta, &sub, &sub_cache, &v);
+        policy::backward(&theta, &sub, &sub_cache, &jv, &mut grad);
+    });
+    // (c), (d): one iteration of 50,000 steps, and the rollouts alone.
+    let scenes: Vec<Scene> = match data {
+        Some(dir) => registry::training_scenes()
+            .map(|d| d.load(dir, &params).map(|(s, _)| s))
+            .collect::<Result<_, _>>()
+            .map_err(|e| e.to_string())?,
+        None => vec![corridor::scene(&params)],
+    };
+    let names: Vec<String> = scenes.iter().map(|s| s.name.clone()).collect();
+    let sims: Vec<Simulator<'_>> = scenes.iter().map(|s| Simulator::new(s, params)).collect();
+    let config = RunConfig {
+        seed: 1,
+        iterations: 1,
+        batch_steps: 50_000,
+        scenes: names.clone(),
+        mode: rpl_train::scene::Mode::Mixed,
+        pace: rpl_train::sim::companion::CompanionPace::CappedAtRobotLimit,
+        trpo: Default::default(),
+    };
+    let mut ck = Checkpoint::new(config, &params);
+    let mut weights = Box::new(rpl_core::PolicyWeights::zeroed());
+    weights.flat.copy_from_slice(&ck.policy);
+    let t = Instant::now();
+    let trajs = batch::collect(&sims, &EpisodeConfig::default(), &weights, 0.5, 99, 50_000);
+    let rollout_s = t.elapsed().as_secs_f64();
+    let rollout_steps: usize = trajs.iter().map(|t| t.len()).sum();
+    let t = Instant::now();
+    let _ = iteration(&mut ck, &sims);
+    let c = t.elapsed().as_secs_f64();
+    let d = rollout_steps as f64 / rollout_s;
+    if json {
+        let v = serde_json::json!({
+            "threads": threads,
+            "scenes": names,
+            "surrogate_forward_backward_50k_steps_s": a,
+            "fisher_vector_product_5k_steps_s": b,
+            "training_iteration_s": c,
+            "rollout_steps_per_s": d,
+        });
+        println!("{v}");
+    } else {
+        println!("threads: {threads}, scenes: {}", names.join(","));
+        println!("(a) surrogate forward + backward through time, 50,000 steps (250 x 200): {a:.3} s");
+        println!("(b) Fisher-vector product, 5,000 steps (10% of the batch): {b:.4} s");
+        println!("(c) one training iteration (50,000 steps, rollouts included): {c:.2} s");
+        println!("(d) rollouts: {d:.0} steps/s ({rollout_steps} steps in {rollout_s:.2} s)");
+    }
+    Ok(())
+}

@@ -1,0 +1,386 @@
+//! PO-TRPO (Sec. IV, Algorithm 2): GAE advantages, a natural-gradient policy step under a mean-KL trust
+//! region, and the value network fitted under its own trust region (Eqs. 33-34).
+//!
+//! One iteration, in the order of Algorithm 2 (after Algorithm 1 has collected the batch):
+//! 1. advantages by GAE (Eqs. 31-32) with γ = 0.995, λ = 0.96 from the current value network, standardised;
+//! 2. the policy step: the surrogate's gradient g (Eq. 35 at θ = θ⁻), the search direction x ≈ F⁻¹g by 10
+//!    conjugate-gradient iterations on the Gaussian policy's Fisher-vector product F v = Jᵀ J v / σ² (J the
+//!    Jacobian of the mean, computed by forward mode then backpropagation, on every 10th trajectory), scaled
+//!    to the trust-region boundary and backtracked until the surrogate improves and the mean KL (Eq. 37)
+//!    is at most ε = 0.01 / σ;
+//! 3. the value step: the same machinery on the regression of Eq. 33 with the constraint of Eq. 34
+//!    (ε₁ = 0.1), whose Fisher is that of a Gaussian with the old fit's mean squared error as variance.
+//!
+//! Constants the paper leaves open, from rllab (the paper's framework): CG 10 iterations, damping 1e-5,
+//! backtrack ratio 0.8, at most 15 backtracks; the Fisher on 10% of the batch (whole trajectories, every
+//! 10th); one trust-region step of the value network per iteration (rllab's regressor with its CG
+//! optimiser); targets of the value fit are the discounted returns (Eq. 33), bootstrapped with the value of
+//! the last state for time-outs. σ decays linearly 0.5 → 0.05 over the first 100 iterations (Sec. V).
+
+pub mod batch;
+pub mod train;
+
+use crate::nn::{dot, policy, value};
+use batch::Trajectory;
+use rpl_core::observation::OBS_DIM;
+use rpl_core::policy::{layout, N_PARAMS};
+
+/// The algorithm's constants (defaults: the paper's, and rllab's where the paper is silent).
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize, PartialEq)]
+pub struct TrpoConfig {
+    pub gamma: f32,
+    pub lambda: f32,
+    /// ε·σ: the policy's KL bound is `kl_times_sigma / σ` (Sec. V: 0.01 / σ).
+    pub kl_times_sigma: f32,
+    /// ε₁ of Eq. 34.
+    pub value_kl: f32,
+    pub cg_iterations: usize,
+    pub cg_damping: f32,
+    pub backtrack_ratio: f32,
+    pub max_backtracks: usize,
+    /// Every `fisher_every`-th trajectory is used for the Fisher-vector products.
+    pub fisher_every: usize,
+    pub sigma_start: f32,
+    pub sigma_end: f32,
+    pub sigma_decay_iterations: u32,
+}
+
+impl Default for TrpoConfig {
+    fn default() -> Self {
+        TrpoConfig {
+            gamma: 0.995,
+            lambda: 0.96,
+            kl_times_sigma: 0.01,
+            value_kl: 0.1,
+            cg_iterations: 10,
+            cg_damping: 1e-5,
+            backtrack_ratio: 0.8,
+            max_backtracks: 15,
+            fisher_every: 10,
+            sigma_start: 0.5,
+            sigma_end: 0.05,
+            sigma_decay_iterations: 100,
+        }
+    }
+}
+
+impl TrpoConfig {
+    /// σ at iteration `it` (0-based).
+    pub fn sigma(&self, it: u32) -> f32 {
+        let f = (it as f32 / self.sigma_decay_iterations.max(1) as f32).min(1.0);
+        self.sigma_start + (self.sigma_end - self.sigma_start) * f
+    }
+}
+
+/// Conjugate gradient for A x = b (A symmetric positive definite through `apply`), `iters` iterations.
+pub fn conjugate_gradient(apply: &mut dyn FnMut(&[f32]) -> Vec<f32>, b: &[f32], iters: usize) -> Vec<f32> {
+    let mut x = vec![0.0f32; b.len()];
+    let mut r = b.to_vec();
+    let mut p = b.to_vec();
+    let mut rr = dot(&r, &r);
+    for _ in 0..iters {
+        if rr < 1e-20 {
+            break;
+        }
+        let ap = apply(&p);
+        let pap = dot(&p, &ap);
+        if pap <= 0.0 {
+            break;
+        }
+        let alpha = (rr / pap) as f32;
+        for i in 0..x.len() {
+            x[i] += alpha * p[i];
+            r[i] -= alpha * ap[i];
+        }
+        let rr_new = dot(&r, &r);
+        let beta = (rr_new / rr) as f32;
+        for i in 0..p.len() {
+            p[i] = r[i] + beta * p[i];
+        }
+        rr = rr_new;
+    }
+    x
+}
+
+/// GAE (Eqs. 31-32) and the discounted returns of Eq. 33 for one trajectory, from the values of its states
+/// s_0..s_T. The last state's value counts only for a time-out (a terminal state is worth 0).
+pub fn gae(t: &Trajectory, values: &[f32], gamma: f32, lambda: f32) -> (Vec<f32>, Vec<f32>) {
+    let n = t.len();
+    let last = if t.truncated() { values[n] } else { 0.0 };
+    let mut adv = vec![0.0f32; n];
+    let mut ret = vec![0.0f32; n];
+    let (mut a, mut r) = (0.0f32, last);
+    for i in (0..n).rev() {
+        let v_next = if i + 1 < n { values[i + 1] } else { last };
+        let delta = t.rewards[i] + gamma * v_next - values[i];
+        a = delta + gamma * lambda * a;
+        r = t.rewards[i] + gamma * r;
+        adv[i] = a;
+        ret[i] = r;
+    }
+    (adv, ret)
+}
+
+/// Normalises a state or observation as the policy's input layer does (x = (o - shift) · scale).
+pub fn normalise(policy_params: &[f32], o: &[f32; OBS_DIM], out: &mut [f32]) {
+    let (shift, scale) = (&policy_params[layout::OBS_SHIFT], &policy_params[layout::OBS_SCALE]);
+    for k in 0..OBS_DIM {
+        out[k] = (o[k] - shift[k]) * scale[k];
+    }
+}
+
+/// What a policy step did.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PolicyStep {
+    pub mean_kl: f64,
+    pub surrogate_gain: f64,
+    /// Backtracking steps taken (max_backtracks + 1 when no step was accepted).
+    pub line_search_steps: usize,
+    pub accepted: bool,
+}
+
+/// Observations of `trajs` in the packed order of `pack`.
+pub fn packed_rows<const N: usize>(
+    pack: &policy::Packed,
+    trajs: &[&Trajectory],
+    get: impl Fn(&Trajectory, usize) -> [f32; N],
+) -> Vec<f32> {
+    let mut out = vec![0.0f32; pack.rows() * N];
+    for (j, &orig) in pack.order.iter().enumerate() {
+        for t in 0..pack.lengths[j] {
+            let row = pack.row(j, t);
+            out[row * N..(row + 1) * N].copy_from_slice(&get(trajs[orig], t));
+        }
+    }
+    out
+}
+
+/// Mean KL(old ‖ new) and the surrogate mean(ratio · A) of new means against old ones (rows × 2).
+fn surrogate_and_kl(mu_new: &[f32], mu_old: &[f32], actions: &[f32], adv: &[f32], sigma: f32) -> (f64, f64) {
+    let s2 = (sigma as f64) * (sigma as f64);
+    let rows = adv.len();
+    let (mut sur, mut kl) = (0.0f64, 0.0f64);
+    for i in 0..rows {
+        let mut logratio = 0.0f64;
+        let mut d2 = 0.0f64;
+        for j in 0..2 {
+            let (a, mn, mo) = (
+                actions[2 * i + j] as f64,
+                mu_new[2 * i + j] as f64,
+                mu_old[2 * i + j] as f64,
+            );
+            logratio += ((a - mo).powi(2) - (a - mn).powi(2)) / (2.0 * s2);
+            d2 += (mn - mo).powi(2);
+        }
+        sur += logratio.exp() * adv[i] as f64;
+        kl += d2 / (2.0 * s2);
+    }
+    (sur / rows as f64, kl / rows as f64)
+}
+
+/// The policy step of Algorithm 2 over the batch; updates `theta` in place.
+pub fn policy_step(
+    theta: &mut Vec<f32>,
+    trajs: &[Trajectory],
+    adv_per_traj: &[Vec<f32>],
+    sigma: f32,
+    cfg: &TrpoConfig,
+) -> PolicyStep {
+    let all: Vec<&Trajectory> = trajs.iter().collect();
+    let pack = policy::Packed::new(&all.iter().map(|t| t.len()).collect::<Vec<_>>());
+    let obs = packed_rows(&pack, &all, |t, i| t.obs[i]);
+    let actions = packed_rows(&pack, &all, |t, i| t.actions[i]);
+    let adv = {
+        let mut a = vec![0.0f32; pack.rows()];
+        for (j, &orig) in pack.order.iter().enumerate() {
+            for t in 0..pack.lengths[j] {
+                a[pack.row(j, t)] = adv_per_traj[orig][t];
+            }
+        }
+        a
+    };
+    let rows = pack.rows();
+    let s2 = sigma * sigma;
+    let mut cache = policy::Cache::default();
+    policy::forward(theta, &pack, &obs, &mut cache);
+    let mu_old = cache.mu.clone();
+    // ∇ of mean(ratio · A) at θ⁻: A (a - μ) / σ² / N per mean component.
+    let dmu: Vec<f32> = (0..rows * 2)
+        .map(|k| adv[k / 2] * (actions[k] - mu_old[k]) / s2 / rows as f32)
+        .collect();
+    let mut g = vec![0.0f32; N_PARAMS];
+    policy::backward(theta, &pack, &cache, &dmu, &mut g);
+
+    // The Fisher on every fisher_every-th trajectory.
+    let sub: Vec<&Trajectory> = trajs.iter().step_by(cfg.fisher_every.max(1)).collect();
+    let sub_pack = policy::Packed::new(&sub.iter().map(|t| t.len()).collect::<Vec<_>>());
+    let sub_obs = packed_rows(&sub_pack, &sub, |t, i| t.obs[i]);
+    let mut sub_cache = policy::Cache::default();
+    policy::forward(theta, &sub_pack, &sub_obs, &mut sub_cache);
+    let sub_rows = sub_pack.rows() as f32;
+    let mut grad_buf = vec![0.0f32; N_PARAMS];
+    let theta_now = theta.clone();
+    let mut fvp = |v: &[f32]| -> Vec<f32> {
+        let jv = policy::tangent(&theta_now, &sub_pack, &sub_cache, v);
+        let seed: Vec<f32> = jv.iter().map(|x| x / (s2 * sub_rows)).collect();
+        policy::backward(&theta_now, &sub_pack, &sub_cache, &seed, &mut grad_buf);
+        grad_buf.iter().zip(v).map(|(f, v)| f + cfg.cg_damping * v).collect()
+    };
+    let x = conjugate_gradient(&mut fvp, &g, cfg.cg_iterations);
+    let xfx = dot(&x, &fvp(&x));
+    let max_kl = (cfg.kl_times_sigma / sigma) as f64;
+    let mut out = PolicyStep {
+        line_search_steps: cfg.max_backtracks + 1,
+        ..Default::default()
+    };
+    if !(xfx > 0.0) {
+        return out;
+    }
+    let beta = (2.0 * max_kl / xfx).sqrt() as f32;
+    let (sur_old, _) = surrogate_and_kl(&mu_old, &mu_old, &actions, &adv, sigma);
+    let mut trial = theta.clone();
+    for k in 0..=cfg.max_backtracks {
+        let frac = beta * cfg.backtrack_ratio.powi(k as i32);
+        for i in 0..N_PARAMS {
+            trial[i] = theta[i] + frac * x[i];
+        }
+        policy::forward(&trial, &pack, &obs, &mut cache);
+        let (sur, kl) = surrogate_and_kl(&cache.mu, &mu_old, &actions, &adv, sigma);
+        if kl <= max_kl && sur > sur_old {
+            *theta = trial;
+            return PolicyStep {
+                mean_kl: kl,
+                surrogate_gain: sur - sur_old,
+                line_search_steps: k,
+                accepted: true,
+            };
+        }
+    }
+    out.accepted = false;
+    out
+}
+
+/// What a value step did.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ValueStep {
+    /// Mean squared error (in return units²) before and after.
+    pub loss_before: f64,
+    pub loss_after: f64,
+}
+
+/// The value step (Eqs. 33-34) on normalised states `x` (rows × 21) with targets `returns`.
+pub fn value_step(zeta: &mut Vec<f32>, x: &[f32], returns: &[f32], cfg: &TrpoConfig) -> ValueStep {
+    let rows = returns.len();
+    let y: Vec<f32> = returns.iter().map(|r| r / value::OUTPUT_SCALE).collect();
+    let mut cache = value::Cache::default();
+    value::forward(zeta, x, rows, &mut cache);
+    let v_old: Vec<f32> = cache.values().iter().map(|v| v / value::OUTPUT_SCALE).collect();
+    let mse = |v: &[f32]| v.iter().zip(&y).map(|(a, b)| ((a - b) as f64).powi(2)).sum::<f64>() / rows as f64;
+    let loss_old = mse(&v_old);
+    let scale2 = (value::OUTPUT_SCALE as f64).powi(2);
+    let mut out = ValueStep {
+        loss_before: loss_old * scale2,
+        loss_after: loss_old * scale2,
+    };
+    if loss_old <= 0.0 {
+        return out;
+    }
+    let n_params = zeta.len();
+    // Descent direction of the loss: -∇ mean((v - y)²).
+    let dv: Vec<f32> = v_old
+        .iter()
+        .zip(&y)
+        .map(|(v, y)| -2.0 * (v - y) / rows as f32)
+        .collect();
+    let mut g = vec![0.0f32; n_params];
+    value::backward(zeta, &cache, &dv, &mut g);
+    // The Fisher of N(v, σ²) with σ² the old mean squared error, on every fisher_every-th row.
+    let every = cfg.fisher_every.max(1);
+    let sub_rows: Vec<usize> = (0..rows).step_by(every).collect();
+    let sub_x: Vec<f32> = sub_rows
+        .iter()
+        .flat_map(|&r| x[r * OBS_DIM..(r + 1) * OBS_DIM].iter().copied())
+        .collect();
+    let mut sub_cache = value::Cache::default();
+    value::forward(zeta, &sub_x, sub_rows.len(), &mut sub_cache);
+    let denom = (loss_old * sub_rows.len() as f64) as f32;
+    let zeta_now = zeta.clone();
+    let mut buf = vec![0.0f32; n_params];
+    let mut fvp = |v: &[f32]| -> Vec<f32> {
+        let jv = value::tangent(&zeta_now, &sub_cache, v);
+        let seed: Vec<f32> = jv.iter().map(|j| j / denom).collect();
+        value::backward(&zeta_now, &sub_cache, &seed, &mut buf);
+        buf.iter().zip(v).map(|(f, v)| f + cfg.cg_damping * v).collect()
+    };
+    let d = conjugate_gradient(&mut fvp, &g, cfg.cg_iterations);
+    let dfd = dot(&d, &fvp(&d));
+    if !(dfd > 0.0) {
+        return out;
+    }
+    let beta = (2.0 * cfg.value_kl as f64 / dfd).sqrt() as f32;
+    let mut trial = zeta.clone();
+    for k in 0..=cfg.max_backtracks {
+        let frac = beta * cfg.backtrack_ratio.powi(k as i32);
+        for i in 0..n_params {
+            trial[i] = zeta[i] + frac * d[i];
+        }
+        value::forward(&trial, x, rows, &mut cache);
+        let v: Vec<f32> = cache.values().iter().map(|v| v / value::OUTPUT_SCALE).collect();
+        let loss = mse(&v);
+        let kl =
+            v.iter().zip(&v_old).map(|(a, b)| ((a - b) as f64).powi(2)).sum::<f64>() / rows as f64 / (2.0 * loss_old);
+        if loss < loss_old && kl <= cfg.value_kl as f64 {
+            *zeta = trial;
+            out.loss_after = loss * scale2;
+            return out;
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rpl_core::termination::Outcome;
+
+    #[test]
+    fn conjugate_gradient_solves_a_small_system() {
+        // A = [[4, 1], [1, 3]], b = [1, 2] -> x = [1/11, 7/11].
+        let mut a = |v: &[f32]| vec![4.0 * v[0] + v[1], v[0] + 3.0 * v[1]];
+        let x = conjugate_gradient(&mut a, &[1.0, 2.0], 10);
+        assert!((x[0] - 1.0 / 11.0).abs() < 1e-6 && (x[1] - 7.0 / 11.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn gae_of_a_terminal_and_a_truncated_episode() {
+        let t = Trajectory {
+            obs: vec![[0.0; OBS_DIM]; 2],
+            states: vec![[0.0; OBS_DIM]; 3],
+            actions: vec![[0.0; 2]; 2],
+            rewards: vec![-1.0, 10.0],
+            outcome: Outcome::ReachedGoal,
+            scene: 0,
+        };
+        let (adv, ret) = gae(&t, &[1.0, 2.0, 100.0], 0.5, 0.5);
+        // δ1 = 10 + 0 - 2 = 8, δ0 = -1 + 0.5·2 - 1 = -1; A0 = -1 + 0.25·8 = 1.
+        assert_eq!(adv, vec![1.0, 8.0]);
+        assert_eq!(ret, vec![4.0, 10.0]);
+        let cut = Trajectory {
+            outcome: Outcome::TimeOut,
+            ..t
+        };
+        let (adv, ret) = gae(&cut, &[1.0, 2.0, 100.0], 0.5, 0.5);
+        // The last state is worth 100: δ1 = 10 + 50 - 2 = 58.
+        assert_eq!(adv[1], 58.0);
+        assert_eq!(ret, vec![-1.0 + 0.5 * 60.0, 60.0]);
+    }
+
+    #[test]
+    fn sigma_schedule() {
+        let c = TrpoConfig::default();
+        assert_eq!(c.sigma(0), 0.5);
+        assert!((c.sigma(50) - 0.275).abs() < 1e-6);
+        assert!((c.sigma(100) - 0.05).abs() < 1e-6);
+        assert!((c.sigma(1000) - 0.05).abs() < 1e-6);
+    }
+}

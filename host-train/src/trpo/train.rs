@@ -1,0 +1,395 @@
+//! A training run: initialisation, iterations, the per-iteration log, atomic checkpoints and resumption.
+//!
+//! A run directory holds `config.json` (what was asked), `checkpoint.bin` (postcard, CRC-32 checked: the
+//! iteration count and both networks' parameters), `log.csv` (one row per iteration), `returns.svg` (the
+//! average discounted return per iteration, like Fig. 5) and `policy.rplw` (the latest policy). All
+//! randomness derives from (seed, iteration, episode), so a resumed run continues bit-identically.
+
+use super::batch::{self, Trajectory};
+use super::{gae, normalise, policy_step, value_step, TrpoConfig};
+use crate::nn::value;
+use crate::planner::save_policy;
+use crate::rollout::derive;
+use crate::scene::{EpisodeConfig, Mode};
+use crate::sim::companion::CompanionPace;
+use crate::sim::Simulator;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Uniform};
+use rpl_core::observation::{index, OBS_DIM};
+use rpl_core::policy::{layout, PolicyWeights, H1, H2, LSTM, N_PARAMS};
+use rpl_core::rplw::Metadata;
+use rpl_core::termination::Outcome;
+use rpl_core::Params;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Everything that defines a run.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RunConfig {
+    pub seed: u64,
+    pub iterations: u32,
+    pub batch_steps: usize,
+    pub scenes: Vec<String>,
+    pub mode: Mode,
+    pub pace: CompanionPace,
+    pub trpo: TrpoConfig,
+}
+
+/// The state of a run after `iterations_done` iterations.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Checkpoint {
+    pub config: RunConfig,
+    pub iterations_done: u32,
+    pub policy: Vec<f32>,
+    pub value: Vec<f32>,
+}
+
+/// One row of `log.csv`.
+#[derive(Clone, Debug, Default)]
+pub struct IterationLog {
+    pub iteration: u32,
+    pub avg_discounted_return: f64,
+    pub episodes: usize,
+    pub steps: usize,
+    /// Rates of RG, LC, HC, HP, HO, TO in percent.
+    pub rates: [f64; 6],
+    pub mean_kl: f64,
+    pub surrogate_gain: f64,
+    pub line_search_steps: usize,
+    pub accepted: bool,
+    pub sigma: f32,
+    pub value_loss_before: f64,
+    pub value_loss_after: f64,
+    pub seconds: f64,
+}
+
+pub const CSV_HEADER: &str = "iteration,avg_discounted_return,episodes,steps,RG,LC,HC,HP,HO,TO,mean_kl,surrogate_gain,line_search_steps,accepted,sigma,value_loss_before,value_loss_after,seconds";
+
+impl IterationLog {
+    pub fn csv_row(&self) -> String {
+        let r = &self.rates;
+        format!(
+            "{},{:.4},{},{},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.6e},{:.6e},{},{},{:.4},{:.6e},{:.6e},{:.3}",
+            self.iteration,
+            self.avg_discounted_return,
+            self.episodes,
+            self.steps,
+            r[0],
+            r[1],
+            r[2],
+            r[3],
+            r[4],
+            r[5],
+            self.mean_kl,
+            self.surrogate_gain,
+            self.line_search_steps,
+            self.accepted as u8,
+            self.sigma,
+            self.value_loss_before,
+            self.value_loss_after,
+            self.seconds
+        )
+    }
+}
+
+/// The fixed input normalisation: distances by their ranges, angles by π, velocities by their limits.
+fn input_scale(params: &Params) -> [f32; OBS_DIM] {
+    use index::*;
+    let pi = core::f32::consts::PI;
+    let mut s = [1.0 / pi; OBS_DIM];
+    s[GOAL_D] = 0.1;
+    s[V_T] = 1.0 / params.v_t_max;
+    s[V_R] = 1.0 / params.v_r_max;
+    for j in 0..rpl_core::N_PED {
+        s[PED + 2 * j] = 1.0 / params.ped_range;
+    }
+    s[COM_D] = 1.0 / params.stray_distance;
+    for at in [OBS_FRONT, OBS_LEFT_NEAR, OBS_RIGHT_NEAR, OBS_LEFT_FAR, OBS_RIGHT_FAR] {
+        s[at] = 1.0 / params.obs_range;
+    }
+    s
+}
+
+fn xavier(rng: &mut ChaCha8Rng, out: &mut [f32], fan_in: usize, fan_out: usize, gain: f32) {
+    let limit = gain * (6.0 / (fan_in + fan_out) as f32).sqrt();
+    let u = Uniform::new(-limit, limit).expect("finite limits");
+    for v in out {
+        *v = u.sample(rng);
+    }
+}
+
+/// Initial policy: Xavier-uniform weights, zero biases but a forget-gate bias of 1 (the usual LSTM
+/// start), a head 100 times smaller than Xavier whose bias starts the robot at half speed straight ahead,
+/// and the fixed input normalisation.
+pub fn init_policy(params: &Params, seed: u64) -> Vec<f32> {
+    let mut rng = ChaCha8Rng::seed_from_u64(derive(seed, u64::MAX, 1));
+    let mut p = vec![0.0f32; N_PARAMS];
+    p[layout::OBS_SCALE].copy_from_slice(&input_scale(params));
+    xavier(&mut rng, &mut p[layout::W1], OBS_DIM, H1, 1.0);
+    xavier(&mut rng, &mut p[layout::W2], H1, H2, 1.0);
+    xavier(&mut rng, &mut p[layout::W_LSTM], H2 + LSTM, LSTM, 1.0);
+    p[layout::B_LSTM][LSTM..2 * LSTM].fill(1.0);
+    xavier(&mut rng, &mut p[layout::W_HEAD], LSTM, 2, 0.01);
+    p[layout::B_HEAD][0] = 0.5 * params.v_t_max;
+    p
+}
+
+/// Initial value network: Xavier-uniform, the output layer 100 times smaller.
+pub fn init_value(seed: u64) -> Vec<f32> {
+    let mut rng = ChaCha8Rng::seed_from_u64(derive(seed, u64::MAX, 2));
+    let mut p = vec![0.0f32; value::layout::N_PARAMS];
+    let sizes = [OBS_DIM, 256, 64, 16, 1];
+    for l in 0..value::layout::LAYERS {
+        let gain = if l + 1 == value::layout::LAYERS { 0.01 } else { 1.0 };
+        xavier(
+            &mut rng,
+            &mut p[value::layout::weights(l)],
+            sizes[l],
+            sizes[l + 1],
+            gain,
+        );
+    }
+    p
+}
+
+impl Checkpoint {
+    pub fn new(config: RunConfig, params: &Params) -> Self {
+        let policy = init_policy(params, config.seed);
+        let value = init_value(config.seed);
+        Checkpoint {
+            config,
+            iterations_done: 0,
+            policy,
+            value,
+        }
+    }
+
+    pub fn save(&self, path: &Path) -> std::io::Result<()> {
+        let mut bytes = postcard::to_allocvec(self).map_err(|e| std::io::Error::other(e.to_string()))?;
+        let crc = rpl_core::rplw::crc32(&bytes);
+        bytes.extend_from_slice(&crc.to_le_bytes());
+        write_atomically(path, &bytes)
+    }
+
+    pub fn load(path: &Path) -> Result<Self, String> {
+        let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        if bytes.len() < 4 {
+            return Err(format!("{}: truncated checkpoint", path.display()));
+        }
+        let (body, tail) = bytes.split_at(bytes.len() - 4);
+        if rpl_core::rplw::crc32(body).to_le_bytes() != tail {
+            return Err(format!("{}: checkpoint is corrupted (CRC-32 mismatch)", path.display()));
+        }
+        let ck: Checkpoint =
+            postcard::from_bytes(body).map_err(|e| format!("{}: not a checkpoint: {e}", path.display()))?;
+        if ck.policy.len() != N_PARAMS || ck.value.len() != value::layout::N_PARAMS {
+            return Err(format!("{}: checkpoint of other network sizes", path.display()));
+        }
+        Ok(ck)
+    }
+}
+
+/// Writes via a temporary file in the same directory and a rename, so a crash leaves the old file or the new.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let tmp = path.with_extension("tmp");
+    {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path)
+}
+
+/// One PO-TRPO iteration (Algorithm 1's batch, then Algorithm 2), advancing `ck`.
+pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>]) -> IterationLog {
+    let started = std::time::Instant::now();
+    let cfg = ck.config.trpo;
+    let it = ck.iterations_done;
+    let sigma = cfg.sigma(it);
+    let mut weights = Box::new(PolicyWeights::zeroed());
+    weights.flat.copy_from_slice(&ck.policy);
+    let episode_cfg = EpisodeConfig {
+        mode: ck.config.mode,
+        pace: ck.config.pace,
+    };
+    let iter_seed = derive(ck.config.seed, it as u64, 0);
+    let trajs = batch::collect(sims, &episode_cfg, &weights, sigma, iter_seed, ck.config.batch_steps);
+
+    // Values of every state s_0..s_T, then GAE per trajectory.
+    let state_rows: usize = trajs.iter().map(|t| t.states.len()).sum();
+    let mut xs = vec![0.0f32; state_rows * OBS_DIM];
+    let mut at = 0;
+    for t in &trajs {
+        for s in &t.states {
+            normalise(&ck.policy, s, &mut xs[at * OBS_DIM..(at + 1) * OBS_DIM]);
+            at += 1;
+        }
+    }
+    let mut vcache = value::Cache::default();
+    value::forward(&ck.value, &xs, state_rows, &mut vcache);
+    let values = vcache.values();
+    let (mut advs, mut rets) = (Vec::with_capacity(trajs.len()), Vec::new());
+    let mut fit_x = Vec::with_capacity(state_rows * OBS_DIM);
+    let mut at = 0;
+    for t in &trajs {
+        let v = &values[at..at + t.states.len()];
+        let (a, r) = gae(t, v, cfg.gamma, cfg.lambda);
+        advs.push(a);
+        rets.extend(r);
+        fit_x.extend_from_slice(&xs[at * OBS_DIM..(at + t.len()) * OBS_DIM]);
+        at += t.states.len();
+    }
+    standardise(&mut advs);
+
+    let step = policy_step(&mut ck.policy, &trajs, &advs, sigma, &cfg);
+    let vstep = value_step(&mut ck.value, &fit_x, &rets, &cfg);
+    ck.iterations_done += 1;
+
+    let steps: usize = trajs.iter().map(Trajectory::len).sum();
+    IterationLog {
+        iteration: it,
+        avg_discounted_return: average_discounted_return(&trajs, cfg.gamma),
+        episodes: trajs.len(),
+        steps,
+        rates: outcome_rates(trajs.iter().map(|t| t.outcome)),
+        mean_kl: step.mean_kl,
+        surrogate_gain: step.surrogate_gain,
+        line_search_steps: step.line_search_steps,
+        accepted: step.accepted,
+        sigma,
+        value_loss_before: vstep.loss_before,
+        value_loss_after: vstep.loss_after,
+        seconds: started.elapsed().as_secs_f64(),
+    }
+}
+
+/// Advantages standardised over the whole batch (zero mean, unit standard deviation).
+fn standardise(advs: &mut [Vec<f32>]) {
+    let n: usize = advs.iter().map(Vec::len).sum();
+    if n == 0 {
+        return;
+    }
+    let mean = advs.iter().flatten().map(|&a| a as f64).sum::<f64>() / n as f64;
+    let var = advs.iter().flatten().map(|&a| (a as f64 - mean).powi(2)).sum::<f64>() / n as f64;
+    let sd = var.sqrt().max(1e-8);
+    for a in advs.iter_mut().flatten() {
+        *a = ((*a as f64 - mean) / sd) as f32;
+    }
+}
+
+/// The mean over episodes of Σ γ^t r_t (Fig. 5's quantity).
+pub fn average_discounted_return(trajs: &[Trajectory], gamma: f32) -> f64 {
+    if trajs.is_empty() {
+        return 0.0;
+    }
+    let total: f64 = trajs
+        .iter()
+        .map(|t| {
+            t.rewards
+                .iter()
+                .rev()
+                .fold(0.0f64, |acc, &r| r as f64 + gamma as f64 * acc)
+        })
+        .sum();
+    total / trajs.len() as f64
+}
+
+/// Percent of each outcome in the order of [`OUTCOME_ORDER`].
+pub fn outcome_rates(outcomes: impl Iterator<Item = Outcome>) -> [f64; 6] {
+    let mut counts = [0usize; 6];
+    let mut n = 0usize;
+    for o in outcomes {
+        counts[OUTCOME_ORDER.iter().position(|&x| x == o).unwrap_or(5)] += 1;
+        n += 1;
+    }
+    counts.map(|c| if n > 0 { 100.0 * c as f64 / n as f64 } else { 0.0 })
+}
+
+/// The order of the rates in logs and reports: RG, LC, HC, HP, HO, TO.
+pub const OUTCOME_ORDER: [Outcome; 6] = Outcome::ALL;
+
+/// The files of a run directory.
+pub struct RunDir {
+    pub dir: PathBuf,
+}
+
+impl RunDir {
+    pub fn checkpoint(&self) -> PathBuf {
+        self.dir.join("checkpoint.bin")
+    }
+    pub fn log(&self) -> PathBuf {
+        self.dir.join("log.csv")
+    }
+    pub fn policy(&self) -> PathBuf {
+        self.dir.join("policy.rplw")
+    }
+    pub fn plot(&self) -> PathBuf {
+        self.dir.join("returns.svg")
+    }
+    pub fn config(&self) -> PathBuf {
+        self.dir.join("config.json")
+    }
+
+    /// The log's rows for iterations below `done` (a resumed run drops rows of an unfinished iteration).
+    pub fn read_log(&self, done: u32) -> Result<Vec<String>, String> {
+        let text = match std::fs::read_to_string(self.log()) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+            Err(e) => return Err(format!("cannot read {}: {e}", self.log().display())),
+        };
+        Ok(text
+            .lines()
+            .skip(1)
+            .filter(|l| {
+                l.split(',')
+                    .next()
+                    .and_then(|i| i.parse::<u32>().ok())
+                    .is_some_and(|i| i < done)
+            })
+            .map(str::to_owned)
+            .collect())
+    }
+
+    /// Writes the checkpoint, the log, the plot and the policy file after an iteration.
+    pub fn save(&self, ck: &Checkpoint, log_rows: &[String], params: &Params, datasets: &str) -> std::io::Result<()> {
+        let mut csv = String::from(CSV_HEADER);
+        csv.push('\n');
+        for r in log_rows {
+            csv.push_str(r);
+            csv.push('\n');
+        }
+        write_atomically(&self.log(), csv.as_bytes())?;
+        let points: Vec<(f32, f32)> = log_rows
+            .iter()
+            .filter_map(|r| {
+                let mut c = r.split(',');
+                Some((c.next()?.parse().ok()?, c.next()?.parse().ok()?))
+            })
+            .collect();
+        let svg = crate::plot::line_chart_svg(
+            &points,
+            "Average discounted return per iteration (Fig. 5)",
+            "iteration",
+            "average discounted return",
+        );
+        write_atomically(&self.plot(), svg.as_bytes())?;
+        let mut w = Box::new(PolicyWeights::zeroed());
+        w.flat.copy_from_slice(&ck.policy);
+        let note = format!(
+            "rpl-train train, {} iterations of {} steps",
+            ck.iterations_done, ck.config.batch_steps
+        );
+        let sigma = ck.config.trpo.sigma(ck.iterations_done.saturating_sub(1));
+        let meta = Metadata {
+            seed: ck.config.seed,
+            iteration: ck.iterations_done,
+            sigma,
+            datasets,
+            note: &note,
+        };
+        save_policy(&self.policy(), &w, params, &meta)?;
+        // The checkpoint last: once it says N iterations, every other file has them too.
+        ck.save(&self.checkpoint())
+    }
+}
