@@ -1,0 +1,95 @@
+//! Training end to end on the embedded corridor: resumption is bit-identical, the thread count does not
+//! matter, and a short run clearly raises the success rate.
+use rpl_core::policy::PolicyWeights;
+use rpl_core::termination::Outcome;
+use rpl_core::Params;
+use rpl_train::planner::PolicyPlanner;
+use rpl_train::rollout::run_batch;
+use rpl_train::scene::{corridor, EpisodeConfig, Mode};
+use rpl_train::sim::companion::CompanionPace;
+use rpl_train::sim::Simulator;
+use rpl_train::trpo::train::{iteration, Checkpoint, RunConfig};
+use std::process::Command;
+
+fn config(batch_steps: usize, iterations: u32) -> RunConfig {
+    RunConfig {
+        seed: 4,
+        iterations,
+        batch_steps,
+        scenes: vec!["corridor".into()],
+        mode: Mode::Mixed,
+        pace: CompanionPace::CappedAtRobotLimit,
+        trpo: Default::default(),
+    }
+}
+
+fn train_bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_rpl-train"))
+}
+
+fn run_cli(args: &[&str]) {
+    let out = train_bin().args(args).output().expect("runs");
+    assert!(out.status.success(), "rpl-train {args:?} failed: {}", String::from_utf8_lossy(&out.stderr));
+}
+
+/// The log without its last column (seconds, the only thing that may differ).
+fn log_without_time(dir: &std::path::Path) -> Vec<String> {
+    std::fs::read_to_string(dir.join("log.csv"))
+        .unwrap()
+        .lines()
+        .map(|l| l.rsplit_once(',').map(|(a, _)| a.to_owned()).unwrap_or_default())
+        .collect()
+}
+
+#[test]
+fn a_resumed_run_continues_bit_identically_on_any_thread_count() {
+    let base = std::env::temp_dir().join(format!("rpl-train-resume-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let (straight, resumed) = (base.join("straight"), base.join("resumed"));
+    let common = ["--scenes", "corridor", "--batch-steps", "2000", "--seed", "9"];
+    let s = straight.to_str().unwrap();
+    let r = resumed.to_str().unwrap();
+    run_cli(&[&["train", "--out", s, "--iterations", "3", "--threads", "2"][..], &common].concat());
+    run_cli(&[&["train", "--out", r, "--iterations", "2", "--threads", "1"][..], &common].concat());
+    run_cli(&["train", "--resume", r, "--iterations", "3", "--threads", "2"]);
+    assert_eq!(std::fs::read(straight.join("policy.rplw")).unwrap(), std::fs::read(resumed.join("policy.rplw")).unwrap());
+    assert_eq!(std::fs::read(straight.join("checkpoint.bin")).unwrap(), std::fs::read(resumed.join("checkpoint.bin")).unwrap());
+    assert_eq!(log_without_time(&straight), log_without_time(&resumed));
+    assert_eq!(log_without_time(&straight).len(), 4);
+    // A second new run into the same directory is refused, not overwritten.
+    let out = train_bin().args([&["train", "--out", s, "--iterations", "1"][..], &common].concat()).output().unwrap();
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--resume"));
+    // A damaged checkpoint is a clear error.
+    let ck = resumed.join("checkpoint.bin");
+    let mut bytes = std::fs::read(&ck).unwrap();
+    bytes[10] ^= 0xff;
+    std::fs::write(&ck, &bytes).unwrap();
+    let out = train_bin().args(["train", "--resume", r, "--iterations", "4"]).output().unwrap();
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("corrupted"));
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+fn success_rate(policy: &[f32], sim: &Simulator<'_>) -> f64 {
+    let config = EpisodeConfig { mode: Mode::Mixed, pace: CompanionPace::CappedAtRobotLimit };
+    let mut w = Box::new(PolicyWeights::zeroed());
+    w.flat.copy_from_slice(policy);
+    let logs = run_batch(sim, &config, 12345, 200, 0, || PolicyPlanner::new(w.clone())).unwrap();
+    logs.iter().filter(|l| l.outcome == Outcome::ReachedGoal).count() as f64 / logs.len() as f64
+}
+
+#[test]
+fn a_short_run_raises_the_success_rate_clearly() {
+    let params = Params::PAPER;
+    let scene = corridor::scene(&params);
+    let sims = vec![Simulator::new(&scene, params)];
+    let mut ck = Checkpoint::new(config(5000, 20), &params);
+    let before = success_rate(&ck.policy, &sims[0]);
+    for _ in 0..20 {
+        iteration(&mut ck, &sims);
+    }
+    let after = success_rate(&ck.policy, &sims[0]);
+    eprintln!("corridor success rate: {:.1}% before training, {:.1}% after 20 iterations of 5000 steps", 100.0 * before, 100.0 * after);
+    // 200 evaluation episodes (seed fixed, other than the training seeds): a binomial standard error of at
+    // most 3.5 points, so a rise of 25 points is over 5 standard errors.
+    assert!(after >= before + 0.25, "success rate {:.1}% before, {:.1}% after", 100.0 * before, 100.0 * after);
+}
