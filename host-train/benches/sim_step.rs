@@ -30,8 +30,11 @@ fn bench(c: &mut Criterion) {
             let view = View {
                 sensed: &sensed,
                 pose: ep.pose(),
+                velocity: ep.velocity(),
                 goal: ep.spec.goal,
                 params: &params,
+                people: ep.measured_people(),
+                map: &scene.map,
             };
             let a = planner.act(&view);
             ep.step(a)

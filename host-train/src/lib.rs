@@ -6,14 +6,18 @@
 //! - [`track`]: a person's trajectory on a scene's 0.1 s clock.
 //! - [`scene`]: scenes (recorded crowds, the embedded corridor) and how an episode is drawn (Algorithm 1).
 //! - [`sim`]: the episode loop: sensing with the paper's noise, rpl-core's kinematics, termination, reward.
+//! - [`eval`]: the paper's evaluation (Tables II-III): rates, time to goal, D_ped, D_com.
 //! - [`nn`]: the trainable policy and value networks (forward, backward through time, forward-mode).
+//! - [`orca`]: the ORCA (RVO2) baseline planner.
 //! - [`planner`]: what drives the robot in an episode: straight to the goal, or a policy file.
 //! - [`rollout`]: running whole episodes, deterministic for a seed.
 //! - [`trpo`]: PO-TRPO (Algorithm 2): batches, GAE, the policy and value trust-region steps, training runs.
 //! - [`plot`]: episodes drawn like the paper's Fig. 4.
 
 pub mod data;
+pub mod eval;
 pub mod nn;
+pub mod orca;
 pub mod planner;
 pub mod plot;
 pub mod rollout;

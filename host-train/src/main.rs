@@ -2,7 +2,7 @@
 
 use clap::{Parser, Subcommand, ValueEnum};
 use rpl_core::Params;
-use rpl_train::planner::{self, Planner, PolicyPlanner, Straight};
+use rpl_train::planner::{self, OrcaPlanner, Planner, PolicyPlanner, Straight};
 use rpl_train::rollout::{self, derive, NOISE};
 use rpl_train::scene::{corridor, registry, EpisodeConfig, Mode, Scene};
 use rpl_train::sim::companion::CompanionPace;
@@ -25,8 +25,12 @@ struct Cli {
 
 #[derive(Clone, Copy, ValueEnum)]
 enum PlannerKind {
+    /// Straight at the goal, ignoring everyone.
     Straight,
+    /// A trained .rplw policy through rpl-core's inference (--policy FILE).
     Policy,
+    /// The paper's baseline: ORCA (RVO2) with every person as an agent and the exact map.
+    Orca,
 }
 
 #[derive(Subcommand)]
@@ -83,6 +87,35 @@ enum Command {
         threads: usize,
         #[arg(long)]
         json: bool,
+    },
+    /// The paper's evaluation (Tables II-III): rates of RG, LC, HC, HP, HO and time-outs, time to goal, D_ped,
+    /// D_com over `--trials` trials of a held-out scene.
+    Eval {
+        #[arg(long, env = "RPL_DATA_DIR")]
+        data: Option<PathBuf>,
+        #[arg(long, default_value = "eth")]
+        scene: String,
+        #[arg(long, value_enum)]
+        planner: PlannerKind,
+        #[arg(long)]
+        policy: Option<PathBuf>,
+        /// scn (a walking companion, Table II) or solo (the synthesized companion, Table III).
+        #[arg(long, value_enum)]
+        mode: Mode,
+        #[arg(long, value_enum, default_value = "capped-at-robot-limit")]
+        pace: CompanionPace,
+        #[arg(long, default_value_t = 300)]
+        trials: u64,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// Print one JSON object instead of the markdown table.
+        #[arg(long)]
+        json: bool,
+        /// Draw the first four trials as SVG into this directory (like Fig. 4).
+        #[arg(long)]
+        plots: Option<PathBuf>,
     },
     /// The crowd data sets.
     Dataset {
@@ -196,6 +229,62 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             Ok(())
         }
+        Command::Eval {
+            data,
+            scene,
+            planner,
+            policy,
+            mode,
+            pace,
+            trials,
+            seed,
+            threads,
+            json,
+            plots,
+        } => {
+            if mode == Mode::Mixed {
+                return Err("--mode is scn or solo for an evaluation (Tables II and III)".into());
+            }
+            let (weights, params) = planner_setup(planner, policy.as_ref())?;
+            let scene = load_scene(&scene, &params, data.as_ref())?;
+            let sim = Simulator::new(&scene, params);
+            let config = EpisodeConfig { mode, pace };
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .map_err(|e| e.to_string())?;
+            let bar = indicatif::ProgressBar::new(trials);
+            let tick = || bar.inc(1);
+            let make = || make_planner(planner, weights.as_deref(), &params);
+            let logs = pool.install(|| rpl_train::eval::run_trials(&sim, &config, seed, trials, make, &tick));
+            bar.finish_and_clear();
+            let mode_name = if mode == Mode::Scn { "scn" } else { "solo" };
+            let pace_name = match pace {
+                CompanionPace::Recorded => "recorded",
+                CompanionPace::CappedAtRobotLimit => "capped-at-robot-limit",
+            };
+            let planner_name = make_planner(planner, weights.as_deref(), &params).name();
+            let r = rpl_train::eval::report(&logs, &scene.name, planner_name, mode_name, pace_name, seed, params.dt);
+            if json {
+                println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
+            } else {
+                print!("{}", rpl_train::eval::markdown(&r));
+            }
+            if let Some(dir) = plots {
+                std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+                for (k, log) in logs.iter().take(4).enumerate() {
+                    let path = dir.join(format!("{}-{}-{}-trial{k}.svg", scene.name, planner_name, mode_name));
+                    let title = format!(
+                        "{} / {planner_name} / {mode_name} / seed {seed} trial {k}: {}",
+                        scene.name,
+                        log.outcome.code()
+                    );
+                    std::fs::write(&path, rpl_train::plot::episode_svg(&scene, log, &title))
+                        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+                }
+            }
+            Ok(())
+        }
         Command::Sim {
             scene,
             data,
@@ -208,15 +297,8 @@ fn run(cli: Cli) -> Result<(), String> {
             plot,
             json,
         } => {
-            let (mut planner, params): (Box<dyn Planner>, Params) = match planner {
-                PlannerKind::Straight => (Box::new(Straight), Params::PAPER),
-                PlannerKind::Policy => {
-                    let path = policy.ok_or("--planner policy needs --policy FILE")?;
-                    let p = planner::load_policy(&path).map_err(|e| e.to_string())?;
-                    // The policy runs with the parameters it was trained with.
-                    (Box::new(PolicyPlanner::new(p.weights)), p.params)
-                }
-            };
+            let (weights, params) = planner_setup(planner, policy.as_ref())?;
+            let mut planner = make_planner(planner, weights.as_deref(), &params);
             let scene = load_scene(&scene, &params, data.as_ref())?;
             let sim = Simulator::new(&scene, params);
             let config = EpisodeConfig { mode, pace };
@@ -262,6 +344,30 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             Ok(())
         }
+    }
+}
+
+/// The policy weights (for --planner policy) and the parameters to simulate with: a policy runs with the
+/// parameters it was trained with, the other planners with the paper's.
+fn planner_setup(
+    kind: PlannerKind,
+    policy: Option<&PathBuf>,
+) -> Result<(Option<Box<rpl_core::PolicyWeights>>, Params), String> {
+    match kind {
+        PlannerKind::Policy => {
+            let path = policy.ok_or("--planner policy needs --policy FILE")?;
+            let p = planner::load_policy(path).map_err(|e| e.to_string())?;
+            Ok((Some(p.weights), p.params))
+        }
+        _ => Ok((None, Params::PAPER)),
+    }
+}
+
+fn make_planner(kind: PlannerKind, weights: Option<&rpl_core::PolicyWeights>, params: &Params) -> Box<dyn Planner> {
+    match (kind, weights) {
+        (PlannerKind::Policy, Some(w)) => Box::new(PolicyPlanner::new(Box::new(w.clone()))),
+        (PlannerKind::Orca, _) => Box::new(OrcaPlanner::new(params)),
+        _ => Box::new(Straight),
     }
 }
 

@@ -1,6 +1,8 @@
 //! What drives the robot in an episode.
 
-use crate::sim::Sensed;
+use crate::orca::{self, Neighbour, Orca};
+use crate::sim::{MeasuredPerson, Sensed};
+use crate::world::ObstacleMap;
 use rpl_core::policy::{self, LstmState, PolicyWeights};
 use rpl_core::rplw::{self, RplwError};
 use rpl_core::{Action, Params, Point, Pose};
@@ -10,8 +12,14 @@ use std::path::{Path, PathBuf};
 pub struct View<'e> {
     pub sensed: &'e Sensed,
     pub pose: Pose,
+    /// The robot's velocity in the world frame.
+    pub velocity: Point,
     pub goal: Point,
     pub params: &'e Params,
+    /// Every person, measured (noisy positions, velocities): for the ORCA baseline only.
+    pub people: &'e [MeasuredPerson],
+    /// The exact map: for the ORCA baseline only (the policy sees obstacles through its laser).
+    pub map: &'e ObstacleMap,
 }
 
 pub trait Planner {
@@ -20,6 +28,18 @@ pub trait Planner {
     fn reset(&mut self);
     /// The action for this step (the simulator clamps it to the limits).
     fn act(&mut self, view: &View<'_>) -> Action;
+}
+
+impl Planner for Box<dyn Planner> {
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+    fn reset(&mut self) {
+        (**self).reset()
+    }
+    fn act(&mut self, view: &View<'_>) -> Action {
+        (**self).act(view)
+    }
 }
 
 /// Straight at the goal, full speed when facing it, ignoring everyone: a floor for every other planner.
@@ -37,6 +57,65 @@ impl Planner for Straight {
         // Turn at the limit until within 0.5 rad, proportionally after; drive only when roughly facing it.
         let v_r = (2.0 * goal.phi).clamp(-view.params.v_r_max, view.params.v_r_max);
         let v_t = view.params.v_t_max * libm::cosf(goal.phi).max(0.0);
+        Action::new(v_t, v_r)
+    }
+}
+
+/// The paper's baseline: ORCA with the robot, its companion and the pedestrians as agents (see [`crate::orca`]).
+pub struct OrcaPlanner {
+    pub orca: Orca,
+    /// The radius ORCA gives every person (m).
+    pub person_radius: f32,
+}
+
+impl OrcaPlanner {
+    pub fn new(params: &Params) -> Self {
+        OrcaPlanner {
+            orca: Orca::new(params.v_t_max, params.dt),
+            person_radius: 0.25,
+        }
+    }
+}
+
+impl Planner for OrcaPlanner {
+    fn name(&self) -> &'static str {
+        "orca"
+    }
+
+    fn reset(&mut self) {}
+
+    fn act(&mut self, view: &View<'_>) -> Action {
+        let here = view.pose.position();
+        let neighbours: Vec<Neighbour> = view
+            .people
+            .iter()
+            .map(|p| Neighbour {
+                position: p.position,
+                velocity: p.velocity,
+                radius: self.person_radius,
+            })
+            .collect();
+        // The nearest point of every wall segment within reach.
+        let walls: Vec<Point> = view
+            .map
+            .candidates(here)
+            .filter(|s| s.distance_to(here) <= self.orca.neighbour_distance)
+            .map(|s| {
+                let (ex, ey) = (s.b.x - s.a.x, s.b.y - s.a.y);
+                let len2 = ex * ex + ey * ey;
+                let t = if len2 > 0.0 {
+                    (((here.x - s.a.x) * ex + (here.y - s.a.y) * ey) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                Point::new(s.a.x + t * ex, s.a.y + t * ey)
+            })
+            .collect();
+        let preferred = orca::preferred_velocity(here, view.goal, self.orca.max_speed);
+        let v = self
+            .orca
+            .new_velocity(here, view.velocity, preferred, &neighbours, &walls);
+        let (v_t, v_r) = orca::to_unicycle(view.pose, v);
         Action::new(v_t, v_r)
     }
 }

@@ -11,6 +11,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rpl_core::termination::Outcome;
 use rpl_core::{Point, Pose};
+use std::collections::HashMap;
 
 pub const SETUP: u64 = 1;
 pub const NOISE: u64 = 2;
@@ -56,22 +57,43 @@ pub struct EpisodeLog {
     pub min_pedestrian_distance: f32,
     /// The largest true distance to the walking companion (m); None for the synthesized companion.
     pub max_companion_distance: Option<f32>,
+    /// For a pedestrian hit: whether the pedestrian who hit had been outside the robot's field of view for
+    /// the [`UNSEEN_STEPS`] steps before (overtaken from behind, which replayed people who do not react and
+    /// walk twice the robot's speed do).
+    pub hit_from_outside_view: Option<bool>,
 }
+
+/// Steps a pedestrian must have been out of the robot's view before a hit for the hit to count as coming
+/// from outside the field of view (1 s).
+pub const UNSEEN_STEPS: u32 = 10;
 
 /// Runs one episode to its end with `planner`.
 pub fn run_episode(sim: &Simulator<'_>, spec: EpisodeSpec, noise_seed: u64, planner: &mut dyn Planner) -> EpisodeLog {
     planner.reset();
+    let params = sim.params;
     let mut ep = Episode::new(sim, spec, noise_seed);
     let mut poses = vec![ep.pose()];
     let mut companion: Vec<Point> = ep.companion_position().into_iter().collect();
     let (mut total, mut min_ped, mut max_com) = (0.0f32, f32::INFINITY, None::<f32>);
+    // The last step at which each pedestrian was inside the pedestrian detector's field of view.
+    let mut last_seen: HashMap<u32, u32> = HashMap::new();
     let outcome = loop {
+        let pose = ep.pose();
+        for (id, p) in ep.pedestrians() {
+            let q = pose.polar_of(p);
+            if q.d <= params.ped_range && q.phi >= params.ped_fov_min && q.phi <= params.ped_fov_max {
+                last_seen.insert(id, ep.step_index());
+            }
+        }
         let sensed = ep.sense();
         let view = View {
             sensed: &sensed,
-            pose: ep.pose(),
+            pose,
+            velocity: ep.velocity(),
             goal: ep.spec.goal,
-            params: &sim.params,
+            params: &params,
+            people: ep.measured_people(),
+            map: &sim.scene.map,
         };
         let action = planner.act(&view);
         let r = ep.step(action);
@@ -87,6 +109,15 @@ pub fn run_episode(sim: &Simulator<'_>, spec: EpisodeSpec, noise_seed: u64, plan
             break o;
         }
     };
+    let hit_from_outside_view = (outcome == Outcome::HitPedestrian).then(|| {
+        let here = ep.pose().position();
+        let hitter = ep
+            .pedestrians()
+            .min_by(|a, b| here.distance(a.1).total_cmp(&here.distance(b.1)))
+            .map(|(id, _)| id);
+        let now = ep.step_index();
+        hitter.is_some_and(|id| last_seen.get(&id).is_none_or(|&s| now - s > UNSEEN_STEPS))
+    });
     EpisodeLog {
         steps: ep.step_index(),
         spec: ep.spec,
@@ -96,6 +127,7 @@ pub fn run_episode(sim: &Simulator<'_>, spec: EpisodeSpec, noise_seed: u64, plan
         total_reward: total,
         min_pedestrian_distance: min_ped,
         max_companion_distance: max_com,
+        hit_from_outside_view,
     }
 }
 

@@ -42,14 +42,6 @@ fn objective(p: &[f32], pack: &policy::Packed, obs: &[f32], w: &[f32]) -> f64 {
     c.mu.iter().zip(w).map(|(m, w)| *m as f64 * *w as f64).sum()
 }
 
-fn trainable(p: &[f32]) -> Vec<f32> {
-    // The normalisation is not trained: directions leave it alone.
-    let mut v = p.to_vec();
-    v[layout::OBS_SHIFT].fill(0.0);
-    v[layout::OBS_SCALE].fill(0.0);
-    v
-}
-
 #[test]
 fn policy_gradient_matches_finite_differences() {
     let p = params();
@@ -78,7 +70,7 @@ fn policy_gradient_matches_finite_differences() {
     for (i, r) in views
         .iter()
         .cloned()
-        .chain([layout::W1.start..layout::B_HEAD.end])
+        .chain(std::iter::once(layout::W1.start..layout::B_HEAD.end))
         .enumerate()
     {
         let mut v = vec![0.0f32; N_PARAMS];
@@ -111,7 +103,6 @@ fn policy_gradient_matches_finite_differences() {
             );
         }
     }
-    let _ = trainable(&p);
 }
 
 #[test]

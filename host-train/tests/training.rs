@@ -29,7 +29,11 @@ fn train_bin() -> Command {
 
 fn run_cli(args: &[&str]) {
     let out = train_bin().args(args).output().expect("runs");
-    assert!(out.status.success(), "rpl-train {args:?} failed: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "rpl-train {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 /// The log without its last column (seconds, the only thing that may differ).
@@ -49,28 +53,55 @@ fn a_resumed_run_continues_bit_identically_on_any_thread_count() {
     let common = ["--scenes", "corridor", "--batch-steps", "2000", "--seed", "9"];
     let s = straight.to_str().unwrap();
     let r = resumed.to_str().unwrap();
-    run_cli(&[&["train", "--out", s, "--iterations", "3", "--threads", "2"][..], &common].concat());
-    run_cli(&[&["train", "--out", r, "--iterations", "2", "--threads", "1"][..], &common].concat());
+    run_cli(
+        &[
+            &["train", "--out", s, "--iterations", "3", "--threads", "2"][..],
+            &common,
+        ]
+        .concat(),
+    );
+    run_cli(
+        &[
+            &["train", "--out", r, "--iterations", "2", "--threads", "1"][..],
+            &common,
+        ]
+        .concat(),
+    );
     run_cli(&["train", "--resume", r, "--iterations", "3", "--threads", "2"]);
-    assert_eq!(std::fs::read(straight.join("policy.rplw")).unwrap(), std::fs::read(resumed.join("policy.rplw")).unwrap());
-    assert_eq!(std::fs::read(straight.join("checkpoint.bin")).unwrap(), std::fs::read(resumed.join("checkpoint.bin")).unwrap());
+    assert_eq!(
+        std::fs::read(straight.join("policy.rplw")).unwrap(),
+        std::fs::read(resumed.join("policy.rplw")).unwrap()
+    );
+    assert_eq!(
+        std::fs::read(straight.join("checkpoint.bin")).unwrap(),
+        std::fs::read(resumed.join("checkpoint.bin")).unwrap()
+    );
     assert_eq!(log_without_time(&straight), log_without_time(&resumed));
     assert_eq!(log_without_time(&straight).len(), 4);
     // A second new run into the same directory is refused, not overwritten.
-    let out = train_bin().args([&["train", "--out", s, "--iterations", "1"][..], &common].concat()).output().unwrap();
+    let out = train_bin()
+        .args([&["train", "--out", s, "--iterations", "1"][..], &common].concat())
+        .output()
+        .unwrap();
     assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--resume"));
     // A damaged checkpoint is a clear error.
     let ck = resumed.join("checkpoint.bin");
     let mut bytes = std::fs::read(&ck).unwrap();
     bytes[10] ^= 0xff;
     std::fs::write(&ck, &bytes).unwrap();
-    let out = train_bin().args(["train", "--resume", r, "--iterations", "4"]).output().unwrap();
+    let out = train_bin()
+        .args(["train", "--resume", r, "--iterations", "4"])
+        .output()
+        .unwrap();
     assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("corrupted"));
     let _ = std::fs::remove_dir_all(&base);
 }
 
 fn success_rate(policy: &[f32], sim: &Simulator<'_>) -> f64 {
-    let config = EpisodeConfig { mode: Mode::Mixed, pace: CompanionPace::CappedAtRobotLimit };
+    let config = EpisodeConfig {
+        mode: Mode::Mixed,
+        pace: CompanionPace::CappedAtRobotLimit,
+    };
     let mut w = Box::new(PolicyWeights::zeroed());
     w.flat.copy_from_slice(policy);
     let logs = run_batch(sim, &config, 12345, 200, 0, || PolicyPlanner::new(w.clone())).unwrap();
@@ -88,8 +119,17 @@ fn a_short_run_raises_the_success_rate_clearly() {
         iteration(&mut ck, &sims);
     }
     let after = success_rate(&ck.policy, &sims[0]);
-    eprintln!("corridor success rate: {:.1}% before training, {:.1}% after 20 iterations of 5000 steps", 100.0 * before, 100.0 * after);
+    eprintln!(
+        "corridor success rate: {:.1}% before training, {:.1}% after 20 iterations of 5000 steps",
+        100.0 * before,
+        100.0 * after
+    );
     // 200 evaluation episodes (seed fixed, other than the training seeds): a binomial standard error of at
     // most 3.5 points, so a rise of 25 points is over 5 standard errors.
-    assert!(after >= before + 0.25, "success rate {:.1}% before, {:.1}% after", 100.0 * before, 100.0 * after);
+    assert!(
+        after >= before + 0.25,
+        "success rate {:.1}% before, {:.1}% after",
+        100.0 * before,
+        100.0 * after
+    );
 }

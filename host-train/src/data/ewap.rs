@@ -115,8 +115,8 @@ mod tests {
         let t = &tracks[0];
         // Frame 780 is t = 52 s, step 520; frame 792 is 52.8 s.
         assert_eq!((t.id, t.start, t.end()), (1, 520, 528));
-        assert!((t.at(520).unwrap().x - 8.4568443).abs() < 1e-5 && (t.at(520).unwrap().y - 3.5880664).abs() < 1e-5);
-        assert!((t.at(524).unwrap().x - 9.1255301).abs() < 1e-5);
+        assert!((t.at(520).unwrap().x - 8.456844).abs() < 1e-5 && (t.at(520).unwrap().y - 3.588066).abs() < 1e-5);
+        assert!((t.at(524).unwrap().x - 9.12553).abs() < 1e-5);
     }
 
     #[test]

@@ -89,7 +89,7 @@ pub struct Cache {
     pub mu: Vec<f32>,
 }
 
-fn view<'a>(p: &'a [f32], r: Range<usize>) -> &'a [f32] {
+fn view(p: &[f32], r: Range<usize>) -> &[f32] {
     &p[r]
 }
 

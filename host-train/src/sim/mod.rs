@@ -53,6 +53,16 @@ pub struct Sensed {
     pub state: Observation,
 }
 
+/// A person as the robot measured them this step: position from the noisy range along the true bearing
+/// (the paper's noise model), and the velocity of their track (the ORCA baseline is given velocities).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeasuredPerson {
+    pub id: u32,
+    pub position: Point,
+    pub velocity: Point,
+    pub is_companion: bool,
+}
+
 /// The result of one step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepResult {
@@ -71,6 +81,7 @@ pub struct Episode<'s, 'a> {
     noise: ChaCha8Rng,
     ranges: Box<Ranges>,
     outcome: Option<Outcome>,
+    measured: Vec<MeasuredPerson>,
 }
 
 impl<'s, 'a> Episode<'s, 'a> {
@@ -88,6 +99,7 @@ impl<'s, 'a> Episode<'s, 'a> {
             noise: ChaCha8Rng::seed_from_u64(noise_seed),
             ranges: Box::new([f32::INFINITY; N_BEAMS]),
             outcome: None,
+            measured: Vec::new(),
             spec,
         }
     }
@@ -132,6 +144,24 @@ impl<'s, 'a> Episode<'s, 'a> {
             .filter_map(move |t| Some((t.id, t.at(now)?, t.velocity_at(now, dt)?)))
     }
 
+    /// The people as measured by the last [`Episode::sense`] (all of them: the ORCA baseline is given every
+    /// agent, Sec. V), pedestrians first, then the walking companion.
+    pub fn measured_people(&self) -> &[MeasuredPerson] {
+        &self.measured
+    }
+
+    /// The robot's velocity in the world frame (m/s) under its current action.
+    pub fn velocity(&self) -> Point {
+        Point::new(
+            self.action.v_t * libm::cosf(self.pose.phi),
+            self.action.v_t * libm::sinf(self.pose.phi),
+        )
+    }
+
+    pub fn simulator(&self) -> &'s Simulator<'a> {
+        self.sim
+    }
+
     /// The latest laser scan (true ranges), valid after [`Episode::sense`].
     pub fn ranges(&self) -> &Ranges {
         &self.ranges
@@ -150,11 +180,29 @@ impl<'s, 'a> Episode<'s, 'a> {
 
         let true_peds: Vec<Polar> = self.pedestrians().map(|(_, p)| pose.polar_of(p)).collect();
         let noisy_peds: Vec<Polar> = true_peds.iter().map(|q| Polar::new(self.noisy(q.d), q.phi)).collect();
+        let velocities: Vec<(u32, Point)> = self.pedestrian_velocities().map(|(id, _, v)| (id, v)).collect();
+        self.measured.clear();
+        for (q, (id, v)) in noisy_peds.iter().zip(velocities) {
+            self.measured.push(MeasuredPerson {
+                id,
+                position: pose.point_at(*q),
+                velocity: v,
+                is_companion: false,
+            });
+        }
 
         let (true_com, noisy_com) = match self.companion_position() {
             Some(p) => {
                 let q = pose.polar_of(p);
-                (q, Polar::new(self.noisy(q.d), q.phi))
+                let noisy = Polar::new(self.noisy(q.d), q.phi);
+                let velocity = self.companion_velocity().unwrap_or_default();
+                self.measured.push(MeasuredPerson {
+                    id: 0,
+                    position: pose.point_at(noisy),
+                    velocity,
+                    is_companion: true,
+                });
+                (q, noisy)
             }
             // Synthesized companion (Sec. IV): d = d̂ = 0.8 at φ_g, drawn noise unused but still drawn.
             None => {

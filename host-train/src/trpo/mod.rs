@@ -233,7 +233,7 @@ pub fn policy_step(
         line_search_steps: cfg.max_backtracks + 1,
         ..Default::default()
     };
-    if !(xfx > 0.0) {
+    if xfx.is_nan() || xfx <= 0.0 {
         return out;
     }
     let beta = (2.0 * max_kl / xfx).sqrt() as f32;
@@ -314,7 +314,7 @@ pub fn value_step(zeta: &mut Vec<f32>, x: &[f32], returns: &[f32], cfg: &TrpoCon
     };
     let d = conjugate_gradient(&mut fvp, &g, cfg.cg_iterations);
     let dfd = dot(&d, &fvp(&d));
-    if !(dfd > 0.0) {
+    if dfd.is_nan() || dfd <= 0.0 {
         return out;
     }
     let beta = (2.0 * cfg.value_kl as f64 / dfd).sqrt() as f32;

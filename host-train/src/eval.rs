@@ -1,0 +1,201 @@
+//! The paper's evaluation (Sec. V, Tables II-III): trials on a held-out scene, the rates of every terminal
+//! condition, the time to goal and the experiments' distance metrics.
+//!
+//! Trial k of a seed is the same episode (person, companion, noise) for every planner, so rows compare.
+//! D_ped is the mean over trials (with a pedestrian present) of the smallest distance to a pedestrian;
+//! D_com the mean over SCN trials of the largest distance to the companion; the time to goal is the mean
+//! over trials that reached it. HP is split by whether the pedestrian came from outside the field of view
+//! (see [`crate::rollout::UNSEEN_STEPS`]).
+
+use crate::planner::Planner;
+use crate::rollout::{derive, episode_spec, run_episode, EpisodeLog, NOISE};
+use crate::scene::EpisodeConfig;
+use crate::sim::Simulator;
+use crate::trpo::train::outcome_rates;
+use rayon::prelude::*;
+use rpl_core::termination::Outcome;
+
+/// The figures of one evaluation.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct EvalReport {
+    pub scene: String,
+    pub planner: String,
+    pub mode: String,
+    pub companion_pace: String,
+    pub seed: u64,
+    pub trials: usize,
+    /// Percent of trials.
+    pub rg: f64,
+    pub lc: f64,
+    pub hc: f64,
+    pub hp: f64,
+    pub ho: f64,
+    pub timeout: f64,
+    /// Percent of trials that ended by a pedestrian coming from outside the field of view (part of `hp`).
+    pub hp_from_outside_view: f64,
+    pub mean_time_to_goal_s: Option<f64>,
+    pub d_ped_m: Option<f64>,
+    pub d_com_m: Option<f64>,
+}
+
+fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
+    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+    (n > 0).then(|| s / n as f64)
+}
+
+/// Runs `trials` trials (0..trials of `seed`) with a fresh planner each, in parallel, calling `progress`
+/// once per finished trial. Trials whose episode cannot be drawn are skipped.
+pub fn run_trials<P: Planner, F: Fn() -> P + Sync>(
+    sim: &Simulator<'_>,
+    config: &EpisodeConfig,
+    seed: u64,
+    trials: u64,
+    make_planner: F,
+    progress: &(dyn Fn() + Sync),
+) -> Vec<EpisodeLog> {
+    (0..trials)
+        .into_par_iter()
+        .filter_map(|k| {
+            let spec = episode_spec(sim.scene, sim, config, seed, k)?;
+            let log = run_episode(sim, spec, derive(seed, k, NOISE), &mut make_planner());
+            progress();
+            Some(log)
+        })
+        .collect()
+}
+
+/// The report of a set of trials.
+pub fn report(
+    logs: &[EpisodeLog],
+    scene: &str,
+    planner: &str,
+    mode: &str,
+    pace: &str,
+    seed: u64,
+    dt: f32,
+) -> EvalReport {
+    let r = outcome_rates(logs.iter().map(|l| l.outcome));
+    let n = logs.len().max(1) as f64;
+    EvalReport {
+        scene: scene.into(),
+        planner: planner.into(),
+        mode: mode.into(),
+        companion_pace: pace.into(),
+        seed,
+        trials: logs.len(),
+        rg: r[0],
+        lc: r[1],
+        hc: r[2],
+        hp: r[3],
+        ho: r[4],
+        timeout: r[5],
+        hp_from_outside_view: 100.0 * logs.iter().filter(|l| l.hit_from_outside_view == Some(true)).count() as f64 / n,
+        mean_time_to_goal_s: mean(
+            logs.iter()
+                .filter(|l| l.outcome == Outcome::ReachedGoal)
+                .map(|l| l.steps as f64 * dt as f64),
+        ),
+        d_ped_m: mean(
+            logs.iter()
+                .map(|l| l.min_pedestrian_distance as f64)
+                .filter(|d| d.is_finite()),
+        ),
+        d_com_m: mean(logs.iter().filter_map(|l| l.max_companion_distance.map(|d| d as f64))),
+    }
+}
+
+/// The paper's figures (Tables II and III) for the same mode: (row name, RG, LC, HC, HP, HO).
+pub fn paper_rows(scn: bool) -> Vec<(&'static str, [Option<f64>; 5])> {
+    if scn {
+        vec![
+            (
+                "paper: policy (Table II)",
+                [Some(77.0), Some(5.7), Some(6.7), Some(9.6), Some(1.0)],
+            ),
+            (
+                "paper: RVO (Table II)",
+                [Some(29.7), Some(47.0), Some(0.3), Some(23.0), Some(0.0)],
+            ),
+        ]
+    } else {
+        vec![
+            (
+                "paper: policy (Table III)",
+                [Some(84.0), None, None, Some(13.7), Some(2.3)],
+            ),
+            (
+                "paper: RVO (Table III)",
+                [Some(80.0), None, None, Some(18.0), Some(2.0)],
+            ),
+        ]
+    }
+}
+
+/// The report as a markdown table beside the paper's figures.
+pub fn markdown(r: &EvalReport) -> String {
+    let f = |v: Option<f64>| v.map_or("-".to_owned(), |x| format!("{x:.1}"));
+    let mut s = format!(
+        "{} trials on {} ({} mode, companion pace {}), seed {}\n\n| | RG | LC | HC | HP | of which unseen | HO | TO | time to goal (s) | D_ped (m) | D_com (m) |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+        r.trials, r.scene, r.mode, r.companion_pace, r.seed
+    );
+    s += &format!(
+        "| this run: {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {} | {} | {} |\n",
+        r.planner,
+        r.rg,
+        r.lc,
+        r.hc,
+        r.hp,
+        r.hp_from_outside_view,
+        r.ho,
+        r.timeout,
+        f(r.mean_time_to_goal_s),
+        r.d_ped_m.map_or("-".into(), |x| format!("{x:.2}")),
+        r.d_com_m.map_or("-".into(), |x| format!("{x:.2}"))
+    );
+    for (name, v) in paper_rows(r.mode == "scn") {
+        s += &format!(
+            "| {name} | {} | {} | {} | {} | - | {} | - | - | - | - |\n",
+            f(v[0]),
+            f(v[1]),
+            f(v[2]),
+            f(v[3]),
+            f(v[4])
+        );
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planner::Straight;
+    use crate::scene::{corridor, Mode};
+    use rpl_core::Params;
+
+    #[test]
+    fn rates_add_up_and_evaluation_is_deterministic_across_threads() {
+        let params = Params::PAPER;
+        let scene = corridor::scene(&params);
+        let sim = Simulator::new(&scene, params);
+        let config = EpisodeConfig {
+            mode: Mode::Scn,
+            ..Default::default()
+        };
+        let run = |threads| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| run_trials(&sim, &config, 3, 40, || Straight, &|| ()))
+        };
+        let (a, b) = (run(1), run(2));
+        let (ra, rb) = (
+            report(&a, "corridor", "straight", "scn", "capped", 3, 0.1),
+            report(&b, "corridor", "straight", "scn", "capped", 3, 0.1),
+        );
+        assert_eq!(serde_json::to_string(&ra).unwrap(), serde_json::to_string(&rb).unwrap());
+        let sum = ra.rg + ra.lc + ra.hc + ra.hp + ra.ho + ra.timeout;
+        assert!((sum - 100.0).abs() < 1e-9, "{sum}");
+        assert!(ra.hp_from_outside_view <= ra.hp);
+        assert_eq!(ra.trials, 40);
+        assert!(ra.d_com_m.is_some());
+        assert!(markdown(&ra).contains("paper: RVO (Table II)"));
+    }
+}

@@ -1,0 +1,488 @@
+//! The paper's baseline (Sec. V): ORCA, the RVO2 algorithm (van den Berg et al. 2011), written for this
+//! project from the published algorithm.
+//!
+//! The robot is an ORCA agent among the companion and the pedestrians, whose (noisy) positions and
+//! velocities it is given, with the map's segments as static obstacles. Each other agent adds the half-plane
+//! of velocities that avoid it for `time_horizon` seconds, taking half the responsibility (RVO2's reciprocal
+//! rule, as the paper's planner; the replayed people do not in fact react). Each obstacle segment near the
+//! robot adds the half-plane "speed towards its nearest point at most (d - r) / time_horizon_obstacles": the
+//! velocity obstacle of a wall seen from its nearest point, a conservative linearisation of RVO2's exact
+//! obstacle cones that never lets the robot enter an obstacle. The new velocity is the one closest to the
+//! preferred velocity (straight at the goal at full speed) that satisfies every half-plane and the speed
+//! limit: RVO2's incremental 2-D linear program, and its 3-D program (least total violation) when they
+//! cannot all hold.
+//!
+//! The crate dodgy_2d ports RVO2 too, but its `Simulator` was seen to skip near agents and drop all
+//! obstacles, and it draws an unseeded random number when two agents overlap exactly; this implementation
+//! resolves the exact-overlap case deterministically (see [`Orca::new_velocity`]).
+//!
+//! Holonomic to unicycle: the robot turns towards the new velocity's direction at 2 rad/s per radian of
+//! heading error and drives at the new velocity's projection on its heading, both within the limits.
+
+use rpl_core::{Point, Pose};
+
+/// A line {p : (p - point) × direction ≤ 0 is allowed to its left}: RVO2's half-plane.
+#[derive(Clone, Copy, Debug)]
+struct Line {
+    point: Point,
+    direction: Point,
+}
+
+fn sub(a: Point, b: Point) -> Point {
+    Point::new(a.x - b.x, a.y - b.y)
+}
+fn add(a: Point, b: Point) -> Point {
+    Point::new(a.x + b.x, a.y + b.y)
+}
+fn mul(a: Point, s: f32) -> Point {
+    Point::new(a.x * s, a.y * s)
+}
+fn dot(a: Point, b: Point) -> f32 {
+    a.x * b.x + a.y * b.y
+}
+fn det(a: Point, b: Point) -> f32 {
+    a.x * b.y - a.y * b.x
+}
+fn abs_sq(a: Point) -> f32 {
+    dot(a, a)
+}
+fn norm(a: Point) -> f32 {
+    abs_sq(a).sqrt()
+}
+fn normalize(a: Point) -> Point {
+    let n = norm(a);
+    if n > 0.0 {
+        mul(a, 1.0 / n)
+    } else {
+        Point::default()
+    }
+}
+
+const EPS: f32 = 1e-5;
+
+/// Another agent as the planner sees it.
+#[derive(Clone, Copy, Debug)]
+pub struct Neighbour {
+    pub position: Point,
+    pub velocity: Point,
+    pub radius: f32,
+}
+
+/// ORCA's parameters (documented defaults).
+#[derive(Clone, Copy, Debug)]
+pub struct Orca {
+    /// The robot's radius for ORCA: 0.2 m (with a person's 0.25 m, agents keep 0.45 m apart, beyond the
+    /// 0.4 m collision threshold; and 0.2 m from walls is the obstacle threshold).
+    pub radius: f32,
+    pub max_speed: f32,
+    /// Agents considered: those within this distance (m), at most `max_neighbours` of them, nearest first.
+    pub neighbour_distance: f32,
+    pub max_neighbours: usize,
+    /// Time horizon for agents (s).
+    pub time_horizon: f32,
+    /// Time horizon for obstacles (s).
+    pub time_horizon_obstacles: f32,
+    /// Margin added to the radius against walls (m).
+    pub obstacle_margin: f32,
+    pub dt: f32,
+}
+
+impl Orca {
+    pub fn new(max_speed: f32, dt: f32) -> Self {
+        Orca {
+            radius: 0.2,
+            max_speed,
+            neighbour_distance: 4.0,
+            max_neighbours: 10,
+            time_horizon: 2.0,
+            time_horizon_obstacles: 1.0,
+            obstacle_margin: 0.05,
+            dt,
+        }
+    }
+
+    /// The new velocity for an agent at `position` moving at `velocity` that prefers `preferred`, among
+    /// `neighbours` and obstacle points (the nearest point of each nearby wall segment). Two agents at
+    /// exactly the same place push apart along the line to the goal's perpendicular (RVO2 divides by zero
+    /// there; dodgy_2d draws a random direction).
+    pub fn new_velocity(
+        &self,
+        position: Point,
+        velocity: Point,
+        preferred: Point,
+        neighbours: &[Neighbour],
+        walls: &[Point],
+    ) -> Point {
+        let mut lines: Vec<Line> = Vec::new();
+        // Obstacles first: their lines are hard constraints in the 3-D fallback.
+        for &w in walls {
+            let rel = sub(w, position);
+            let d = norm(rel);
+            let r = self.radius + self.obstacle_margin;
+            if d > self.neighbour_distance || d <= 0.0 {
+                continue;
+            }
+            let n = mul(rel, 1.0 / d);
+            // Allowed: v · n ≤ (d - r) / τ_obs, a half-plane with its boundary perpendicular to n.
+            let limit = (d - r) / self.time_horizon_obstacles;
+            lines.push(Line {
+                point: mul(n, limit),
+                direction: Point::new(-n.y, n.x),
+            });
+        }
+        let n_obstacle_lines = lines.len();
+        let mut near: Vec<&Neighbour> = neighbours
+            .iter()
+            .filter(|o| norm(sub(o.position, position)) < self.neighbour_distance)
+            .collect();
+        near.sort_by(|a, b| abs_sq(sub(a.position, position)).total_cmp(&abs_sq(sub(b.position, position))));
+        near.truncate(self.max_neighbours);
+        let inv_tau = 1.0 / self.time_horizon;
+        for o in near {
+            let rel_pos = sub(o.position, position);
+            let rel_vel = sub(velocity, o.velocity);
+            let dist_sq = abs_sq(rel_pos);
+            let r = self.radius + o.radius;
+            let r_sq = r * r;
+            let (direction, u);
+            if dist_sq > r_sq {
+                // No collision: project on the cut-off circle or on a leg of the truncated cone.
+                let w = sub(rel_vel, mul(rel_pos, inv_tau));
+                let w_len_sq = abs_sq(w);
+                let dot1 = dot(w, rel_pos);
+                if dot1 < 0.0 && dot1 * dot1 > r_sq * w_len_sq {
+                    let w_len = w_len_sq.sqrt();
+                    let unit_w = mul(w, 1.0 / w_len);
+                    direction = Point::new(unit_w.y, -unit_w.x);
+                    u = mul(unit_w, r * inv_tau - w_len);
+                } else {
+                    let leg = (dist_sq - r_sq).sqrt();
+                    direction = if det(rel_pos, w) > 0.0 {
+                        mul(
+                            Point::new(rel_pos.x * leg - rel_pos.y * r, rel_pos.x * r + rel_pos.y * leg),
+                            1.0 / dist_sq,
+                        )
+                    } else {
+                        mul(
+                            Point::new(rel_pos.x * leg + rel_pos.y * r, -rel_pos.x * r + rel_pos.y * leg),
+                            -1.0 / dist_sq,
+                        )
+                    };
+                    u = sub(mul(direction, dot(rel_vel, direction)), rel_vel);
+                }
+            } else {
+                // Already overlapping: resolve within one time step.
+                let inv_dt = 1.0 / self.dt;
+                let mut w = sub(rel_vel, mul(rel_pos, inv_dt));
+                if abs_sq(w) < EPS * EPS {
+                    // Exactly on top of each other and at the same velocity: push sideways of the goal.
+                    let side = normalize(preferred);
+                    w = if abs_sq(side) > 0.0 {
+                        Point::new(-side.y, side.x)
+                    } else {
+                        Point::new(0.0, 1.0)
+                    };
+                }
+                let w_len = norm(w);
+                let unit_w = mul(w, 1.0 / w_len);
+                direction = Point::new(unit_w.y, -unit_w.x);
+                u = mul(unit_w, r * inv_dt - w_len);
+            }
+            lines.push(Line {
+                point: add(velocity, mul(u, 0.5)),
+                direction,
+            });
+        }
+        let (fail, mut result) = linear_program2(&lines, self.max_speed, preferred, false);
+        if fail < lines.len() {
+            result = linear_program3(&lines, n_obstacle_lines, fail, self.max_speed, result);
+        }
+        result
+    }
+}
+
+/// RVO2's linearProgram1: optimise along line `i` subject to lines 0..i. None when infeasible.
+fn linear_program1(lines: &[Line], i: usize, radius: f32, opt: Point, direction_opt: bool) -> Option<Point> {
+    let l = lines[i];
+    let dot_p = dot(l.point, l.direction);
+    let disc = dot_p * dot_p + radius * radius - abs_sq(l.point);
+    if disc < 0.0 {
+        return None;
+    }
+    let sq = disc.sqrt();
+    let (mut t_left, mut t_right) = (-dot_p - sq, -dot_p + sq);
+    for j in 0..i {
+        let lj = lines[j];
+        let denom = det(l.direction, lj.direction);
+        let numer = det(lj.direction, sub(l.point, lj.point));
+        if denom.abs() <= EPS {
+            if numer < 0.0 {
+                return None;
+            }
+            continue;
+        }
+        let t = numer / denom;
+        if denom >= 0.0 {
+            t_right = t_right.min(t);
+        } else {
+            t_left = t_left.max(t);
+        }
+        if t_left > t_right {
+            return None;
+        }
+    }
+    let t = if direction_opt {
+        if dot(opt, l.direction) > 0.0 {
+            t_right
+        } else {
+            t_left
+        }
+    } else {
+        dot(l.direction, sub(opt, l.point)).clamp(t_left, t_right)
+    };
+    Some(add(l.point, mul(l.direction, t)))
+}
+
+/// RVO2's linearProgram2: the point in the disc of `radius` nearest `opt` (or farthest along it when
+/// `direction_opt`) satisfying all lines; returns the index of the first line that could not be satisfied
+/// (lines.len() on success) and the best point so far.
+fn linear_program2(lines: &[Line], radius: f32, opt: Point, direction_opt: bool) -> (usize, Point) {
+    let mut result = if direction_opt {
+        mul(opt, radius)
+    } else if abs_sq(opt) > radius * radius {
+        mul(normalize(opt), radius)
+    } else {
+        opt
+    };
+    for i in 0..lines.len() {
+        if det(lines[i].direction, sub(lines[i].point, result)) > 0.0 {
+            match linear_program1(lines, i, radius, opt, direction_opt) {
+                Some(r) => result = r,
+                None => return (i, result),
+            }
+        }
+    }
+    (lines.len(), result)
+}
+
+/// RVO2's linearProgram3: minimise the largest violation of the agent lines, keeping the obstacle lines.
+fn linear_program3(lines: &[Line], n_obstacle: usize, begin: usize, radius: f32, mut result: Point) -> Point {
+    let mut distance = 0.0f32;
+    for i in begin..lines.len() {
+        if det(lines[i].direction, sub(lines[i].point, result)) > distance {
+            let mut proj: Vec<Line> = lines[..n_obstacle].to_vec();
+            for j in n_obstacle..i {
+                let (li, lj) = (lines[i], lines[j]);
+                let d = det(li.direction, lj.direction);
+                let point = if d.abs() <= EPS {
+                    if dot(li.direction, lj.direction) > 0.0 {
+                        continue;
+                    }
+                    mul(add(li.point, lj.point), 0.5)
+                } else {
+                    add(
+                        li.point,
+                        mul(li.direction, det(lj.direction, sub(li.point, lj.point)) / d),
+                    )
+                };
+                proj.push(Line {
+                    point,
+                    direction: normalize(sub(lj.direction, li.direction)),
+                });
+            }
+            let temp = result;
+            let (fail, r) = linear_program2(
+                &proj,
+                radius,
+                Point::new(-lines[i].direction.y, lines[i].direction.x),
+                true,
+            );
+            result = if fail < proj.len() { temp } else { r };
+            distance = det(lines[i].direction, sub(lines[i].point, result));
+        }
+    }
+    result
+}
+
+/// The preferred velocity: straight at the goal at `max_speed`, slowing within one second of it.
+pub fn preferred_velocity(position: Point, goal: Point, max_speed: f32) -> Point {
+    let to_goal = sub(goal, position);
+    let d = norm(to_goal);
+    if d < EPS {
+        Point::default()
+    } else {
+        mul(to_goal, max_speed.min(d) / d)
+    }
+}
+
+/// A holonomic velocity as unicycle commands (see the module docs): (v_T, v_R) before clamping.
+pub fn to_unicycle(pose: Pose, v: Point) -> (f32, f32) {
+    let speed = norm(v);
+    if speed < EPS {
+        return (0.0, 0.0);
+    }
+    let err = rpl_core::wrap_angle(libm::atan2f(v.y, v.x) - pose.phi);
+    (speed * libm::cosf(err).max(0.0), 2.0 * err)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Holonomic agents at 10 Hz, all running ORCA with the same parameters.
+    fn simulate(starts: &[Point], goals: &[Point], walls: &[(Point, Point)], steps: usize) -> Vec<Vec<Point>> {
+        let orca = Orca::new(1.0, 0.1);
+        let mut pos = starts.to_vec();
+        let mut vel = vec![Point::default(); starts.len()];
+        let mut history = vec![pos.clone()];
+        for _ in 0..steps {
+            let mut new_vel = vel.clone();
+            for i in 0..pos.len() {
+                let others: Vec<Neighbour> = (0..pos.len())
+                    .filter(|&j| j != i)
+                    .map(|j| Neighbour {
+                        position: pos[j],
+                        velocity: vel[j],
+                        radius: orca.radius,
+                    })
+                    .collect();
+                let wall_points: Vec<Point> = walls
+                    .iter()
+                    .map(|&(a, b)| {
+                        let e = sub(b, a);
+                        let s = (dot(sub(pos[i], a), e) / abs_sq(e)).clamp(0.0, 1.0);
+                        add(a, mul(e, s))
+                    })
+                    .collect();
+                new_vel[i] = orca.new_velocity(
+                    pos[i],
+                    vel[i],
+                    preferred_velocity(pos[i], goals[i], 1.0),
+                    &others,
+                    &wall_points,
+                );
+            }
+            vel = new_vel;
+            for i in 0..pos.len() {
+                pos[i] = add(pos[i], mul(vel[i], 0.1));
+            }
+            history.push(pos.clone());
+        }
+        history
+    }
+
+    #[test]
+    fn an_agent_alone_goes_straight_to_its_goal_at_full_speed() {
+        let h = simulate(&[Point::new(0.0, 0.0)], &[Point::new(5.0, 0.0)], &[], 30);
+        for (k, p) in h.iter().enumerate().skip(1) {
+            assert!(
+                (p[0].x - 0.1 * k as f32).abs() < 1e-4 && p[0].y.abs() < 1e-6,
+                "step {k}: {:?}",
+                p[0]
+            );
+        }
+    }
+
+    #[test]
+    fn two_agents_head_on_keep_the_sum_of_their_radii() {
+        // Slightly offset so that they pass each other, as RVO2's agents do.
+        let h = simulate(
+            &[Point::new(0.0, 0.0), Point::new(6.0, 0.01)],
+            &[Point::new(6.0, 0.0), Point::new(0.0, 0.01)],
+            &[],
+            120,
+        );
+        let min = h.iter().map(|p| norm(sub(p[0], p[1]))).fold(f32::INFINITY, f32::min);
+        assert!(min >= 0.4 - 1e-3, "closest approach {min}");
+        let last = &h[h.len() - 1];
+        assert!(norm(sub(last[0], Point::new(6.0, 0.0))) < 0.1 && norm(sub(last[1], Point::new(0.0, 0.01))) < 0.1);
+    }
+
+    #[test]
+    fn a_mirror_symmetric_scene_stays_symmetric() {
+        // Two agents side by side (0.7 m apart, too narrow to pass between) meet one coming down the axis of
+        // symmetry y = 0: mirrored in y, the scene is itself, and so must be every step of it.
+        let starts = [Point::new(0.0, 0.35), Point::new(0.0, -0.35), Point::new(6.0, 0.0)];
+        let goals = [Point::new(6.0, 0.35), Point::new(6.0, -0.35), Point::new(0.0, 0.0)];
+        let h = simulate(&starts, &goals, &[], 90);
+        for p in &h {
+            assert!(
+                (p[0].x - p[1].x).abs() < 1e-3 && (p[0].y + p[1].y).abs() < 1e-3,
+                "{p:?}"
+            );
+            assert!(p[2].y.abs() < 1e-3, "{p:?}");
+        }
+        // ... and the two made room: they spread apart.
+        assert!(h.iter().map(|p| p[0].y - p[1].y).fold(0.0f32, f32::max) > 0.8);
+    }
+
+    #[test]
+    fn point_symmetric_swaps_stay_point_symmetric() {
+        // Four agents swapping places through the centre: the scene is its own 180-degree rotation.
+        let starts = [
+            Point::new(-3.0, 0.5),
+            Point::new(3.0, 0.5),
+            Point::new(-3.0, -0.5),
+            Point::new(3.0, -0.5),
+        ];
+        let goals = [
+            Point::new(3.0, 0.5),
+            Point::new(-3.0, 0.5),
+            Point::new(3.0, -0.5),
+            Point::new(-3.0, -0.5),
+        ];
+        let h = simulate(&starts, &goals, &[], 80);
+        for p in &h {
+            assert!(
+                (p[0].x + p[3].x).abs() < 1e-3 && (p[0].y + p[3].y).abs() < 1e-3,
+                "{p:?}"
+            );
+            assert!(
+                (p[1].x + p[2].x).abs() < 1e-3 && (p[1].y + p[2].y).abs() < 1e-3,
+                "{p:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn obstacles_are_never_entered() {
+        let seg = |w: (Point, Point)| crate::world::Segment::new(w.0, w.1);
+        // A wall across the way: ORCA is local, so the agent stops in front of it, never within 0.2 m.
+        let wall = (Point::new(2.0, -3.0), Point::new(2.0, 3.0));
+        let h = simulate(&[Point::new(0.0, 0.0)], &[Point::new(4.0, 0.0)], &[wall], 100);
+        for p in &h {
+            assert!(
+                seg(wall).distance_to(p[0]) >= 0.2,
+                "{:?} at {}",
+                p[0],
+                seg(wall).distance_to(p[0])
+            );
+        }
+        assert!(
+            h[h.len() - 1][0].x > 1.6,
+            "it approached the wall: {:?}",
+            h[h.len() - 1][0]
+        );
+        // A wall whose end is 0.4 m from the straight path: passed without touching.
+        let wall = (Point::new(2.0, -3.0), Point::new(2.0, 0.1));
+        let h = simulate(&[Point::new(0.0, 0.5)], &[Point::new(4.0, 0.5)], &[wall], 60);
+        for p in &h {
+            assert!(seg(wall).distance_to(p[0]) >= 0.2, "{:?}", p[0]);
+        }
+        assert!(h[h.len() - 1][0].x > 3.9, "{:?}", h[h.len() - 1][0]);
+    }
+
+    #[test]
+    fn exact_overlap_is_deterministic() {
+        let orca = Orca::new(1.0, 0.1);
+        let n = [Neighbour {
+            position: Point::new(1.0, 1.0),
+            velocity: Point::default(),
+            radius: 0.2,
+        }];
+        let a = orca.new_velocity(Point::new(1.0, 1.0), Point::default(), Point::new(1.0, 0.0), &n, &[]);
+        let b = orca.new_velocity(Point::new(1.0, 1.0), Point::default(), Point::new(1.0, 0.0), &n, &[]);
+        assert_eq!(a, b);
+        assert!(a.x.is_finite() && a.y.is_finite() && norm(a) > 0.0);
+    }
+}
