@@ -1,1 +1,12 @@
-//! placeholder
+//! rpl-tests: tests that cross crate boundaries (see `tests/`).
+//!
+//! [`baked`] is a fixed policy baked by `rpl-tools bake` at build time (see `build.rs`), and [`FIXTURE`] the
+//! policy file it was baked from.
+
+/// The baked fixture policy: `POLICY`, `PARAMS`, `CHECKSUM`.
+pub mod baked {
+    include!(concat!(env!("OUT_DIR"), "/baked_policy.rs"));
+}
+
+/// The `.rplw` file the baked policy came from.
+pub static FIXTURE: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/fixture.rplw"));

@@ -1,1 +1,8 @@
-//! placeholder
+//! rpl-tools: what an operator or a firmware engineer runs besides training and the robot.
+//!
+//! - [`bake`]: a `.rplw` policy file as Rust source with `static` weights (exact bits), its `Params` and its
+//!   checksum, so a firmware build embeds the policy in flash with no loader and no RAM copy.
+//! - [`info`]: what a policy file holds, and whether it is intact.
+
+pub mod bake;
+pub mod info;

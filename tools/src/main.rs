@@ -1,0 +1,80 @@
+//! The rpl-tools command line.
+
+use clap::{Parser, Subcommand, ValueEnum};
+use rpl_tools::bake::{self, Format};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "rpl-tools", version, about = "rpl operator and firmware tools")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum FormatArg {
+    F32,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Bake a .rplw policy into Rust source with static weight arrays (exact bits), Params and checksum.
+    Bake {
+        policy: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, value_enum, default_value = "f32")]
+        format: FormatArg,
+    },
+    /// Policy files.
+    Weights {
+        #[command(subcommand)]
+        command: WeightsCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum WeightsCommand {
+    /// Sizes, Params, metadata and checksum status of a .rplw file (JSON). Exits 1 when the file is invalid.
+    Info { file: PathBuf },
+}
+
+fn run(cli: Cli) -> Result<(), String> {
+    match cli.command {
+        Command::Bake { policy, out, format } => {
+            let bytes = std::fs::read(&policy).map_err(|e| format!("cannot read {}: {e}", policy.display()))?;
+            let name = policy
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let FormatArg::F32 = format;
+            let src = bake::bake(&bytes, &name, Format::F32).map_err(|e| format!("{}: {e}", policy.display()))?;
+            std::fs::write(&out, src).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
+            eprintln!("baked {} into {}", policy.display(), out.display());
+            Ok(())
+        }
+        Command::Weights {
+            command: WeightsCommand::Info { file },
+        } => {
+            let bytes = std::fs::read(&file).map_err(|e| format!("cannot read {}: {e}", file.display()))?;
+            let v = rpl_tools::info::describe(&bytes);
+            println!("{}", serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?);
+            if v["status"] == "ok" {
+                Ok(())
+            } else {
+                Err(format!("{} is not a valid policy file", file.display()))
+            }
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
