@@ -1,1 +1,11 @@
-//! placeholder
+//! rpl-runtime: the robot side of rpl. Module map:
+//!
+//! - [`kobuki`]: the Kobuki base's serial protocol, sans-IO: framing, checksum, resynchronisation, every
+//!   feedback sub-payload, the commands, and the official (v, ω) → (speed, radius) conversion.
+//!
+//! Codecs are sans-IO (bytes in, typed messages out; typed commands in, bytes out; no clock and no port
+//! inside), in the two levels of smoltcp's wire layer: a checked view of a frame, and the meaning parsed from
+//! it. They take arbitrary bytes: damage gives typed errors and resynchronisation, never a panic, and their
+//! buffers are bounded.
+
+pub mod kobuki;
