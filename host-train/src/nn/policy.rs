@@ -16,7 +16,8 @@
 
 use super::gemm::{gemm, Mat};
 use super::{column_sums, dense_backward, dense_forward, dense_tangent, tanh_grad, tanh_rows};
-use rpl_core::math::{sigmoid, tanh};
+use rayon::prelude::*;
+use rpl_core::math::{sigmoid_in_place, tanh_in_place};
 use rpl_core::observation::OBS_DIM;
 use rpl_core::policy::{layout, ACT, GATES, H1, H2, LSTM, N_PARAMS};
 use std::ops::Range;
@@ -87,6 +88,17 @@ pub struct Cache {
     h: Vec<f32>,
     /// The mean action per row.
     pub mu: Vec<f32>,
+    /// Buffers of the backward pass, kept between calls (fresh 100 MB allocations cost page faults).
+    scratch: std::sync::Mutex<Scratch>,
+}
+
+#[derive(Default)]
+struct Scratch {
+    dh: Vec<f32>,
+    dz: Vec<f32>,
+    carry: Vec<f32>,
+    dh2: Vec<f32>,
+    dh1: Vec<f32>,
 }
 
 fn view(p: &[f32], r: Range<usize>) -> &[f32] {
@@ -145,24 +157,34 @@ pub fn forward(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache) {
         } else {
             cache.h_prev[r.start * LSTM..r.end * LSTM].fill(0.0);
         }
-        for row in r {
-            let g = &mut cache.gates[row * GATES..(row + 1) * GATES];
-            for u in 0..LSTM {
-                g[u] = sigmoid(g[u]);
-                g[LSTM + u] = sigmoid(g[LSTM + u]);
-                g[2 * LSTM + u] = tanh(g[2 * LSTM + u]);
-                g[3 * LSTM + u] = sigmoid(g[3 * LSTM + u]);
-            }
-            let c_prev = if t > 0 { Some(row_c_prev(pack, t, row)) } else { None };
-            for u in 0..LSTM {
-                let cp = c_prev.map_or(0.0, |pr| cache.c[pr * LSTM + u]);
-                let c = g[LSTM + u] * cp + g[u] * g[2 * LSTM + u];
-                cache.c[row * LSTM + u] = c;
-                let tc = tanh(c);
-                cache.tc[row * LSTM + u] = tc;
-                cache.h[row * LSTM + u] = g[3 * LSTM + u] * tc;
-            }
-        }
+        // The gates and the cell of every trajectory alive at t, in parallel over rows.
+        let (c_before, c_rest) = cache.c.split_at_mut(r.start * LSTM);
+        let c_prev: Option<&[f32]> =
+            (t > 0).then(|| &c_before[pack.offsets[t - 1] * LSTM..(pack.offsets[t - 1] + b) * LSTM]);
+        let rows_g = &mut cache.gates[r.start * GATES..r.end * GATES];
+        let rows_tc = &mut cache.tc[r.start * LSTM..r.end * LSTM];
+        let rows_h = &mut cache.h[r.start * LSTM..r.end * LSTM];
+        rows_g
+            .par_chunks_mut(GATES)
+            .zip(c_rest[..b * LSTM].par_chunks_mut(LSTM))
+            .zip(rows_tc.par_chunks_mut(LSTM))
+            .zip(rows_h.par_chunks_mut(LSTM))
+            .enumerate()
+            .with_min_len(16)
+            .for_each(|(j, (((g, c), tc), h))| {
+                sigmoid_in_place(&mut g[..2 * LSTM]);
+                tanh_in_place(&mut g[2 * LSTM..3 * LSTM]);
+                sigmoid_in_place(&mut g[3 * LSTM..]);
+                for u in 0..LSTM {
+                    let cp = c_prev.map_or(0.0, |p| p[j * LSTM + u]);
+                    c[u] = g[LSTM + u] * cp + g[u] * g[2 * LSTM + u];
+                }
+                tc.copy_from_slice(c);
+                tanh_in_place(tc);
+                for u in 0..LSTM {
+                    h[u] = g[3 * LSTM + u] * tc[u];
+                }
+            });
     }
     // mu = h W_head + b_head   [rows × 2]
     dense_forward(
@@ -174,49 +196,67 @@ pub fn forward(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache) {
     );
 }
 
-/// The row at step t-1 of the trajectory that is at `row` at step t.
-fn row_c_prev(pack: &Packed, t: usize, row: usize) -> usize {
-    pack.offsets[t - 1] + (row - pack.offsets[t])
-}
-
 /// Backward: the gradient (written into `grad`, length N_PARAMS) of Σ_rows dmu · mu.
 pub fn backward(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut [f32]) {
     let rows = cache.rows;
     assert!(grad.len() == N_PARAMS && dmu.len() == rows * ACT);
     grad.fill(0.0);
-    let mut dh = vec![0.0f32; rows * LSTM];
+    let mut guard = cache.scratch.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    let Scratch {
+        dh,
+        dz,
+        carry: dc_carry,
+        dh2,
+        dh1,
+    } = &mut *guard;
+    // dh, dz, dh2 and dh1 are overwritten in full below; the carry must start at zero.
+    dh.resize(rows * LSTM, 0.0);
+    dz.resize(rows * GATES, 0.0);
+    dh2.resize(rows * H2, 0.0);
+    dh1.resize(rows * H1, 0.0);
+    dc_carry.clear();
+    dc_carry.resize(rows * LSTM, 0.0);
     {
         let (dw, db) = split2(grad, layout::W_HEAD, layout::B_HEAD);
-        dense_backward(&cache.h, rows, view(p, layout::W_HEAD), dmu, dw, db, Some(&mut dh));
+        dense_backward(&cache.h, rows, view(p, layout::W_HEAD), dmu, dw, db, Some(&mut dh[..]));
     }
     // Through time: dz per row, the recurrent dh and dc carried from step t to t-1.
-    let mut dz = vec![0.0f32; rows * GATES];
-    let mut dc_carry = vec![0.0f32; rows * LSTM];
     let wh = lstm_h(p);
     for t in (0..pack.steps()).rev() {
         let r = pack.step_rows(t);
-        for row in r.clone() {
-            let g = &cache.gates[row * GATES..(row + 1) * GATES];
-            for u in 0..LSTM {
-                let (i, f, gg, o) = (g[u], g[LSTM + u], g[2 * LSTM + u], g[3 * LSTM + u]);
-                let k = row * LSTM + u;
-                let tc = cache.tc[k];
-                let dhv = dh[k];
-                let dc = dhv * o * (1.0 - tc * tc) + dc_carry[k];
-                let cp = if t > 0 {
-                    cache.c[row_c_prev(pack, t, row) * LSTM + u]
-                } else {
-                    0.0
-                };
-                let z = &mut dz[row * GATES..(row + 1) * GATES];
-                z[u] = dc * gg * i * (1.0 - i);
-                z[LSTM + u] = dc * cp * f * (1.0 - f);
-                z[2 * LSTM + u] = dc * i * (1.0 - gg * gg);
-                z[3 * LSTM + u] = dhv * tc * o * (1.0 - o);
-                if t > 0 {
-                    dc_carry[row_c_prev(pack, t, row) * LSTM + u] = dc * f;
+        let b = r.len();
+        let prev = if t > 0 { pack.offsets[t - 1] } else { 0 };
+        let c_prev: &[f32] = if t > 0 {
+            &cache.c[prev * LSTM..(prev + b) * LSTM]
+        } else {
+            &[]
+        };
+        // dc·f of each row, carried to the same trajectory's row at t-1.
+        let mut carry_out = vec![0.0f32; b * LSTM];
+        dz[r.start * GATES..r.end * GATES]
+            .par_chunks_mut(GATES)
+            .zip(carry_out.par_chunks_mut(LSTM))
+            .zip(cache.gates[r.start * GATES..r.end * GATES].par_chunks(GATES))
+            .zip(cache.tc[r.start * LSTM..r.end * LSTM].par_chunks(LSTM))
+            .zip(dh[r.start * LSTM..r.end * LSTM].par_chunks(LSTM))
+            .zip(dc_carry[r.start * LSTM..r.end * LSTM].par_chunks(LSTM))
+            .enumerate()
+            .with_min_len(16)
+            .for_each(|(j, (((((z, out), g), tc), dhr), carry))| {
+                for u in 0..LSTM {
+                    let (i, f, gg, o) = (g[u], g[LSTM + u], g[2 * LSTM + u], g[3 * LSTM + u]);
+                    let dhv = dhr[u];
+                    let dc = dhv * o * (1.0 - tc[u] * tc[u]) + carry[u];
+                    let cp = if t > 0 { c_prev[j * LSTM + u] } else { 0.0 };
+                    z[u] = dc * gg * i * (1.0 - i);
+                    z[LSTM + u] = dc * cp * f * (1.0 - f);
+                    z[2 * LSTM + u] = dc * i * (1.0 - gg * gg);
+                    z[3 * LSTM + u] = dhv * tc[u] * o * (1.0 - o);
+                    out[u] = dc * f;
                 }
-            }
+            });
+        if t > 0 {
+            dc_carry[prev * LSTM..(prev + b) * LSTM].copy_from_slice(&carry_out);
         }
         if t > 0 {
             // dh_{t-1} += dz_t Whᵀ for the trajectories alive at t.
@@ -237,7 +277,6 @@ pub fn backward(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut
         }
     }
     // LSTM weights: rows 0..64 of W_lstm from h2, rows 64..128 from h_prev; one bias.
-    let mut dh2 = vec![0.0f32; rows * H2];
     {
         let w = &mut grad[layout::W_LSTM];
         let (wx, whg) = w.split_at_mut(H2 * GATES);
@@ -263,17 +302,16 @@ pub fn backward(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut
             Mat::new(&dz, rows, GATES),
             Mat::new(lstm_x(p), H2, GATES).t(),
             0.0,
-            &mut dh2,
+            &mut dh2[..],
             H2,
         );
     }
-    tanh_grad(&cache.h2, &mut dh2);
-    let mut dh1 = vec![0.0f32; rows * H1];
+    tanh_grad(&cache.h2, &mut dh2[..]);
     {
         let (dw, db) = split2(grad, layout::W2, layout::B2);
-        dense_backward(&cache.h1, rows, view(p, layout::W2), &dh2, dw, db, Some(&mut dh1));
+        dense_backward(&cache.h1, rows, view(p, layout::W2), &dh2, dw, db, Some(&mut dh1[..]));
     }
-    tanh_grad(&cache.h1, &mut dh1);
+    tanh_grad(&cache.h1, &mut dh1[..]);
     let (dw, db) = split2(grad, layout::W1, layout::B1);
     dense_backward(&cache.x, rows, view(p, layout::W1), &dh1, dw, db, None);
 }
@@ -282,7 +320,21 @@ pub fn backward(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut
 /// activations are in `cache`.
 pub fn tangent(p: &[f32], pack: &Packed, cache: &Cache, v: &[f32]) -> Vec<f32> {
     let rows = cache.rows;
-    let mut d1 = vec![0.0f32; rows * H1];
+    // The backward pass's buffers have the shapes needed here, and the two never run at once on a cache.
+    let mut guard = cache.scratch.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    let Scratch {
+        dh1: d1,
+        dh2: d2,
+        dz,
+        dh,
+        carry: dc,
+    } = &mut *guard;
+    // Every element of these is written before it is read.
+    d1.resize(rows * H1, 0.0);
+    d2.resize(rows * H2, 0.0);
+    dz.resize(rows * GATES, 0.0);
+    dh.resize(rows * LSTM, 0.0);
+    dc.resize(rows * LSTM, 0.0);
     dense_tangent(
         &cache.x,
         None,
@@ -290,29 +342,27 @@ pub fn tangent(p: &[f32], pack: &Packed, cache: &Cache, v: &[f32]) -> Vec<f32> {
         view(p, layout::W1),
         view(v, layout::W1),
         view(v, layout::B1),
-        &mut d1,
+        &mut d1[..],
     );
-    tanh_grad(&cache.h1, &mut d1);
-    let mut d2 = vec![0.0f32; rows * H2];
+    tanh_grad(&cache.h1, &mut d1[..]);
     dense_tangent(
         &cache.h1,
-        Some(&d1),
+        Some(&d1[..]),
         rows,
         view(p, layout::W2),
         view(v, layout::W2),
         view(v, layout::B2),
-        &mut d2,
+        &mut d2[..],
     );
-    tanh_grad(&cache.h2, &mut d2);
-    let mut dz = vec![0.0f32; rows * GATES];
+    tanh_grad(&cache.h2, &mut d2[..]);
     dense_tangent(
         &cache.h2,
-        Some(&d2),
+        Some(&d2[..]),
         rows,
         lstm_x(p),
         lstm_x(v),
         view(v, layout::B_LSTM),
-        &mut dz,
+        &mut dz[..],
     );
     // The recurrent half: dz_t += h_{t-1} dWh (all rows at once) + dh_{t-1} Wh (step by step).
     gemm(
@@ -320,51 +370,59 @@ pub fn tangent(p: &[f32], pack: &Packed, cache: &Cache, v: &[f32]) -> Vec<f32> {
         Mat::new(&cache.h_prev, rows, LSTM),
         Mat::new(lstm_h(v), LSTM, GATES),
         1.0,
-        &mut dz,
+        &mut dz[..],
         GATES,
     );
     let wh = lstm_h(p);
-    let mut dh = vec![0.0f32; rows * LSTM];
-    let mut dc = vec![0.0f32; rows * LSTM];
     for t in 0..pack.steps() {
         let r = pack.step_rows(t);
         let b = r.len();
         if t > 0 {
             let prev = pack.offsets[t - 1];
-            let dhp = dh[prev * LSTM..(prev + b) * LSTM].to_vec();
             gemm(
                 1.0,
-                Mat::new(&dhp, b, LSTM),
+                Mat::new(&dh[prev * LSTM..(prev + b) * LSTM], b, LSTM),
                 Mat::new(wh, LSTM, GATES),
                 1.0,
                 &mut dz[r.start * GATES..r.end * GATES],
                 GATES,
             );
         }
-        for row in r {
-            let g = &cache.gates[row * GATES..(row + 1) * GATES];
-            let z = &dz[row * GATES..(row + 1) * GATES];
-            for u in 0..LSTM {
-                let (i, f, gg, o) = (g[u], g[LSTM + u], g[2 * LSTM + u], g[3 * LSTM + u]);
-                let (di, df, dg, d_o) = (
-                    z[u] * i * (1.0 - i),
-                    z[LSTM + u] * f * (1.0 - f),
-                    z[2 * LSTM + u] * (1.0 - gg * gg),
-                    z[3 * LSTM + u] * o * (1.0 - o),
-                );
-                let (cp, dcp) = if t > 0 {
-                    let pr = row_c_prev(pack, t, row) * LSTM + u;
-                    (cache.c[pr], dc[pr])
-                } else {
-                    (0.0, 0.0)
-                };
-                let k = row * LSTM + u;
-                let dck = df * cp + f * dcp + di * gg + i * dg;
-                dc[k] = dck;
-                let tc = cache.tc[k];
-                dh[k] = d_o * tc + o * (1.0 - tc * tc) * dck;
-            }
-        }
+        let (dc_before, dc_rest) = dc.split_at_mut(r.start * LSTM);
+        let prev_rows = if t > 0 {
+            pack.offsets[t - 1]..pack.offsets[t - 1] + b
+        } else {
+            0..0
+        };
+        let dc_prev: &[f32] = &dc_before[prev_rows.start * LSTM..prev_rows.end * LSTM];
+        let c_prev: &[f32] = &cache.c[prev_rows.start * LSTM..prev_rows.end * LSTM];
+        dc_rest[..b * LSTM]
+            .par_chunks_mut(LSTM)
+            .zip(dh[r.start * LSTM..r.end * LSTM].par_chunks_mut(LSTM))
+            .zip(cache.gates[r.start * GATES..r.end * GATES].par_chunks(GATES))
+            .zip(dz[r.start * GATES..r.end * GATES].par_chunks(GATES))
+            .zip(cache.tc[r.start * LSTM..r.end * LSTM].par_chunks(LSTM))
+            .enumerate()
+            .with_min_len(16)
+            .for_each(|(j, ((((dcr, dhr), g), z), tc))| {
+                for u in 0..LSTM {
+                    let (i, f, gg, o) = (g[u], g[LSTM + u], g[2 * LSTM + u], g[3 * LSTM + u]);
+                    let (di, df, dg, d_o) = (
+                        z[u] * i * (1.0 - i),
+                        z[LSTM + u] * f * (1.0 - f),
+                        z[2 * LSTM + u] * (1.0 - gg * gg),
+                        z[3 * LSTM + u] * o * (1.0 - o),
+                    );
+                    let (cp, dcp) = if t > 0 {
+                        (c_prev[j * LSTM + u], dc_prev[j * LSTM + u])
+                    } else {
+                        (0.0, 0.0)
+                    };
+                    let dck = df * cp + f * dcp + di * gg + i * dg;
+                    dcr[u] = dck;
+                    dhr[u] = d_o * tc[u] + o * (1.0 - tc[u] * tc[u]) * dck;
+                }
+            });
     }
     let mut dmu = vec![0.0f32; rows * ACT];
     dense_tangent(
