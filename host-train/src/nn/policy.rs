@@ -283,7 +283,7 @@ pub fn backward(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut
         gemm(
             1.0,
             Mat::new(&cache.h2, rows, H2).t(),
-            Mat::new(&dz, rows, GATES),
+            Mat::new(dz, rows, GATES),
             0.0,
             wx,
             GATES,
@@ -291,15 +291,15 @@ pub fn backward(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut
         gemm(
             1.0,
             Mat::new(&cache.h_prev, rows, LSTM).t(),
-            Mat::new(&dz, rows, GATES),
+            Mat::new(dz, rows, GATES),
             0.0,
             whg,
             GATES,
         );
-        column_sums(&dz, rows, GATES, &mut grad[layout::B_LSTM]);
+        column_sums(dz, rows, GATES, &mut grad[layout::B_LSTM]);
         gemm(
             1.0,
-            Mat::new(&dz, rows, GATES),
+            Mat::new(dz, rows, GATES),
             Mat::new(lstm_x(p), H2, GATES).t(),
             0.0,
             &mut dh2[..],
@@ -309,11 +309,11 @@ pub fn backward(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut
     tanh_grad(&cache.h2, &mut dh2[..]);
     {
         let (dw, db) = split2(grad, layout::W2, layout::B2);
-        dense_backward(&cache.h1, rows, view(p, layout::W2), &dh2, dw, db, Some(&mut dh1[..]));
+        dense_backward(&cache.h1, rows, view(p, layout::W2), dh2, dw, db, Some(&mut dh1[..]));
     }
     tanh_grad(&cache.h1, &mut dh1[..]);
     let (dw, db) = split2(grad, layout::W1, layout::B1);
-    dense_backward(&cache.x, rows, view(p, layout::W1), &dh1, dw, db, None);
+    dense_backward(&cache.x, rows, view(p, layout::W1), dh1, dw, db, None);
 }
 
 /// Forward-mode: the tangent dmu (rows × 2) of the mean in parameter direction `v`, around the point whose
@@ -427,7 +427,7 @@ pub fn tangent(p: &[f32], pack: &Packed, cache: &Cache, v: &[f32]) -> Vec<f32> {
     let mut dmu = vec![0.0f32; rows * ACT];
     dense_tangent(
         &cache.h,
-        Some(&dh),
+        Some(dh),
         rows,
         view(p, layout::W_HEAD),
         view(v, layout::W_HEAD),
