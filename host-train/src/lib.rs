@@ -10,6 +10,7 @@
 //! - [`nn`]: the trainable policy and value networks (forward, backward through time, forward-mode).
 //! - [`orca`]: the ORCA (RVO2) baseline planner.
 //! - [`planner`]: what drives the robot in an episode: straight to the goal, or a policy file.
+//! - [`record`]: episodes as MCAP files (Foxglove topics).
 //! - [`rollout`]: running whole episodes, deterministic for a seed.
 //! - [`trpo`]: PO-TRPO (Algorithm 2): batches, GAE, the policy and value trust-region steps, training runs.
 //! - [`plot`]: episodes drawn like the paper's Fig. 4.
@@ -20,6 +21,7 @@ pub mod nn;
 pub mod orca;
 pub mod planner;
 pub mod plot;
+pub mod record;
 pub mod rollout;
 pub mod scene;
 pub mod sim;

@@ -145,6 +145,9 @@ enum Command {
         /// Draw the first episode as SVG to this file (like Fig. 4).
         #[arg(long)]
         plot: Option<PathBuf>,
+        /// Record the first episode as MCAP (Foxglove topics: laser, poses, people, observation, action).
+        #[arg(long)]
+        record: Option<PathBuf>,
         /// Print one JSON object per episode instead of a line of text.
         #[arg(long)]
         json: bool,
@@ -295,6 +298,7 @@ fn run(cli: Cli) -> Result<(), String> {
             seed,
             episodes,
             plot,
+            record,
             json,
         } => {
             let (weights, params) = planner_setup(planner, policy.as_ref())?;
@@ -306,7 +310,28 @@ fn run(cli: Cli) -> Result<(), String> {
                 let spec = rollout::episode_spec(&scene, &sim, &config, seed, k)
                     .ok_or_else(|| format!("scene '{}' has no person who can stand in for the robot", scene.name))?;
                 let scn = spec.companion.is_some();
-                let log = rollout::run_episode(&sim, spec, derive(seed, k, NOISE), planner.as_mut());
+                let log = match (&record, k) {
+                    (Some(path), 0) => {
+                        let file = std::fs::File::create(path)
+                            .map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+                        let desc = format!(
+                            "scene {}, planner {}, seed {seed}, episode 0",
+                            scene.name,
+                            planner.name()
+                        );
+                        let log = rpl_train::record::record_episode(
+                            &sim,
+                            spec,
+                            derive(seed, k, NOISE),
+                            planner.as_mut(),
+                            std::io::BufWriter::new(file),
+                            &desc,
+                        )?;
+                        eprintln!("wrote {}", path.display());
+                        log
+                    }
+                    _ => rollout::run_episode(&sim, spec, derive(seed, k, NOISE), planner.as_mut()),
+                };
                 let time = log.steps as f32 * params.dt;
                 if json {
                     let v = serde_json::json!({

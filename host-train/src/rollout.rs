@@ -67,8 +67,33 @@ pub struct EpisodeLog {
 /// from outside the field of view (1 s).
 pub const UNSEEN_STEPS: u32 = 10;
 
+/// What happened at one step, for recorders: the state the planner saw and what it did.
+pub struct StepRecord<'e> {
+    pub step: u32,
+    pub pose: Pose,
+    pub sensed: &'e crate::sim::Sensed,
+    /// The true laser ranges of this step.
+    pub ranges: &'e crate::world::scan::Ranges,
+    /// True positions of the pedestrians present.
+    pub pedestrians: Vec<(u32, Point)>,
+    pub companion: Option<Point>,
+    /// The action the planner chose (before clamping).
+    pub action: rpl_core::Action,
+}
+
 /// Runs one episode to its end with `planner`.
 pub fn run_episode(sim: &Simulator<'_>, spec: EpisodeSpec, noise_seed: u64, planner: &mut dyn Planner) -> EpisodeLog {
+    run_episode_observed(sim, spec, noise_seed, planner, &mut |_| {})
+}
+
+/// [`run_episode`], calling `on_step` at every step.
+pub fn run_episode_observed(
+    sim: &Simulator<'_>,
+    spec: EpisodeSpec,
+    noise_seed: u64,
+    planner: &mut dyn Planner,
+    on_step: &mut dyn FnMut(&StepRecord<'_>),
+) -> EpisodeLog {
     planner.reset();
     let params = sim.params;
     let mut ep = Episode::new(sim, spec, noise_seed);
@@ -96,6 +121,15 @@ pub fn run_episode(sim: &Simulator<'_>, spec: EpisodeSpec, noise_seed: u64, plan
             map: &sim.scene.map,
         };
         let action = planner.act(&view);
+        on_step(&StepRecord {
+            step: ep.step_index(),
+            pose,
+            sensed: &sensed,
+            ranges: ep.ranges(),
+            pedestrians: ep.pedestrians().collect(),
+            companion: ep.companion_position(),
+            action,
+        });
         let r = ep.step(action);
         total += r.reward;
         poses.push(ep.pose());

@@ -2,6 +2,7 @@
 //!
 //! - [`kobuki`]: the Kobuki base's serial protocol, sans-IO: framing, checksum, resynchronisation, every
 //!   feedback sub-payload, the commands, and the official (v, ω) → (speed, radius) conversion.
+//! - [`topics`]: the MCAP topics and schemas of recordings (shared with the simulator), and a recorder.
 //!
 //! Codecs are sans-IO (bytes in, typed messages out; typed commands in, bytes out; no clock and no port
 //! inside), in the two levels of smoltcp's wire layer: a checked view of a frame, and the meaning parsed from
@@ -9,3 +10,4 @@
 //! buffers are bounded.
 
 pub mod kobuki;
+pub mod topics;

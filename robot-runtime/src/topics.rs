@@ -1,0 +1,210 @@
+//! The MCAP topics rpl writes, shared by the robot's recordings and the simulator's: JSON messages with
+//! JSON schemas, under Foxglove's schema names where one fits (so Foxglove draws them) and `rpl.*` names
+//! for the rest. Times are the recording's clock in nanoseconds.
+//!
+//! | topic | schema | content |
+//! |---|---|---|
+//! | `/tf` | foxglove.FrameTransform | world → robot |
+//! | `/robot/pose` | foxglove.PoseInFrame | the robot's pose in the world frame |
+//! | `/laser` | foxglove.LaserScan | the scan in the robot frame; a beam without a return is 0 |
+//! | `/scene` | foxglove.SceneUpdate | people (cylinders), the goal (sphere), the map (lines) |
+//! | `/observation` | rpl.Observation | the 21 values of Eq. 11, with names |
+//! | `/action` | rpl.Action | (v_T, v_R) sent to the base |
+
+use mcap::records::MessageHeader;
+use serde_json::{json, Value};
+use std::collections::BTreeMap;
+use std::io::{Seek, Write};
+
+/// A message schema: its name and JSON Schema text.
+#[derive(Clone, Copy, Debug)]
+pub struct Schema {
+    pub name: &'static str,
+    pub json: &'static str,
+}
+
+const TIME: &str = r#"{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}}"#;
+
+macro_rules! schema {
+    ($name:literal, $props:literal) => {
+        Schema {
+            name: $name,
+            json: concat!(
+                r#"{"title":""#,
+                $name,
+                r#"","type":"object","properties":"#,
+                $props,
+                "}"
+            ),
+        }
+    };
+}
+
+pub const FRAME_TRANSFORM: Schema = schema!(
+    "foxglove.FrameTransform",
+    r#"{"timestamp":{"type":"object"},"parent_frame_id":{"type":"string"},"child_frame_id":{"type":"string"},"translation":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}},"rotation":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}}}}"#
+);
+pub const POSE_IN_FRAME: Schema = schema!(
+    "foxglove.PoseInFrame",
+    r#"{"timestamp":{"type":"object"},"frame_id":{"type":"string"},"pose":{"type":"object","properties":{"position":{"type":"object"},"orientation":{"type":"object"}}}}"#
+);
+pub const LASER_SCAN: Schema = schema!(
+    "foxglove.LaserScan",
+    r#"{"timestamp":{"type":"object"},"frame_id":{"type":"string"},"pose":{"type":"object"},"start_angle":{"type":"number"},"end_angle":{"type":"number"},"ranges":{"type":"array","items":{"type":"number"}},"intensities":{"type":"array","items":{"type":"number"}}}"#
+);
+pub const SCENE_UPDATE: Schema = schema!(
+    "foxglove.SceneUpdate",
+    r#"{"deletions":{"type":"array"},"entities":{"type":"array","items":{"type":"object","properties":{"timestamp":{"type":"object"},"frame_id":{"type":"string"},"id":{"type":"string"},"lifetime":{"type":"object"},"frame_locked":{"type":"boolean"},"metadata":{"type":"array"},"arrows":{"type":"array"},"cubes":{"type":"array"},"spheres":{"type":"array"},"cylinders":{"type":"array"},"lines":{"type":"array"},"triangles":{"type":"array"},"texts":{"type":"array"},"models":{"type":"array"}}}}}"#
+);
+pub const OBSERVATION: Schema = schema!(
+    "rpl.Observation",
+    r#"{"timestamp":{"type":"object"},"values":{"type":"array","items":{"type":"number"},"minItems":21,"maxItems":21},"goal":{"type":"object"},"action":{"type":"object"},"pedestrians":{"type":"array"},"companion":{"type":"object"},"obstacles":{"type":"object"}}"#
+);
+pub const ACTION: Schema = schema!(
+    "rpl.Action",
+    r#"{"timestamp":{"type":"object"},"v_t":{"type":"number"},"v_r":{"type":"number"}}"#
+);
+
+/// The JSON Schema of a Foxglove time, for readers that want it.
+pub const TIME_SCHEMA: &str = TIME;
+
+/// A time in Foxglove's {sec, nsec} form.
+pub fn time(ns: u64) -> Value {
+    json!({ "sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000 })
+}
+
+/// A planar pose (x, y, heading) as a Foxglove pose.
+pub fn pose(x: f32, y: f32, phi: f32) -> Value {
+    let (s, c) = ((phi / 2.0).sin(), (phi / 2.0).cos());
+    json!({ "position": { "x": x, "y": y, "z": 0.0 }, "orientation": { "x": 0.0, "y": 0.0, "z": s, "w": c } })
+}
+
+/// An RGBA colour.
+pub fn color(r: f32, g: f32, b: f32, a: f32) -> Value {
+    json!({ "r": r, "g": g, "b": b, "a": a })
+}
+
+/// The rpl.Observation message of an observation.
+pub fn observation(ns: u64, o: &rpl_core::Observation) -> Value {
+    let polar = |p: rpl_core::Polar| json!({ "d": p.d, "phi": p.phi });
+    let f = o.obstacles();
+    json!({
+        "timestamp": time(ns),
+        "values": o.0.to_vec(),
+        "goal": polar(o.goal()),
+        "action": { "v_t": o.action().v_t, "v_r": o.action().v_r },
+        "pedestrians": (0..rpl_core::N_PED).map(|j| polar(o.pedestrian(j))).collect::<Vec<_>>(),
+        "companion": polar(o.companion()),
+        "obstacles": {
+            "front": f.front, "left_near": polar(f.left_near), "right_near": polar(f.right_near),
+            "left_far": polar(f.left_far), "right_far": polar(f.right_far),
+        },
+    })
+}
+
+/// An MCAP writer that registers each topic's schema and channel on first use.
+pub struct Recorder<W: Write + Seek> {
+    writer: mcap::Writer<W>,
+    channels: BTreeMap<String, u16>,
+    sequence: u32,
+}
+
+impl<W: Write + Seek> Recorder<W> {
+    pub fn new(w: W) -> Result<Self, mcap::McapError> {
+        Ok(Recorder {
+            writer: mcap::Writer::new(w)?,
+            channels: BTreeMap::new(),
+            sequence: 0,
+        })
+    }
+
+    /// Writes `message` on `topic` at `log_time_ns`.
+    pub fn write(
+        &mut self,
+        topic: &str,
+        schema: &Schema,
+        log_time_ns: u64,
+        message: &Value,
+    ) -> Result<(), mcap::McapError> {
+        let channel = match self.channels.get(topic) {
+            Some(&c) => c,
+            None => {
+                let s = self
+                    .writer
+                    .add_schema(schema.name, "jsonschema", schema.json.as_bytes())?;
+                let c = self.writer.add_channel(s, topic, "json", &BTreeMap::new())?;
+                self.channels.insert(topic.to_owned(), c);
+                c
+            }
+        };
+        self.sequence = self.sequence.wrapping_add(1);
+        let data = serde_json::to_vec(message).map_err(|e| mcap::McapError::from(std::io::Error::other(e)))?;
+        let header = MessageHeader {
+            channel_id: channel,
+            sequence: self.sequence,
+            log_time: log_time_ns,
+            publish_time: log_time_ns,
+        };
+        self.writer.write_to_known_channel(&header, &data)
+    }
+
+    /// Adds a metadata record (for example how a recording was made).
+    pub fn metadata(&mut self, name: &str, entries: BTreeMap<String, String>) -> Result<(), mcap::McapError> {
+        self.writer.write_metadata(&mcap::records::Metadata {
+            name: name.to_owned(),
+            metadata: entries,
+        })
+    }
+
+    /// Writes the summary and flushes; the file is complete after this.
+    pub fn finish(mut self) -> Result<(), mcap::McapError> {
+        self.writer.finish().map(|_| ())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn schemas_are_valid_json_with_their_names() {
+        for s in [
+            FRAME_TRANSFORM,
+            POSE_IN_FRAME,
+            LASER_SCAN,
+            SCENE_UPDATE,
+            OBSERVATION,
+            ACTION,
+        ] {
+            let v: Value = serde_json::from_str(s.json).unwrap_or_else(|e| panic!("{}: {e}", s.name));
+            assert_eq!(v["title"], s.name);
+        }
+        let _: Value = serde_json::from_str(TIME_SCHEMA).unwrap();
+    }
+
+    #[test]
+    fn a_recording_reads_back() {
+        let mut buf = std::io::Cursor::new(Vec::new());
+        let mut r = Recorder::new(&mut buf).unwrap();
+        for k in 0..5u64 {
+            r.write(
+                "/action",
+                &ACTION,
+                k * 100_000_000,
+                &json!({ "timestamp": time(k * 100_000_000), "v_t": 0.1 * k as f64, "v_r": 0.0 }),
+            )
+            .unwrap();
+        }
+        r.finish().unwrap();
+        let bytes = buf.into_inner();
+        let msgs: Vec<_> = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .collect::<Result<_, _>>()
+            .unwrap();
+        assert_eq!(msgs.len(), 5);
+        assert_eq!(msgs[3].channel.topic, "/action");
+        assert_eq!(msgs[3].channel.schema.as_ref().unwrap().name, "rpl.Action");
+        let v: Value = serde_json::from_slice(&msgs[3].data).unwrap();
+        assert!((v["v_t"].as_f64().unwrap() - 0.3).abs() < 1e-9);
+    }
+}
