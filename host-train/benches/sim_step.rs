@@ -9,8 +9,20 @@ use rpl_train::sim::{Episode, Simulator};
 
 fn bench(c: &mut Criterion) {
     let params = Params::PAPER;
-    let scene = corridor::scene(&params);
-    let sim = Simulator::new(&scene, params);
+    bench_scene(c, "corridor", &corridor::scene(&params));
+    // With the crowd data, the held-out ETH scene too (its map has many more wall segments).
+    if let Some(dir) = std::env::var_os("RPL_DATA_DIR") {
+        let def = rpl_train::scene::registry::find("eth").expect("registered");
+        match def.load(std::path::Path::new(&dir), &params) {
+            Ok((eth, _)) => bench_scene(c, "eth", &eth),
+            Err(e) => eprintln!("skipping eth: {e}"),
+        }
+    }
+}
+
+fn bench_scene(c: &mut Criterion, name: &str, scene: &rpl_train::scene::Scene) {
+    let params = Params::PAPER;
+    let sim = Simulator::new(scene, params);
     let config = EpisodeConfig::default();
     let specs: Vec<_> = (0..16)
         .filter_map(|k| episode_spec(&scene, &sim, &config, 7, k))
@@ -20,7 +32,7 @@ fn bench(c: &mut Criterion) {
     let mut k = 0usize;
     let mut ep = Episode::new(&sim, specs[0].clone(), derive(7, 0, NOISE));
     let mut planner = Straight;
-    group.bench_function("corridor_step_with_scan", |b| {
+    group.bench_function(format!("{name}_step_with_scan"), |b| {
         b.iter(|| {
             if ep.outcome().is_some() {
                 k = (k + 1) % specs.len();
