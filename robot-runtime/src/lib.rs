@@ -1,5 +1,6 @@
 //! rpl-runtime: the robot side of rpl. Module map:
 //!
+//! - [`hokuyo`]: the URG-04LX's SCIP 2.0, sans-IO: requests, replies with every checksum, scans, parameters.
 //! - [`kobuki`]: the Kobuki base's serial protocol, sans-IO: framing, checksum, resynchronisation, every
 //!   feedback sub-payload, the commands, and the official (v, ω) → (speed, radius) conversion.
 //! - [`topics`]: the MCAP topics and schemas of recordings (shared with the simulator), and a recorder.
@@ -9,5 +10,6 @@
 //! it. They take arbitrary bytes: damage gives typed errors and resynchronisation, never a panic, and their
 //! buffers are bounded.
 
+pub mod hokuyo;
 pub mod kobuki;
 pub mod topics;

@@ -39,8 +39,9 @@ proptest! {
         f.push(&CAPTURE[split..]);
         frames.extend(drain(&mut f));
         // A bogus header in the garbage may claim up to 255 bytes and swallow the first copy; the stream
-        // goes on (here: three more copies), and the finder is back in step within one maximal frame.
-        for _ in 0..3 {
+        // goes on (here: four more copies, 324 bytes), and the finder is back in step within one maximal
+        // frame (259 bytes), even after a false frame that passed both checks.
+        for _ in 0..4 {
             f.push(CAPTURE);
             frames.extend(drain(&mut f));
         }

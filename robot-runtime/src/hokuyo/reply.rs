@@ -1,0 +1,310 @@
+//! SCIP 2.0 replies from a byte stream: `echo LF status+sum LF [data+sum LF]* LF`.
+
+use super::{checksum, decode, Request};
+
+/// A reply's meaning.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ReplyBody {
+    /// No data lines (acknowledgements, errors, BM/QT/RS, the MD start).
+    Empty,
+    /// A scan: the sensor's 24-bit timestamp (ms) and one raw value per step group (mm; below 20: error codes).
+    Scan { timestamp_ms: u32, values: Vec<u32> },
+    /// VV/PP/II `key:value` lines.
+    Params(Vec<(String, String)>),
+}
+
+/// One reply.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Reply {
+    /// The echoed command line.
+    pub echo: String,
+    /// The echoed command, when it is one this codec knows.
+    pub request: Option<Request>,
+    /// The status: two characters, or one for a SCIP 1.1 style reply.
+    pub status: String,
+    pub body: ReplyBody,
+}
+
+impl Reply {
+    /// Whether the status means success: `00`, `99` (scan data follows), and for the SCIP2.0 command also `0`
+    /// and `0E` (a sensor already in SCIP 2.0 answers `0E`).
+    pub fn is_ok(&self) -> bool {
+        match self.status.as_str() {
+            "00" | "99" => true,
+            "0" | "0E" => self.request == Some(Request::Scip2),
+            _ => false,
+        }
+    }
+
+    /// The parameter `key` of a VV/PP/II reply.
+    pub fn param(&self, key: &str) -> Option<&str> {
+        match &self.body {
+            ReplyBody::Params(p) => p.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str()),
+            _ => None,
+        }
+    }
+}
+
+/// A reply that could not be decoded (it is skipped; the parser goes on with the next one).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ScipError {
+    #[error("a line longer than {} bytes", ReplyParser::MAX_LINE)]
+    LineTooLong,
+    #[error("a reply of more than {} lines", ReplyParser::MAX_LINES)]
+    TooManyLines,
+    #[error("reply to '{echo}': checksum mismatch on line {line}")]
+    Checksum { echo: String, line: usize },
+    #[error("reply to '{echo}': {reason}")]
+    Malformed { echo: String, reason: String },
+    #[error("reply to '{echo}': {found} values where the request asks for {expected}")]
+    ValueCount {
+        echo: String,
+        expected: usize,
+        found: usize,
+    },
+}
+
+/// Splits a byte stream into replies.
+#[derive(Debug, Default)]
+pub struct ReplyParser {
+    line: Vec<u8>,
+    lines: Vec<Vec<u8>>,
+    damaged: Option<ScipError>,
+    ready: std::collections::VecDeque<Result<Reply, ScipError>>,
+}
+
+impl ReplyParser {
+    /// The longest line kept (the longest SCIP 2.0 line is 64 data characters + sum; parameter lines of II
+    /// are longer, up to about 60 characters).
+    pub const MAX_LINE: usize = 128;
+    /// The most lines in a reply (a full 3-character scan has 36).
+    pub const MAX_LINES: usize = 64;
+
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Feeds received bytes.
+    pub fn push(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            match b {
+                b'\n' => self.end_line(),
+                b'\r' => {}
+                _ if self.line.len() >= Self::MAX_LINE => self.damage(ScipError::LineTooLong),
+                _ => self.line.push(b),
+            }
+        }
+    }
+
+    /// The next complete reply (or error), if any.
+    pub fn next_reply(&mut self) -> Option<Result<Reply, ScipError>> {
+        self.ready.pop_front()
+    }
+
+    fn damage(&mut self, e: ScipError) {
+        if self.damaged.is_none() {
+            self.damaged = Some(e);
+        }
+    }
+
+    fn end_line(&mut self) {
+        let line = std::mem::take(&mut self.line);
+        if line.is_empty() {
+            // An empty line ends a reply (a stray one between replies is ignored).
+            if let Some(e) = self.damaged.take() {
+                self.lines.clear();
+                self.ready.push_back(Err(e));
+            } else if !self.lines.is_empty() {
+                let lines = std::mem::take(&mut self.lines);
+                self.ready.push_back(parse(&lines));
+            }
+            return;
+        }
+        // A known command's echo in the middle of a reply (and not a valid data line) means the reply's end
+        // was lost: report it and start over with this line.
+        if self.lines.len() >= 2 && Request::parse(&line).is_some() && !checksum_ok(&line) {
+            let echo = String::from_utf8_lossy(&self.lines[0]).into_owned();
+            let e = self.damaged.take().unwrap_or(ScipError::Malformed {
+                echo,
+                reason: "cut short by the next reply".into(),
+            });
+            self.ready.push_back(Err(e));
+            self.lines.clear();
+            self.lines.push(line);
+            return;
+        }
+        if self.damaged.is_some() {
+            return;
+        }
+        if self.lines.len() >= Self::MAX_LINES {
+            self.lines.clear();
+            self.damage(ScipError::TooManyLines);
+            return;
+        }
+        self.lines.push(line);
+    }
+}
+
+fn checksum_ok(line: &[u8]) -> bool {
+    line.split_last()
+        .is_some_and(|(&sum, payload)| checksum(payload) == sum)
+}
+
+/// Checks a `payload + sum` line and returns the payload.
+fn checked<'a>(line: &'a [u8], echo: &str, n: usize) -> Result<&'a [u8], ScipError> {
+    match line.split_last() {
+        Some((&sum, payload)) if checksum(payload) == sum => Ok(payload),
+        _ => Err(ScipError::Checksum {
+            echo: echo.to_owned(),
+            line: n,
+        }),
+    }
+}
+
+fn parse(lines: &[Vec<u8>]) -> Result<Reply, ScipError> {
+    let echo = String::from_utf8_lossy(&lines[0]).into_owned();
+    let malformed = |reason: &str| ScipError::Malformed {
+        echo: echo.clone(),
+        reason: reason.to_owned(),
+    };
+    let request = Request::parse(&lines[0]);
+    let status_line = lines.get(1).ok_or_else(|| malformed("no status line"))?;
+    let status = match status_line.len() {
+        1 => String::from_utf8_lossy(status_line).into_owned(),
+        3 => String::from_utf8_lossy(checked(status_line, &echo, 2)?).into_owned(),
+        _ => return Err(malformed("the status line is not 1 or 3 characters")),
+    };
+    let data = &lines[2..];
+    let body = match request {
+        Some(r) if data.is_empty() => {
+            let _ = r;
+            ReplyBody::Empty
+        }
+        Some(r @ (Request::Get { .. } | Request::Measure { .. })) => {
+            let (encoding, expected) = r
+                .scan_shape()
+                .ok_or_else(|| malformed("a scan request with end before start"))?;
+            let ts = checked(&data[0], &echo, 3)?;
+            if ts.len() != 4 {
+                return Err(malformed("the timestamp is not 4 characters"));
+            }
+            let timestamp_ms = decode(ts).ok_or_else(|| malformed("a timestamp character out of range"))?;
+            let mut chars = Vec::with_capacity(expected * encoding.width());
+            for (k, l) in data[1..].iter().enumerate() {
+                chars.extend_from_slice(checked(l, &echo, 4 + k)?);
+            }
+            if chars.len() % encoding.width() != 0 {
+                return Err(malformed("the data is not a whole number of values"));
+            }
+            let values: Option<Vec<u32>> = chars.chunks_exact(encoding.width()).map(decode).collect();
+            let values = values.ok_or_else(|| malformed("a data character out of range"))?;
+            if values.len() != expected {
+                return Err(ScipError::ValueCount {
+                    echo: echo.clone(),
+                    expected,
+                    found: values.len(),
+                });
+            }
+            ReplyBody::Scan { timestamp_ms, values }
+        }
+        Some(Request::Vv | Request::Pp | Request::Ii) => {
+            let mut params = Vec::new();
+            for (k, l) in data.iter().enumerate() {
+                // `text;sum`, the sum over the text (some firmware may include the ';': accept both, as urg_c does).
+                let ok = l.len() >= 2 && {
+                    let (body, sum) = (&l[..l.len() - 2], l[l.len() - 1]);
+                    l[l.len() - 2] == b';' && (checksum(body) == sum || checksum(&l[..l.len() - 1]) == sum)
+                };
+                if !ok {
+                    return Err(ScipError::Checksum {
+                        echo: echo.clone(),
+                        line: 3 + k,
+                    });
+                }
+                let text = String::from_utf8_lossy(&l[..l.len() - 2]).into_owned();
+                let (key, value) = text
+                    .split_once(':')
+                    .ok_or_else(|| malformed("a parameter line without ':'"))?;
+                params.push((key.to_owned(), value.to_owned()));
+            }
+            ReplyBody::Params(params)
+        }
+        Some(_) => return Err(malformed("data lines where none belong")),
+        None => return Err(malformed("not a reply to a known command")),
+    };
+    Ok(Reply {
+        echo,
+        request,
+        status,
+        body,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn replies(bytes: &[u8]) -> Vec<Result<Reply, ScipError>> {
+        let mut p = ReplyParser::new();
+        p.push(bytes);
+        std::iter::from_fn(|| p.next_reply()).collect()
+    }
+
+    #[test]
+    fn the_md_example_of_the_spec() {
+        let mut bytes = b"MD0384038601000\n00P\n\n".to_vec();
+        bytes.extend_from_slice(&[
+            0x4D, 0x44, 0x30, 0x33, 0x38, 0x34, 0x30, 0x33, 0x38, 0x36, 0x30, 0x31, 0x30, 0x30, 0x30, 0x0A, 0x39, 0x39,
+            0x62, 0x0A, 0x30, 0x4E, 0x39, 0x30, 0x57, 0x0A, 0x30, 0x3F, 0x58, 0x30, 0x3F, 0x59, 0x31, 0x44, 0x68, 0x5C,
+            0x0A, 0x0A,
+        ]);
+        let r = replies(&bytes);
+        assert_eq!(r.len(), 2);
+        let ack = r[0].as_ref().unwrap();
+        assert_eq!((ack.status.as_str(), &ack.body), ("00", &ReplyBody::Empty));
+        let scan = r[1].as_ref().unwrap();
+        assert!(scan.is_ok());
+        assert_eq!(
+            scan.body,
+            ReplyBody::Scan {
+                timestamp_ms: 123_456,
+                values: vec![1000, 1001, 5432]
+            }
+        );
+    }
+
+    #[test]
+    fn mode_switch_and_laser_replies() {
+        let r = replies(b"SCIP2.0\n0Ee\n\nBM\n02R\n\nQT\n00P\n\nSCIP2.0\n0\n\n");
+        let r: Vec<Reply> = r.into_iter().map(Result::unwrap).collect();
+        assert!(r[0].is_ok() && r[0].status == "0E");
+        assert!(!r[1].is_ok() && r[1].status == "02");
+        assert!(r[2].is_ok());
+        assert!(r[3].is_ok() && r[3].status == "0");
+    }
+
+    #[test]
+    fn a_reply_cut_short_by_the_next_is_reported() {
+        // The first reply lost its terminating empty line.
+        let r = replies(b"BM\n00P\nQT\n00P\n\n");
+        assert_eq!(r.len(), 2);
+        assert!(matches!(&r[0], Err(ScipError::Malformed { reason, .. }) if reason.contains("cut short")));
+        assert!(r[1].as_ref().unwrap().is_ok());
+    }
+
+    #[test]
+    fn damage_is_reported_and_skipped() {
+        let good = b"QT\n00P\n\n";
+        let mut bytes = b"GD0044072501\n00P\nZR3h8\n000\n\n".to_vec(); // bad timestamp sum
+        bytes.extend_from_slice(good);
+        bytes.extend_from_slice(&[b'x'; 300]);
+        bytes.extend_from_slice(b"\n\n");
+        bytes.extend_from_slice(good);
+        let r = replies(&bytes);
+        assert_eq!(r.len(), 4);
+        assert!(matches!(r[0], Err(ScipError::Checksum { line: 3, .. })));
+        assert!(r[1].as_ref().unwrap().is_ok());
+        assert_eq!(r[2], Err(ScipError::LineTooLong));
+        assert!(r[3].as_ref().unwrap().is_ok());
+    }
+}

@@ -1,0 +1,208 @@
+//! SCIP 2.0 commands.
+
+/// How distances are encoded in a scan reply.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Encoding {
+    /// `GS`/`MS`: 2 characters, 12 bits (values above 4095 cannot be represented).
+    TwoChar,
+    /// `GD`/`MD`: 3 characters, 18 bits.
+    ThreeChar,
+}
+
+impl Encoding {
+    pub fn width(self) -> usize {
+        match self {
+            Encoding::TwoChar => 2,
+            Encoding::ThreeChar => 3,
+        }
+    }
+}
+
+/// A request to the sensor.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Request {
+    /// Switch to SCIP 2.0 (the URG-04LX may boot in SCIP 1.1).
+    Scip2,
+    /// Version information.
+    Vv,
+    /// Sensor parameters.
+    Pp,
+    /// Status information.
+    Ii,
+    /// Laser on.
+    Bm,
+    /// Laser off (and stop MD/MS).
+    Qt,
+    /// Reset (laser off, default speed and bit rate, timer reset).
+    Rs,
+    /// One scan of steps start..=end in groups of `cluster`.
+    Get {
+        encoding: Encoding,
+        start: u16,
+        end: u16,
+        cluster: u8,
+    },
+    /// Continuous scans: `interval` scans skipped between transmitted ones, `scans` of them (0: until QT).
+    Measure {
+        encoding: Encoding,
+        start: u16,
+        end: u16,
+        cluster: u8,
+        interval: u8,
+        scans: u8,
+    },
+}
+
+impl Request {
+    /// The full scan the runtime streams: MD 0044-0725, no grouping, every scan, until QT.
+    pub const FULL_SCAN: Request = Request::Measure {
+        encoding: Encoding::ThreeChar,
+        start: 44,
+        end: 725,
+        cluster: 1,
+        interval: 0,
+        scans: 0,
+    };
+
+    /// The command line without its LF (as the sensor echoes it).
+    pub fn command(&self) -> String {
+        let letter = |e: Encoding| if e == Encoding::ThreeChar { 'D' } else { 'S' };
+        match *self {
+            Request::Scip2 => "SCIP2.0".into(),
+            Request::Vv => "VV".into(),
+            Request::Pp => "PP".into(),
+            Request::Ii => "II".into(),
+            Request::Bm => "BM".into(),
+            Request::Qt => "QT".into(),
+            Request::Rs => "RS".into(),
+            Request::Get {
+                encoding,
+                start,
+                end,
+                cluster,
+            } => format!("G{}{start:04}{end:04}{cluster:02}", letter(encoding)),
+            Request::Measure {
+                encoding,
+                start,
+                end,
+                cluster,
+                interval,
+                scans,
+            } => {
+                format!(
+                    "M{}{start:04}{end:04}{cluster:02}{interval:01}{scans:02}",
+                    letter(encoding)
+                )
+            }
+        }
+    }
+
+    /// The bytes to send.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut b = self.command().into_bytes();
+        b.push(b'\n');
+        b
+    }
+
+    /// Parses a command line (without terminator); `None` if it is not one of these requests. Scan echoes of
+    /// MD/MS carry the remaining scan count in place of the requested one: parse gives that count.
+    pub fn parse(line: &[u8]) -> Option<Request> {
+        let s = std::str::from_utf8(line).ok()?;
+        // Optional string characters after ';' are a tag, not part of the command.
+        let s = s.split(';').next()?;
+        let num = |a: usize, b: usize| -> Option<u32> {
+            let t = s.get(a..b)?;
+            t.bytes().all(|c| c.is_ascii_digit()).then(|| t.parse().ok()).flatten()
+        };
+        Some(match s {
+            "SCIP2.0" => Request::Scip2,
+            "VV" => Request::Vv,
+            "PP" => Request::Pp,
+            "II" => Request::Ii,
+            "BM" => Request::Bm,
+            "QT" => Request::Qt,
+            "RS" => Request::Rs,
+            _ if s.len() == 12 && (s.starts_with("GD") || s.starts_with("GS")) => Request::Get {
+                encoding: if s.as_bytes()[1] == b'D' {
+                    Encoding::ThreeChar
+                } else {
+                    Encoding::TwoChar
+                },
+                start: num(2, 6)? as u16,
+                end: num(6, 10)? as u16,
+                cluster: num(10, 12)? as u8,
+            },
+            _ if s.len() == 15 && (s.starts_with("MD") || s.starts_with("MS")) => Request::Measure {
+                encoding: if s.as_bytes()[1] == b'D' {
+                    Encoding::ThreeChar
+                } else {
+                    Encoding::TwoChar
+                },
+                start: num(2, 6)? as u16,
+                end: num(6, 10)? as u16,
+                cluster: num(10, 12)? as u8,
+                interval: num(12, 13)? as u8,
+                scans: num(13, 15)? as u8,
+            },
+            _ => return None,
+        })
+    }
+
+    /// The scan's encoding and its number of values, for scan requests.
+    pub fn scan_shape(&self) -> Option<(Encoding, usize)> {
+        let (encoding, start, end, cluster) = match *self {
+            Request::Get {
+                encoding,
+                start,
+                end,
+                cluster,
+            } => (encoding, start, end, cluster),
+            Request::Measure {
+                encoding,
+                start,
+                end,
+                cluster,
+                ..
+            } => (encoding, start, end, cluster),
+            _ => return None,
+        };
+        if end < start {
+            return None;
+        }
+        let cc = cluster.max(1) as usize;
+        Some((encoding, (end - start) as usize / cc + 1))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn commands_round_trip() {
+        assert_eq!(Request::FULL_SCAN.to_bytes(), b"MD0044072501000\n");
+        let gd = Request::Get {
+            encoding: Encoding::ThreeChar,
+            start: 44,
+            end: 725,
+            cluster: 1,
+        };
+        assert_eq!(gd.to_bytes(), b"GD0044072501\n");
+        for r in [
+            Request::Scip2,
+            Request::Vv,
+            Request::Pp,
+            Request::Ii,
+            Request::Bm,
+            Request::Qt,
+            Request::Rs,
+            gd,
+            Request::FULL_SCAN,
+        ] {
+            assert_eq!(Request::parse(r.command().as_bytes()), Some(r));
+        }
+        assert_eq!(gd.scan_shape(), Some((Encoding::ThreeChar, 682)));
+        assert_eq!(Request::parse(b"GD00x4072501"), None);
+        assert_eq!(Request::parse(b"MD0044072501000;tag"), Some(Request::FULL_SCAN));
+    }
+}
