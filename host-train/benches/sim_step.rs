@@ -25,7 +25,7 @@ fn bench_scene(c: &mut Criterion, name: &str, scene: &rpl_train::scene::Scene) {
     let sim = Simulator::new(scene, params);
     let config = EpisodeConfig::default();
     let specs: Vec<_> = (0..16)
-        .filter_map(|k| episode_spec(&scene, &sim, &config, 7, k))
+        .filter_map(|k| episode_spec(scene, &sim, &config, 7, k))
         .collect();
     let mut group = c.benchmark_group("sim");
     group.throughput(Throughput::Elements(1));
