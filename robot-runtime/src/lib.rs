@@ -3,6 +3,7 @@
 //! - [`hokuyo`]: the URG-04LX's SCIP 2.0, sans-IO: requests, replies with every checksum, scans, parameters.
 //! - [`kobuki`]: the Kobuki base's serial protocol, sans-IO: framing, checksum, resynchronisation, every
 //!   feedback sub-payload, the commands, and the official (v, ω) → (speed, radius) conversion.
+//! - [`uwb`]: the DWM1001: TLV frames of dwm_pos_get / dwm_loc_get, shell and listener lines.
 //! - [`topics`]: the MCAP topics and schemas of recordings (shared with the simulator), and a recorder.
 //!
 //! Codecs are sans-IO (bytes in, typed messages out; typed commands in, bytes out; no clock and no port
@@ -13,3 +14,4 @@
 pub mod hokuyo;
 pub mod kobuki;
 pub mod topics;
+pub mod uwb;

@@ -1,0 +1,308 @@
+//! The DWM1001 UWB system (`../shared/protocols/uwb.md`), sans-IO: the TLV frames of `dwm_pos_get` and
+//! `dwm_loc_get` (generic mode), and the shell's CSV lines (`lep`, `lec`, and a passive listener's
+//! `POS,idx,id,x,y,z,qf,...` lines for several tags). Positions are in millimetres in the anchors' frame.
+//!
+//! Guarantees: nothing here panics on any input; the line splitter holds at most [`LineSplitter::MAX_LINE`]
+//! bytes; a malformed line or frame is a typed error and the next one is read normally.
+
+/// A position and its quality factor (percent).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Position {
+    pub x_mm: i32,
+    pub y_mm: i32,
+    pub z_mm: i32,
+    pub quality: u8,
+}
+
+/// A range to an anchor, with the anchor's position when the tag reports it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct AnchorRange {
+    /// 16-bit short id in a tag's report, 64-bit id in an anchor's.
+    pub id: u64,
+    pub distance_mm: u32,
+    pub quality: u8,
+    pub anchor: Option<Position>,
+}
+
+/// What a malformed frame or line was.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum UwbError {
+    #[error("TLV response too short ({0} bytes)")]
+    Short(usize),
+    #[error("TLV response does not start with the return value 40 01")]
+    NoReturnValue,
+    #[error("the module returned error code {0}")]
+    Module(u8),
+    #[error("TLV {kind:#04x} of length {len} does not fit the {remaining} remaining bytes")]
+    Truncated { kind: u8, len: u8, remaining: usize },
+    #[error("TLV {kind:#04x} has length {len}, expected {expected}")]
+    WrongLength { kind: u8, len: u8, expected: usize },
+    #[error("the response has no position")]
+    NoPosition,
+    #[error("malformed line '{line}': {reason}")]
+    Line { line: String, reason: String },
+    #[error("a line longer than {} bytes was dropped", LineSplitter::MAX_LINE)]
+    LineTooLong,
+}
+
+/// TLV requests of the generic API.
+pub mod request {
+    /// `dwm_pos_get`.
+    pub const POS_GET: [u8; 2] = [0x02, 0x00];
+    /// `dwm_loc_get`.
+    pub const LOC_GET: [u8; 2] = [0x0C, 0x00];
+
+    /// `dwm_upd_rate_set`: update and stationary periods in units of 100 ms.
+    pub fn upd_rate_set(update: u16, stationary: u16) -> [u8; 6] {
+        let (u, s) = (update.to_le_bytes(), stationary.to_le_bytes());
+        [0x03, 0x04, u[0], u[1], s[0], s[1]]
+    }
+}
+
+fn position(v: &[u8]) -> Position {
+    let i = |k: usize| i32::from_le_bytes([v[k], v[k + 1], v[k + 2], v[k + 3]]);
+    Position { x_mm: i(0), y_mm: i(4), z_mm: i(8), quality: v[12] }
+}
+
+/// The TLVs of a response after checking its return value (`40 01 00`).
+fn tlvs(resp: &[u8]) -> Result<Vec<(u8, &[u8])>, UwbError> {
+    if resp.len() < 3 {
+        return Err(UwbError::Short(resp.len()));
+    }
+    if resp[0] != 0x40 || resp[1] != 0x01 {
+        return Err(UwbError::NoReturnValue);
+    }
+    if resp[2] != 0 {
+        return Err(UwbError::Module(resp[2]));
+    }
+    let mut out = Vec::new();
+    let mut rest = &resp[3..];
+    while !rest.is_empty() {
+        if rest.len() < 2 {
+            return Err(UwbError::Truncated { kind: rest[0], len: 0, remaining: 0 });
+        }
+        let (kind, len) = (rest[0], rest[1]);
+        if rest.len() - 2 < len as usize {
+            return Err(UwbError::Truncated { kind, len, remaining: rest.len() - 2 });
+        }
+        out.push((kind, &rest[2..2 + len as usize]));
+        rest = &rest[2 + len as usize..];
+    }
+    Ok(out)
+}
+
+/// The position of a `dwm_pos_get` (or the first part of a `dwm_loc_get`) response.
+pub fn parse_pos_get(resp: &[u8]) -> Result<Position, UwbError> {
+    for (kind, v) in tlvs(resp)? {
+        if kind == 0x41 {
+            return if v.len() == 13 {
+                Ok(position(v))
+            } else {
+                Err(UwbError::WrongLength { kind, len: v.len() as u8, expected: 13 })
+            };
+        }
+    }
+    Err(UwbError::NoPosition)
+}
+
+/// A `dwm_loc_get` response: the node's position and its ranges (a tag's to anchors with their positions,
+/// 0x49; an anchor's to tags, 0x48).
+pub fn parse_loc_get(resp: &[u8]) -> Result<(Option<Position>, Vec<AnchorRange>), UwbError> {
+    let mut pos = None;
+    let mut ranges = Vec::new();
+    for (kind, v) in tlvs(resp)? {
+        match kind {
+            0x41 if v.len() == 13 => pos = Some(position(v)),
+            0x41 => return Err(UwbError::WrongLength { kind, len: v.len() as u8, expected: 13 }),
+            0x49 | 0x48 => {
+                let item = if kind == 0x49 { 20 } else { 13 };
+                let n = *v.first().ok_or(UwbError::WrongLength { kind, len: 0, expected: 1 })? as usize;
+                if v.len() != 1 + item * n {
+                    return Err(UwbError::WrongLength { kind, len: v.len() as u8, expected: 1 + item * n });
+                }
+                for k in 0..n {
+                    let e = &v[1 + item * k..1 + item * (k + 1)];
+                    let (id, at) = if kind == 0x49 {
+                        (u16::from_le_bytes([e[0], e[1]]) as u64, 2)
+                    } else {
+                        (u64::from_le_bytes([e[0], e[1], e[2], e[3], e[4], e[5], e[6], e[7]]), 8)
+                    };
+                    ranges.push(AnchorRange {
+                        id,
+                        distance_mm: u32::from_le_bytes([e[at], e[at + 1], e[at + 2], e[at + 3]]),
+                        quality: e[at + 4],
+                        anchor: (kind == 0x49).then(|| position(&e[at + 5..at + 18])),
+                    });
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok((pos, ranges))
+}
+
+/// A meaningful shell line.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ShellLine {
+    /// `lep`: the node's own position.
+    Own(Position),
+    /// A passive listener's report of one tag: slot index, the tag's 4-hex-digit id, position.
+    Tag { index: u8, id: String, position: Position },
+    /// `lec`: ranges to anchors (with their positions) and the position when the location engine runs.
+    Ranges { ranges: Vec<AnchorRange>, position: Option<Position> },
+    /// Anything else (the prompt, echoes, banners, other commands' output).
+    Other(String),
+}
+
+/// Metres with decimals ("2.55", "-0.03") to millimetres; None for nan or garbage.
+fn mm(field: &str) -> Option<i32> {
+    let v: f64 = field.trim().parse().ok()?;
+    (v.is_finite() && v.abs() < 2.0e6).then(|| (v * 1000.0).round() as i32)
+}
+
+fn quality(field: &str) -> Option<u8> {
+    field.trim().parse::<u8>().ok().filter(|&q| q <= 100)
+}
+
+/// Parses one shell line (without its terminator).
+pub fn parse_line(line: &str) -> Result<ShellLine, UwbError> {
+    let line = line.trim();
+    let err = |reason: &str| UwbError::Line { line: line.to_owned(), reason: reason.to_owned() };
+    let f: Vec<&str> = line.split(',').collect();
+    let pos_at = |k: usize| -> Option<Position> {
+        Some(Position { x_mm: mm(f.get(k)?)?, y_mm: mm(f.get(k + 1)?)?, z_mm: mm(f.get(k + 2)?)?, quality: quality(f.get(k + 3)?)? })
+    };
+    match f[0] {
+        "POS" if f.len() == 5 => pos_at(1).map(ShellLine::Own).ok_or_else(|| err("bad POS fields")),
+        "POS" if f.len() >= 7 => {
+            let index = f[1].trim().parse::<u8>().map_err(|_| err("bad tag index"))?;
+            let position = pos_at(3).ok_or_else(|| err("bad tag position"))?;
+            Ok(ShellLine::Tag { index, id: f[2].trim().to_owned(), position })
+        }
+        "POS" => Err(err("a POS line with a wrong number of fields")),
+        "DIST" => {
+            let n: usize = f.get(1).and_then(|s| s.trim().parse().ok()).ok_or_else(|| err("bad anchor count"))?;
+            if n > 15 || f.len() < 2 + 6 * n {
+                return Err(err("fewer fields than the anchor count needs"));
+            }
+            let mut ranges = Vec::with_capacity(n);
+            for k in 0..n {
+                let a = &f[2 + 6 * k..2 + 6 * (k + 1)];
+                let id = u64::from_str_radix(a[1].trim(), 16).map_err(|_| err("bad anchor id"))?;
+                let (x, y, z, d) = (mm(a[2]), mm(a[3]), mm(a[4]), mm(a[5]));
+                let (Some(x), Some(y), Some(z), Some(d)) = (x, y, z, d) else { return Err(err("bad anchor fields")) };
+                ranges.push(AnchorRange {
+                    id,
+                    distance_mm: d.max(0) as u32,
+                    quality: 100,
+                    anchor: Some(Position { x_mm: x, y_mm: y, z_mm: z, quality: 100 }),
+                });
+            }
+            let rest = &f[2 + 6 * n..];
+            let position = match rest.first() {
+                None => None,
+                Some(&"POS") if rest.len() == 5 => Some(pos_at(2 + 6 * n + 1).ok_or_else(|| err("bad POS fields"))?),
+                _ => return Err(err("unexpected fields after the anchors")),
+            };
+            Ok(ShellLine::Ranges { ranges, position })
+        }
+        _ => Ok(ShellLine::Other(line.to_owned())),
+    }
+}
+
+/// Splits a byte stream into lines (LF-terminated, CR removed), bounded.
+#[derive(Debug, Default)]
+pub struct LineSplitter {
+    line: Vec<u8>,
+    overflow: bool,
+}
+
+impl LineSplitter {
+    pub const MAX_LINE: usize = 512;
+
+    /// Feeds bytes; calls `out` with each complete line (or the error of a dropped one).
+    pub fn push(&mut self, bytes: &[u8], out: &mut dyn FnMut(Result<String, UwbError>)) {
+        for &b in bytes {
+            match b {
+                b'\n' => {
+                    if self.overflow {
+                        out(Err(UwbError::LineTooLong));
+                    } else if !self.line.is_empty() {
+                        out(Ok(String::from_utf8_lossy(&self.line).into_owned()));
+                    }
+                    self.line.clear();
+                    self.overflow = false;
+                }
+                b'\r' => {}
+                _ if self.line.len() >= Self::MAX_LINE => self.overflow = true,
+                _ => self.line.push(b),
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn hex(s: &str) -> Vec<u8> {
+        s.split_whitespace().map(|h| u8::from_str_radix(h, 16).unwrap()).collect()
+    }
+
+    #[test]
+    fn pos_get_of_the_guide() {
+        let p = parse_pos_get(&hex("40 01 00 41 0D 79 00 00 00 32 00 00 00 FB 00 00 00 64")).unwrap();
+        assert_eq!(p, Position { x_mm: 121, y_mm: 50, z_mm: 251, quality: 100 });
+        assert_eq!(parse_pos_get(&hex("40 01 03")), Err(UwbError::Module(3)));
+        assert_eq!(parse_pos_get(&hex("40 01 00")), Err(UwbError::NoPosition));
+        assert!(matches!(parse_pos_get(&hex("40 01 00 41 0D 79 00")), Err(UwbError::Truncated { .. })));
+        assert_eq!(request::upd_rate_set(1, 1), [0x03, 0x04, 1, 0, 1, 0]);
+    }
+
+    #[test]
+    fn loc_get_of_a_tag() {
+        let frame = hex(
+            "40 01 00 41 0D F6 09 00 00 DA 07 00 00 AE 06 00 00 62 49 51 04 \
+             51 11 28 19 00 00 64 88 13 00 00 40 1F 00 00 CA 08 00 00 64 \
+             A8 0C 64 19 00 00 64 00 00 00 00 40 1F 00 00 CA 08 00 00 64 \
+             1C 11 A8 0C 00 00 64 88 13 00 00 00 00 00 00 CA 08 00 00 64 \
+             50 11 76 0C 00 00 64 00 00 00 00 00 00 00 00 CA 08 00 00 64",
+        );
+        assert_eq!(frame.len(), 101);
+        let (pos, ranges) = parse_loc_get(&frame).unwrap();
+        assert_eq!(pos, Some(Position { x_mm: 2550, y_mm: 2010, z_mm: 1710, quality: 98 }));
+        assert_eq!(ranges.len(), 4);
+        assert_eq!((ranges[0].id, ranges[0].distance_mm, ranges[0].quality), (0x1151, 6440, 100));
+        assert_eq!(ranges[0].anchor, Some(Position { x_mm: 5000, y_mm: 8000, z_mm: 2250, quality: 100 }));
+        assert_eq!((ranges[3].id, ranges[3].distance_mm), (0x1150, 3190));
+    }
+
+    #[test]
+    fn shell_lines_of_the_guide_and_listener() {
+        assert_eq!(parse_line("POS,2.57,2.00,1.67,97").unwrap(), ShellLine::Own(Position { x_mm: 2570, y_mm: 2000, z_mm: 1670, quality: 97 }));
+        let lec = "DIST,4,AN0,1151,5.00,8.00,2.25,6.44,AN1,0CA8,0.00,8.00,2.25,6.50,AN2,111C,5.00,0.00,2.25,3.24,AN3,1150,0.00,0.00,2.25,3.19,POS,2.55,2.01,1.71,98";
+        let ShellLine::Ranges { ranges, position } = parse_line(lec).unwrap() else { panic!() };
+        assert_eq!(ranges.len(), 4);
+        assert_eq!((ranges[1].id, ranges[1].distance_mm), (0x0CA8, 6500));
+        assert_eq!(position, Some(Position { x_mm: 2550, y_mm: 2010, z_mm: 1710, quality: 98 }));
+        assert_eq!(
+            parse_line("POS,1,0A3C,1.23,-4.56,7.89,20,86").unwrap(),
+            ShellLine::Tag { index: 1, id: "0A3C".into(), position: Position { x_mm: 1230, y_mm: -4560, z_mm: 7890, quality: 20 } }
+        );
+        assert!(parse_line("POS,nan,2.00,1.67,97").is_err());
+        assert!(parse_line("POS,1,2").is_err());
+        assert!(parse_line("DIST,4,AN0,1151,5.00").is_err());
+        assert_eq!(parse_line("dwm> lec").unwrap(), ShellLine::Other("dwm> lec".into()));
+    }
+
+    #[test]
+    fn lines_split_and_stay_bounded() {
+        let mut s = LineSplitter::default();
+        let mut got = Vec::new();
+        s.push(b"POS,1,2", &mut |l| got.push(l));
+        s.push(b".00,3,4\r\n", &mut |l| got.push(l));
+        s.push(&[b'x'; 1000], &mut |l| got.push(l));
+        s.push(b"\nPOS,0.1,0.2,0.3,50\n", &mut |l| got.push(l));
+        assert_eq!(got, vec![Ok("POS,1,2.00,3,4".into()), Err(UwbError::LineTooLong), Ok("POS,0.1,0.2,0.3,50".into())]);
+    }
+}
