@@ -61,7 +61,12 @@ pub mod request {
 
 fn position(v: &[u8]) -> Position {
     let i = |k: usize| i32::from_le_bytes([v[k], v[k + 1], v[k + 2], v[k + 3]]);
-    Position { x_mm: i(0), y_mm: i(4), z_mm: i(8), quality: v[12] }
+    Position {
+        x_mm: i(0),
+        y_mm: i(4),
+        z_mm: i(8),
+        quality: v[12],
+    }
 }
 
 /// The TLVs of a response after checking its return value (`40 01 00`).
@@ -79,11 +84,19 @@ fn tlvs(resp: &[u8]) -> Result<Vec<(u8, &[u8])>, UwbError> {
     let mut rest = &resp[3..];
     while !rest.is_empty() {
         if rest.len() < 2 {
-            return Err(UwbError::Truncated { kind: rest[0], len: 0, remaining: 0 });
+            return Err(UwbError::Truncated {
+                kind: rest[0],
+                len: 0,
+                remaining: 0,
+            });
         }
         let (kind, len) = (rest[0], rest[1]);
         if rest.len() - 2 < len as usize {
-            return Err(UwbError::Truncated { kind, len, remaining: rest.len() - 2 });
+            return Err(UwbError::Truncated {
+                kind,
+                len,
+                remaining: rest.len() - 2,
+            });
         }
         out.push((kind, &rest[2..2 + len as usize]));
         rest = &rest[2 + len as usize..];
@@ -98,7 +111,11 @@ pub fn parse_pos_get(resp: &[u8]) -> Result<Position, UwbError> {
             return if v.len() == 13 {
                 Ok(position(v))
             } else {
-                Err(UwbError::WrongLength { kind, len: v.len() as u8, expected: 13 })
+                Err(UwbError::WrongLength {
+                    kind,
+                    len: v.len() as u8,
+                    expected: 13,
+                })
             };
         }
     }
@@ -113,12 +130,26 @@ pub fn parse_loc_get(resp: &[u8]) -> Result<(Option<Position>, Vec<AnchorRange>)
     for (kind, v) in tlvs(resp)? {
         match kind {
             0x41 if v.len() == 13 => pos = Some(position(v)),
-            0x41 => return Err(UwbError::WrongLength { kind, len: v.len() as u8, expected: 13 }),
+            0x41 => {
+                return Err(UwbError::WrongLength {
+                    kind,
+                    len: v.len() as u8,
+                    expected: 13,
+                })
+            }
             0x49 | 0x48 => {
                 let item = if kind == 0x49 { 20 } else { 13 };
-                let n = *v.first().ok_or(UwbError::WrongLength { kind, len: 0, expected: 1 })? as usize;
+                let n = *v.first().ok_or(UwbError::WrongLength {
+                    kind,
+                    len: 0,
+                    expected: 1,
+                })? as usize;
                 if v.len() != 1 + item * n {
-                    return Err(UwbError::WrongLength { kind, len: v.len() as u8, expected: 1 + item * n });
+                    return Err(UwbError::WrongLength {
+                        kind,
+                        len: v.len() as u8,
+                        expected: 1 + item * n,
+                    });
                 }
                 for k in 0..n {
                     let e = &v[1 + item * k..1 + item * (k + 1)];
@@ -149,7 +180,10 @@ pub enum ShellLine {
     /// A passive listener's report of one tag: slot index, the tag's 4-hex-digit id, position.
     Tag { index: u8, id: String, position: Position },
     /// `lec`: ranges to anchors (with their positions) and the position when the location engine runs.
-    Ranges { ranges: Vec<AnchorRange>, position: Option<Position> },
+    Ranges {
+        ranges: Vec<AnchorRange>,
+        position: Option<Position>,
+    },
     /// Anything else (the prompt, echoes, banners, other commands' output).
     Other(String),
 }
@@ -167,21 +201,36 @@ fn quality(field: &str) -> Option<u8> {
 /// Parses one shell line (without its terminator).
 pub fn parse_line(line: &str) -> Result<ShellLine, UwbError> {
     let line = line.trim();
-    let err = |reason: &str| UwbError::Line { line: line.to_owned(), reason: reason.to_owned() };
+    let err = |reason: &str| UwbError::Line {
+        line: line.to_owned(),
+        reason: reason.to_owned(),
+    };
     let f: Vec<&str> = line.split(',').collect();
     let pos_at = |k: usize| -> Option<Position> {
-        Some(Position { x_mm: mm(f.get(k)?)?, y_mm: mm(f.get(k + 1)?)?, z_mm: mm(f.get(k + 2)?)?, quality: quality(f.get(k + 3)?)? })
+        Some(Position {
+            x_mm: mm(f.get(k)?)?,
+            y_mm: mm(f.get(k + 1)?)?,
+            z_mm: mm(f.get(k + 2)?)?,
+            quality: quality(f.get(k + 3)?)?,
+        })
     };
     match f[0] {
         "POS" if f.len() == 5 => pos_at(1).map(ShellLine::Own).ok_or_else(|| err("bad POS fields")),
         "POS" if f.len() >= 7 => {
             let index = f[1].trim().parse::<u8>().map_err(|_| err("bad tag index"))?;
             let position = pos_at(3).ok_or_else(|| err("bad tag position"))?;
-            Ok(ShellLine::Tag { index, id: f[2].trim().to_owned(), position })
+            Ok(ShellLine::Tag {
+                index,
+                id: f[2].trim().to_owned(),
+                position,
+            })
         }
         "POS" => Err(err("a POS line with a wrong number of fields")),
         "DIST" => {
-            let n: usize = f.get(1).and_then(|s| s.trim().parse().ok()).ok_or_else(|| err("bad anchor count"))?;
+            let n: usize = f
+                .get(1)
+                .and_then(|s| s.trim().parse().ok())
+                .ok_or_else(|| err("bad anchor count"))?;
             if n > 15 || f.len() < 2 + 6 * n {
                 return Err(err("fewer fields than the anchor count needs"));
             }
@@ -190,12 +239,19 @@ pub fn parse_line(line: &str) -> Result<ShellLine, UwbError> {
                 let a = &f[2 + 6 * k..2 + 6 * (k + 1)];
                 let id = u64::from_str_radix(a[1].trim(), 16).map_err(|_| err("bad anchor id"))?;
                 let (x, y, z, d) = (mm(a[2]), mm(a[3]), mm(a[4]), mm(a[5]));
-                let (Some(x), Some(y), Some(z), Some(d)) = (x, y, z, d) else { return Err(err("bad anchor fields")) };
+                let (Some(x), Some(y), Some(z), Some(d)) = (x, y, z, d) else {
+                    return Err(err("bad anchor fields"));
+                };
                 ranges.push(AnchorRange {
                     id,
                     distance_mm: d.max(0) as u32,
                     quality: 100,
-                    anchor: Some(Position { x_mm: x, y_mm: y, z_mm: z, quality: 100 }),
+                    anchor: Some(Position {
+                        x_mm: x,
+                        y_mm: y,
+                        z_mm: z,
+                        quality: 100,
+                    }),
                 });
             }
             let rest = &f[2 + 6 * n..];
@@ -246,48 +302,105 @@ mod tests {
     use super::*;
 
     fn hex(s: &str) -> Vec<u8> {
-        s.split_whitespace().map(|h| u8::from_str_radix(h, 16).unwrap()).collect()
+        s.split_whitespace()
+            .map(|h| u8::from_str_radix(h, 16).unwrap())
+            .collect()
     }
 
     #[test]
     fn pos_get_of_the_guide() {
         let p = parse_pos_get(&hex("40 01 00 41 0D 79 00 00 00 32 00 00 00 FB 00 00 00 64")).unwrap();
-        assert_eq!(p, Position { x_mm: 121, y_mm: 50, z_mm: 251, quality: 100 });
+        assert_eq!(
+            p,
+            Position {
+                x_mm: 121,
+                y_mm: 50,
+                z_mm: 251,
+                quality: 100
+            }
+        );
         assert_eq!(parse_pos_get(&hex("40 01 03")), Err(UwbError::Module(3)));
         assert_eq!(parse_pos_get(&hex("40 01 00")), Err(UwbError::NoPosition));
-        assert!(matches!(parse_pos_get(&hex("40 01 00 41 0D 79 00")), Err(UwbError::Truncated { .. })));
+        assert!(matches!(
+            parse_pos_get(&hex("40 01 00 41 0D 79 00")),
+            Err(UwbError::Truncated { .. })
+        ));
         assert_eq!(request::upd_rate_set(1, 1), [0x03, 0x04, 1, 0, 1, 0]);
     }
 
     #[test]
     fn loc_get_of_a_tag() {
-        let frame = hex(
-            "40 01 00 41 0D F6 09 00 00 DA 07 00 00 AE 06 00 00 62 49 51 04 \
+        let frame = hex("40 01 00 41 0D F6 09 00 00 DA 07 00 00 AE 06 00 00 62 49 51 04 \
              51 11 28 19 00 00 64 88 13 00 00 40 1F 00 00 CA 08 00 00 64 \
              A8 0C 64 19 00 00 64 00 00 00 00 40 1F 00 00 CA 08 00 00 64 \
              1C 11 A8 0C 00 00 64 88 13 00 00 00 00 00 00 CA 08 00 00 64 \
-             50 11 76 0C 00 00 64 00 00 00 00 00 00 00 00 CA 08 00 00 64",
-        );
+             50 11 76 0C 00 00 64 00 00 00 00 00 00 00 00 CA 08 00 00 64");
         assert_eq!(frame.len(), 101);
         let (pos, ranges) = parse_loc_get(&frame).unwrap();
-        assert_eq!(pos, Some(Position { x_mm: 2550, y_mm: 2010, z_mm: 1710, quality: 98 }));
+        assert_eq!(
+            pos,
+            Some(Position {
+                x_mm: 2550,
+                y_mm: 2010,
+                z_mm: 1710,
+                quality: 98
+            })
+        );
         assert_eq!(ranges.len(), 4);
-        assert_eq!((ranges[0].id, ranges[0].distance_mm, ranges[0].quality), (0x1151, 6440, 100));
-        assert_eq!(ranges[0].anchor, Some(Position { x_mm: 5000, y_mm: 8000, z_mm: 2250, quality: 100 }));
+        assert_eq!(
+            (ranges[0].id, ranges[0].distance_mm, ranges[0].quality),
+            (0x1151, 6440, 100)
+        );
+        assert_eq!(
+            ranges[0].anchor,
+            Some(Position {
+                x_mm: 5000,
+                y_mm: 8000,
+                z_mm: 2250,
+                quality: 100
+            })
+        );
         assert_eq!((ranges[3].id, ranges[3].distance_mm), (0x1150, 3190));
     }
 
     #[test]
     fn shell_lines_of_the_guide_and_listener() {
-        assert_eq!(parse_line("POS,2.57,2.00,1.67,97").unwrap(), ShellLine::Own(Position { x_mm: 2570, y_mm: 2000, z_mm: 1670, quality: 97 }));
+        assert_eq!(
+            parse_line("POS,2.57,2.00,1.67,97").unwrap(),
+            ShellLine::Own(Position {
+                x_mm: 2570,
+                y_mm: 2000,
+                z_mm: 1670,
+                quality: 97
+            })
+        );
         let lec = "DIST,4,AN0,1151,5.00,8.00,2.25,6.44,AN1,0CA8,0.00,8.00,2.25,6.50,AN2,111C,5.00,0.00,2.25,3.24,AN3,1150,0.00,0.00,2.25,3.19,POS,2.55,2.01,1.71,98";
-        let ShellLine::Ranges { ranges, position } = parse_line(lec).unwrap() else { panic!() };
+        let ShellLine::Ranges { ranges, position } = parse_line(lec).unwrap() else {
+            panic!()
+        };
         assert_eq!(ranges.len(), 4);
         assert_eq!((ranges[1].id, ranges[1].distance_mm), (0x0CA8, 6500));
-        assert_eq!(position, Some(Position { x_mm: 2550, y_mm: 2010, z_mm: 1710, quality: 98 }));
+        assert_eq!(
+            position,
+            Some(Position {
+                x_mm: 2550,
+                y_mm: 2010,
+                z_mm: 1710,
+                quality: 98
+            })
+        );
         assert_eq!(
             parse_line("POS,1,0A3C,1.23,-4.56,7.89,20,86").unwrap(),
-            ShellLine::Tag { index: 1, id: "0A3C".into(), position: Position { x_mm: 1230, y_mm: -4560, z_mm: 7890, quality: 20 } }
+            ShellLine::Tag {
+                index: 1,
+                id: "0A3C".into(),
+                position: Position {
+                    x_mm: 1230,
+                    y_mm: -4560,
+                    z_mm: 7890,
+                    quality: 20
+                }
+            }
         );
         assert!(parse_line("POS,nan,2.00,1.67,97").is_err());
         assert!(parse_line("POS,1,2").is_err());
@@ -303,6 +416,13 @@ mod tests {
         s.push(b".00,3,4\r\n", &mut |l| got.push(l));
         s.push(&[b'x'; 1000], &mut |l| got.push(l));
         s.push(b"\nPOS,0.1,0.2,0.3,50\n", &mut |l| got.push(l));
-        assert_eq!(got, vec![Ok("POS,1,2.00,3,4".into()), Err(UwbError::LineTooLong), Ok("POS,0.1,0.2,0.3,50".into())]);
+        assert_eq!(
+            got,
+            vec![
+                Ok("POS,1,2.00,3,4".into()),
+                Err(UwbError::LineTooLong),
+                Ok("POS,0.1,0.2,0.3,50".into())
+            ]
+        );
     }
 }

@@ -3,6 +3,8 @@
 //! - [`bake`]: a `.rplw` policy file as Rust source with `static` weights (exact bits), its `Params` and its
 //!   checksum, so a firmware build embeds the policy in flash with no loader and no RAM copy.
 //! - [`info`]: what a policy file holds, and whether it is intact.
+//! - [`decode`]: raw device captures (Hokuyo, Kobuki, DWM1001) as JSON lines.
 
 pub mod bake;
+pub mod decode;
 pub mod info;

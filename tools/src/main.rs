@@ -27,11 +27,30 @@ enum Command {
         #[arg(long, value_enum, default_value = "f32")]
         format: FormatArg,
     },
+    /// Decode a raw byte capture of a device: one JSON object per message and line.
+    Decode {
+        #[arg(value_enum)]
+        device: Device,
+        file: PathBuf,
+        /// JSON lines (the only output format; the flag is accepted for scripts that pass it).
+        #[arg(long)]
+        json: bool,
+        /// Kobuki: the capture is of packets sent to the base (commands), not of its feedback.
+        #[arg(long)]
+        commands: bool,
+    },
     /// Policy files.
     Weights {
         #[command(subcommand)]
         command: WeightsCommand,
     },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Device {
+    Hokuyo,
+    Kobuki,
+    Uwb,
 }
 
 #[derive(Subcommand)]
@@ -52,6 +71,23 @@ fn run(cli: Cli) -> Result<(), String> {
             let src = bake::bake(&bytes, &name, Format::F32).map_err(|e| format!("{}: {e}", policy.display()))?;
             std::fs::write(&out, src).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
             eprintln!("baked {} into {}", policy.display(), out.display());
+            Ok(())
+        }
+        Command::Decode {
+            device,
+            file,
+            json: _,
+            commands,
+        } => {
+            let bytes = std::fs::read(&file).map_err(|e| format!("cannot read {}: {e}", file.display()))?;
+            let values = match device {
+                Device::Hokuyo => rpl_tools::decode::hokuyo(&bytes),
+                Device::Kobuki => rpl_tools::decode::kobuki(&bytes, commands),
+                Device::Uwb => rpl_tools::decode::dwm(&bytes),
+            };
+            for v in values {
+                println!("{v}");
+            }
             Ok(())
         }
         Command::Weights {
