@@ -3,8 +3,10 @@
 //! - [`bake`]: a `.rplw` policy file as Rust source with `static` weights (exact bits), its `Params` and its
 //!   checksum, so a firmware build embeds the policy in flash with no loader and no RAM copy.
 //! - [`info`]: what a policy file holds, and whether it is intact.
+//! - [`elf`]: flash and RAM use of a firmware ELF.
 //! - [`decode`]: raw device captures (Hokuyo, Kobuki, DWM1001) as JSON lines.
 
 pub mod bake;
 pub mod decode;
+pub mod elf;
 pub mod info;

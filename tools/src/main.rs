@@ -39,6 +39,15 @@ enum Command {
         #[arg(long)]
         commands: bool,
     },
+    /// Flash and static RAM use of a firmware ELF (thumbv7m), against a budget.
+    FirmwareSize {
+        elf: PathBuf,
+        /// Flash available (bytes); the default is the Kobuki controller class's 512 KiB.
+        #[arg(long, default_value_t = 512 * 1024)]
+        flash: u64,
+        #[arg(long, default_value_t = 64 * 1024)]
+        ram: u64,
+    },
     /// Policy files.
     Weights {
         #[command(subcommand)]
@@ -71,6 +80,21 @@ fn run(cli: Cli) -> Result<(), String> {
             let src = bake::bake(&bytes, &name, Format::F32).map_err(|e| format!("{}: {e}", policy.display()))?;
             std::fs::write(&out, src).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
             eprintln!("baked {} into {}", policy.display(), out.display());
+            Ok(())
+        }
+        Command::FirmwareSize { elf, flash, ram } => {
+            let bytes = std::fs::read(&elf).map_err(|e| format!("cannot read {}: {e}", elf.display()))?;
+            let u = rpl_tools::elf::usage(&bytes).map_err(|e| format!("{}: {e}", elf.display()))?;
+            println!(
+                "flash {} of {flash} bytes ({:.1}%), static RAM {} of {ram} bytes ({:.1}%), plus the stack",
+                u.flash,
+                100.0 * u.flash as f64 / flash as f64,
+                u.ram,
+                100.0 * u.ram as f64 / ram as f64
+            );
+            if u.flash > flash || u.ram > ram {
+                return Err("the firmware does not fit".into());
+            }
             Ok(())
         }
         Command::Decode {
