@@ -22,7 +22,9 @@ use serde::{Deserialize, Serialize};
 
 pub const MAGIC: [u8; 4] = *b"RPLW";
 pub const VERSION: u16 = 1;
-const CRC: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
+// Slice-by-16 tables (16 KiB): decoding checks 221 KB per file. Firmware embeds baked weights and never links
+// the decoder, so the tables cost it nothing.
+const CRC: crc::Crc<u32, crc::Table<16>> = crc::Crc::<u32, crc::Table<16>>::new(&crc::CRC_32_ISO_HDLC);
 
 /// The network's layer sizes as recorded in a file.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

@@ -69,16 +69,13 @@ fn assert_rejected(bytes: &[u8], what: &str) {
 }
 
 #[test]
-fn every_header_byte_flip_and_sampled_weight_flips_are_rejected() {
+fn header_flips_of_every_bit_pattern_are_rejected_with_their_typed_error() {
     let file = encoded(&PolicyWeights::pseudorandom(5, 1.0));
+    // Every byte of the header and the checksum with three flip patterns (the exhaustive test below flips
+    // every byte of the file with one).
     let h = header_len(&file);
-    // Every byte of the header and the checksum; every 251st byte of the weights and their first and last 64
-    // (a full sweep costs a CRC of 221 KB per position; CRC-32 detects every burst of up to 32 bits anyway).
-    let positions = (0..h + 64)
-        .chain((h..file.len()).step_by(251))
-        .chain(file.len() - 68..file.len());
-    for at in positions {
-        for flip in [0x01u8, 0x80, 0xff] {
+    for at in (0..h).chain(file.len() - 4..file.len()) {
+        for flip in [0x01u8, 0x80, 0x5a] {
             let mut bad = file.clone();
             bad[at] ^= flip;
             assert_rejected(&bad, &format!("flip {flip:#x} at byte {at}"));
@@ -173,4 +170,29 @@ fn encoding_into_a_small_buffer_is_an_error() {
         rplw::encode(&PolicyWeights::zeroed(), &Params::PAPER, &META, &mut out),
         Err(RplwError::BufferTooSmall { .. })
     ));
+}
+
+#[test]
+fn every_single_byte_flip_is_rejected() {
+    // Exhaustive: every one of the file's 221,310 bytes flipped (XOR 0xff, in place and back).
+    let mut file = encoded(&PolicyWeights::pseudorandom(10, 1.0));
+    let mut sink = Box::new(PolicyWeights::zeroed());
+    for at in 0..file.len() {
+        file[at] ^= 0xff;
+        assert!(rplw::decode(&file, &mut sink).is_err(), "flip at byte {at} accepted");
+        file[at] ^= 0xff;
+    }
+    assert!(rplw::decode(&file, &mut sink).is_ok());
+}
+
+#[test]
+fn every_truncation_is_rejected() {
+    let file = encoded(&PolicyWeights::pseudorandom(11, 1.0));
+    let mut sink = Box::new(PolicyWeights::zeroed());
+    for len in 0..file.len() {
+        assert!(
+            rplw::decode(&file[..len], &mut sink).is_err(),
+            "truncation to {len} accepted"
+        );
+    }
 }
