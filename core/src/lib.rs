@@ -37,41 +37,6 @@
 //! and the dense kernel vectorises across outputs, so the speed costs no bit of determinism: the same step
 //! gives the same bits on a Cortex-M3 (tested under qemu by rpl-tests' `cortex_m.rs`).
 
-#![no_std]` and without alloc, so the same code runs in host-train, in robot-runtime and on a
-//! Cortex-M3 (`thumbv7m-none-eabi`). Module map:
-//!
-//! - [`params`]: every constant of the paper (Sec. III, V) in one [`Params`] value.
-//! - [`geometry`]: poses, points, polar coordinates relative to the robot (Eqs. 5-6), angle wrapping.
-//! - [`kinematics`]: actions, velocity limits, the exact unicycle step (Eqs. 1-4).
-//! - [`laser`]: the URG-04LX scan geometry (steps, beam angles, range limits).
-//! - [`observation`]: the 21-value observation (Eq. 11, Eqs. 12-18) and the obstacle features.
-//! - [`termination`]: the terminal conditions (Eqs. 19-23), their precedence, and the reward (Eq. 24).
-//! - [`policy`]: the MLP + LSTM forward pass over borrowed weights and a caller-held state.
-//! - [`rplw`]: the `.rplw` policy file (magic, version, sizes, Params, metadata, weights, CRC-32).
-//! - [`math`]: exp, tanh, sigmoid with the same bits on every target.
-//!
-//! # The paper's symbols in code
-//!
-//! | paper | code |
-//! |---|---|
-//! | ρ_r = (x_r, y_r), φ_r | [`Pose`] `{ x, y, phi }` |
-//! | a = [v_T, v_R] | [`Action`] `{ v_t, v_r }` |
-//! | (d(ρ), φ(ρ)) | [`Polar`] `{ d, phi }` from [`Pose::polar_of`] |
-//! | d_g, φ_g | `Observation::goal()` |
-//! | p̂_ped, n_ped | `Observation::pedestrian(j)`, [`N_PED`] |
-//! | p̂_com | `Observation::companion()` |
-//! | p̂_obs: d^F, (d, φ)^{L⁻, R⁻, L⁺, R⁺} | [`ObstacleFeatures`] `{ front, left_near, right_near, left_far, right_far }` |
-//! | d⁺_ped, d⁺_obs = d̄_obs, ε_ρ | `Params::{ped_range, obs_range, eps_rho}` |
-//! | φ^±_ped, φ^±_obs | `Params::{ped_fov_min, ped_fov_max, obs_fov_min, obs_fov_max}` |
-//! | v̄_T, v̄_R, Δt | `Params::{v_t_max, v_r_max, dt}` |
-//! | P_θ(a∣o) = N(μ, σ²I) | [`policy::step`] gives μ |
-//!
-//! # Speed
-//!
-//! One policy step of the full network (55,276 parameters) on the development machine (2 cores, x86_64,
-//! default target features), measured with `cargo bench -p rpl-core --bench policy_step`: see the README's
-//! table of measured figures.
-
 #![no_std]
 #![forbid(unsafe_code)]
 
