@@ -153,7 +153,7 @@ impl Default for LstmState {
 /// Outputs per block of the dense kernel: 16 accumulators fit the host's vector registers.
 const BLOCK: usize = 16;
 
-/// y[o] = b[o] + Σ_k x[k] · w[k·n + o] with n = y.len(), summed bias first then k ascending for every o.
+/// `y[o] = b[o] + Σ_k x[k] · w[k·n + o]` with `n = y.len()`, summed bias first then k ascending for every o.
 /// `w` is input-major (x.len() × n), `b` has n entries.
 pub fn dense(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
     let n = y.len();
