@@ -4,7 +4,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use rpl_core::Params;
 use rpl_train::planner::{self, OrcaPlanner, Planner, PolicyPlanner, Straight};
 use rpl_train::rollout::{self, derive, NOISE};
-use rpl_train::scene::{corridor, registry, EpisodeConfig, Mode, Scene};
+use rpl_train::scene::{corridor, registry, EpisodeConfig, GroupMates, Mode, Scene};
 use rpl_train::sim::companion::CompanionPace;
 use rpl_train::sim::Simulator;
 use std::path::PathBuf;
@@ -104,6 +104,9 @@ enum Command {
         mode: Mode,
         #[arg(long, value_enum, default_value = "capped-at-robot-limit")]
         pace: CompanionPace,
+        /// The replayed person's group mates (ETH, Hotel): leave the scene or stay as pedestrians.
+        #[arg(long, value_enum, default_value = "leave")]
+        group_mates: GroupMates,
         #[arg(long, default_value_t = 300)]
         trials: u64,
         #[arg(long, default_value_t = 0)]
@@ -138,6 +141,9 @@ enum Command {
         mode: Mode,
         #[arg(long, value_enum, default_value = "capped-at-robot-limit")]
         pace: CompanionPace,
+        /// The replayed person's group mates (ETH, Hotel): leave the scene or stay as pedestrians.
+        #[arg(long, value_enum, default_value = "leave")]
+        group_mates: GroupMates,
         #[arg(long, default_value_t = 1)]
         seed: u64,
         #[arg(long, default_value_t = 1)]
@@ -239,6 +245,7 @@ fn run(cli: Cli) -> Result<(), String> {
             policy,
             mode,
             pace,
+            group_mates,
             trials,
             seed,
             threads,
@@ -251,7 +258,11 @@ fn run(cli: Cli) -> Result<(), String> {
             let (weights, params) = planner_setup(planner, policy.as_ref())?;
             let scene = load_scene(&scene, &params, data.as_ref())?;
             let sim = Simulator::new(&scene, params);
-            let config = EpisodeConfig { mode, pace };
+            let config = EpisodeConfig {
+                mode,
+                pace,
+                group_mates,
+            };
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
                 .build()
@@ -295,6 +306,7 @@ fn run(cli: Cli) -> Result<(), String> {
             policy,
             mode,
             pace,
+            group_mates,
             seed,
             episodes,
             plot,
@@ -305,7 +317,11 @@ fn run(cli: Cli) -> Result<(), String> {
             let mut planner = make_planner(planner, weights.as_deref(), &params);
             let scene = load_scene(&scene, &params, data.as_ref())?;
             let sim = Simulator::new(&scene, params);
-            let config = EpisodeConfig { mode, pace };
+            let config = EpisodeConfig {
+                mode,
+                pace,
+                group_mates,
+            };
             for k in 0..episodes {
                 let spec = rollout::episode_spec(&scene, &sim, &config, seed, k)
                     .ok_or_else(|| format!("scene '{}' has no person who can stand in for the robot", scene.name))?;

@@ -116,3 +116,36 @@ fn episodes_do_not_depend_on_the_thread_count() {
     }
     assert!(matches!(scene.kind, SceneKind::Recorded { .. }));
 }
+
+/// The measurement behind the decision that a replayed person's group mates leave the scene
+/// (`rpl_train::scene`): at the person's first step, how far are the mates who are present?
+#[test]
+fn group_mates_start_beside_the_replayed_person() {
+    for name in ["eth", "hotel"] {
+        let Some((scene, _)) = load(name) else { return };
+        let SceneKind::Recorded { tracks, groups, .. } = &scene.kind else {
+            panic!("recorded")
+        };
+        let mut distances = Vec::new();
+        for t in tracks {
+            for g in groups.iter().filter(|g| g.contains(&t.id)) {
+                for mate in tracks.iter().filter(|m| m.id != t.id && g.contains(&m.id)) {
+                    if let Some(p) = mate.at(t.start) {
+                        distances.push(p.distance(t.points[0]));
+                    }
+                }
+            }
+        }
+        distances.sort_by(f32::total_cmp);
+        let n = distances.len();
+        let within = |d: f32| distances.iter().filter(|&&x| x <= d).count() as f64 / n as f64;
+        eprintln!(
+            "{name}: {n} mate starts, median {:.2} m, {:.0}% within the 0.4 m collision distance, {:.0}% within 1 m",
+            distances[n / 2],
+            100.0 * within(0.4),
+            100.0 * within(1.0)
+        );
+        // Mates walk near the person (a median within 1.5 m), but do not start in collision with the robot.
+        assert!(n > 50 && distances[n / 2] < 1.5, "{name}: median {}", distances[n / 2]);
+    }
+}

@@ -34,9 +34,10 @@ pub enum SceneKind {
 }
 
 /// How episodes choose the companion mode.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
 pub enum Mode {
     /// SCN with probability 0.5, as in training (Algorithm 1).
+    #[default]
     Mixed,
     /// Always SCN (a walking companion).
     Scn,
@@ -44,20 +45,30 @@ pub enum Mode {
     Solo,
 }
 
+/// What happens to the replayed person's group mates (ETH's and Hotel's `groups.txt`).
+///
+/// Measured (`cargo test --release -p rpl-train --test datasets group_mates -- --nocapture`, with the data):
+/// at the replayed person's first step the mates present are a median 1.17 m away on ETH (311 mate starts;
+/// none within the 0.4 m collision distance, 38% within 1 m). Kept as pedestrians they add 2-3 points of
+/// pedestrian hits to ORCA on ETH (300 trials, seed 0: SCN 52.3% → 54.3%, solo 49.3% → 52.7%;
+/// `rpl-train eval ... --planner orca --group-mates leave|stay`): they walk with the person the robot
+/// replaces, at about twice its speed, and run into it. The default lets them leave with that person, since
+/// they were that person's company, not strangers to avoid; [`GroupMates::Stay`] keeps them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+pub enum GroupMates {
+    /// They leave the scene with the person the robot replaces.
+    #[default]
+    Leave,
+    /// They stay as pedestrians.
+    Stay,
+}
+
 /// Options of episode generation.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct EpisodeConfig {
     pub mode: Mode,
     pub pace: CompanionPace,
-}
-
-impl Default for EpisodeConfig {
-    fn default() -> Self {
-        EpisodeConfig {
-            mode: Mode::Mixed,
-            pace: CompanionPace::CappedAtRobotLimit,
-        }
-    }
+    pub group_mates: GroupMates,
 }
 
 /// Everything that defines one episode before the robot moves.
@@ -105,7 +116,14 @@ impl Scene {
                 tracks,
                 companion_eligible,
                 groups,
-            } => recorded_episode(params, tracks, companion_eligible, groups, scn, config.pace, rng),
+            } => {
+                let groups: &[Vec<u32>] = if config.group_mates == GroupMates::Leave {
+                    groups
+                } else {
+                    &[]
+                };
+                recorded_episode(params, tracks, companion_eligible, groups, scn, config.pace, rng)
+            }
         }
     }
 }
@@ -132,10 +150,9 @@ pub fn companion_eligible(track: &Track, dt: f32) -> bool {
 /// faces the goal (φ_g = 0). In SCN mode the person is drawn among the companion-eligible ones and the
 /// companion walks the same recording from the first point at least 0.6 m from the start (the paper writes
 /// the distance to ρ_{T_k}, the goal, which would start the companion at the goal's edge: a typo). Every
-/// other person whose time overlaps the episode is a pedestrian, except the replayed person's group mates
-/// (ETH, Hotel): they walk beside the replayed person, so they would start within about half a metre of the
-/// robot and count as a pedestrian hit before any planner could act; they leave the scene instead. People whose start and goal are within the
-/// goal radius never stand in for the robot (the episode would end at once).
+/// other person whose time overlaps the episode is a pedestrian, except the replayed person's group mates in
+/// `groups` (see [`GroupMates`] and the measurement documented on it). People whose start and goal are within
+/// the goal radius never stand in for the robot (the episode would end at once).
 fn recorded_episode<R: Rng>(
     params: &Params,
     tracks: &[Track],

@@ -10,11 +10,12 @@
 
 use rpl_core::Point;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
 pub enum CompanionPace {
     /// The recording's own timing (the companion may walk at twice the robot's top speed).
     Recorded,
     /// The recorded path at min(recorded speed, v̄_T) (the default).
+    #[default]
     CappedAtRobotLimit,
 }
 

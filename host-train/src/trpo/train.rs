@@ -209,9 +209,12 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>]) -> IterationLog {
     let sigma = cfg.sigma(it);
     let mut weights = Box::new(PolicyWeights::zeroed());
     weights.flat.copy_from_slice(&ck.policy);
+    // Group mates: the default (see GroupMates); a run's config keeps its original fields so checkpoints stay
+    // readable.
     let episode_cfg = EpisodeConfig {
         mode: ck.config.mode,
         pace: ck.config.pace,
+        ..Default::default()
     };
     let iter_seed = derive(ck.config.seed, it as u64, 0);
     let trajs = batch::collect(sims, &episode_cfg, &weights, sigma, iter_seed, ck.config.batch_steps);
