@@ -101,6 +101,7 @@ fn success_rate(policy: &[f32], sim: &Simulator<'_>) -> f64 {
     let config = EpisodeConfig {
         mode: Mode::Mixed,
         pace: CompanionPace::CappedAtRobotLimit,
+        ..Default::default()
     };
     let mut w = Box::new(PolicyWeights::zeroed());
     w.flat.copy_from_slice(policy);
