@@ -4,6 +4,7 @@
 //! - [`kobuki`]: the Kobuki base's serial protocol, sans-IO: framing, checksum, resynchronisation, every
 //!   feedback sub-payload, the commands, and the official (v, ω) → (speed, radius) conversion.
 //! - [`uwb`]: the DWM1001: TLV frames of dwm_pos_get / dwm_loc_get, shell and listener lines.
+//! - [`odometry`]: the Kobuki's odometry (encoders, gyro) and its alignment with the UWB frame.
 //! - [`topics`]: the MCAP topics and schemas of recordings (shared with the simulator), and a recorder.
 //!
 //! Codecs are sans-IO (bytes in, typed messages out; typed commands in, bytes out; no clock and no port
@@ -13,5 +14,6 @@
 
 pub mod hokuyo;
 pub mod kobuki;
+pub mod odometry;
 pub mod topics;
 pub mod uwb;
