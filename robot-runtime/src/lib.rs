@@ -5,6 +5,7 @@
 //!   feedback sub-payload, the commands, and the official (v, ω) → (speed, radius) conversion.
 //! - [`uwb`]: the DWM1001: TLV frames of dwm_pos_get / dwm_loc_get, shell and listener lines.
 //! - [`odometry`]: the Kobuki's odometry (encoders, gyro) and its alignment with the UWB frame.
+//! - [`perception`]: laser returns to obstacle features, the leg detector and the people tracker.
 //! - [`topics`]: the MCAP topics and schemas of recordings (shared with the simulator), and a recorder.
 //!
 //! Codecs are sans-IO (bytes in, typed messages out; typed commands in, bytes out; no clock and no port
@@ -15,5 +16,6 @@
 pub mod hokuyo;
 pub mod kobuki;
 pub mod odometry;
+pub mod perception;
 pub mod topics;
 pub mod uwb;

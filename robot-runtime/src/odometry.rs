@@ -110,7 +110,8 @@ impl FrameAligner {
 
     /// The robot's pose in the UWB frame: its tag's position and the aligned odometry heading.
     pub fn pose_in_uwb(&self, tag: Point, odometry_heading: f32) -> Option<Pose> {
-        self.rotation().map(|r| Pose::new(tag.x, tag.y, wrap_angle(odometry_heading + r)))
+        self.rotation()
+            .map(|r| Pose::new(tag.x, tag.y, wrap_angle(odometry_heading + r)))
     }
 }
 
@@ -160,7 +161,12 @@ mod tests {
     fn the_frame_rotation_is_recovered_from_motion() {
         // The UWB frame is the odometry frame turned by 0.7 rad and shifted.
         let (rot, shift) = (0.7f32, Point::new(3.0, -2.0));
-        let to_uwb = |p: Point| Point::new(rot.cos() * p.x - rot.sin() * p.y + shift.x, rot.sin() * p.x + rot.cos() * p.y + shift.y);
+        let to_uwb = |p: Point| {
+            Point::new(
+                rot.cos() * p.x - rot.sin() * p.y + shift.x,
+                rot.sin() * p.x + rot.cos() * p.y + shift.y,
+            )
+        };
         let mut a = FrameAligner::default();
         assert_eq!(a.rotation(), None);
         for k in 0..40 {

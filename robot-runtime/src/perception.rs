@@ -1,0 +1,365 @@
+//! Perception on the robot: laser returns to rpl-core's obstacle features, and a laser leg detector with a
+//! multi-person tracker for the pedestrians (the paper uses the ROS leg tracker of Leigh et al. 2015; this
+//! is a compact detector and tracker of the same kind).
+//!
+//! - [`scan_points`]: raw URG-04LX values to polar points (error codes below 20 mm and maximum-range returns
+//!   dropped; the laser is taken to sit at the robot's centre).
+//! - [`detect_people`]: split the scan where neighbouring returns jump by more than 0.1 m, keep segments
+//!   0.05-0.25 m wide of at least 3 returns within 4.5 m (leg-sized), pair legs less than 0.55 m apart into
+//!   people (an unpaired leg is a person whose other leg is hidden).
+//! - [`Tracker`]: constant-velocity Kalman filters in the odometry frame, greedy nearest-neighbour
+//!   association inside a 0.6 m gate, tracks confirmed after 3 detections and deleted after 5 missed scans.
+//! - [`obstacle_points`]: the returns that are not people (within 0.35 m of a tracked person's centre), so
+//!   people are not obstacles; [`pedestrians`]: the confirmed tracks except the one that is the companion.
+
+use rpl_core::laser::step_angle;
+use rpl_core::{Point, Polar, Pose};
+
+/// Valid returns of a scan as polar points (m, rad) in the robot frame; `first_step` is the scan's first step.
+pub fn scan_points(values_mm: &[u32], first_step: u16, max_range_mm: u32) -> Vec<Polar> {
+    values_mm
+        .iter()
+        .enumerate()
+        .filter(|(_, &v)| v >= crate::hokuyo::MIN_VALID_MM && v < max_range_mm)
+        .map(|(i, &v)| Polar::new(v as f32 / 1000.0, step_angle(first_step.saturating_add(i as u16))))
+        .collect()
+}
+
+fn cartesian(q: &Polar) -> Point {
+    Point::new(q.d * libm::cosf(q.phi), q.d * libm::sinf(q.phi))
+}
+
+const JUMP: f32 = 0.1;
+const LEG_MIN: f32 = 0.05;
+const LEG_MAX: f32 = 0.25;
+const LEG_RANGE: f32 = 4.5;
+const PAIR: f32 = 0.55;
+
+/// People in the robot frame from polar points in beam order.
+pub fn detect_people(points: &[Polar]) -> Vec<Point> {
+    let mut legs: Vec<Point> = Vec::new();
+    let mut segment: Vec<Point> = Vec::new();
+    let mut flush = |segment: &mut Vec<Point>| {
+        if segment.len() >= 3 {
+            let width = segment[0].distance(segment[segment.len() - 1]);
+            let n = segment.len() as f32;
+            let c = Point::new(
+                segment.iter().map(|p| p.x).sum::<f32>() / n,
+                segment.iter().map(|p| p.y).sum::<f32>() / n,
+            );
+            if (LEG_MIN..=LEG_MAX).contains(&width) && libm::hypotf(c.x, c.y) <= LEG_RANGE {
+                legs.push(c);
+            }
+        }
+        segment.clear();
+    };
+    let mut last: Option<Point> = None;
+    for q in points {
+        let p = cartesian(q);
+        if last.is_some_and(|l| l.distance(p) > JUMP) {
+            flush(&mut segment);
+        }
+        segment.push(p);
+        last = Some(p);
+    }
+    flush(&mut segment);
+    // Pair legs, closest pairs first.
+    let mut pairs: Vec<(f32, usize, usize)> = Vec::new();
+    for i in 0..legs.len() {
+        for j in i + 1..legs.len() {
+            let d = legs[i].distance(legs[j]);
+            if d < PAIR {
+                pairs.push((d, i, j));
+            }
+        }
+    }
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut used = vec![false; legs.len()];
+    let mut people = Vec::new();
+    for (_, i, j) in pairs {
+        if !used[i] && !used[j] {
+            used[i] = true;
+            used[j] = true;
+            people.push(Point::new((legs[i].x + legs[j].x) / 2.0, (legs[i].y + legs[j].y) / 2.0));
+        }
+    }
+    people.extend(legs.iter().zip(&used).filter(|(_, &u)| !u).map(|(l, _)| *l));
+    people
+}
+
+/// One axis of a constant-velocity Kalman filter: state (position, velocity), covariance P.
+#[derive(Clone, Copy, Debug)]
+struct Axis {
+    p: f32,
+    v: f32,
+    cov: [[f32; 2]; 2],
+}
+
+/// Process noise (acceleration spectral density, m²/s³) and measurement noise (m²).
+const Q: f32 = 2.0;
+const R: f32 = 0.05 * 0.05;
+
+impl Axis {
+    fn new(p: f32) -> Self {
+        Axis {
+            p,
+            v: 0.0,
+            cov: [[R, 0.0], [0.0, 1.0]],
+        }
+    }
+
+    fn predict(&mut self, dt: f32) {
+        self.p += self.v * dt;
+        let c = self.cov;
+        let (dt2, dt3) = (dt * dt, dt * dt * dt);
+        self.cov = [
+            [
+                c[0][0] + dt * (c[0][1] + c[1][0]) + dt2 * c[1][1] + Q * dt3 / 3.0,
+                c[0][1] + dt * c[1][1] + Q * dt2 / 2.0,
+            ],
+            [c[1][0] + dt * c[1][1] + Q * dt2 / 2.0, c[1][1] + Q * dt],
+        ];
+    }
+
+    fn update(&mut self, z: f32) {
+        let s = self.cov[0][0] + R;
+        let (k0, k1) = (self.cov[0][0] / s, self.cov[1][0] / s);
+        let y = z - self.p;
+        self.p += k0 * y;
+        self.v += k1 * y;
+        let c = self.cov;
+        self.cov = [
+            [(1.0 - k0) * c[0][0], (1.0 - k0) * c[0][1]],
+            [c[1][0] - k1 * c[0][0], c[1][1] - k1 * c[0][1]],
+        ];
+    }
+}
+
+/// A tracked person.
+#[derive(Clone, Copy, Debug)]
+pub struct PersonTrack {
+    pub id: u32,
+    x: Axis,
+    y: Axis,
+    hits: u32,
+    misses: u32,
+}
+
+impl PersonTrack {
+    pub fn position(&self) -> Point {
+        Point::new(self.x.p, self.y.p)
+    }
+    pub fn velocity(&self) -> Point {
+        Point::new(self.x.v, self.y.v)
+    }
+    pub fn confirmed(&self) -> bool {
+        self.hits >= Tracker::CONFIRM
+    }
+}
+
+/// Multi-person tracking in the odometry frame.
+#[derive(Clone, Debug, Default)]
+pub struct Tracker {
+    tracks: Vec<PersonTrack>,
+    next_id: u32,
+}
+
+impl Tracker {
+    pub const GATE: f32 = 0.6;
+    pub const CONFIRM: u32 = 3;
+    pub const DELETE_AFTER: u32 = 5;
+
+    /// One scan's detections (odometry frame), `dt` seconds after the previous scan.
+    pub fn update(&mut self, detections: &[Point], dt: f32) {
+        for t in &mut self.tracks {
+            t.x.predict(dt);
+            t.y.predict(dt);
+        }
+        let mut pairs: Vec<(f32, usize, usize)> = Vec::new();
+        for (i, t) in self.tracks.iter().enumerate() {
+            for (j, d) in detections.iter().enumerate() {
+                let dist = t.position().distance(*d);
+                if dist <= Self::GATE {
+                    pairs.push((dist, i, j));
+                }
+            }
+        }
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let (mut t_used, mut d_used) = (vec![false; self.tracks.len()], vec![false; detections.len()]);
+        for (_, i, j) in pairs {
+            if !t_used[i] && !d_used[j] {
+                t_used[i] = true;
+                d_used[j] = true;
+                let t = &mut self.tracks[i];
+                t.x.update(detections[j].x);
+                t.y.update(detections[j].y);
+                t.hits += 1;
+                t.misses = 0;
+            }
+        }
+        for (t, used) in self.tracks.iter_mut().zip(&t_used) {
+            if !used {
+                t.misses += 1;
+            }
+        }
+        self.tracks.retain(|t| t.misses < Self::DELETE_AFTER);
+        for (d, used) in detections.iter().zip(&d_used) {
+            if !used {
+                self.tracks.push(PersonTrack {
+                    id: self.next_id,
+                    x: Axis::new(d.x),
+                    y: Axis::new(d.y),
+                    hits: 1,
+                    misses: 0,
+                });
+                self.next_id = self.next_id.wrapping_add(1);
+            }
+        }
+    }
+
+    pub fn tracks(&self) -> &[PersonTrack] {
+        &self.tracks
+    }
+
+    pub fn confirmed(&self) -> impl Iterator<Item = &PersonTrack> {
+        self.tracks.iter().filter(|t| t.confirmed())
+    }
+}
+
+/// The returns that do not belong to a tracked person (people are not obstacles), in the robot frame.
+pub fn obstacle_points(points: &[Polar], people_robot_frame: &[Point], radius: f32) -> Vec<Polar> {
+    points
+        .iter()
+        .copied()
+        .filter(|q| !people_robot_frame.iter().any(|p| cartesian(q).distance(*p) <= radius))
+        .collect()
+}
+
+/// The confirmed tracks as robot-frame polar points, without the companion: the track nearest the
+/// companion's position (odometry frame), if within `companion_gate` m, is the companion.
+pub fn pedestrians(tracker: &Tracker, robot: Pose, companion: Option<Point>, companion_gate: f32) -> Vec<Polar> {
+    let companion_track = companion.and_then(|c| {
+        tracker
+            .confirmed()
+            .map(|t| (t.id, t.position().distance(c)))
+            .filter(|&(_, d)| d <= companion_gate)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(id, _)| id)
+    });
+    tracker
+        .confirmed()
+        .filter(|t| Some(t.id) != companion_track)
+        .map(|t| robot.polar_of(t.position()))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rpl_core::laser::{beam_angle, FIRST_STEP, N_BEAMS};
+
+    /// A synthetic URG-04LX scan (mm) of leg circles and a wall, from the origin facing +x.
+    fn scan(legs: &[(Point, f32)], wall_x: f32) -> Vec<u32> {
+        (0..N_BEAMS)
+            .map(|i| {
+                let a = beam_angle(i);
+                let u = Point::new(a.cos(), a.sin());
+                let mut best = if u.x > 1e-3 { wall_x / u.x } else { f32::INFINITY };
+                for &(c, r) in legs {
+                    let b = u.x * c.x + u.y * c.y;
+                    let disc = b * b - (c.x * c.x + c.y * c.y - r * r);
+                    if disc >= 0.0 && b - disc.sqrt() > 0.0 {
+                        best = best.min(b - disc.sqrt());
+                    }
+                }
+                if best.is_finite() && best < 5.6 {
+                    (best * 1000.0) as u32
+                } else {
+                    5600
+                }
+            })
+            .collect()
+    }
+
+    fn person(at: Point) -> [(Point, f32); 2] {
+        [
+            (Point::new(at.x, at.y - 0.13), 0.055),
+            (Point::new(at.x, at.y + 0.13), 0.055),
+        ]
+    }
+
+    #[test]
+    fn a_person_is_detected_between_their_legs_and_is_not_an_obstacle() {
+        let who = Point::new(2.0, 0.5);
+        let raw = scan(&person(who), 4.0);
+        let pts = scan_points(&raw, FIRST_STEP, 5600);
+        let people = detect_people(&pts);
+        assert_eq!(people.len(), 1, "{people:?}");
+        assert!(people[0].distance(who) < 0.08, "{:?}", people[0]);
+        // The wall is not a leg; removing the person's returns leaves only wall points.
+        let obstacles = obstacle_points(&pts, &people, 0.35);
+        assert!(obstacles.len() < pts.len());
+        assert!(
+            obstacles
+                .iter()
+                .all(|q| (cartesian(q).x - 4.0).abs() < 0.01 || cartesian(q).x > 3.9),
+            "{obstacles:?}"
+        );
+        // Error codes and maximum-range returns are not points.
+        assert_eq!(scan_points(&[6, 19, 5600, 1000], FIRST_STEP, 5600).len(), 1);
+    }
+
+    #[test]
+    fn two_people_and_a_lone_leg() {
+        let mut legs = person(Point::new(1.5, -0.8)).to_vec();
+        legs.extend(person(Point::new(3.0, 0.9)));
+        legs.push((Point::new(2.5, -2.0), 0.055));
+        let people = detect_people(&scan_points(&scan(&legs, 4.5), FIRST_STEP, 5600));
+        assert_eq!(people.len(), 3, "{people:?}");
+        for want in [Point::new(1.5, -0.8), Point::new(3.0, 0.9), Point::new(2.5, -2.0)] {
+            assert!(
+                people.iter().any(|p| p.distance(want) < 0.1),
+                "{want:?} not in {people:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn tracks_are_confirmed_follow_velocity_and_are_deleted() {
+        let mut t = Tracker::default();
+        for k in 0..20 {
+            let p = Point::new(1.0 + 0.1 * k as f32, 2.0);
+            t.update(&[p], 0.1);
+            if k == 1 {
+                assert_eq!(t.confirmed().count(), 0);
+            }
+        }
+        let c: Vec<_> = t.confirmed().collect();
+        assert_eq!(c.len(), 1);
+        assert!(
+            (c[0].velocity().x - 1.0).abs() < 0.1 && c[0].velocity().y.abs() < 0.05,
+            "{:?}",
+            c[0].velocity()
+        );
+        let id = c[0].id;
+        for _ in 0..4 {
+            t.update(&[], 0.1);
+        }
+        assert_eq!(t.tracks().len(), 1);
+        t.update(&[], 0.1);
+        assert!(t.tracks().iter().all(|tr| tr.id != id));
+    }
+
+    #[test]
+    fn the_companion_is_not_a_pedestrian() {
+        let mut t = Tracker::default();
+        for _ in 0..4 {
+            t.update(&[Point::new(1.0, 0.0), Point::new(0.0, 1.0)], 0.1);
+        }
+        let robot = Pose::new(0.0, 0.0, 0.0);
+        assert_eq!(pedestrians(&t, robot, None, 0.6).len(), 2);
+        let peds = pedestrians(&t, robot, Some(Point::new(0.1, 1.1)), 0.6);
+        assert_eq!(peds.len(), 1);
+        assert!((peds[0].d - 1.0).abs() < 1e-3 && peds[0].phi.abs() < 1e-3);
+    }
+}
