@@ -12,7 +12,7 @@ pub const WHEEL_RADIUS: f64 = 0.035;
 /// Wheel base (m).
 pub const WHEEL_BASE: f64 = 0.23;
 /// Radians of wheel per encoder tick.
-pub const TICK_TO_RAD: f64 = 0.002_436_916_871_363_930_2;
+pub const TICK_TO_RAD: f64 = 0.002_436_916_871_363_93;
 
 /// The 16-bit difference b - a, wrap-safe.
 pub fn tick_delta(a: u16, b: u16) -> i16 {
