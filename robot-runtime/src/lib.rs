@@ -1,5 +1,6 @@
 //! rpl-runtime: the robot side of rpl. Module map:
 //!
+//! - [`control`]: the 10 Hz control loop, sans-IO (bytes and times in, Kobuki commands out), with its safety stops.
 //! - [`hokuyo`]: the URG-04LX's SCIP 2.0, sans-IO: requests, replies with every checksum, scans, parameters.
 //! - [`kobuki`]: the Kobuki base's serial protocol, sans-IO: framing, checksum, resynchronisation, every
 //!   feedback sub-payload, the commands, and the official (v, ω) → (speed, radius) conversion.
@@ -13,6 +14,7 @@
 //! it. They take arbitrary bytes: damage gives typed errors and resynchronisation, never a panic, and their
 //! buffers are bounded.
 
+pub mod control;
 pub mod hokuyo;
 pub mod kobuki;
 pub mod odometry;

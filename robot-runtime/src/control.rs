@@ -1,0 +1,463 @@
+//! The 10 Hz control loop, sans-IO: received bytes go in with their receive times, and every period
+//! [`Controller::tick`] gives the Kobuki command to send. The same code runs on the robot (fed by the serial
+//! ports) and in replay (fed by a recording), so a replay reproduces the commands exactly.
+//!
+//! Each tick: newest inputs → rpl-core observation → policy step → clamped action → the base's acceleration
+//! limits → Kobuki Base Control by the official (v, ω) conversion.
+//!
+//! Safety, checked every tick (so the robot is stopped within one period, with the reason):
+//! - a stale input: no laser scan for [`Timeouts::laser`], no base feedback for [`Timeouts::base`], no
+//!   position of the robot's own UWB tag for [`Timeouts::uwb`] (defaults 0.3 s, 0.2 s, 1.0 s: three scan
+//!   periods, ten feedback periods, ten tag updates);
+//! - a bumper, cliff or wheel-drop event in the base's feedback;
+//! - the goal reached (the paper's 0.8 m).
+//!
+//! A stop is commanded at once, bypassing the acceleration limits (the base brakes as hard as it can), and is
+//! final for the run: the loop then sends zero velocity every tick.
+//!
+//! Start-up (as the official drivers do it): SCIP2.0 then MD streaming (which turns the laser on) to the
+//! Hokuyo; the version request (id 9, 0x000B) to the Kobuki; two carriage returns, then `lec` to the DWM1001
+//! listener. Until the UWB frame is aligned with odometry (the robot must have moved 0.5 m,
+//! [`crate::odometry::FrameAligner`]) the robot drives straight ahead at 0.15 m/s, unless an obstacle is
+//! within 0.6 m ahead; then the policy takes over.
+
+use crate::hokuyo::{ReplyBody, ReplyParser, Request};
+use crate::kobuki::{base_control, Command, Feedback, FrameEvent, FrameFinder};
+use crate::odometry::{uwb_point, FrameAligner, Odometry};
+use crate::perception::{self, Tracker};
+use crate::uwb::{self, LineSplitter, ShellLine};
+use rpl_core::observation::{nearest_pedestrians, Observation, ObstacleFeatures};
+use rpl_core::policy::{self, LstmState, PolicyWeights};
+use rpl_core::{Action, Params, Point, Polar};
+
+/// The three serial devices.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Port {
+    Laser,
+    Base,
+    Uwb,
+}
+
+/// Input timeouts (s).
+#[derive(Clone, Copy, Debug)]
+pub struct Timeouts {
+    pub laser: f64,
+    pub base: f64,
+    pub uwb: f64,
+}
+
+impl Default for Timeouts {
+    fn default() -> Self {
+        Timeouts {
+            laser: 0.3,
+            base: 0.2,
+            uwb: 1.0,
+        }
+    }
+}
+
+/// Why the robot stopped.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StopReason {
+    StaleLaser,
+    StaleBase,
+    StaleUwb,
+    Bumper(u8),
+    Cliff(u8),
+    WheelDrop(u8),
+    GoalReached,
+    /// The operator (Ctrl-C) or a lost port, said by the caller.
+    External(String),
+}
+
+/// Where the goal is.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Goal {
+    /// A UWB tag placed at the goal (its 4-hex-digit id).
+    Tag(String),
+    /// Fixed UWB-frame coordinates (m).
+    Fixed(Point),
+}
+
+/// What the loop needs to know about the installation.
+#[derive(Clone, Debug)]
+pub struct Setup {
+    pub params: Params,
+    /// The robot's own UWB tag.
+    pub robot_tag: String,
+    /// The companion's UWB tag (None: the synthesized companion of the paper's non-SCN mode).
+    pub companion_tag: Option<String>,
+    pub goal: Goal,
+    pub timeouts: Timeouts,
+}
+
+/// The Kobuki's acceleration limits (kobuki_core's AccelerationLimiter defaults), per second.
+const ACCEL: (f32, f32) = (0.5, 0.6);
+const ANG_ACCEL: (f32, f32) = (3.5, 4.2);
+const PERIOD: f32 = 0.1;
+
+/// What one tick decided.
+#[derive(Clone, Debug)]
+pub struct Tick {
+    /// Bytes to send, per port.
+    pub send: Vec<(Port, Vec<u8>)>,
+    pub observation: Option<Observation>,
+    /// The action sent (after clamping and acceleration limits).
+    pub action: Action,
+    pub command: Command,
+    /// Set once the robot has stopped.
+    pub stopped: Option<StopReason>,
+}
+
+/// The control loop's state.
+pub struct Controller {
+    setup: Setup,
+    weights: Box<PolicyWeights>,
+    lstm: LstmState,
+    hokuyo: ReplyParser,
+    kobuki: FrameFinder,
+    uwb: LineSplitter,
+    odometry: Odometry,
+    aligner: FrameAligner,
+    tracker: Tracker,
+    scan: Option<(f64, Vec<Polar>)>,
+    scan_used: Option<f64>,
+    last_feedback: Option<f64>,
+    tags: std::collections::HashMap<String, (f64, Point)>,
+    action: Action,
+    stopped: Option<StopReason>,
+}
+
+impl Controller {
+    pub fn new(setup: Setup, weights: Box<PolicyWeights>) -> Self {
+        Controller {
+            setup,
+            weights,
+            lstm: LstmState::ZERO,
+            hokuyo: ReplyParser::new(),
+            kobuki: FrameFinder::new(),
+            uwb: LineSplitter::default(),
+            odometry: Odometry::default(),
+            aligner: FrameAligner::default(),
+            tracker: Tracker::default(),
+            scan: None,
+            scan_used: None,
+            last_feedback: None,
+            tags: Default::default(),
+            action: Action::STOP,
+            stopped: None,
+        }
+    }
+
+    /// The bytes that start the devices.
+    pub fn startup() -> Vec<(Port, Vec<u8>)> {
+        vec![
+            (Port::Laser, Request::Scip2.to_bytes()),
+            (Port::Laser, Request::FULL_SCAN.to_bytes()),
+            (Port::Base, Command::GET_VERSION_INFO.to_bytes()),
+            (Port::Uwb, b"\r\r".to_vec()),
+            (Port::Uwb, b"lec\r".to_vec()),
+        ]
+    }
+
+    /// Bytes received on `port` at time `t` (s).
+    pub fn receive(&mut self, port: Port, t: f64, bytes: &[u8]) {
+        match port {
+            Port::Laser => {
+                self.hokuyo.push(bytes);
+                while let Some(r) = self.hokuyo.next_reply() {
+                    if let Ok(r) = r {
+                        if let (Some(Request::Measure { start, .. }), ReplyBody::Scan { values, .. }) =
+                            (r.request, &r.body)
+                        {
+                            self.scan = Some((t, perception::scan_points(values, start, 5600)));
+                        }
+                    }
+                }
+            }
+            Port::Base => {
+                self.kobuki.push(bytes);
+                while let Some(e) = self.kobuki.next_event() {
+                    let FrameEvent::Frame(payload) = e else { continue };
+                    let Ok(fb) = Feedback::parse(&payload) else { continue };
+                    if let Some(b) = fb.basic() {
+                        self.odometry
+                            .update(b.left_encoder, b.right_encoder, fb.inertial().map(|(a, _)| a));
+                        self.last_feedback = Some(t);
+                        if self.stopped.is_none() {
+                            self.stopped = if b.bumper != 0 {
+                                Some(StopReason::Bumper(b.bumper))
+                            } else if b.cliff != 0 {
+                                Some(StopReason::Cliff(b.cliff))
+                            } else if b.wheel_drop != 0 {
+                                Some(StopReason::WheelDrop(b.wheel_drop))
+                            } else {
+                                None
+                            };
+                        }
+                    }
+                }
+            }
+            Port::Uwb => {
+                let mut lines = Vec::new();
+                self.uwb.push(bytes, &mut |l| lines.push(l));
+                for l in lines.into_iter().flatten() {
+                    if let Ok(ShellLine::Tag { id, position, .. }) = uwb::parse_line(&l) {
+                        let p = uwb_point(&position);
+                        if id == self.setup.robot_tag {
+                            let o = self.odometry.pose().position();
+                            self.aligner.observe(o, p);
+                        }
+                        self.tags.insert(id, (t, p));
+                    }
+                }
+            }
+        }
+    }
+
+    /// Stops the robot for a reason the caller knows (Ctrl-C, a lost port).
+    pub fn stop(&mut self, why: String) {
+        if self.stopped.is_none() {
+            self.stopped = Some(StopReason::External(why));
+        }
+    }
+
+    fn stale(&self, t: f64) -> Option<StopReason> {
+        let old = |last: Option<f64>, limit: f64| last.is_none_or(|l| t - l > limit);
+        let to = self.setup.timeouts;
+        if old(self.scan.as_ref().map(|s| s.0), to.laser) {
+            Some(StopReason::StaleLaser)
+        } else if old(self.last_feedback, to.base) {
+            Some(StopReason::StaleBase)
+        } else if old(self.tags.get(&self.setup.robot_tag).map(|x| x.0), to.uwb) {
+            Some(StopReason::StaleUwb)
+        } else {
+            None
+        }
+    }
+
+    /// One control period at time `t` (s).
+    pub fn tick(&mut self, t: f64) -> Tick {
+        let params = self.setup.params;
+        let mut observation = None;
+        let target = if self.stopped.is_some() {
+            Action::STOP
+        } else if let Some(why) = self.stale(t) {
+            // Never started, or an input went stale: waiting is not stopping until every input has been seen.
+            if self.scan.is_some() && self.last_feedback.is_some() && self.tags.contains_key(&self.setup.robot_tag) {
+                self.stopped = Some(why);
+            }
+            Action::STOP
+        } else {
+            self.update_people();
+            let odom = self.odometry.pose();
+            let scan = self.scan.as_ref().map(|s| s.1.clone()).unwrap_or_default();
+            let people_robot: Vec<Point> = self
+                .tracker
+                .tracks()
+                .iter()
+                .map(|tr| odom_to_robot(odom, tr.position()))
+                .collect();
+            let obstacles =
+                ObstacleFeatures::from_points(&params, perception::obstacle_points(&scan, &people_robot, 0.35));
+            let robot_tag = self.tags.get(&self.setup.robot_tag).map(|x| x.1);
+            match (robot_tag.and_then(|p| self.aligner.pose_in_uwb(p, odom.phi)), robot_tag) {
+                (Some(pose), _) => {
+                    let goal_pt = match &self.setup.goal {
+                        Goal::Fixed(p) => Some(*p),
+                        Goal::Tag(id) => self.tags.get(id).map(|x| x.1),
+                    };
+                    match goal_pt {
+                        None => Action::STOP,
+                        Some(g) => {
+                            let goal = pose.polar_of(g);
+                            if goal.d <= params.goal_radius {
+                                self.stopped = Some(StopReason::GoalReached);
+                                Action::STOP
+                            } else {
+                                // Companion: its tag, or the synthesized companion (0.8 m at φ_g).
+                                let companion = match &self.setup.companion_tag {
+                                    Some(id) => self.tags.get(id).map(|x| pose.polar_of(x.1)),
+                                    None => Some(Polar::new(params.synthetic_companion_distance, goal.phi)),
+                                };
+                                let companion_odom = self
+                                    .setup
+                                    .companion_tag
+                                    .as_ref()
+                                    .and_then(|id| self.tags.get(id))
+                                    .map(|x| uwb_to_odom(pose, odom, x.1));
+                                let peds = perception::pedestrians(&self.tracker, odom, companion_odom, 0.6);
+                                let o = Observation::from_parts(
+                                    goal,
+                                    self.action,
+                                    &nearest_pedestrians(&params, peds),
+                                    companion.unwrap_or(Polar::new(params.stray_distance, core::f32::consts::PI)),
+                                    &obstacles,
+                                );
+                                observation = Some(o);
+                                policy::step(&self.weights, &mut self.lstm, &o).clamped(&params)
+                            }
+                        }
+                    }
+                }
+                // Not aligned yet: creep straight ahead while the way is clear.
+                (None, Some(_)) if obstacles.front > 0.6 => Action::new(0.15, 0.0),
+                _ => Action::STOP,
+            }
+        };
+        // A stop is commanded at once (the base brakes as hard as it can); driving obeys the base's limits.
+        self.action = if self.stopped.is_some() {
+            Action::STOP
+        } else {
+            accelerate(self.action, target)
+        };
+        let (speed, radius) = base_control(self.action.v_t as f64, self.action.v_r as f64);
+        let command = Command::BaseControl { speed, radius };
+        Tick {
+            send: vec![(Port::Base, command.to_bytes())],
+            observation,
+            action: self.action,
+            command,
+            stopped: self.stopped.clone(),
+        }
+    }
+
+    /// The scan not yet given to the tracker, as people in the odometry frame.
+    fn update_people(&mut self) {
+        let Some((t, pts)) = &self.scan else { return };
+        if self.scan_used == Some(*t) {
+            return;
+        }
+        let dt = self.scan_used.map_or(0.1, |u| (*t - u) as f32).clamp(0.01, 1.0);
+        self.scan_used = Some(*t);
+        let odom = self.odometry.pose();
+        let people: Vec<Point> = perception::detect_people(pts)
+            .into_iter()
+            .map(|p| robot_to_odom(odom, p))
+            .collect();
+        self.tracker.update(&people, dt);
+    }
+}
+
+fn robot_to_odom(pose: rpl_core::Pose, p: Point) -> Point {
+    let (s, c) = (libm::sinf(pose.phi), libm::cosf(pose.phi));
+    Point::new(pose.x + c * p.x - s * p.y, pose.y + s * p.x + c * p.y)
+}
+
+fn odom_to_robot(pose: rpl_core::Pose, p: Point) -> Point {
+    let (s, c) = (libm::sinf(pose.phi), libm::cosf(pose.phi));
+    let (dx, dy) = (p.x - pose.x, p.y - pose.y);
+    Point::new(c * dx + s * dy, -s * dx + c * dy)
+}
+
+/// A UWB-frame point in the odometry frame, through the robot's pose in both.
+fn uwb_to_odom(robot_uwb: rpl_core::Pose, robot_odom: rpl_core::Pose, p: Point) -> Point {
+    robot_to_odom(robot_odom, odom_to_robot(robot_uwb, p))
+}
+
+/// One period of the base's acceleration limits from `from` towards `to`.
+fn accelerate(from: Action, to: Action) -> Action {
+    let step = |a: f32, b: f32, (up, down): (f32, f32)| {
+        let d = b - a;
+        // "up" limits growing magnitude, "down" shrinking (kobuki_core's limiter, per sign of the change).
+        if d >= 0.0 {
+            a + d.min(up * PERIOD)
+        } else {
+            a + d.max(-down * PERIOD)
+        }
+    };
+    Action::new(step(from.v_t, to.v_t, ACCEL), step(from.v_r, to.v_r, ANG_ACCEL))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::hokuyo;
+    use crate::kobuki::checksum;
+
+    fn feedback(ts: u16, left: u16, right: u16, bumper: u8) -> Vec<u8> {
+        let mut basic = vec![0x01, 15];
+        basic.extend_from_slice(&ts.to_le_bytes());
+        basic.extend_from_slice(&[bumper, 0, 0]);
+        basic.extend_from_slice(&left.to_le_bytes());
+        basic.extend_from_slice(&right.to_le_bytes());
+        basic.extend_from_slice(&[0, 0, 0, 0, 157, 0]);
+        let mut out = vec![0xAA, 0x55, basic.len() as u8];
+        out.extend_from_slice(&basic);
+        out.push(checksum(&out[2..]));
+        out
+    }
+
+    fn scan_reply(ranges_mm: u32) -> Vec<u8> {
+        let mut data: Vec<u8> = Vec::new();
+        for _ in 0..682 {
+            data.extend(hokuyo::encode(ranges_mm, 3));
+        }
+        let mut out = b"MD0044072501000\n99b\n".to_vec();
+        let ts = hokuyo::encode(1000, 4);
+        out.extend_from_slice(&ts);
+        out.push(hokuyo::checksum(&ts));
+        out.push(b'\n');
+        for chunk in data.chunks(64) {
+            out.extend_from_slice(chunk);
+            out.push(hokuyo::checksum(chunk));
+            out.push(b'\n');
+        }
+        out.push(b'\n');
+        out
+    }
+
+    fn setup() -> Setup {
+        Setup {
+            params: Params::PAPER,
+            robot_tag: "0001".into(),
+            companion_tag: None,
+            goal: Goal::Fixed(Point::new(5.0, 0.0)),
+            timeouts: Timeouts::default(),
+        }
+    }
+
+    #[test]
+    fn waits_then_creeps_to_align_then_stops_on_a_bumper() {
+        let mut c = Controller::new(setup(), Box::new(PolicyWeights::pseudorandom(1, 0.1)));
+        let t0 = c.tick(0.0);
+        assert_eq!(t0.action, Action::STOP);
+        assert_eq!(t0.stopped, None, "waiting for inputs is not a stop");
+        c.receive(Port::Laser, 0.05, &scan_reply(3000));
+        c.receive(Port::Base, 0.06, &feedback(0, 1000, 1000, 0));
+        c.receive(Port::Uwb, 0.07, b"POS,0,0001,0.00,0.00,0.00,90,1\r\n");
+        let t1 = c.tick(0.1);
+        assert!(t1.action.v_t > 0.0 && t1.stopped.is_none(), "{t1:?}");
+        assert_eq!(t1.send[0].0, Port::Base);
+        c.receive(Port::Base, 0.12, &feedback(20, 1000, 1000, 0x02));
+        let t2 = c.tick(0.2);
+        assert_eq!(t2.stopped, Some(StopReason::Bumper(0x02)));
+        // Zero velocity in the same period, and for good.
+        assert_eq!(t2.command, Command::BaseControl { speed: 0, radius: 0 });
+        for k in 3..10 {
+            assert_eq!(c.tick(k as f64 * 0.1).action, Action::STOP);
+        }
+    }
+
+    #[test]
+    fn a_stale_laser_stops_the_robot_within_one_period() {
+        let mut c = Controller::new(setup(), Box::new(PolicyWeights::pseudorandom(1, 0.1)));
+        c.receive(Port::Laser, 0.0, &scan_reply(3000));
+        c.receive(Port::Base, 0.0, &feedback(0, 0, 0, 0));
+        c.receive(Port::Uwb, 0.0, b"POS,0,0001,0.00,0.00,0.00,90,1\n");
+        assert!(c.tick(0.1).stopped.is_none());
+        c.receive(Port::Base, 0.25, &feedback(20, 0, 0, 0));
+        c.receive(Port::Uwb, 0.25, b"POS,0,0001,0.00,0.00,0.00,90,1\n");
+        assert!(c.tick(0.3).stopped.is_none());
+        assert_eq!(c.tick(0.4).stopped, Some(StopReason::StaleLaser));
+    }
+
+    #[test]
+    fn accelerations_stay_within_the_base_limits() {
+        let a = accelerate(Action::STOP, Action::new(0.7, 1.0));
+        assert!((a.v_t - 0.05).abs() < 1e-6 && (a.v_r - 0.35).abs() < 1e-6);
+        let b = accelerate(Action::new(0.7, 1.0), Action::STOP);
+        assert!((b.v_t - 0.64).abs() < 1e-6 && (b.v_r - 0.58).abs() < 1e-6);
+        assert_eq!(Controller::startup()[1].1, b"MD0044072501000\n");
+    }
+}
