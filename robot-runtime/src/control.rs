@@ -215,6 +215,11 @@ impl Controller {
         }
     }
 
+    /// The action of the last tick (what the base was told to do).
+    pub fn action(&self) -> Action {
+        self.action
+    }
+
     /// Stops the robot for a reason the caller knows (Ctrl-C, a lost port).
     pub fn stop(&mut self, why: String) {
         if self.stopped.is_none() {
@@ -372,39 +377,14 @@ fn accelerate(from: Action, to: Action) -> Action {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::hokuyo;
-    use crate::kobuki::checksum;
+    use crate::emulate;
 
     fn feedback(ts: u16, left: u16, right: u16, bumper: u8) -> Vec<u8> {
-        let mut basic = vec![0x01, 15];
-        basic.extend_from_slice(&ts.to_le_bytes());
-        basic.extend_from_slice(&[bumper, 0, 0]);
-        basic.extend_from_slice(&left.to_le_bytes());
-        basic.extend_from_slice(&right.to_le_bytes());
-        basic.extend_from_slice(&[0, 0, 0, 0, 157, 0]);
-        let mut out = vec![0xAA, 0x55, basic.len() as u8];
-        out.extend_from_slice(&basic);
-        out.push(checksum(&out[2..]));
-        out
+        emulate::kobuki_feedback(ts, left, right, bumper, None)
     }
 
     fn scan_reply(ranges_mm: u32) -> Vec<u8> {
-        let mut data: Vec<u8> = Vec::new();
-        for _ in 0..682 {
-            data.extend(hokuyo::encode(ranges_mm, 3));
-        }
-        let mut out = b"MD0044072501000\n99b\n".to_vec();
-        let ts = hokuyo::encode(1000, 4);
-        out.extend_from_slice(&ts);
-        out.push(hokuyo::checksum(&ts));
-        out.push(b'\n');
-        for chunk in data.chunks(64) {
-            out.extend_from_slice(chunk);
-            out.push(hokuyo::checksum(chunk));
-            out.push(b'\n');
-        }
-        out.push(b'\n');
-        out
+        emulate::hokuyo_scan(&Request::FULL_SCAN, 1000, &[ranges_mm; 682])
     }
 
     fn setup() -> Setup {

@@ -1,12 +1,14 @@
 //! rpl-runtime: the robot side of rpl. Module map:
 //!
 //! - [`control`]: the 10 Hz control loop, sans-IO (bytes and times in, Kobuki commands out), with its safety stops.
+//! - [`emulate`]: the devices' side of the protocols (replies built from values), for tests and emulators.
 //! - [`hokuyo`]: the URG-04LX's SCIP 2.0, sans-IO: requests, replies with every checksum, scans, parameters.
 //! - [`kobuki`]: the Kobuki base's serial protocol, sans-IO: framing, checksum, resynchronisation, every
 //!   feedback sub-payload, the commands, and the official (v, ω) → (speed, radius) conversion.
 //! - [`uwb`]: the DWM1001: TLV frames of dwm_pos_get / dwm_loc_get, shell and listener lines.
 //! - [`odometry`]: the Kobuki's odometry (encoders, gyro) and its alignment with the UWB frame.
 //! - [`perception`]: laser returns to obstacle features, the leg detector and the people tracker.
+//! - [`session`]: a run with its MCAP recording (raw bytes both ways, decoded topics), and replay.
 //! - [`topics`]: the MCAP topics and schemas of recordings (shared with the simulator), and a recorder.
 //!
 //! Codecs are sans-IO (bytes in, typed messages out; typed commands in, bytes out; no clock and no port
@@ -15,9 +17,11 @@
 //! buffers are bounded.
 
 pub mod control;
+pub mod emulate;
 pub mod hokuyo;
 pub mod kobuki;
 pub mod odometry;
 pub mod perception;
+pub mod session;
 pub mod topics;
 pub mod uwb;

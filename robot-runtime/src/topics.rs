@@ -10,6 +10,9 @@
 //! | `/scene` | foxglove.SceneUpdate | people (cylinders), the goal (sphere), the map (lines) |
 //! | `/observation` | rpl.Observation | the 21 values of Eq. 11, with names |
 //! | `/action` | rpl.Action | (v_T, v_R) sent to the base |
+//! | `/command` | rpl.KobukiCommand | the Base Control (speed mm/s, radius mm) of each control period |
+//! | `/tick` | rpl.Tick | the time of each control period and, once stopped, why |
+//! | `/raw/{laser,base,uwb}/{rx,tx}` | (raw, `application/octet-stream`) | every byte of a port, with its time |
 
 use mcap::records::MessageHeader;
 use serde_json::{json, Value};
@@ -64,9 +67,25 @@ pub const ACTION: Schema = schema!(
     "rpl.Action",
     r#"{"timestamp":{"type":"object"},"v_t":{"type":"number"},"v_r":{"type":"number"}}"#
 );
+pub const KOBUKI_COMMAND: Schema = schema!(
+    "rpl.KobukiCommand",
+    r#"{"timestamp":{"type":"object"},"speed":{"type":"integer"},"radius":{"type":"integer"}}"#
+);
+pub const TICK: Schema = schema!(
+    "rpl.Tick",
+    r#"{"timestamp":{"type":"object"},"t":{"type":"number"},"stopped":{"type":["string","null"]}}"#
+);
 
 /// The JSON Schema of a Foxglove time, for readers that want it.
 pub const TIME_SCHEMA: &str = TIME;
+
+/// The message encoding of raw serial bytes.
+pub const RAW_ENCODING: &str = "application/octet-stream";
+
+/// The topic of a port's raw bytes in one direction (`rx`: received by the robot, `tx`: sent).
+pub fn raw_topic(port: &str, rx: bool) -> String {
+    format!("/raw/{port}/{}", if rx { "rx" } else { "tx" })
+}
 
 /// A time in Foxglove's {sec, nsec} form.
 pub fn time(ns: u64) -> Value {
@@ -148,6 +167,43 @@ impl<W: Write + Seek> Recorder<W> {
         self.writer.write_to_known_channel(&header, &data)
     }
 
+    /// Writes raw bytes (a serial port's traffic) on `topic`, schemaless, encoding
+    /// [`RAW_ENCODING`].
+    pub fn write_bytes(&mut self, topic: &str, log_time_ns: u64, data: &[u8]) -> Result<(), mcap::McapError> {
+        let channel = match self.channels.get(topic) {
+            Some(&c) => c,
+            None => {
+                let c = self.writer.add_channel(0, topic, RAW_ENCODING, &BTreeMap::new())?;
+                self.channels.insert(topic.to_owned(), c);
+                c
+            }
+        };
+        self.sequence = self.sequence.wrapping_add(1);
+        let header = MessageHeader {
+            channel_id: channel,
+            sequence: self.sequence,
+            log_time: log_time_ns,
+            publish_time: log_time_ns,
+        };
+        self.writer.write_to_known_channel(&header, data)
+    }
+
+    /// Ends the current chunk and flushes it to the file: a run killed after this reads back to here.
+    pub fn flush(&mut self) -> Result<(), mcap::McapError> {
+        self.writer.flush()
+    }
+
+    /// Attaches a file (for example the policy the run used).
+    pub fn attach(&mut self, name: &str, data: &[u8]) -> Result<(), mcap::McapError> {
+        self.writer.attach(&mcap::Attachment {
+            log_time: 0,
+            create_time: 0,
+            name: name.to_owned(),
+            media_type: "application/octet-stream".to_owned(),
+            data: std::borrow::Cow::Borrowed(data),
+        })
+    }
+
     /// Adds a metadata record (for example how a recording was made).
     pub fn metadata(&mut self, name: &str, entries: BTreeMap<String, String>) -> Result<(), mcap::McapError> {
         self.writer.write_metadata(&mcap::records::Metadata {
@@ -175,6 +231,8 @@ mod tests {
             SCENE_UPDATE,
             OBSERVATION,
             ACTION,
+            KOBUKI_COMMAND,
+            TICK,
         ] {
             let v: Value = serde_json::from_str(s.json).unwrap_or_else(|e| panic!("{}: {e}", s.name));
             assert_eq!(v["title"], s.name);

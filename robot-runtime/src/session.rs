@@ -1,0 +1,280 @@
+//! A run of the control loop with its recording, and the replay of a recording.
+//!
+//! Times are integer nanoseconds since the start of the run, converted to seconds in one place
+//! ([`seconds`]), so a replay computes exactly the times the run computed. A recording holds the setup and
+//! the policy file (metadata `rpl.setup`, attachment `policy.rplw`), every byte of every port in both
+//! directions, and per control period the tick, the observation, the action and the Kobuki command: a replay
+//! needs nothing else.
+
+use crate::control::{Controller, Goal, Port, Setup, Tick, Timeouts};
+use crate::kobuki::Command;
+use crate::topics::{self, Recorder};
+use rpl_core::policy::PolicyWeights;
+use rpl_core::{rplw, Params, Point};
+use serde_json::json;
+use std::collections::BTreeMap;
+use std::io::{Seek, Write};
+
+/// Nanoseconds to the controller's seconds.
+pub fn seconds(ns: u64) -> f64 {
+    ns as f64 / 1e9
+}
+
+pub fn port_name(p: Port) -> &'static str {
+    match p {
+        Port::Laser => "laser",
+        Port::Base => "base",
+        Port::Uwb => "uwb",
+    }
+}
+
+fn port_of(name: &str) -> Option<Port> {
+    match name {
+        "laser" => Some(Port::Laser),
+        "base" => Some(Port::Base),
+        "uwb" => Some(Port::Uwb),
+        _ => None,
+    }
+}
+
+/// Errors of a session or a replay.
+#[derive(Debug, thiserror::Error)]
+pub enum SessionError {
+    #[error("recording: {0}")]
+    Mcap(#[from] mcap::McapError),
+    #[error("policy file: {0}")]
+    Policy(rplw::RplwError),
+    #[error("not a run recording: {0}")]
+    NotARun(String),
+}
+
+/// The setup as recording metadata.
+fn setup_metadata(setup: &Setup, policy_checksum: u32) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    m.insert("robot_tag".into(), setup.robot_tag.clone());
+    m.insert("companion_tag".into(), setup.companion_tag.clone().unwrap_or_default());
+    m.insert(
+        "goal".into(),
+        match &setup.goal {
+            Goal::Tag(id) => format!("tag:{id}"),
+            Goal::Fixed(p) => format!("fixed:{:08x},{:08x}", p.x.to_bits(), p.y.to_bits()),
+        },
+    );
+    let t = setup.timeouts;
+    m.insert(
+        "timeouts".into(),
+        format!(
+            "{:016x},{:016x},{:016x}",
+            t.laser.to_bits(),
+            t.base.to_bits(),
+            t.uwb.to_bits()
+        ),
+    );
+    m.insert("policy_checksum".into(), format!("{policy_checksum:08x}"));
+    m
+}
+
+fn setup_from_metadata(m: &BTreeMap<String, String>, params: Params) -> Result<Setup, SessionError> {
+    let bad = |what: &str| SessionError::NotARun(format!("bad or missing '{what}' in rpl.setup"));
+    let get = |k: &str| m.get(k).ok_or_else(|| bad(k));
+    let goal = get("goal")?;
+    let goal = if let Some(id) = goal.strip_prefix("tag:") {
+        Goal::Tag(id.to_owned())
+    } else {
+        let xy = goal.strip_prefix("fixed:").ok_or_else(|| bad("goal"))?;
+        let (x, y) = xy.split_once(',').ok_or_else(|| bad("goal"))?;
+        let f = |s: &str| u32::from_str_radix(s, 16).map(f32::from_bits).map_err(|_| bad("goal"));
+        Goal::Fixed(Point::new(f(x)?, f(y)?))
+    };
+    let t: Vec<f64> = get("timeouts")?
+        .split(',')
+        .map(|s| {
+            u64::from_str_radix(s, 16)
+                .map(f64::from_bits)
+                .map_err(|_| bad("timeouts"))
+        })
+        .collect::<Result<_, _>>()?;
+    if t.len() != 3 {
+        return Err(bad("timeouts"));
+    }
+    let companion = get("companion_tag")?;
+    Ok(Setup {
+        params,
+        robot_tag: get("robot_tag")?.clone(),
+        companion_tag: (!companion.is_empty()).then(|| companion.clone()),
+        goal,
+        timeouts: Timeouts {
+            laser: t[0],
+            base: t[1],
+            uwb: t[2],
+        },
+    })
+}
+
+/// The control loop with an optional recording.
+pub struct Session<W: Write + Seek> {
+    pub controller: Controller,
+    recorder: Option<Recorder<W>>,
+    ticks: u64,
+}
+
+impl<W: Write + Seek> Session<W> {
+    /// Starts a session with the policy file `policy` (its Params are the ones it was trained with).
+    pub fn new(setup: Setup, policy: &[u8], record: Option<W>) -> Result<Self, SessionError> {
+        let mut weights = Box::new(PolicyWeights::zeroed());
+        let info = rplw::decode(policy, &mut weights).map_err(SessionError::Policy)?;
+        let setup = Setup {
+            params: info.params,
+            ..setup
+        };
+        let recorder = match record {
+            Some(w) => {
+                let mut r = Recorder::new(w)?;
+                r.metadata("rpl.setup", setup_metadata(&setup, info.checksum))?;
+                r.attach("policy.rplw", policy)?;
+                Some(r)
+            }
+            None => None,
+        };
+        Ok(Session {
+            controller: Controller::new(setup, weights),
+            recorder,
+            ticks: 0,
+        })
+    }
+
+    /// Bytes received on `port` at `t_ns`.
+    pub fn received(&mut self, port: Port, t_ns: u64, bytes: &[u8]) -> Result<(), SessionError> {
+        if let Some(r) = self.recorder.as_mut() {
+            r.write_bytes(&topics::raw_topic(port_name(port), true), t_ns, bytes)?;
+        }
+        self.controller.receive(port, seconds(t_ns), bytes);
+        Ok(())
+    }
+
+    /// Bytes sent on `port` at `t_ns` (start-up requests; the ticks record their own).
+    pub fn sent(&mut self, port: Port, t_ns: u64, bytes: &[u8]) -> Result<(), SessionError> {
+        if let Some(r) = self.recorder.as_mut() {
+            r.write_bytes(&topics::raw_topic(port_name(port), false), t_ns, bytes)?;
+        }
+        Ok(())
+    }
+
+    /// One control period at `t_ns`: the bytes to send.
+    pub fn tick(&mut self, t_ns: u64) -> Result<Tick, SessionError> {
+        let tick = self.controller.tick(seconds(t_ns));
+        self.ticks += 1;
+        if let Some(r) = self.recorder.as_mut() {
+            let ts = topics::time(t_ns);
+            let stopped = tick.stopped.as_ref().map(|s| format!("{s:?}"));
+            r.write(
+                "/tick",
+                &topics::TICK,
+                t_ns,
+                &json!({ "timestamp": ts, "t": seconds(t_ns), "stopped": stopped }),
+            )?;
+            if let Some(o) = &tick.observation {
+                r.write(
+                    "/observation",
+                    &topics::OBSERVATION,
+                    t_ns,
+                    &topics::observation(t_ns, o),
+                )?;
+            }
+            r.write(
+                "/action",
+                &topics::ACTION,
+                t_ns,
+                &json!({ "timestamp": ts, "v_t": tick.action.v_t, "v_r": tick.action.v_r }),
+            )?;
+            if let Command::BaseControl { speed, radius } = tick.command {
+                r.write(
+                    "/command",
+                    &topics::KOBUKI_COMMAND,
+                    t_ns,
+                    &json!({ "timestamp": ts, "speed": speed, "radius": radius }),
+                )?;
+            }
+            for (port, bytes) in &tick.send {
+                r.write_bytes(&topics::raw_topic(port_name(*port), false), t_ns, bytes)?;
+            }
+            if self.ticks % 10 == 0 {
+                r.flush()?;
+            }
+        }
+        Ok(tick)
+    }
+
+    /// Completes the recording.
+    pub fn finish(self) -> Result<(), SessionError> {
+        if let Some(r) = self.recorder {
+            r.finish()?;
+        }
+        Ok(())
+    }
+}
+
+/// The result of a replay.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReplayReport {
+    pub ticks: u64,
+    /// The first tick whose produced bytes differ from the recorded ones: (time ns, recorded, produced).
+    pub first_mismatch: Option<(u64, Vec<u8>, Vec<u8>)>,
+}
+
+/// Feeds a recording's received bytes at their times through a fresh controller and compares each tick's
+/// Kobuki bytes with the recorded ones.
+pub fn replay(recording: &[u8]) -> Result<ReplayReport, SessionError> {
+    let summary = mcap::Summary::read(recording)?
+        .ok_or_else(|| SessionError::NotARun("no summary (an unfinished file?)".into()))?;
+    let setup_meta = summary
+        .metadata_indexes
+        .iter()
+        .find(|m| m.name == "rpl.setup")
+        .ok_or_else(|| SessionError::NotARun("no rpl.setup metadata".into()))?;
+    let meta = mcap::read::metadata(recording, setup_meta)?;
+    let policy_index = summary
+        .attachment_indexes
+        .iter()
+        .find(|a| a.name == "policy.rplw")
+        .ok_or_else(|| SessionError::NotARun("no policy.rplw attachment".into()))?;
+    let policy = mcap::read::attachment(recording, policy_index)?;
+    let mut weights = Box::new(PolicyWeights::zeroed());
+    let info = rplw::decode(&policy.data, &mut weights).map_err(SessionError::Policy)?;
+    let setup = setup_from_metadata(&meta.metadata, info.params)?;
+    let mut controller = Controller::new(setup, weights);
+    let mut report = ReplayReport {
+        ticks: 0,
+        first_mismatch: None,
+    };
+    let mut pending: Option<(u64, Vec<u8>)> = None;
+    for msg in mcap::MessageStream::new(recording)? {
+        let msg = msg?;
+        let topic = msg.channel.topic.as_str();
+        let t = msg.log_time;
+        if let Some(rest) = topic.strip_prefix("/raw/") {
+            let (port, dir) = rest
+                .split_once('/')
+                .ok_or_else(|| SessionError::NotARun(format!("topic {topic}")))?;
+            let port = port_of(port).ok_or_else(|| SessionError::NotARun(format!("topic {topic}")))?;
+            if dir == "rx" {
+                controller.receive(port, seconds(t), &msg.data);
+            } else if port == Port::Base {
+                if let Some((pt, produced)) = pending.take() {
+                    if pt == t && produced != msg.data.as_ref() && report.first_mismatch.is_none() {
+                        report.first_mismatch = Some((t, msg.data.to_vec(), produced));
+                    }
+                }
+            }
+        } else if topic == "/tick" {
+            let tick = controller.tick(seconds(t));
+            report.ticks += 1;
+            pending = tick
+                .send
+                .into_iter()
+                .find(|(p, _)| *p == Port::Base)
+                .map(|(_, b)| (t, b));
+        }
+    }
+    Ok(report)
+}
