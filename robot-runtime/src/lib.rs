@@ -8,6 +8,7 @@
 //! - [`uwb`]: the DWM1001: TLV frames of dwm_pos_get / dwm_loc_get, shell and listener lines.
 //! - [`odometry`]: the Kobuki's odometry (encoders, gyro) and its alignment with the UWB frame.
 //! - [`perception`]: laser returns to obstacle features, the leg detector and the people tracker.
+//! - [`serial`]: serial ports (opening with clear errors, timestamping reader threads).
 //! - [`session`]: a run with its MCAP recording (raw bytes both ways, decoded topics), and replay.
 //! - [`topics`]: the MCAP topics and schemas of recordings (shared with the simulator), and a recorder.
 //!
@@ -22,6 +23,7 @@ pub mod hokuyo;
 pub mod kobuki;
 pub mod odometry;
 pub mod perception;
+pub mod serial;
 pub mod session;
 pub mod topics;
 pub mod uwb;

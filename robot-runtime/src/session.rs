@@ -160,6 +160,21 @@ impl<W: Write + Seek> Session<W> {
         Ok(())
     }
 
+    /// Stops the robot for a reason from outside the loop (Ctrl-C, a lost port), recorded so that a replay
+    /// stops at the same period.
+    pub fn stop(&mut self, t_ns: u64, why: String) -> Result<(), SessionError> {
+        if let Some(r) = self.recorder.as_mut() {
+            r.write(
+                "/stop",
+                &topics::STOP,
+                t_ns,
+                &json!({ "timestamp": topics::time(t_ns), "reason": why }),
+            )?;
+        }
+        self.controller.stop(why);
+        Ok(())
+    }
+
     /// One control period at `t_ns`: the bytes to send.
     pub fn tick(&mut self, t_ns: u64) -> Result<Tick, SessionError> {
         let tick = self.controller.tick(seconds(t_ns));
@@ -266,6 +281,10 @@ pub fn replay(recording: &[u8]) -> Result<ReplayReport, SessionError> {
                     }
                 }
             }
+        } else if topic == "/stop" {
+            let v: serde_json::Value =
+                serde_json::from_slice(&msg.data).map_err(|e| SessionError::NotARun(format!("/stop: {e}")))?;
+            controller.stop(v["reason"].as_str().unwrap_or("external").to_owned());
         } else if topic == "/tick" {
             let tick = controller.tick(seconds(t));
             report.ticks += 1;

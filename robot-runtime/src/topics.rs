@@ -12,6 +12,7 @@
 //! | `/action` | rpl.Action | (v_T, v_R) sent to the base |
 //! | `/command` | rpl.KobukiCommand | the Base Control (speed mm/s, radius mm) of each control period |
 //! | `/tick` | rpl.Tick | the time of each control period and, once stopped, why |
+//! | `/stop` | rpl.Stop | a stop from outside the loop (Ctrl-C, a lost port) and its reason |
 //! | `/raw/{laser,base,uwb}/{rx,tx}` | (raw, `application/octet-stream`) | every byte of a port, with its time |
 
 use mcap::records::MessageHeader;
@@ -70,6 +71,10 @@ pub const ACTION: Schema = schema!(
 pub const KOBUKI_COMMAND: Schema = schema!(
     "rpl.KobukiCommand",
     r#"{"timestamp":{"type":"object"},"speed":{"type":"integer"},"radius":{"type":"integer"}}"#
+);
+pub const STOP: Schema = schema!(
+    "rpl.Stop",
+    r#"{"timestamp":{"type":"object"},"reason":{"type":"string"}}"#
 );
 pub const TICK: Schema = schema!(
     "rpl.Tick",
@@ -233,6 +238,7 @@ mod tests {
             ACTION,
             KOBUKI_COMMAND,
             TICK,
+            STOP,
         ] {
             let v: Value = serde_json::from_str(s.json).unwrap_or_else(|e| panic!("{}: {e}", s.name));
             assert_eq!(v["title"], s.name);

@@ -1,0 +1,144 @@
+//! `rpl-robot run` end to end through real serial I/O: three pseudo-terminals play a URG-04LX, a Kobuki and
+//! a DWM1001 listener; the run drives, stops on Ctrl-C, and its recording replays bit for bit.
+use rpl_core::policy::PolicyWeights;
+use rpl_core::rplw::{self, Metadata};
+use rpl_core::Params;
+use rpl_runtime::emulate;
+use rpl_runtime::hokuyo::Request;
+use rpl_runtime::kobuki::{FrameEvent, FrameFinder};
+use serialport::{SerialPort, TTYPort};
+use std::io::{Read, Write};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_rpl-robot"))
+}
+
+#[test]
+fn missing_ports_are_clear_errors() {
+    let dir = std::env::temp_dir().join(format!("rpl-robot-missing-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let policy = dir.join("p.rplw");
+    std::fs::write(&policy, policy_bytes()).unwrap();
+    let out = bin()
+        .args([
+            "run",
+            "--laser",
+            "/dev/rpl-no-such-port",
+            "--base",
+            "/dev/null",
+            "--uwb",
+            "/dev/null",
+            "--robot-tag",
+            "0001",
+            "--goal",
+            "5,0",
+            "--policy",
+        ])
+        .arg(&policy)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("/dev/rpl-no-such-port") && err.contains("no such"),
+        "{err}"
+    );
+}
+
+fn policy_bytes() -> Vec<u8> {
+    let w = PolicyWeights::pseudorandom(8, 1.0);
+    let meta = Metadata {
+        seed: 8,
+        iteration: 0,
+        sigma: 0.05,
+        datasets: "none",
+        note: "pty test",
+    };
+    let mut b = vec![0u8; rplw::encoded_len(&Params::PAPER, &meta)];
+    let n = rplw::encode(&w, &Params::PAPER, &meta, &mut b).unwrap();
+    b.truncate(n);
+    b
+}
+
+#[test]
+fn a_run_over_pseudo_terminals_drives_stops_on_ctrl_c_and_replays() {
+    let dir = std::env::temp_dir().join(format!("rpl-robot-pty-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (policy, recording) = (dir.join("p.rplw"), dir.join("run.mcap"));
+    std::fs::write(&policy, policy_bytes()).unwrap();
+    let (mut laser, laser_dev) = TTYPort::pair().expect("pseudo-terminal");
+    let (mut base, base_dev) = TTYPort::pair().expect("pseudo-terminal");
+    let (mut uwb, uwb_dev) = TTYPort::pair().expect("pseudo-terminal");
+    for p in [&mut laser, &mut base, &mut uwb] {
+        p.set_timeout(Duration::from_millis(5)).unwrap();
+    }
+    let name = |p: &TTYPort| p.name().expect("pty name");
+    let mut child = bin()
+        .args([
+            "run",
+            "--laser",
+            &name(&laser_dev),
+            "--base",
+            &name(&base_dev),
+            "--uwb",
+            &name(&uwb_dev),
+        ])
+        .args(["--robot-tag", "0001", "--goal", "6,0", "--policy"])
+        .arg(&policy)
+        .arg("--record")
+        .arg(&recording)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Play the devices for three seconds: feedback at 50 Hz, scans and tag positions at 10 Hz.
+    let start = Instant::now();
+    let mut finder = FrameFinder::new();
+    let (mut commands, mut moving) = (0, 0);
+    let (mut enc, mut buf) = (0u16, [0u8; 4096]);
+    let mut k = 0u32;
+    while start.elapsed() < Duration::from_secs(3) {
+        k += 1;
+        enc = enc.wrapping_add(20);
+        base.write_all(&emulate::kobuki_feedback((k * 20) as u16, enc, enc, 0, Some(0)))
+            .unwrap();
+        if k % 5 == 0 {
+            laser
+                .write_all(&emulate::hokuyo_scan(&Request::FULL_SCAN, k * 20, &[2500; 682]))
+                .unwrap();
+            let x = enc as f32 / 11724.0;
+            uwb.write_all(&emulate::uwb_listener_line(0, "0001", x, 0.0, 90))
+                .unwrap();
+        }
+        if let Ok(n) = base.read(&mut buf) {
+            finder.push(&buf[..n]);
+            while let Some(e) = finder.next_event() {
+                if let FrameEvent::Frame(p) = e {
+                    if p[0] == 1 && p.len() == 6 {
+                        commands += 1;
+                        moving += (p[2] != 0 || p[3] != 0) as u32;
+                    }
+                }
+            }
+        }
+        let _ = laser.read(&mut buf);
+        let _ = uwb.read(&mut buf);
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let status = child.wait().unwrap();
+    let mut err = String::new();
+    child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+    assert!(status.success(), "{err}");
+    assert!(err.contains("Ctrl-C"), "{err}");
+    assert!(commands >= 20, "{commands} base commands in 3 s");
+    assert!(moving > 0, "the robot never moved");
+    let out = bin().arg("replay").arg(&recording).arg("--check").output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stdout));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("every command identical"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
