@@ -140,5 +140,9 @@ fn a_run_over_pseudo_terminals_drives_stops_on_ctrl_c_and_replays() {
     let out = bin().arg("replay").arg(&recording).arg("--check").output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stdout));
     assert!(String::from_utf8_lossy(&out.stdout).contains("every command identical"));
+    // `RPL_WRITE_FIXTURE=PATH` keeps the recording (this is how tests/fixtures/pty_run.mcap was made).
+    if let Some(path) = std::env::var_os("RPL_WRITE_FIXTURE") {
+        std::fs::copy(&recording, path).unwrap();
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
