@@ -4,9 +4,11 @@
 //!   checksum, so a firmware build embeds the policy in flash with no loader and no RAM copy.
 //! - [`info`]: what a policy file holds, and whether it is intact.
 //! - [`elf`]: flash and RAM use of a firmware ELF.
+//! - [`mcapinfo`]: recordings: channels, counts, time span, recovery of killed runs; a topic as JSON lines.
 //! - [`decode`]: raw device captures (Hokuyo, Kobuki, DWM1001) as JSON lines.
 
 pub mod bake;
 pub mod decode;
 pub mod elf;
 pub mod info;
+pub mod mcapinfo;

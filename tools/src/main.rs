@@ -48,6 +48,11 @@ enum Command {
         #[arg(long, default_value_t = 64 * 1024)]
         ram: u64,
     },
+    /// MCAP recordings.
+    Mcap {
+        #[command(subcommand)]
+        command: McapCommand,
+    },
     /// Policy files.
     Weights {
         #[command(subcommand)]
@@ -60,6 +65,15 @@ enum Device {
     Hokuyo,
     Kobuki,
     Uwb,
+}
+
+#[derive(Subcommand)]
+enum McapCommand {
+    /// Channels, message counts, time span, metadata and attachments (JSON); a killed run's file is read up
+    /// to its last complete chunk.
+    Info { file: PathBuf },
+    /// One topic's messages as JSON lines.
+    Dump { file: PathBuf, topic: String },
 }
 
 #[derive(Subcommand)]
@@ -85,18 +99,39 @@ fn run(cli: Cli) -> Result<(), String> {
         Command::FirmwareSize { elf, flash, ram } => {
             let bytes = std::fs::read(&elf).map_err(|e| format!("cannot read {}: {e}", elf.display()))?;
             let u = rpl_tools::elf::usage(&bytes).map_err(|e| format!("{}: {e}", elf.display()))?;
-            println!(
+            emit(&format!(
                 "flash {} of {flash} bytes ({:.1}%), static RAM {} of {ram} bytes ({:.1}%), plus the stack",
                 u.flash,
                 100.0 * u.flash as f64 / flash as f64,
                 u.ram,
                 100.0 * u.ram as f64 / ram as f64
-            );
+            ));
             if u.flash > flash || u.ram > ram {
                 return Err("the firmware does not fit".into());
             }
             Ok(())
         }
+        Command::Mcap { command } => match command {
+            McapCommand::Info { file } => {
+                let bytes = std::fs::read(&file).map_err(|e| format!("cannot read {}: {e}", file.display()))?;
+                let v = rpl_tools::mcapinfo::info(&bytes);
+                emit(&format!(
+                    "{}",
+                    serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
+                ));
+                if v["status"] == "invalid" {
+                    return Err(format!("{} is not an MCAP file", file.display()));
+                }
+                Ok(())
+            }
+            McapCommand::Dump { file, topic } => {
+                let bytes = std::fs::read(&file).map_err(|e| format!("cannot read {}: {e}", file.display()))?;
+                for v in rpl_tools::mcapinfo::dump(&bytes, &topic).map_err(|e| format!("{}: {e}", file.display()))? {
+                    emit(&format!("{v}"));
+                }
+                Ok(())
+            }
+        },
         Command::Decode {
             device,
             file,
@@ -110,7 +145,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 Device::Uwb => rpl_tools::decode::dwm(&bytes),
             };
             for v in values {
-                println!("{v}");
+                emit(&format!("{v}"));
             }
             Ok(())
         }
@@ -119,7 +154,10 @@ fn run(cli: Cli) -> Result<(), String> {
         } => {
             let bytes = std::fs::read(&file).map_err(|e| format!("cannot read {}: {e}", file.display()))?;
             let v = rpl_tools::info::describe(&bytes);
-            println!("{}", serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?);
+            emit(&format!(
+                "{}",
+                serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
+            ));
             if v["status"] == "ok" {
                 Ok(())
             } else {
@@ -136,5 +174,14 @@ fn main() -> ExitCode {
             eprintln!("error: {e}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// Prints a line to standard output; a closed pipe (`| head`) ends the program quietly instead of panicking.
+fn emit(line: &str) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    if writeln!(out, "{line}").is_err() {
+        std::process::exit(0);
     }
 }
