@@ -115,10 +115,7 @@ fn run(cli: Cli) -> Result<(), String> {
             McapCommand::Info { file } => {
                 let bytes = std::fs::read(&file).map_err(|e| format!("cannot read {}: {e}", file.display()))?;
                 let v = rpl_tools::mcapinfo::info(&bytes);
-                emit(&format!(
-                    "{}",
-                    serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
-                ));
+                emit(&serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?.to_string());
                 if v["status"] == "invalid" {
                     return Err(format!("{} is not an MCAP file", file.display()));
                 }
@@ -154,10 +151,7 @@ fn run(cli: Cli) -> Result<(), String> {
         } => {
             let bytes = std::fs::read(&file).map_err(|e| format!("cannot read {}: {e}", file.display()))?;
             let v = rpl_tools::info::describe(&bytes);
-            emit(&format!(
-                "{}",
-                serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
-            ));
+            emit(&serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?.to_string());
             if v["status"] == "ok" {
                 Ok(())
             } else {
