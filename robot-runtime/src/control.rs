@@ -121,6 +121,8 @@ pub struct Controller {
     aligner: FrameAligner,
     tracker: Tracker,
     scan: Option<(f64, Vec<Polar>)>,
+    /// The newest scan's raw values (mm; below 20: error codes) and its first step, for recordings.
+    raw_scan: Option<(u16, Vec<u32>)>,
     scan_used: Option<f64>,
     last_feedback: Option<f64>,
     tags: std::collections::HashMap<String, (f64, Point)>,
@@ -141,6 +143,7 @@ impl Controller {
             aligner: FrameAligner::default(),
             tracker: Tracker::default(),
             scan: None,
+            raw_scan: None,
             scan_used: None,
             last_feedback: None,
             tags: Default::default(),
@@ -171,6 +174,7 @@ impl Controller {
                             (r.request, &r.body)
                         {
                             self.scan = Some((t, perception::scan_points(values, start, 5600)));
+                            self.raw_scan = Some((start, values.clone()));
                         }
                     }
                 }
@@ -213,6 +217,21 @@ impl Controller {
                 }
             }
         }
+    }
+
+    /// The newest scan: its first step and raw values.
+    pub fn latest_scan(&self) -> Option<(u16, &[u32])> {
+        self.raw_scan.as_ref().map(|(s, v)| (*s, v.as_slice()))
+    }
+
+    /// The odometry pose (odometry frame: the robot's pose at start is the origin).
+    pub fn odometry_pose(&self) -> rpl_core::Pose {
+        self.odometry.pose()
+    }
+
+    /// The tracked people (odometry frame).
+    pub fn people(&self) -> &[crate::perception::PersonTrack] {
+        self.tracker.tracks()
     }
 
     /// The action of the last tick (what the base was told to do).

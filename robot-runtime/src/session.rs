@@ -213,6 +213,36 @@ impl<W: Write + Seek> Session<W> {
             for (port, bytes) in &tick.send {
                 r.write_bytes(&topics::raw_topic(port_name(*port), false), t_ns, bytes)?;
             }
+            // What the robot perceived, for Foxglove (odometry frame "odom", robot frame "robot").
+            let pose = self.controller.odometry_pose();
+            r.write("/tf", &topics::FRAME_TRANSFORM, t_ns, &json!({ "timestamp": ts, "parent_frame_id": "odom", "child_frame_id": "robot",
+                "translation": { "x": pose.x, "y": pose.y, "z": 0.0 }, "rotation": topics::pose(0.0, 0.0, pose.phi)["orientation"].clone() }))?;
+            r.write(
+                "/robot/pose",
+                &topics::POSE_IN_FRAME,
+                t_ns,
+                &json!({ "timestamp": ts, "frame_id": "odom", "pose": topics::pose(pose.x, pose.y, pose.phi) }),
+            )?;
+            if let Some((first, values)) = self.controller.latest_scan() {
+                let ranges: Vec<f32> = values
+                    .iter()
+                    .map(|&v| if v >= 20 { v as f32 / 1000.0 } else { 0.0 })
+                    .collect();
+                let end = first.saturating_add(values.len().saturating_sub(1) as u16);
+                r.write("/laser", &topics::LASER_SCAN, t_ns, &json!({ "timestamp": ts, "frame_id": "robot", "pose": topics::pose(0.0, 0.0, 0.0),
+                    "start_angle": rpl_core::laser::step_angle(first), "end_angle": rpl_core::laser::step_angle(end), "ranges": ranges, "intensities": [] }))?;
+            }
+            let people: Vec<serde_json::Value> = self
+                .controller
+                .people()
+                .iter()
+                .filter(|p| p.confirmed())
+                .map(|p| json!({ "pose": topics::pose(p.position().x, p.position().y, 0.0), "size": { "x": 0.4, "y": 0.4, "z": 1.7 },
+                    "bottom_scale": 1.0, "top_scale": 1.0, "color": topics::color(0.23, 0.44, 0.83, 0.8) }))
+                .collect();
+            r.write("/people", &topics::SCENE_UPDATE, t_ns, &json!({ "deletions": [], "entities": [{ "timestamp": ts, "frame_id": "odom", "id": "people",
+                "lifetime": { "sec": 0, "nsec": 0 }, "frame_locked": false, "metadata": [], "arrows": [], "cubes": [], "spheres": [],
+                "cylinders": people, "lines": [], "triangles": [], "texts": [], "models": [] }] }))?;
             if self.ticks % 10 == 0 {
                 r.flush()?;
             }

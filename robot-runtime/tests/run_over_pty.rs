@@ -100,7 +100,9 @@ fn a_run_over_pseudo_terminals_drives_stops_on_ctrl_c_and_replays() {
     let mut k = 0u32;
     while start.elapsed() < Duration::from_secs(3) {
         k += 1;
-        enc = enc.wrapping_add(20);
+        // The base rolls at 0.4 m/s of wall-clock time (whatever the load on the machine), so the robot is past
+        // the 0.5 m UWB alignment baseline well within the three seconds.
+        enc = (start.elapsed().as_secs_f32() * 0.4 * 11724.4) as u16;
         base.write_all(&emulate::kobuki_feedback((k * 20) as u16, enc, enc, 0, Some(0)))
             .unwrap();
         if k % 5 == 0 {
@@ -140,6 +142,14 @@ fn a_run_over_pseudo_terminals_drives_stops_on_ctrl_c_and_replays() {
     let out = bin().arg("replay").arg(&recording).arg("--check").output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stdout));
     assert!(String::from_utf8_lossy(&out.stdout).contains("every command identical"));
+    // The UWB frame got aligned and the policy drove (its observations are recorded).
+    let rec = std::fs::read(&recording).unwrap();
+    let observations = mcap::MessageStream::new(&rec)
+        .unwrap()
+        .filter_map(Result::ok)
+        .filter(|m| m.channel.topic == "/observation")
+        .count();
+    assert!(observations > 0, "the policy never ran");
     // `RPL_WRITE_FIXTURE=PATH` keeps the recording (this is how tests/fixtures/pty_run.mcap was made).
     if let Some(path) = std::env::var_os("RPL_WRITE_FIXTURE") {
         std::fs::copy(&recording, path).unwrap();
