@@ -96,13 +96,13 @@ fn a_run_over_pseudo_terminals_drives_stops_on_ctrl_c_and_replays() {
     let start = Instant::now();
     let mut finder = FrameFinder::new();
     let (mut commands, mut moving) = (0, 0);
-    let (mut enc, mut buf) = (0u16, [0u8; 4096]);
+    let mut buf = [0u8; 4096];
     let mut k = 0u32;
     while start.elapsed() < Duration::from_secs(3) {
         k += 1;
         // The base rolls at 0.4 m/s of wall-clock time (whatever the load on the machine), so the robot is past
         // the 0.5 m UWB alignment baseline well within the three seconds.
-        enc = (start.elapsed().as_secs_f32() * 0.4 * 11724.4) as u16;
+        let enc = (start.elapsed().as_secs_f32() * 0.4 * 11724.4) as u16;
         base.write_all(&emulate::kobuki_feedback((k * 20) as u16, enc, enc, 0, Some(0)))
             .unwrap();
         if k % 5 == 0 {
