@@ -132,15 +132,19 @@ pub struct RplwInfo<'a> {
 
 const WEIGHT_BYTES: usize = 4 * N_PARAMS;
 
-/// The exact length of the encoding of `meta`'s file.
-pub fn encoded_len(params: &Params, meta: &Metadata<'_>) -> usize {
-    let header = Header {
+fn header<'a>(params: &Params, meta: &Metadata<'a>) -> Header<'a> {
+    Header {
         magic: MAGIC,
         version: VERSION,
         sizes: LayerSizes::COMPILED,
         params: *params,
         meta: *meta,
-    };
+    }
+}
+
+/// The exact length of the encoding of `meta`'s file.
+pub fn encoded_len(params: &Params, meta: &Metadata<'_>) -> usize {
+    let header = header(params, meta);
     let h = postcard::experimental::serialized_size(&header).unwrap_or(0);
     let l = postcard::experimental::serialized_size(&WEIGHT_BYTES).unwrap_or(0);
     h + l + WEIGHT_BYTES + 4
@@ -157,13 +161,7 @@ pub fn encode(
     if out.len() < needed {
         return Err(RplwError::BufferTooSmall { needed });
     }
-    let header = Header {
-        magic: MAGIC,
-        version: VERSION,
-        sizes: LayerSizes::COMPILED,
-        params: *params,
-        meta: *meta,
-    };
+    let header = header(params, meta);
     let mut at = postcard::to_slice(&header, out)
         .map_err(|_| RplwError::BufferTooSmall { needed })?
         .len();

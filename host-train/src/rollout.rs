@@ -4,7 +4,7 @@
 //! `derive(S, k, NOISE)` (splitmix64 of the three), so trial k is the same episode for every planner and on
 //! any number of threads.
 
-use crate::planner::{Planner, View};
+use crate::planner::Planner;
 use crate::scene::{EpisodeConfig, EpisodeSpec, Scene};
 use crate::sim::{Episode, Simulator};
 use rand::SeedableRng;
@@ -111,15 +111,7 @@ pub fn run_episode_observed(
             }
         }
         let sensed = ep.sense();
-        let view = View {
-            sensed: &sensed,
-            pose,
-            velocity: ep.velocity(),
-            goal: ep.spec.goal,
-            params: &params,
-            people: ep.measured_people(),
-            map: &sim.scene.map,
-        };
+        let view = ep.view(&sensed);
         let action = planner.act(&view);
         on_step(&StepRecord {
             step: ep.step_index(),

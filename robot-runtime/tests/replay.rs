@@ -1,27 +1,11 @@
 //! A recorded session replays bit for bit; a changed recording is caught; a damaged one is a clear error.
-use rpl_core::policy::PolicyWeights;
-use rpl_core::rplw::{self, Metadata};
+mod common;
 use rpl_core::{Params, Point};
 use rpl_runtime::control::{Controller, Goal, Port, Setup, Timeouts};
 use rpl_runtime::emulate;
 use rpl_runtime::hokuyo::Request;
 use rpl_runtime::session::{replay, Session};
 use std::io::Cursor;
-
-fn policy_file() -> Vec<u8> {
-    let w = PolicyWeights::pseudorandom(5, 1.0);
-    let meta = Metadata {
-        seed: 5,
-        iteration: 0,
-        sigma: 0.05,
-        datasets: "none",
-        note: "replay test",
-    };
-    let mut b = vec![0u8; rplw::encoded_len(&Params::PAPER, &meta)];
-    let n = rplw::encode(&w, &Params::PAPER, &meta, &mut b).unwrap();
-    b.truncate(n);
-    b
-}
 
 /// Six seconds of a robot driving down a corridor: laser at 10 Hz, base at 50 Hz, UWB at 10 Hz, the
 /// controller ticking at 10 Hz; the simulated base moves as commanded (roughly: the test needs inputs that
@@ -35,7 +19,7 @@ fn record() -> Vec<u8> {
         timeouts: Timeouts::default(),
     };
     let mut buf = Cursor::new(Vec::new());
-    let mut s = Session::new(setup, &policy_file(), Some(&mut buf)).unwrap();
+    let mut s = Session::new(setup, &common::policy_file(5), Some(&mut buf)).unwrap();
     for (port, bytes) in Controller::startup() {
         s.sent(port, 0, &bytes).unwrap();
     }

@@ -1,8 +1,6 @@
 //! `rpl-robot run` end to end through real serial I/O: three pseudo-terminals play a URG-04LX, a Kobuki and
 //! a DWM1001 listener; the run drives, stops on Ctrl-C, and its recording replays bit for bit.
-use rpl_core::policy::PolicyWeights;
-use rpl_core::rplw::{self, Metadata};
-use rpl_core::Params;
+mod common;
 use rpl_runtime::emulate;
 use rpl_runtime::hokuyo::Request;
 use rpl_runtime::kobuki::{FrameEvent, FrameFinder};
@@ -20,7 +18,7 @@ fn missing_ports_are_clear_errors() {
     let dir = std::env::temp_dir().join(format!("rpl-robot-missing-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let policy = dir.join("p.rplw");
-    std::fs::write(&policy, policy_bytes()).unwrap();
+    std::fs::write(&policy, common::policy_file(8)).unwrap();
     let out = bin()
         .args([
             "run",
@@ -47,27 +45,12 @@ fn missing_ports_are_clear_errors() {
     );
 }
 
-fn policy_bytes() -> Vec<u8> {
-    let w = PolicyWeights::pseudorandom(8, 1.0);
-    let meta = Metadata {
-        seed: 8,
-        iteration: 0,
-        sigma: 0.05,
-        datasets: "none",
-        note: "pty test",
-    };
-    let mut b = vec![0u8; rplw::encoded_len(&Params::PAPER, &meta)];
-    let n = rplw::encode(&w, &Params::PAPER, &meta, &mut b).unwrap();
-    b.truncate(n);
-    b
-}
-
 #[test]
 fn a_run_over_pseudo_terminals_drives_stops_on_ctrl_c_and_replays() {
     let dir = std::env::temp_dir().join(format!("rpl-robot-pty-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let (policy, recording) = (dir.join("p.rplw"), dir.join("run.mcap"));
-    std::fs::write(&policy, policy_bytes()).unwrap();
+    std::fs::write(&policy, common::policy_file(8)).unwrap();
     let (mut laser, laser_dev) = TTYPort::pair().expect("pseudo-terminal");
     let (mut base, base_dev) = TTYPort::pair().expect("pseudo-terminal");
     let (mut uwb, uwb_dev) = TTYPort::pair().expect("pseudo-terminal");

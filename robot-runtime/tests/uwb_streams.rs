@@ -14,7 +14,8 @@ proptest! {
         let mut s = LineSplitter::default();
         s.push(&bytes, &mut |l| {
             if let Ok(l) = l {
-                assert!(l.len() <= LineSplitter::MAX_LINE);
+                // The bound is on the bytes held: lossy UTF-8 turns each invalid byte into one character.
+                assert!(l.chars().count() <= LineSplitter::MAX_LINE);
                 let _ = parse_line(&l);
             }
         });

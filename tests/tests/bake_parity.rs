@@ -3,7 +3,7 @@
 use rpl_core::policy::{self, LstmState, PolicyWeights};
 use rpl_core::{rplw, Observation, Params};
 use rpl_tests::{baked, FIXTURE};
-use rpl_train::planner::{Planner, Straight, View};
+use rpl_train::planner::{Planner, Straight};
 use rpl_train::rollout::{derive, episode_spec, NOISE};
 use rpl_train::scene::{corridor, EpisodeConfig};
 use rpl_train::sim::{Episode, Simulator};
@@ -23,15 +23,7 @@ fn recorded_observations() -> Vec<Vec<Observation>> {
             while ep.outcome().is_none() {
                 let sensed = ep.sense();
                 seq.push(sensed.obs);
-                let view = View {
-                    sensed: &sensed,
-                    pose: ep.pose(),
-                    velocity: ep.velocity(),
-                    goal: ep.spec.goal,
-                    params: &params,
-                    people: ep.measured_people(),
-                    map: &scene.map,
-                };
+                let view = ep.view(&sensed);
                 let a = planner.act(&view);
                 ep.step(a);
             }

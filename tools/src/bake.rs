@@ -76,6 +76,28 @@ pub fn params_source(p: &Params) -> String {
     s
 }
 
+/// A policy file's bytes (rpl-core encodes into a buffer; this sizes it).
+pub fn encode_to_vec(weights: &PolicyWeights, params: &Params, meta: &rplw::Metadata<'_>) -> Vec<u8> {
+    let mut bytes = vec![0u8; rplw::encoded_len(params, meta)];
+    // The buffer has exactly the encoded length, so encoding cannot fail.
+    let n = rplw::encode(weights, params, meta, &mut bytes).unwrap_or(0);
+    bytes.truncate(n);
+    bytes
+}
+
+/// The fixed pseudo-random policy file that the cross-crate tests and the firmware example bake (the same
+/// bytes in both, so the host side of a comparison has the firmware's weights).
+pub fn test_fixture() -> Vec<u8> {
+    let meta = rplw::Metadata {
+        seed: 31,
+        iteration: 0,
+        sigma: 0.05,
+        datasets: "none",
+        note: "rpl-tests fixture",
+    };
+    encode_to_vec(&PolicyWeights::pseudorandom(31, 1.3), &Params::PAPER, &meta)
+}
+
 /// Bakes the policy file `bytes` (named `source_name` in the header comment) into Rust source.
 pub fn bake(bytes: &[u8], source_name: &str, format: Format) -> Result<String, RplwError> {
     let mut w = Box::new(PolicyWeights::zeroed());

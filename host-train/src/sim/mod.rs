@@ -150,6 +150,19 @@ impl<'s, 'a> Episode<'s, 'a> {
         &self.measured
     }
 
+    /// What a planner sees this step, around the `sensed` of [`Episode::sense`].
+    pub fn view<'e>(&'e self, sensed: &'e Sensed) -> crate::planner::View<'e> {
+        crate::planner::View {
+            sensed,
+            pose: self.pose,
+            velocity: self.velocity(),
+            goal: self.spec.goal,
+            params: &self.sim.params,
+            people: &self.measured,
+            map: &self.sim.scene.map,
+        }
+    }
+
     /// The robot's velocity in the world frame (m/s) under its current action.
     pub fn velocity(&self) -> Point {
         Point::new(

@@ -1,0 +1,26 @@
+//! Helpers shared by the integration tests.
+use rpl_core::policy::PolicyWeights;
+use rpl_core::rplw::{self, Metadata};
+use rpl_core::Params;
+
+/// A policy file of pseudo-random weights (the tests need a policy that produces varied commands, not a
+/// trained one).
+pub fn policy_file(seed: u64) -> Vec<u8> {
+    let meta = Metadata {
+        seed,
+        iteration: 0,
+        sigma: 0.05,
+        datasets: "none",
+        note: "rpl-runtime test",
+    };
+    let mut bytes = vec![0u8; rplw::encoded_len(&Params::PAPER, &meta)];
+    let n = rplw::encode(
+        &PolicyWeights::pseudorandom(seed, 1.0),
+        &Params::PAPER,
+        &meta,
+        &mut bytes,
+    )
+    .expect("encodes");
+    bytes.truncate(n);
+    bytes
+}
