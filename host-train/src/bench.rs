@@ -101,13 +101,13 @@ pub fn run(data: Option<&PathBuf>, threads: usize, json: bool) -> Result<(), Str
             "training_iteration_s": c,
             "rollout_steps_per_s": d,
         });
-        println!("{v}");
+        out!("{v}");
     } else {
-        println!("threads: {threads}, scenes: {}", names.join(","));
-        println!("(a) surrogate forward + backward through time, 50,000 steps (250 x 200): {a:.3} s");
-        println!("(b) Fisher-vector product, 5,000 steps (10% of the batch): {b:.4} s");
-        println!("(c) one training iteration (50,000 steps, rollouts included): {c:.2} s");
-        println!("(d) rollouts: {d:.0} steps/s ({rollout_steps} steps in {rollout_s:.2} s)");
+        out!("threads: {threads}, scenes: {}", names.join(","));
+        out!("(a) surrogate forward + backward through time, 50,000 steps (250 x 200): {a:.3} s");
+        out!("(b) Fisher-vector product, 5,000 steps (10% of the batch): {b:.4} s");
+        out!("(c) one training iteration (50,000 steps, rollouts included): {c:.2} s");
+        out!("(d) rollouts: {d:.0} steps/s ({rollout_steps} steps in {rollout_s:.2} s)");
     }
     Ok(())
 }

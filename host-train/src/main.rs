@@ -9,6 +9,16 @@ use rpl_train::sim::companion::CompanionPace;
 use rpl_train::sim::Simulator;
 use std::path::PathBuf;
 
+/// Prints a line to standard output; a closed pipe (`| head`) ends the program quietly instead of panicking.
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write;
+        if writeln!(std::io::stdout().lock(), $($arg)*).is_err() {
+            std::process::exit(0);
+        }
+    }};
+}
+
 mod bench;
 use std::process::ExitCode;
 
@@ -213,12 +223,12 @@ fn run(cli: Cli) -> Result<(), String> {
                 rows.push(registry::SceneSummary::of(def, &scene, &report, params.dt));
             }
             if json {
-                println!("{}", serde_json::to_string_pretty(&rows).map_err(|e| e.to_string())?);
+                out!("{}", serde_json::to_string_pretty(&rows).map_err(|e| e.to_string())?);
             } else {
-                println!("| scene | paper | role | people in file | trajectories | companions | duration (s) | median speed (m/s) | map (m) | occupied | samples on obstacles |");
-                println!("|---|---|---|---|---|---|---|---|---|---|---|");
+                out!("| scene | paper | role | people in file | trajectories | companions | duration (s) | median speed (m/s) | map (m) | occupied | samples on obstacles |");
+                out!("|---|---|---|---|---|---|---|---|---|---|---|");
                 for r in &rows {
-                    println!(
+                    out!(
                         "| {} | {} | {} | {} | {} | {} | {:.0} | {:.2} | {:.1} x {:.1} | {:.1}% | {:.2}% |",
                         r.scene,
                         r.paper_name,
@@ -234,7 +244,7 @@ fn run(cli: Cli) -> Result<(), String> {
                         100.0 * r.samples_on_obstacles
                     );
                 }
-                println!("\nMC (the paper's motion-capture scene) is not public and not available.");
+                out!("\nMC (the paper's motion-capture scene) is not public and not available.");
             }
             Ok(())
         }
@@ -280,7 +290,7 @@ fn run(cli: Cli) -> Result<(), String> {
             let planner_name = make_planner(planner, weights.as_deref(), &params).name();
             let r = rpl_train::eval::report(&logs, &scene.name, planner_name, mode_name, pace_name, seed, params.dt);
             if json {
-                println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
+                out!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
             } else {
                 print!("{}", rpl_train::eval::markdown(&r));
             }
@@ -357,9 +367,9 @@ fn run(cli: Cli) -> Result<(), String> {
                         "min_pedestrian_distance_m": finite(log.min_pedestrian_distance),
                         "max_companion_distance_m": log.max_companion_distance,
                     });
-                    println!("{v}");
+                    out!("{v}");
                 } else {
-                    println!(
+                    out!(
                         "episode {k}: {} {} after {time:.1} s ({} steps), return {:.1}, nearest pedestrian {}, farthest companion {}",
                         if scn { "SCN" } else { "solo" },
                         log.outcome.code(),
