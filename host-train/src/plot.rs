@@ -238,8 +238,7 @@ pub fn line_chart_svg(points: &[(f32, f32)], title: &str, xlabel: &str, ylabel: 
         h - bottom,
         h - bottom
     );
-    for k in 0..=5 {
-        let (xv, yv) = (x0 + (x1 - x0) * k as f32 / 5.0, y0 + (y1 - y0) * k as f32 / 5.0);
+    for xv in nice_ticks(x0, x1) {
         let _ = writeln!(
             s,
             r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{}</text>"#,
@@ -247,6 +246,8 @@ pub fn line_chart_svg(points: &[(f32, f32)], title: &str, xlabel: &str, ylabel: 
             h - bottom + 18.0,
             tick(xv)
         );
+    }
+    for yv in nice_ticks(y0, y1) {
         let _ = writeln!(
             s,
             r#"<text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"#,
@@ -288,10 +289,40 @@ pub fn line_chart_svg(points: &[(f32, f32)], title: &str, xlabel: &str, ylabel: 
     s
 }
 
+/// Round tick values (1, 2 or 5 times a power of ten apart, about five of them) within [lo, hi].
+fn nice_ticks(lo: f32, hi: f32) -> Vec<f32> {
+    let raw = (hi - lo) / 5.0;
+    let mag = 10f32.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .map(|m| m * mag)
+        .find(|&s| s >= raw)
+        .unwrap_or(10.0 * mag);
+    let first = (lo / step).ceil() * step;
+    (0..12)
+        .map(|k| first + k as f32 * step)
+        .take_while(|&v| v <= hi + step * 1e-3)
+        .collect()
+}
+
 fn tick(v: f32) -> String {
     if v.abs() >= 1000.0 || v.fract().abs() < 1e-6 {
         format!("{v:.0}")
     } else {
         format!("{v:.2}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ticks_are_round_and_inside_the_range() {
+        assert_eq!(nice_ticks(0.0, 983.0), vec![0.0, 200.0, 400.0, 600.0, 800.0]);
+        let t = nice_ticks(-7255.0, -2652.0);
+        assert_eq!(t, vec![-7000.0, -6000.0, -5000.0, -4000.0, -3000.0]);
+        let svg = line_chart_svg(&[(0.0, 1.0), (1.0, 2.0), (2.0, f32::NAN)], "t", "x", "y");
+        assert!(svg.starts_with("<svg") && svg.contains("polyline"));
     }
 }
