@@ -13,6 +13,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};
 
+/// The built-in policy (see `--policy`).
+const DEFAULT_POLICY: &[u8] = include_bytes!("../policies/paper-seed0.rplw");
+
 #[derive(Parser)]
 #[command(
     name = "rpl-robot",
@@ -38,9 +41,10 @@ enum Command {
         /// The DWM1001 listener's port.
         #[arg(long)]
         uwb: String,
-        /// The policy (.rplw).
+        /// The policy (.rplw); default: the policy trained by `rpl-train train` on the paper's public training
+        /// scenes (seed 0, 1200 iterations; robot-runtime/policies/paper-seed0.rplw, built in).
         #[arg(long)]
-        policy: PathBuf,
+        policy: Option<PathBuf>,
         /// The robot's own UWB tag (4 hex digits).
         #[arg(long)]
         robot_tag: String,
@@ -123,7 +127,10 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 }
                 _ => return Err("give the goal: --goal-tag ID or --goal x,y".into()),
             };
-            let policy_bytes = std::fs::read(&policy).map_err(|e| format!("cannot read {}: {e}", policy.display()))?;
+            let policy_bytes = match &policy {
+                Some(p) => std::fs::read(p).map_err(|e| format!("cannot read {}: {e}", p.display()))?,
+                None => DEFAULT_POLICY.to_vec(),
+            };
             let setup = Setup {
                 params: rpl_core::Params::PAPER,
                 robot_tag,
