@@ -229,6 +229,30 @@ impl Controller {
         self.odometry.pose()
     }
 
+    /// The companion's and the goal's positions in the odometry frame, once the UWB frame is aligned.
+    pub fn companion_and_goal(&self) -> (Option<Point>, Option<Point>) {
+        let odom = self.odometry.pose();
+        let Some(robot) = self
+            .tags
+            .get(&self.setup.robot_tag)
+            .and_then(|x| self.aligner.pose_in_uwb(x.1, odom.phi))
+        else {
+            return (None, None);
+        };
+        let to_odom = |p: Point| uwb_to_odom(robot, odom, p);
+        let companion = self
+            .setup
+            .companion_tag
+            .as_ref()
+            .and_then(|id| self.tags.get(id))
+            .map(|x| to_odom(x.1));
+        let goal = match &self.setup.goal {
+            Goal::Fixed(p) => Some(*p),
+            Goal::Tag(id) => self.tags.get(id).map(|x| x.1),
+        };
+        (companion, goal.map(to_odom))
+    }
+
     /// The tracked people (odometry frame).
     pub fn people(&self) -> &[crate::perception::PersonTrack] {
         self.tracker.tracks()

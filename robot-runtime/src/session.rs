@@ -232,6 +232,18 @@ impl<W: Write + Seek> Session<W> {
                 r.write("/laser", &topics::LASER_SCAN, t_ns, &json!({ "timestamp": ts, "frame_id": "robot", "pose": topics::pose(0.0, 0.0, 0.0),
                     "start_angle": rpl_core::laser::step_angle(first), "end_angle": rpl_core::laser::step_angle(end), "ranges": ranges, "intensities": [] }))?;
             }
+            let (companion, goal) = self.controller.companion_and_goal();
+            let spheres: Vec<serde_json::Value> = goal
+                .map(|g| json!({ "pose": topics::pose(g.x, g.y, 0.0), "size": { "x": 0.3, "y": 0.3, "z": 0.3 }, "color": topics::color(0.9, 0.2, 0.2, 1.0) }))
+                .into_iter()
+                .collect();
+            let companion: Vec<serde_json::Value> = companion
+                .map(|c| {
+                    json!({ "pose": topics::pose(c.x, c.y, 0.0), "size": { "x": 0.4, "y": 0.4, "z": 1.7 },
+                    "bottom_scale": 1.0, "top_scale": 1.0, "color": topics::color(0.94, 0.63, 0.0, 0.9) })
+                })
+                .into_iter()
+                .collect();
             let people: Vec<serde_json::Value> = self
                 .controller
                 .people()
@@ -239,10 +251,13 @@ impl<W: Write + Seek> Session<W> {
                 .filter(|p| p.confirmed())
                 .map(|p| json!({ "pose": topics::pose(p.position().x, p.position().y, 0.0), "size": { "x": 0.4, "y": 0.4, "z": 1.7 },
                     "bottom_scale": 1.0, "top_scale": 1.0, "color": topics::color(0.23, 0.44, 0.83, 0.8) }))
+                .chain(companion)
                 .collect();
             r.write("/people", &topics::SCENE_UPDATE, t_ns, &json!({ "deletions": [], "entities": [{ "timestamp": ts, "frame_id": "odom", "id": "people",
                 "lifetime": { "sec": 0, "nsec": 0 }, "frame_locked": false, "metadata": [], "arrows": [], "cubes": [], "spheres": [],
-                "cylinders": people, "lines": [], "triangles": [], "texts": [], "models": [] }] }))?;
+                "cylinders": people, "lines": [], "triangles": [], "texts": [], "models": [] }, { "timestamp": ts, "frame_id": "odom", "id": "goal",
+                "lifetime": { "sec": 0, "nsec": 0 }, "frame_locked": false, "metadata": [], "arrows": [], "cubes": [], "spheres": spheres,
+                "cylinders": [], "lines": [], "triangles": [], "texts": [], "models": [] }] }))?;
             if self.ticks % 10 == 0 {
                 r.flush()?;
             }

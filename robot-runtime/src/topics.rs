@@ -8,7 +8,7 @@
 //! | `/robot/pose` | foxglove.PoseInFrame | the robot's pose in the world frame |
 //! | `/laser` | foxglove.LaserScan | the scan in the robot frame; a beam without a return is 0 |
 //! | `/scene` | foxglove.SceneUpdate | (simulator) people (cylinders), the goal (sphere), the map (lines) |
-//! | `/people` | foxglove.SceneUpdate | (robot) the tracked people (cylinders) |
+//! | `/people` | foxglove.SceneUpdate | (robot) tracked people (blue), the companion (orange), the goal (red sphere) |
 //! | `/observation` | rpl.Observation | the 21 values of Eq. 11, with names |
 //! | `/action` | rpl.Action | (v_T, v_R) sent to the base |
 //! | `/command` | rpl.KobukiCommand | the Base Control (speed mm/s, radius mm) of each control period |
