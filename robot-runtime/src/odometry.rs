@@ -5,7 +5,7 @@
 //! heading then a turn of dθ; with a gyro the heading is the gyro's (angle / 100 degrees, minus the first
 //! angle seen), as kobuki_node's `use_imu_heading` does.
 
-use rpl_core::{wrap_angle, Point, Polar, Pose};
+use rpl_core::{wrap_angle, Point, Pose};
 
 /// Wheel radius (m).
 pub const WHEEL_RADIUS: f64 = 0.035;
@@ -120,11 +120,6 @@ pub fn uwb_point(p: &crate::uwb::Position) -> Point {
     Point::new(p.x_mm as f32 / 1000.0, p.y_mm as f32 / 1000.0)
 }
 
-/// The companion or the goal in the robot's frame (the observation's polar coordinates).
-pub fn in_robot_frame(robot: Pose, target: Point) -> Polar {
-    robot.polar_of(target)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -181,7 +176,7 @@ mod tests {
         assert!((r - rot).abs() < 0.05, "{r}");
         let pose = a.pose_in_uwb(Point::new(1.0, 1.0), 0.1).unwrap();
         assert!((pose.phi - 0.8).abs() < 0.05);
-        let goal = in_robot_frame(Pose::new(0.0, 0.0, 0.0), Point::new(0.0, 2.0));
+        let goal = Pose::new(0.0, 0.0, 0.0).polar_of(Point::new(0.0, 2.0));
         assert!((goal.d - 2.0).abs() < 1e-6 && (goal.phi - core::f32::consts::FRAC_PI_2).abs() < 1e-6);
     }
 }

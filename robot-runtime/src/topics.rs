@@ -151,35 +151,34 @@ impl<W: Write + Seek> Recorder<W> {
         log_time_ns: u64,
         message: &Value,
     ) -> Result<(), mcap::McapError> {
-        let channel = match self.channels.get(topic) {
-            Some(&c) => c,
-            None => {
-                let s = self
-                    .writer
-                    .add_schema(schema.name, "jsonschema", schema.json.as_bytes())?;
-                let c = self.writer.add_channel(s, topic, "json", &BTreeMap::new())?;
-                self.channels.insert(topic.to_owned(), c);
-                c
-            }
-        };
-        self.sequence = self.sequence.wrapping_add(1);
         let data = serde_json::to_vec(message).map_err(|e| mcap::McapError::from(std::io::Error::other(e)))?;
-        let header = MessageHeader {
-            channel_id: channel,
-            sequence: self.sequence,
-            log_time: log_time_ns,
-            publish_time: log_time_ns,
-        };
-        self.writer.write_to_known_channel(&header, &data)
+        self.send(topic, Some(schema), log_time_ns, &data)
     }
 
     /// Writes raw bytes (a serial port's traffic) on `topic`, schemaless, encoding
     /// [`RAW_ENCODING`].
     pub fn write_bytes(&mut self, topic: &str, log_time_ns: u64, data: &[u8]) -> Result<(), mcap::McapError> {
+        self.send(topic, None, log_time_ns, data)
+    }
+
+    /// Registers `topic` on first use (a JSON channel with `schema`, or a raw one without) and writes `data`.
+    fn send(
+        &mut self,
+        topic: &str,
+        schema: Option<&Schema>,
+        log_time_ns: u64,
+        data: &[u8],
+    ) -> Result<(), mcap::McapError> {
         let channel = match self.channels.get(topic) {
             Some(&c) => c,
             None => {
-                let c = self.writer.add_channel(0, topic, RAW_ENCODING, &BTreeMap::new())?;
+                let c = match schema {
+                    Some(s) => {
+                        let id = self.writer.add_schema(s.name, "jsonschema", s.json.as_bytes())?;
+                        self.writer.add_channel(id, topic, "json", &BTreeMap::new())?
+                    }
+                    None => self.writer.add_channel(0, topic, RAW_ENCODING, &BTreeMap::new())?,
+                };
                 self.channels.insert(topic.to_owned(), c);
                 c
             }

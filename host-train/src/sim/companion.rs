@@ -42,11 +42,15 @@ impl Walker {
     }
 
     pub fn position(&self) -> Point {
-        let k = self.tau.floor() as usize;
+        self.position_at(self.tau)
+    }
+
+    fn position_at(&self, tau: f32) -> Point {
+        let k = tau.floor() as usize;
         if k + 1 >= self.path.len() {
             return self.path[self.path.len() - 1];
         }
-        let f = self.tau - k as f32;
+        let f = tau - k as f32;
         let (a, b) = (self.path[k], self.path[k + 1]);
         Point::new(a.x + f * (b.x - a.x), a.y + f * (b.y - a.y))
     }
@@ -56,11 +60,11 @@ impl Walker {
         self.tau >= (self.path.len() - 1) as f32
     }
 
-    /// Advances one step of `dt` seconds.
-    pub fn advance(&mut self, dt: f32) {
+    /// Progress after one more step of `dt` seconds.
+    fn next_tau(&self, dt: f32) -> f32 {
         let last = (self.path.len() - 1) as f32;
         if self.tau >= last {
-            return;
+            return self.tau;
         }
         let rate = match self.pace {
             CompanionPace::Recorded => 1.0,
@@ -74,14 +78,17 @@ impl Walker {
                 }
             }
         };
-        self.tau = (self.tau + rate).min(last);
+        (self.tau + rate).min(last)
+    }
+
+    /// Advances one step of `dt` seconds.
+    pub fn advance(&mut self, dt: f32) {
+        self.tau = self.next_tau(dt);
     }
 
     /// The companion's current velocity (m/s), for planners that use velocities.
     pub fn velocity(&self, dt: f32) -> Point {
-        let mut next = self.clone();
-        next.advance(dt);
-        let (a, b) = (self.position(), next.position());
+        let (a, b) = (self.position(), self.position_at(self.next_tau(dt)));
         Point::new((b.x - a.x) / dt, (b.y - a.y) / dt)
     }
 }
