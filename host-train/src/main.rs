@@ -4,7 +4,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use rpl_core::Params;
 use rpl_train::planner::{self, OrcaPlanner, Planner, PolicyPlanner, Straight};
 use rpl_train::rollout::{self, derive, NOISE};
-use rpl_train::scene::{corridor, registry, EpisodeConfig, GroupMates, Mode, Scene};
+use rpl_train::scene::{registry, EpisodeConfig, GroupMates, Mode, Scene};
 use rpl_train::sim::companion::CompanionPace;
 use rpl_train::sim::Simulator;
 use std::path::PathBuf;
@@ -170,21 +170,6 @@ enum Command {
     },
 }
 
-fn load_scene(name: &str, params: &Params, data: Option<&PathBuf>) -> Result<Scene, String> {
-    if name == "corridor" {
-        return Ok(corridor::scene(params));
-    }
-    if name == "mc" {
-        return Err("the paper's MC scene (motion capture, Kretzschmar et al. 2016) is not public".into());
-    }
-    let def = registry::find(name).ok_or_else(|| {
-        let names: Vec<&str> = registry::SCENES.iter().map(|s| s.name).collect();
-        format!("unknown scene '{name}' (available: corridor, {})", names.join(", "))
-    })?;
-    let data = data.ok_or_else(|| format!("scene '{name}' needs the data directory: --data DIR or RPL_DATA_DIR"))?;
-    def.load(data, params).map(|(s, _)| s).map_err(|e| e.to_string())
-}
-
 fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
         Command::Train {
@@ -266,7 +251,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 return Err("--mode is scn or solo for an evaluation (Tables II and III)".into());
             }
             let (weights, params) = planner_setup(planner, policy.as_ref())?;
-            let scene = load_scene(&scene, &params, data.as_ref())?;
+            let scene = registry::load_scene(&scene, &params, data.as_deref())?;
             let sim = Simulator::new(&scene, params);
             let config = EpisodeConfig {
                 mode,
@@ -325,7 +310,7 @@ fn run(cli: Cli) -> Result<(), String> {
         } => {
             let (weights, params) = planner_setup(planner, policy.as_ref())?;
             let mut planner = make_planner(planner, weights.as_deref(), &params);
-            let scene = load_scene(&scene, &params, data.as_ref())?;
+            let scene = registry::load_scene(&scene, &params, data.as_deref())?;
             let sim = Simulator::new(&scene, params);
             let config = EpisodeConfig {
                 mode,
@@ -475,7 +460,7 @@ fn train(
         .config
         .scenes
         .iter()
-        .map(|n| load_scene(n, &params, data.as_ref()))
+        .map(|n| registry::load_scene(n, &params, data.as_deref()))
         .collect::<Result<_, _>>()?;
     let sims: Vec<Simulator<'_>> = scenes.iter().map(|s| Simulator::new(s, params)).collect();
     let datasets = ck.config.scenes.join(",");

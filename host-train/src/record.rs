@@ -11,18 +11,6 @@ use serde_json::{json, Value};
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
 
-fn cylinder(x: f32, y: f32, radius: f32, c: Value) -> Value {
-    json!({ "pose": topics::pose(x, y, 0.0), "size": { "x": 2.0 * radius, "y": 2.0 * radius, "z": 1.7 }, "bottom_scale": 1.0, "top_scale": 1.0, "color": c })
-}
-
-fn entity(ns: u64, id: &str, cylinders: Vec<Value>, spheres: Vec<Value>, lines: Vec<Value>) -> Value {
-    json!({
-        "timestamp": topics::time(ns), "frame_id": "world", "id": id, "lifetime": { "sec": 0, "nsec": 0 },
-        "frame_locked": false, "metadata": [], "arrows": [], "cubes": [], "spheres": spheres, "cylinders": cylinders,
-        "lines": lines, "triangles": [], "texts": [], "models": [],
-    })
-}
-
 /// Runs an episode and writes it to `out` as MCAP; returns its log.
 pub fn record_episode<W: Write + Seek>(
     sim: &Simulator<'_>,
@@ -57,7 +45,7 @@ pub fn record_episode<W: Write + Seek>(
         "/scene",
         &topics::SCENE_UPDATE,
         0,
-        &json!({ "deletions": [], "entities": [entity(0, "map", vec![], vec![], vec![map_line])] }),
+        &json!({ "deletions": [], "entities": [topics::entity(0, "world", "map", vec![], vec![], vec![map_line])] }),
     )
     .map_err(err)?;
     let goal = spec.goal;
@@ -71,10 +59,10 @@ pub fn record_episode<W: Write + Seek>(
         let mut people: Vec<Value> = r
             .pedestrians
             .iter()
-            .map(|&(_, q)| cylinder(q.x, q.y, 0.2, topics::color(0.23, 0.44, 0.83, 0.8)))
+            .map(|&(_, q)| topics::cylinder(q.x, q.y, 0.2, topics::color(0.23, 0.44, 0.83, 0.8)))
             .collect();
         if let Some(c) = r.companion {
-            people.push(cylinder(c.x, c.y, 0.2, topics::color(0.94, 0.63, 0.0, 0.9)));
+            people.push(topics::cylinder(c.x, c.y, 0.2, topics::color(0.94, 0.63, 0.0, 0.9)));
         }
         let goal_sphere = json!({ "pose": topics::pose(goal.x, goal.y, 0.0), "size": { "x": 0.3, "y": 0.3, "z": 0.3 }, "color": topics::color(0.9, 0.2, 0.2, 1.0) });
         let ranges: Vec<f32> = r.ranges.iter().map(|&d| if d.is_finite() { d } else { 0.0 }).collect();
@@ -99,7 +87,7 @@ pub fn record_episode<W: Write + Seek>(
             (
                 "/scene",
                 &topics::SCENE_UPDATE,
-                json!({ "deletions": [], "entities": [entity(ns, "people", people, vec![goal_sphere], vec![])] }),
+                json!({ "deletions": [], "entities": [topics::entity(ns, "world", "people", people, vec![goal_sphere], vec![])] }),
             ),
             (
                 "/observation",

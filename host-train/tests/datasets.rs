@@ -10,20 +10,7 @@ use rpl_train::sim::Simulator;
 use std::path::PathBuf;
 
 fn data_dir() -> Option<PathBuf> {
-    match std::env::var_os("RPL_DATA_DIR") {
-        Some(d) => {
-            let d = PathBuf::from(d);
-            assert!(d.is_dir(), "RPL_DATA_DIR={} is not a directory", d.display());
-            Some(d)
-        }
-        None if std::env::var_os("CI").is_some() => {
-            panic!("CI is set but RPL_DATA_DIR is not: the data tests cannot run")
-        }
-        None => {
-            eprintln!("skipped: set RPL_DATA_DIR to the crowd data directory to run this test");
-            None
-        }
-    }
+    rpl_train::data::data_dir_for_tests()
 }
 
 fn load(name: &str) -> Option<(Scene, SceneSummary)> {

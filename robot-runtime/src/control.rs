@@ -22,7 +22,7 @@
 //! within 0.6 m ahead; then the policy takes over.
 
 use crate::hokuyo::{ReplyBody, ReplyParser, Request};
-use crate::kobuki::{base_control, Command, Feedback, FrameEvent, FrameFinder};
+use crate::kobuki::{base_control, limit_acceleration, Command, Feedback, FrameEvent, FrameFinder};
 use crate::odometry::{uwb_point, FrameAligner, Odometry};
 use crate::perception::{self, Tracker};
 use crate::uwb::{self, LineSplitter, ShellLine};
@@ -88,12 +88,13 @@ pub struct Setup {
     /// The companion's UWB tag (None: the synthesized companion of the paper's non-SCN mode).
     pub companion_tag: Option<String>,
     pub goal: Goal,
+    /// The robot's heading in the UWB frame at start (rad, counter-clockwise from the anchors' x axis), when
+    /// the operator knows it: the UWB alignment starts from it, so the policy drives from the first period
+    /// instead of after the 0.5 m creep; moving on refines it.
+    pub initial_heading: Option<f32>,
     pub timeouts: Timeouts,
 }
 
-/// The Kobuki's acceleration limits (kobuki_core's AccelerationLimiter defaults), per second.
-const ACCEL: (f32, f32) = (0.5, 0.6);
-const ANG_ACCEL: (f32, f32) = (3.5, 4.2);
 const PERIOD: f32 = 0.1;
 
 /// What one tick decided.
@@ -132,6 +133,9 @@ pub struct Controller {
 
 impl Controller {
     pub fn new(setup: Setup, weights: Box<PolicyWeights>) -> Self {
+        let aligner = setup
+            .initial_heading
+            .map_or_else(FrameAligner::default, FrameAligner::starting_at);
         Controller {
             setup,
             weights,
@@ -140,7 +144,7 @@ impl Controller {
             kobuki: FrameFinder::new(),
             uwb: LineSplitter::default(),
             odometry: Odometry::default(),
-            aligner: FrameAligner::default(),
+            aligner,
             tracker: Tracker::default(),
             scan: None,
             raw_scan: None,
@@ -405,16 +409,8 @@ fn uwb_to_odom(robot_uwb: rpl_core::Pose, robot_odom: rpl_core::Pose, p: Point) 
 
 /// One period of the base's acceleration limits from `from` towards `to`.
 fn accelerate(from: Action, to: Action) -> Action {
-    let step = |a: f32, b: f32, (up, down): (f32, f32)| {
-        let d = b - a;
-        // "up" limits growing magnitude, "down" shrinking (kobuki_core's limiter, per sign of the change).
-        if d >= 0.0 {
-            a + d.min(up * PERIOD)
-        } else {
-            a + d.max(-down * PERIOD)
-        }
-    };
-    Action::new(step(from.v_t, to.v_t, ACCEL), step(from.v_r, to.v_r, ANG_ACCEL))
+    let (v, w) = limit_acceleration((from.v_t, from.v_r), (to.v_t, to.v_r), PERIOD);
+    Action::new(v, w)
 }
 
 #[cfg(test)]
@@ -436,6 +432,7 @@ mod tests {
             robot_tag: "0001".into(),
             companion_tag: None,
             goal: Goal::Fixed(Point::new(5.0, 0.0)),
+            initial_heading: None,
             timeouts: Timeouts::default(),
         }
     }

@@ -1,7 +1,8 @@
 //! rpl-runtime: the robot side of rpl. Module map:
 //!
 //! - [`control`]: the 10 Hz control loop, sans-IO (bytes and times in, Kobuki commands out), with its safety stops.
-//! - [`emulate`]: the devices' side of the protocols (replies built from values), for tests and emulators.
+//! - [`emulate`]: the devices' side of the protocols: reply builders, emulated URG-04LX, Kobuki and DWM1001
+//!   driven by a simulated world, and the whole runtime against them over pseudo-terminals.
 //! - [`hokuyo`]: the URG-04LX's SCIP 2.0, sans-IO: requests, replies with every checksum, scans, parameters.
 //! - [`kobuki`]: the Kobuki base's serial protocol, sans-IO: framing, checksum, resynchronisation, every
 //!   feedback sub-payload, the commands, and the official (v, ω) → (speed, radius) conversion.
@@ -16,6 +17,10 @@
 //! inside), in the two levels of smoltcp's wire layer: a checked view of a frame, and the meaning parsed from
 //! it. They take arbitrary bytes: damage gives typed errors and resynchronisation, never a panic, and their
 //! buffers are bounded.
+
+/// The policy `rpl-robot` runs unless told otherwise: trained by `rpl-train train` on the paper's public
+/// training scenes (seed 0, 1200 iterations; `policies/paper-seed0.rplw`).
+pub const DEFAULT_POLICY: &[u8] = include_bytes!("../policies/paper-seed0.rplw");
 
 pub mod control;
 pub mod emulate;

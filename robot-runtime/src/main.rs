@@ -13,8 +13,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};
 
-/// The built-in policy (see `--policy`).
-const DEFAULT_POLICY: &[u8] = include_bytes!("../policies/paper-seed0.rplw");
+use rpl_runtime::DEFAULT_POLICY;
 
 #[derive(Parser)]
 #[command(
@@ -57,6 +56,11 @@ enum Command {
         /// ... or the goal's UWB-frame coordinates in metres, "x,y".
         #[arg(long)]
         goal: Option<String>,
+        /// The robot's heading at start in the UWB frame (degrees, counter-clockwise from the anchors' x axis),
+        /// if known: the policy then drives at once; without it the robot first creeps 0.5 m straight ahead
+        /// to align odometry with the UWB frame.
+        #[arg(long, allow_hyphen_values = true)]
+        initial_heading: Option<f32>,
         /// Record the run as MCAP.
         #[arg(long)]
         record: Option<PathBuf>,
@@ -112,6 +116,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             companion_tag,
             goal_tag,
             goal,
+            initial_heading,
             record,
         } => {
             let goal = match (goal_tag, goal) {
@@ -136,6 +141,10 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 robot_tag,
                 companion_tag,
                 goal,
+                initial_heading: match initial_heading {
+                    Some(d) if !d.is_finite() => return Err("--initial-heading must be a number of degrees".into()),
+                    d => d.map(|d| rpl_core::wrap_angle(d.to_radians())),
+                },
                 timeouts: Timeouts::default(),
             };
             // Every port first, so a missing or busy one is an error before anything moves.

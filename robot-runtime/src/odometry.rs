@@ -84,6 +84,16 @@ pub struct FrameAligner {
 impl FrameAligner {
     pub const MIN_BASELINE: f32 = 0.5;
 
+    /// An aligner that starts from a known rotation (the robot's UWB-frame heading at start: odometry's
+    /// heading is 0 there), weighted as one sample over a 1 m baseline.
+    pub fn starting_at(rotation: f32) -> Self {
+        FrameAligner {
+            reference: None,
+            sum_sin: libm::sin(rotation as f64),
+            sum_cos: libm::cos(rotation as f64),
+        }
+    }
+
     /// A simultaneous odometry position and UWB position of the robot.
     pub fn observe(&mut self, odom: Point, uwb: Point) {
         match self.reference {

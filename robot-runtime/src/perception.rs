@@ -4,15 +4,15 @@
 //!
 //! - [`scan_points`]: raw URG-04LX values to polar points (error codes below 20 mm and maximum-range returns
 //!   dropped; the laser is taken to sit at the robot's centre).
-//! - [`detect_people`]: split the scan where neighbouring returns jump by more than 0.1 m, keep segments
-//!   0.05-0.25 m wide of at least 3 returns within 4.5 m (leg-sized), pair legs less than 0.55 m apart into
-//!   people (an unpaired leg is a person whose other leg is hidden).
+//! - [`detect_people`]: split the scan where neighbouring returns jump by more than 0.1 m or beams without a
+//!   return lie between them, keep segments 0.05-0.25 m wide of at least 3 returns within 4.5 m (leg-sized),
+//!   pair legs less than 0.55 m apart into people (an unpaired leg is a person whose other leg is hidden).
 //! - [`Tracker`]: constant-velocity Kalman filters in the odometry frame, greedy nearest-neighbour
 //!   association inside a 0.6 m gate, tracks confirmed after 3 detections and deleted after 5 missed scans.
 //! - [`obstacle_points`]: the returns that are not people (within 0.35 m of a tracked person's centre), so
 //!   people are not obstacles; [`pedestrians`]: the confirmed tracks except the one that is the companion.
 
-use rpl_core::laser::step_angle;
+use rpl_core::laser::{step_angle, STEP_ANGLE};
 use rpl_core::{Point, Polar, Pose};
 
 /// Valid returns of a scan as polar points (m, rad) in the robot frame; `first_step` is the scan's first step.
@@ -53,14 +53,15 @@ pub fn detect_people(points: &[Polar]) -> Vec<Point> {
         }
         segment.clear();
     };
-    let mut last: Option<Point> = None;
+    let mut last: Option<(Point, f32)> = None;
     for q in points {
         let p = cartesian(q);
-        if last.is_some_and(|l| l.distance(p) > JUMP) {
+        // A new segment where the range jumps, or where beams without a return lie between.
+        if last.is_some_and(|(l, phi)| l.distance(p) > JUMP || (q.phi - phi).abs() > 1.5 * STEP_ANGLE) {
             flush(&mut segment);
         }
         segment.push(p);
-        last = Some(p);
+        last = Some((p, q.phi));
     }
     flush(&mut segment);
     // Pair legs, closest pairs first.

@@ -70,6 +70,9 @@ fn setup_metadata(setup: &Setup, policy_checksum: u32) -> BTreeMap<String, Strin
             t.uwb.to_bits()
         ),
     );
+    if let Some(h) = setup.initial_heading {
+        m.insert("initial_heading".into(), format!("{:08x}", h.to_bits()));
+    }
     m.insert("policy_checksum".into(), format!("{policy_checksum:08x}"));
     m
 }
@@ -98,11 +101,21 @@ fn setup_from_metadata(m: &BTreeMap<String, String>, params: Params) -> Result<S
         return Err(bad("timeouts"));
     }
     let companion = get("companion_tag")?;
+    // Absent from recordings made before the option existed.
+    let initial_heading = match m.get("initial_heading") {
+        None => None,
+        Some(h) => Some(
+            u32::from_str_radix(h, 16)
+                .map(f32::from_bits)
+                .map_err(|_| bad("initial_heading"))?,
+        ),
+    };
     Ok(Setup {
         params,
         robot_tag: get("robot_tag")?.clone(),
         companion_tag: (!companion.is_empty()).then(|| companion.clone()),
         goal,
+        initial_heading,
         timeouts: Timeouts {
             laser: t[0],
             base: t[1],
@@ -224,9 +237,10 @@ impl<W: Write + Seek> Session<W> {
                 &json!({ "timestamp": ts, "frame_id": "odom", "pose": topics::pose(pose.x, pose.y, pose.phi) }),
             )?;
             if let Some((first, values)) = self.controller.latest_scan() {
-                let ranges: Vec<f32> = values
+                // In f64, so that JSON writes millimetres as "1.234" (an f32 widened would print 17 digits).
+                let ranges: Vec<f64> = values
                     .iter()
-                    .map(|&v| if v >= 20 { v as f32 / 1000.0 } else { 0.0 })
+                    .map(|&v| if v >= 20 { v as f64 / 1000.0 } else { 0.0 })
                     .collect();
                 let end = first.saturating_add(values.len().saturating_sub(1) as u16);
                 r.write("/laser", &topics::LASER_SCAN, t_ns, &json!({ "timestamp": ts, "frame_id": "robot", "pose": topics::pose(0.0, 0.0, 0.0),
@@ -234,14 +248,7 @@ impl<W: Write + Seek> Session<W> {
             }
             let (companion, goal) = self.controller.companion_and_goal();
             let spheres: Vec<serde_json::Value> = goal
-                .map(|g| json!({ "pose": topics::pose(g.x, g.y, 0.0), "size": { "x": 0.3, "y": 0.3, "z": 0.3 }, "color": topics::color(0.9, 0.2, 0.2, 1.0) }))
-                .into_iter()
-                .collect();
-            let companion: Vec<serde_json::Value> = companion
-                .map(|c| {
-                    json!({ "pose": topics::pose(c.x, c.y, 0.0), "size": { "x": 0.4, "y": 0.4, "z": 1.7 },
-                    "bottom_scale": 1.0, "top_scale": 1.0, "color": topics::color(0.94, 0.63, 0.0, 0.9) })
-                })
+                .map(|g| topics::sphere(g.x, g.y, 0.3, topics::color(0.9, 0.2, 0.2, 1.0)))
                 .into_iter()
                 .collect();
             let people: Vec<serde_json::Value> = self
@@ -249,20 +256,41 @@ impl<W: Write + Seek> Session<W> {
                 .people()
                 .iter()
                 .filter(|p| p.confirmed())
-                .map(|p| json!({ "pose": topics::pose(p.position().x, p.position().y, 0.0), "size": { "x": 0.4, "y": 0.4, "z": 1.7 },
-                    "bottom_scale": 1.0, "top_scale": 1.0, "color": topics::color(0.23, 0.44, 0.83, 0.8) }))
-                .chain(companion)
+                .map(|p| {
+                    topics::cylinder(
+                        p.position().x,
+                        p.position().y,
+                        0.2,
+                        topics::color(0.23, 0.44, 0.83, 0.8),
+                    )
+                })
+                .chain(companion.map(|c| topics::cylinder(c.x, c.y, 0.2, topics::color(0.94, 0.63, 0.0, 0.9))))
                 .collect();
-            r.write("/people", &topics::SCENE_UPDATE, t_ns, &json!({ "deletions": [], "entities": [{ "timestamp": ts, "frame_id": "odom", "id": "people",
-                "lifetime": { "sec": 0, "nsec": 0 }, "frame_locked": false, "metadata": [], "arrows": [], "cubes": [], "spheres": [],
-                "cylinders": people, "lines": [], "triangles": [], "texts": [], "models": [] }, { "timestamp": ts, "frame_id": "odom", "id": "goal",
-                "lifetime": { "sec": 0, "nsec": 0 }, "frame_locked": false, "metadata": [], "arrows": [], "cubes": [], "spheres": spheres,
-                "cylinders": [], "lines": [], "triangles": [], "texts": [], "models": [] }] }))?;
+            let scene = topics::scene_update(vec![
+                topics::entity(t_ns, "odom", "people", people, vec![], vec![]),
+                topics::entity(t_ns, "odom", "goal", vec![], spheres, vec![]),
+            ]);
+            r.write("/people", &topics::SCENE_UPDATE, t_ns, &scene)?;
             if self.ticks % 10 == 0 {
                 r.flush()?;
             }
         }
         Ok(tick)
+    }
+
+    /// Writes `value` on `topic` when recording (a simulator's ground truth beside the run's own topics; replay
+    /// ignores topics it does not know).
+    pub fn annotate(
+        &mut self,
+        topic: &str,
+        schema: &topics::Schema,
+        t_ns: u64,
+        value: &serde_json::Value,
+    ) -> Result<(), SessionError> {
+        if let Some(r) = self.recorder.as_mut() {
+            r.write(topic, schema, t_ns, value)?;
+        }
+        Ok(())
     }
 
     /// Completes the recording.

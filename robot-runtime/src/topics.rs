@@ -4,11 +4,13 @@
 //!
 //! | topic | schema | content |
 //! |---|---|---|
-//! | `/tf` | foxglove.FrameTransform | world → robot |
+//! | `/tf` | foxglove.FrameTransform | world → robot (simulator), odom → robot (robot), world → odom (emulated run) |
 //! | `/robot/pose` | foxglove.PoseInFrame | the robot's pose in the world frame |
 //! | `/laser` | foxglove.LaserScan | the scan in the robot frame; a beam without a return is 0 |
 //! | `/scene` | foxglove.SceneUpdate | (simulator) people (cylinders), the goal (sphere), the map (lines) |
 //! | `/people` | foxglove.SceneUpdate | (robot) tracked people (blue), the companion (orange), the goal (red sphere) |
+//! | `/sim/truth` | foxglove.SceneUpdate | (emulated run) the simulated world's people, companion, goal and the robot's true place |
+//! | `/sim/end` | rpl.Stop | (emulated run) why the simulated world ended the episode |
 //! | `/observation` | rpl.Observation | the 21 values of Eq. 11, with names |
 //! | `/action` | rpl.Action | (v_T, v_R) sent to the base |
 //! | `/command` | rpl.KobukiCommand | the Base Control (speed mm/s, radius mm) of each control period |
@@ -91,6 +93,30 @@ pub const RAW_ENCODING: &str = "application/octet-stream";
 /// The topic of a port's raw bytes in one direction (`rx`: received by the robot, `tx`: sent).
 pub fn raw_topic(port: &str, rx: bool) -> String {
     format!("/raw/{port}/{}", if rx { "rx" } else { "tx" })
+}
+
+/// A person-sized cylinder (1.7 m tall) of `radius` at (x, y), for a SceneUpdate.
+pub fn cylinder(x: f32, y: f32, radius: f32, color: Value) -> Value {
+    json!({ "pose": pose(x, y, 0.0), "size": { "x": 2.0 * radius, "y": 2.0 * radius, "z": 1.7 }, "bottom_scale": 1.0, "top_scale": 1.0, "color": color })
+}
+
+/// A sphere of diameter `size` at (x, y), for a SceneUpdate.
+pub fn sphere(x: f32, y: f32, size: f32, color: Value) -> Value {
+    json!({ "pose": pose(x, y, 0.0), "size": { "x": size, "y": size, "z": size }, "color": color })
+}
+
+/// One SceneUpdate entity in `frame` with its cylinders, spheres and lines.
+pub fn entity(ns: u64, frame: &str, id: &str, cylinders: Vec<Value>, spheres: Vec<Value>, lines: Vec<Value>) -> Value {
+    json!({
+        "timestamp": time(ns), "frame_id": frame, "id": id, "lifetime": { "sec": 0, "nsec": 0 },
+        "frame_locked": false, "metadata": [], "arrows": [], "cubes": [], "spheres": spheres, "cylinders": cylinders,
+        "lines": lines, "triangles": [], "texts": [], "models": [],
+    })
+}
+
+/// A SceneUpdate message of `entities`.
+pub fn scene_update(entities: Vec<Value>) -> Value {
+    json!({ "deletions": [], "entities": entities })
 }
 
 /// A time in Foxglove's {sec, nsec} form.

@@ -16,6 +16,7 @@ fn record() -> Vec<u8> {
         robot_tag: "0001".into(),
         companion_tag: Some("0002".into()),
         goal: Goal::Fixed(Point::new(6.0, 0.0)),
+        initial_heading: None,
         timeouts: Timeouts::default(),
     };
     let mut buf = Cursor::new(Vec::new());

@@ -6,9 +6,13 @@
 //! - [`elf`]: flash and RAM use of a firmware ELF.
 //! - [`mcapinfo`]: recordings: channels, counts, time span, recovery of killed runs; a topic as JSON lines.
 //! - [`decode`]: raw device captures (Hokuyo, Kobuki, DWM1001) as JSON lines.
+//! - [`robot_sim`] (feature `sim`, on by default): the robot's runtime against emulated devices in
+//!   host-train's world.
 
 pub mod bake;
 pub mod decode;
 pub mod elf;
 pub mod info;
 pub mod mcapinfo;
+#[cfg(feature = "sim")]
+pub mod robot_sim;

@@ -53,6 +53,37 @@ enum Command {
         #[command(subcommand)]
         command: McapCommand,
     },
+    /// Run the robot's runtime against emulated URG-04LX, Kobuki and DWM1001 devices (pseudo-terminals) in
+    /// an episode of the simulator, on a simulated clock; the recording replays with `rpl-robot replay`.
+    #[cfg(feature = "sim")]
+    Sim {
+        /// `corridor` (embedded, no data needed) or a recorded scene (eth, hotel, zara01, ...).
+        #[arg(long, default_value = "corridor")]
+        scene: String,
+        /// The crowd data directory (for the recorded scenes).
+        #[arg(long, env = "RPL_DATA_DIR")]
+        data: Option<PathBuf>,
+        /// The policy (.rplw); default: the one built into rpl-robot.
+        #[arg(long)]
+        policy: Option<PathBuf>,
+        #[arg(long, value_enum, default_value = "mixed")]
+        mode: rpl_train::scene::Mode,
+        #[arg(long, value_enum, default_value = "capped-at-robot-limit")]
+        pace: rpl_train::sim::companion::CompanionPace,
+        #[arg(long, value_enum, default_value = "leave")]
+        group_mates: rpl_train::scene::GroupMates,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Which episode of the seed (numbered as by `rpl-train sim`).
+        #[arg(long, default_value_t = 0)]
+        episode: u64,
+        /// The DWM1001's position noise (m per axis).
+        #[arg(long, default_value_t = 0.05)]
+        uwb_sigma: f32,
+        /// Record the run (MCAP: raw bytes of every port, decoded topics, the world's truth on /sim/truth).
+        #[arg(long)]
+        record: Option<PathBuf>,
+    },
     /// Policy files.
     Weights {
         #[command(subcommand)]
@@ -143,6 +174,63 @@ fn run(cli: Cli) -> Result<(), String> {
             };
             for v in values {
                 emit(&format!("{v}"));
+            }
+            Ok(())
+        }
+        #[cfg(feature = "sim")]
+        Command::Sim {
+            scene,
+            data,
+            policy,
+            mode,
+            pace,
+            group_mates,
+            seed,
+            episode,
+            uwb_sigma,
+            record,
+        } => {
+            let policy_bytes = match &policy {
+                Some(p) => std::fs::read(p).map_err(|e| format!("cannot read {}: {e}", p.display()))?,
+                None => rpl_runtime::DEFAULT_POLICY.to_vec(),
+            };
+            let scenario = rpl_tools::robot_sim::Scenario {
+                scene,
+                data: data.as_deref(),
+                config: rpl_train::scene::EpisodeConfig {
+                    mode,
+                    pace,
+                    group_mates,
+                },
+                seed,
+                episode,
+                policy: &policy_bytes,
+                uwb_sigma,
+            };
+            let file = match &record {
+                Some(path) => Some(std::io::BufWriter::new(
+                    std::fs::File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?,
+                )),
+                None => None,
+            };
+            let r = rpl_tools::robot_sim::run(&scenario, file)?;
+            emit(&format!(
+                "{} episode {episode} (seed {seed}): {:.1} s ({:.1} s start-up and UWB alignment), {} control periods; world: {}; runtime: {}; nearest pedestrian {:.2} m; goal {:.2} m away at the end",
+                scenario.scene,
+                r.seconds,
+                r.warm_up,
+                r.ticks,
+                r.world_end.as_deref().unwrap_or("still running"),
+                r.stop.map_or("running".to_string(), |s| format!("{s:?}")),
+                r.nearest_person,
+                r.goal_distance
+            ));
+            if let Some(p) = record {
+                eprintln!(
+                    "recorded {} (check: rpl-robot replay {} --check)",
+                    p.display(),
+                    p.display()
+                );
             }
             Ok(())
         }

@@ -40,6 +40,28 @@ impl DataError {
     }
 }
 
+/// The environment variable that gives the crowd data directory (the CLIs' `--data` default, and the tests').
+pub const DATA_DIR_VAR: &str = "RPL_DATA_DIR";
+
+/// The data directory for tests that need the crowd data: `RPL_DATA_DIR`, or None (the test is skipped, with
+/// a message) when it is unset, except under CI (`CI` set), where a missing directory fails the test.
+pub fn data_dir_for_tests() -> Option<std::path::PathBuf> {
+    match std::env::var_os(DATA_DIR_VAR) {
+        Some(d) => {
+            let d = std::path::PathBuf::from(d);
+            assert!(d.is_dir(), "{DATA_DIR_VAR}={} is not a directory", d.display());
+            Some(d)
+        }
+        None if std::env::var_os("CI").is_some() => {
+            panic!("CI is set but {DATA_DIR_VAR} is not: the data tests cannot run")
+        }
+        None => {
+            eprintln!("skipped: set {DATA_DIR_VAR} to the crowd data directory to run this test");
+            None
+        }
+    }
+}
+
 pub(crate) fn read_text(path: &Path) -> Result<String, DataError> {
     std::fs::read_to_string(path).map_err(|source| DataError::Io {
         path: path.into(),

@@ -155,6 +155,22 @@ pub const SCENES: &[SceneDef] = &[
 /// The minimum number of control points of a UCY spline that is loaded.
 pub const MIN_CONTROL_POINTS: usize = 3;
 
+/// The scene called `name`: the embedded `corridor`, or a recorded scene from the data directory `data`.
+pub fn load_scene(name: &str, params: &Params, data: Option<&Path>) -> Result<Scene, String> {
+    if name == "corridor" {
+        return Ok(super::corridor::scene(params));
+    }
+    if name == "mc" {
+        return Err("the paper's MC scene (motion capture, Kretzschmar et al. 2016) is not public".into());
+    }
+    let def = find(name).ok_or_else(|| {
+        let names: Vec<&str> = SCENES.iter().map(|s| s.name).collect();
+        format!("unknown scene '{name}' (available: corridor, {})", names.join(", "))
+    })?;
+    let data = data.ok_or_else(|| format!("scene '{name}' needs the data directory: --data DIR or RPL_DATA_DIR"))?;
+    def.load(data, params).map(|(s, _)| s).map_err(|e| e.to_string())
+}
+
 pub fn find(name: &str) -> Option<&'static SceneDef> {
     SCENES.iter().find(|s| s.name == name)
 }

@@ -292,7 +292,21 @@ impl<'s, 'a> Episode<'s, 'a> {
         }
         let params = self.sim.params;
         let action = action.clamped(&params);
-        self.pose = kinematics::step(self.pose, action, params.dt);
+        let pose = kinematics::step(self.pose, action, params.dt);
+        self.step_to(pose, action)
+    }
+
+    /// One period in which the robot moved to `pose` by itself (an emulated base executing its own commands)
+    /// while doing about `action` (for the reward); the rest of the world steps as in [`Episode::step`].
+    pub fn step_to(&mut self, pose: Pose, action: Action) -> StepResult {
+        if let Some(o) = self.outcome {
+            return StepResult {
+                reward: 0.0,
+                outcome: Some(o),
+            };
+        }
+        let params = self.sim.params;
+        self.pose = pose;
         self.action = action;
         if let Some(c) = self.companion.as_mut() {
             c.advance(params.dt);

@@ -28,6 +28,40 @@ pub fn base_control(vx: f64, wz: f64) -> (i16, i16) {
     (speed as i16, radius as i16)
 }
 
+/// The acceleration limits of kobuki_core's AccelerationLimiter (its defaults: `kobuki.md` §5): growing
+/// and shrinking translational speed (m/s²), growing and shrinking rotational speed (rad/s²).
+pub const ACCEL: (f32, f32) = (0.5, 0.6);
+pub const ANG_ACCEL: (f32, f32) = (3.5, 4.2);
+
+/// One step of `dt` seconds from (v, ω) `from` towards `to` within [`ACCEL`] and [`ANG_ACCEL`]: "up" limits a
+/// change that increases the value, "down" one that decreases it, per sign of the change as the limiter does.
+pub fn limit_acceleration(from: (f32, f32), to: (f32, f32), dt: f32) -> (f32, f32) {
+    let step = |a: f32, b: f32, (up, down): (f32, f32)| {
+        let d = b - a;
+        if d >= 0.0 {
+            a + d.min(up * dt)
+        } else {
+            a + d.max(-down * dt)
+        }
+    };
+    (step(from.0, to.0, ACCEL), step(from.1, to.1, ANG_ACCEL))
+}
+
+/// The inverse of [`base_control`], as the base executes a Base Control command: (v m/s, ω rad/s).
+pub fn velocities(speed: i16, radius: i16) -> (f64, f64) {
+    let (s, r) = (speed as f64, radius as f64);
+    let half = 1000.0 * WHEEL_BASE_M / 2.0;
+    match radius {
+        0 => (s / 1000.0, 0.0),
+        1 => (0.0, s / half),
+        _ => {
+            // speed = (R ± b/2) ω, the outer side's speed.
+            let w = if r > 0.0 { s / (r + half) } else { s / (r - half) };
+            (w * r / 1000.0, w)
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -56,5 +90,25 @@ mod tests {
             assert_eq!(Command::BaseControl { speed, radius }.to_bytes(), bytes);
         }
         assert_eq!(base_control(f64::NAN, 1.0), (0, 0));
+    }
+
+    #[test]
+    fn velocities_invert_the_conversion() {
+        for &(vx, wz) in &[
+            (0.3, 0.0),
+            (0.0, 1.0),
+            (0.0, -0.5),
+            (0.2, 0.5),
+            (0.5, -0.3),
+            (-0.2, 0.4),
+        ] {
+            let (s, r) = base_control(vx, wz);
+            let (v, w) = velocities(s, r);
+            // The command's integer millimetres lose up to 1 mm/s of speed.
+            assert!(
+                (v - vx).abs() < 3e-3 && (w - wz).abs() < 1e-2,
+                "{vx} {wz} -> {s} {r} -> {v} {w}"
+            );
+        }
     }
 }

@@ -13,6 +13,6 @@ mod convert;
 mod feedback;
 mod frame;
 
-pub use convert::{base_control, WHEEL_BASE_M};
+pub use convert::{base_control, limit_acceleration, velocities, ACCEL, ANG_ACCEL, WHEEL_BASE_M};
 pub use feedback::{BasicSensorData, Feedback, FeedbackError, GyroSamples, SubPayload, Version};
 pub use frame::{checksum, Command, FrameError, FrameEvent, FrameFinder, HEADER};
