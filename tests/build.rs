@@ -9,5 +9,7 @@ fn main() {
     std::fs::write(out.join("fixture.rplw"), &bytes).expect("writes the fixture");
     let src = rpl_tools::bake::bake(&bytes, "fixture.rplw", rpl_tools::bake::Format::F32).expect("bakes");
     std::fs::write(out.join("baked_policy.rs"), src).expect("writes the baked source");
+    let q15 = rpl_tools::bake::bake(&bytes, "fixture.rplw", rpl_tools::bake::Format::Q15).expect("bakes");
+    std::fs::write(out.join("baked_policy_q15.rs"), q15).expect("writes the baked source");
     println!("cargo:rerun-if-changed=build.rs");
 }

@@ -1,7 +1,8 @@
-//! One policy step of the full network (MLP 21-256-64, LSTM 64, head 2) on the host.
+//! One policy step of the full network (MLP 21-256-64, LSTM 64, head 2) on the host, in f32 and in Q15.
 use criterion::{criterion_group, criterion_main, Criterion};
 use rpl_core::observation::{Observation, OBS_DIM};
 use rpl_core::policy::{step, LstmState, PolicyWeights};
+use rpl_core::q15::{self, Q15State, Q15Weights};
 use std::hint::black_box;
 
 fn bench_step(c: &mut Criterion) {
@@ -15,6 +16,14 @@ fn bench_step(c: &mut Criterion) {
         b.iter(|| {
             t = (t + 1) % obs.len();
             black_box(step(black_box(&weights), &mut state, black_box(&obs[t])))
+        })
+    });
+    let q = Box::new(Q15Weights::quantize(&weights));
+    let mut qstate = Q15State::ZERO;
+    c.bench_function("policy_step_full_network_q15", |b| {
+        b.iter(|| {
+            t = (t + 1) % obs.len();
+            black_box(q15::step(black_box(&q), &mut qstate, black_box(&obs[t])))
         })
     });
 }

@@ -6,10 +6,13 @@
 //! - [`params`]: every constant of the paper (Sec. III, V) in one [`Params`] value.
 //! - [`geometry`]: poses, points, polar coordinates relative to the robot (Eqs. 5-6), angle wrapping.
 //! - [`kinematics`]: actions, velocity limits, the exact unicycle step (Eqs. 1-4).
+//! - [`link`]: the serial protocol of a policy on a microcontroller: observation in, action out.
 //! - [`laser`]: the URG-04LX scan geometry (steps, beam angles, range limits).
 //! - [`observation`]: the 21-value observation (Eq. 11, Eqs. 12-18) and the obstacle features.
 //! - [`termination`]: the terminal conditions (Eqs. 19-23), their precedence, and the reward (Eq. 24).
 //! - [`policy`]: the MLP + LSTM forward pass over borrowed weights and a caller-held state.
+//! - [`q15`]: the same policy in fixed point (Q15 weights, i64 sums, a tanh table), for controllers without an
+//!   FPU; [`policy::Inference`] steps either.
 //! - [`rplw`]: the `.rplw` policy file (magic, version, sizes, Params, metadata, weights, CRC-32).
 //! - [`math`]: exp, tanh, sigmoid with the same bits on every target.
 //!
@@ -36,6 +39,11 @@
 //! `cargo bench -p rpl-core --bench policy_step` (criterion, median). Each output is summed in a fixed order
 //! and the dense kernel vectorises across outputs, so the speed costs no bit of determinism: the same step
 //! gives the same bits on a Cortex-M3 (tested under qemu by rpl-tests' `cortex_m.rs`).
+//!
+//! On a Cortex-M3 without an FPU the f32 step costs 7.5-8.4 million instructions (soft-float; more than the
+//! 100 ms period at 72 MHz), the fixed-point step of [`q15`] 267,127-267,224 (at least 3.7 ms), counted by
+//! `rpl-tools firmware-instructions` on qemu; on the host the Q15 step takes 26.7 µs
+//! (`cargo bench -p rpl-core --bench policy_step -- q15`).
 
 #![no_std]
 #![forbid(unsafe_code)]
@@ -43,10 +51,12 @@
 pub mod geometry;
 pub mod kinematics;
 pub mod laser;
+pub mod link;
 pub mod math;
 pub mod observation;
 pub mod params;
 pub mod policy;
+pub mod q15;
 pub mod rplw;
 pub mod termination;
 

@@ -179,6 +179,30 @@ pub fn dense(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
     }
 }
 
+/// A policy in some number format that can be stepped: the f32 [`PolicyWeights`] or the fixed-point
+/// [`crate::q15::Q15Weights`]. A baked policy is one of them, so code that steps `baked::POLICY` through this
+/// trait runs whichever format was baked.
+pub trait Inference {
+    /// The recurrent state, zero (`Default`) at the start of an episode.
+    type State: Copy + Default;
+    /// One step: the mean action for `obs`, advancing `state`.
+    fn step(&self, state: &mut Self::State, obs: &Observation) -> Action;
+}
+
+impl Inference for PolicyWeights {
+    type State = LstmState;
+    fn step(&self, state: &mut LstmState, obs: &Observation) -> Action {
+        step(self, state, obs)
+    }
+}
+
+impl Inference for crate::q15::Q15Weights {
+    type State = crate::q15::Q15State;
+    fn step(&self, state: &mut Self::State, obs: &Observation) -> Action {
+        crate::q15::step(self, state, obs)
+    }
+}
+
 /// The intermediate values of one step, for inspection and for checking the trainer's forward pass.
 #[derive(Clone, Copy, Debug)]
 pub struct StepTrace {

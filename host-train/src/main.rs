@@ -1,6 +1,7 @@
 //! The rpl-train command line.
 
 use clap::{Parser, Subcommand, ValueEnum};
+use rpl_core::q15::Q15Weights;
 use rpl_core::Params;
 use rpl_train::planner::{self, OrcaPlanner, Planner, PolicyPlanner, Straight};
 use rpl_train::rollout::{self, derive, NOISE};
@@ -39,6 +40,9 @@ enum PlannerKind {
     Straight,
     /// A trained .rplw policy through rpl-core's inference (--policy FILE).
     Policy,
+    /// The same policy quantised to fixed point (rpl_core::q15: what `rpl-tools bake --format q15` puts on
+    /// a microcontroller without an FPU).
+    PolicyQ15,
     /// The paper's baseline: ORCA (RVO2) with every person as an agent and the exact map.
     Orca,
 }
@@ -390,8 +394,8 @@ fn planner_setup(
     policy: Option<&PathBuf>,
 ) -> Result<(Option<Box<rpl_core::PolicyWeights>>, Params), String> {
     match kind {
-        PlannerKind::Policy => {
-            let path = policy.ok_or("--planner policy needs --policy FILE")?;
+        PlannerKind::Policy | PlannerKind::PolicyQ15 => {
+            let path = policy.ok_or("--planner policy and policy-q15 need --policy FILE")?;
             let p = planner::load_policy(path).map_err(|e| e.to_string())?;
             Ok((Some(p.weights), p.params))
         }
@@ -402,6 +406,7 @@ fn planner_setup(
 fn make_planner(kind: PlannerKind, weights: Option<&rpl_core::PolicyWeights>, params: &Params) -> Box<dyn Planner> {
     match (kind, weights) {
         (PlannerKind::Policy, Some(w)) => Box::new(PolicyPlanner::new(Box::new(w.clone()))),
+        (PlannerKind::PolicyQ15, Some(w)) => Box::new(PolicyPlanner::new(Box::new(Q15Weights::quantize(w)))),
         (PlannerKind::Orca, _) => Box::new(OrcaPlanner::new(params)),
         _ => Box::new(Straight),
     }

@@ -3,7 +3,8 @@
 use crate::orca::{self, Neighbour, Orca};
 use crate::sim::{MeasuredPerson, Sensed};
 use crate::world::ObstacleMap;
-use rpl_core::policy::{self, LstmState, PolicyWeights};
+use rpl_core::policy::{Inference, PolicyWeights};
+use rpl_core::q15::Q15Weights;
 use rpl_core::rplw::{self, RplwError};
 use rpl_core::{Action, Params, Point, Pose};
 use std::path::{Path, PathBuf};
@@ -121,32 +122,47 @@ impl Planner for OrcaPlanner {
 }
 
 /// A trained policy run through rpl-core's inference, exactly as on the robot: the mean action.
-pub struct PolicyPlanner {
-    pub weights: Box<PolicyWeights>,
-    state: LstmState,
+/// In either number format: `PolicyPlanner<PolicyWeights>` (f32, the default) or
+/// `PolicyPlanner<Q15Weights>` (the fixed-point arithmetic of a microcontroller without an FPU).
+pub struct PolicyPlanner<P: Inference = PolicyWeights> {
+    pub weights: Box<P>,
+    state: P::State,
 }
 
-impl PolicyPlanner {
-    pub fn new(weights: Box<PolicyWeights>) -> Self {
+impl<P: Inference> PolicyPlanner<P> {
+    pub fn new(weights: Box<P>) -> Self {
         PolicyPlanner {
             weights,
-            state: LstmState::ZERO,
+            state: P::State::default(),
         }
     }
 }
 
-impl Planner for PolicyPlanner {
+impl<P: Inference + NumberFormat> Planner for PolicyPlanner<P> {
     fn name(&self) -> &'static str {
-        "policy"
+        P::PLANNER_NAME
     }
 
     fn reset(&mut self) {
-        self.state = LstmState::ZERO;
+        self.state = P::State::default();
     }
 
     fn act(&mut self, view: &View<'_>) -> Action {
-        policy::step(&self.weights, &mut self.state, &view.sensed.obs)
+        self.weights.step(&mut self.state, &view.sensed.obs)
     }
+}
+
+/// The name a policy planner reports, per number format.
+pub trait NumberFormat {
+    const PLANNER_NAME: &'static str;
+}
+
+impl NumberFormat for PolicyWeights {
+    const PLANNER_NAME: &'static str = "policy";
+}
+
+impl NumberFormat for Q15Weights {
+    const PLANNER_NAME: &'static str = "policy-q15";
 }
 
 /// Why a policy file could not be used.

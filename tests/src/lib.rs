@@ -8,5 +8,10 @@ pub mod baked {
     include!(concat!(env!("OUT_DIR"), "/baked_policy.rs"));
 }
 
+/// The same fixture baked in fixed point (`--format q15`).
+pub mod baked_q15 {
+    include!(concat!(env!("OUT_DIR"), "/baked_policy_q15.rs"));
+}
+
 /// The `.rplw` file the baked policy came from.
 pub static FIXTURE: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/fixture.rplw"));

@@ -1,11 +1,14 @@
 //! Baking: a policy file as Rust source.
 //!
-//! The output defines `POLICY: rpl_core::PolicyWeights` as a `static` (in flash on a microcontroller),
-//! `PARAMS: rpl_core::Params` and `CHECKSUM: u32` (the file's CRC-32). Every f32 is written as
-//! `f32::from_bits(0x........)`, so the baked values are the file's to the bit. The same file always gives
+//! The output defines `POLICY` as a `static` (in flash on a microcontroller), `PARAMS: rpl_core::Params` and
+//! `CHECKSUM: u32` (the file's CRC-32). `POLICY`'s type is the format's: `rpl_core::PolicyWeights` (f32) or
+//! `rpl_core::q15::Q15Weights` (fixed point); both implement `rpl_core::policy::Inference`, so the code
+//! that steps the baked policy is the same for either. Every f32 is written as `f32::from_bits(0x........)`,
+//! so the baked values are the file's (or, for Q15, the quantiser's) to the bit. The same file always gives
 //! the same source.
 
 use rpl_core::policy::PolicyWeights;
+use rpl_core::q15::Q15Weights;
 use rpl_core::rplw::{self, RplwError};
 use rpl_core::Params;
 use std::fmt::Write;
@@ -15,6 +18,9 @@ use std::fmt::Write;
 pub enum Format {
     /// IEEE 754 single precision, run by `rpl_core::policy::step`.
     F32,
+    /// Fixed point (`rpl_core::q15`: i16 weights with per-row exponents, i32 Q16 biases), run by
+    /// `rpl_core::q15::step`; for controllers without an FPU.
+    Q15,
 }
 
 fn bits(v: f32) -> String {
@@ -102,7 +108,6 @@ pub fn test_fixture() -> Vec<u8> {
 pub fn bake(bytes: &[u8], source_name: &str, format: Format) -> Result<String, RplwError> {
     let mut w = Box::new(PolicyWeights::zeroed());
     let info = rplw::decode(bytes, &mut w)?;
-    let Format::F32 = format;
     let mut s = String::new();
     let _ = writeln!(s, "// Baked by rpl-tools from {source_name}: do not edit.");
     let _ = writeln!(
@@ -118,19 +123,59 @@ pub fn bake(bytes: &[u8], source_name: &str, format: Format) -> Result<String, R
         "pub const PARAMS: rpl_core::Params = {};",
         params_source(&info.params)
     );
-    let _ = writeln!(
-        s,
-        "\n/// The policy's {} parameters, in rpl_core::policy's flat layout.",
-        rpl_core::N_PARAMS
-    );
-    let _ = writeln!(
-        s,
-        "pub static POLICY: rpl_core::PolicyWeights = rpl_core::PolicyWeights {{ flat: ["
-    );
-    for chunk in w.flat.chunks(6) {
-        let line: Vec<String> = chunk.iter().map(|&v| bits(v)).collect();
+    match format {
+        Format::F32 => {
+            let _ = writeln!(
+                s,
+                "\n/// The policy's {} parameters, in rpl_core::policy's flat layout.",
+                rpl_core::N_PARAMS
+            );
+            let _ = writeln!(
+                s,
+                "pub static POLICY: rpl_core::PolicyWeights = rpl_core::PolicyWeights {{ flat: ["
+            );
+            push_rows(&mut s, &w.flat, 6, |&v| bits(v));
+            let _ = writeln!(s, "] }};");
+        }
+        Format::Q15 => {
+            let q = Box::new(Q15Weights::quantize(&w));
+            let _ = writeln!(
+                s,
+                "\n/// The policy in fixed point (rpl_core::q15), quantised from the file's f32 weights."
+            );
+            let _ = writeln!(
+                s,
+                "pub static POLICY: rpl_core::q15::Q15Weights = rpl_core::q15::Q15Weights {{"
+            );
+            for (name, v) in [("obs_shift", &q.obs_shift), ("obs_scale", &q.obs_scale)] {
+                let _ = writeln!(s, "{name}: [");
+                push_rows(&mut s, v, 6, |&x| bits(x));
+                let _ = writeln!(s, "],");
+            }
+            layer_source(&mut s, "l1", &q.l1.w, &q.l1.exp, &q.l1.b);
+            layer_source(&mut s, "l2", &q.l2.w, &q.l2.exp, &q.l2.b);
+            layer_source(&mut s, "lstm", &q.lstm.w, &q.lstm.exp, &q.lstm.b);
+            layer_source(&mut s, "head", &q.head.w, &q.head.exp, &q.head.b);
+            let _ = writeln!(s, "}};");
+        }
+    }
+    Ok(s)
+}
+
+/// `values` as lines of `per_line` items.
+fn push_rows<T>(s: &mut String, values: &[T], per_line: usize, item: impl Fn(&T) -> String) {
+    for chunk in values.chunks(per_line) {
+        let line: Vec<String> = chunk.iter().map(&item).collect();
         let _ = writeln!(s, "    {},", line.join(", "));
     }
-    let _ = writeln!(s, "] }};");
-    Ok(s)
+}
+
+fn layer_source(s: &mut String, name: &str, w: &[i16], exp: &[i8], b: &[i32]) {
+    let _ = writeln!(s, "{name}: rpl_core::q15::QLayer {{\nw: [");
+    push_rows(s, w, 16, |v| v.to_string());
+    let _ = writeln!(s, "],\nexp: [");
+    push_rows(s, exp, 16, |v| v.to_string());
+    let _ = writeln!(s, "],\nb: [");
+    push_rows(s, b, 8, |v| v.to_string());
+    let _ = writeln!(s, "],\n}},");
 }

@@ -3,8 +3,10 @@
 //! - [`bake`]: a `.rplw` policy file as Rust source with `static` weights (exact bits), its `Params` and its
 //!   checksum, so a firmware build embeds the policy in flash with no loader and no RAM copy.
 //! - [`info`]: what a policy file holds, and whether it is intact.
+//! - [`firmware`]: the Cortex-M3 firmware on qemu: its serial protocol, and instructions per policy step.
 //! - [`elf`]: flash and RAM use of a firmware ELF.
 //! - [`mcapinfo`]: recordings: channels, counts, time span, recovery of killed runs; a topic as JSON lines.
+//! - [`quant`]: the fixed-point policy's action error against f32 over recorded observation sequences.
 //! - [`decode`]: raw device captures (Hokuyo, Kobuki, DWM1001) as JSON lines.
 //! - [`robot_sim`] (feature `sim`, on by default): the robot's runtime against emulated devices in
 //!   host-train's world.
@@ -12,7 +14,9 @@
 pub mod bake;
 pub mod decode;
 pub mod elf;
+pub mod firmware;
 pub mod info;
 pub mod mcapinfo;
+pub mod quant;
 #[cfg(feature = "sim")]
 pub mod robot_sim;

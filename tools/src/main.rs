@@ -15,6 +15,7 @@ struct Cli {
 #[derive(Clone, Copy, ValueEnum)]
 enum FormatArg {
     F32,
+    Q15,
 }
 
 #[derive(Subcommand)]
@@ -47,6 +48,14 @@ enum Command {
         flash: u64,
         #[arg(long, default_value_t = 64 * 1024)]
         ram: u64,
+    },
+    /// Instructions per policy step of a firmware ELF (tools/firmware) on qemu's Cortex-M3, from qemu's
+    /// instruction trace. Needs qemu-system-arm.
+    FirmwareInstructions {
+        elf: PathBuf,
+        /// Policy steps to measure (the first starts from a zero state).
+        #[arg(long, default_value_t = 3)]
+        steps: usize,
     },
     /// MCAP recordings.
     Mcap {
@@ -111,6 +120,13 @@ enum McapCommand {
 enum WeightsCommand {
     /// Sizes, Params, metadata and checksum status of a .rplw file (JSON). Exits 1 when the file is invalid.
     Info { file: PathBuf },
+    /// The Q15 policy's action error against the f32 policy over the /observation sequences of recordings
+    /// (one episode per file), as JSON: mean and maximum |Δv_T| (m/s) and |Δv_R| (rad/s).
+    Q15Error {
+        policy: PathBuf,
+        #[arg(required = true)]
+        recordings: Vec<PathBuf>,
+    },
 }
 
 fn run(cli: Cli) -> Result<(), String> {
@@ -121,8 +137,11 @@ fn run(cli: Cli) -> Result<(), String> {
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_default();
-            let FormatArg::F32 = format;
-            let src = bake::bake(&bytes, &name, Format::F32).map_err(|e| format!("{}: {e}", policy.display()))?;
+            let format = match format {
+                FormatArg::F32 => Format::F32,
+                FormatArg::Q15 => Format::Q15,
+            };
+            let src = bake::bake(&bytes, &name, format).map_err(|e| format!("{}: {e}", policy.display()))?;
             std::fs::write(&out, src).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
             eprintln!("baked {} into {}", policy.display(), out.display());
             Ok(())
@@ -140,6 +159,33 @@ fn run(cli: Cli) -> Result<(), String> {
             if u.flash > flash || u.ram > ram {
                 return Err("the firmware does not fit".into());
             }
+            Ok(())
+        }
+        Command::FirmwareInstructions { elf, steps } => {
+            let mut requests = vec![rpl_core::link::Message::Info, rpl_core::link::Message::Reset];
+            requests.extend(
+                (0..steps).map(|t| rpl_core::link::Message::Observation(rpl_tools::firmware::test_observation(t))),
+            );
+            let run = rpl_tools::firmware::run_on_qemu(&elf, &requests, true)?;
+            if run.step_instructions.len() != steps {
+                return Err(format!(
+                    "the trace holds {} policy steps, not {steps} (is {} the rpl firmware?)",
+                    run.step_instructions.len(),
+                    elf.display()
+                ));
+            }
+            let format = run.replies.iter().find_map(|m| match m {
+                rpl_core::link::Message::InfoReply { format, .. } => Some(if *format == 1 { "q15" } else { "f32" }),
+                _ => None,
+            });
+            let max = run.step_instructions.iter().copied().max().unwrap_or(0);
+            emit(&format!(
+                "{}: {} policy, instructions per step {:?}; at most {max}, at least {:.1} ms at 72 MHz",
+                elf.display(),
+                format.unwrap_or("unknown"),
+                run.step_instructions,
+                max as f64 / 72e3
+            ));
             Ok(())
         }
         Command::Mcap { command } => match command {
@@ -232,6 +278,24 @@ fn run(cli: Cli) -> Result<(), String> {
                     p.display()
                 );
             }
+            Ok(())
+        }
+        Command::Weights {
+            command: WeightsCommand::Q15Error { policy, recordings },
+        } => {
+            let bytes = std::fs::read(&policy).map_err(|e| format!("cannot read {}: {e}", policy.display()))?;
+            let mut w = Box::new(rpl_core::PolicyWeights::zeroed());
+            rpl_core::rplw::decode(&bytes, &mut w).map_err(|e| format!("{}: {e}", policy.display()))?;
+            let mut episodes = Vec::new();
+            for r in &recordings {
+                let rec = std::fs::read(r).map_err(|e| format!("cannot read {}: {e}", r.display()))?;
+                episodes.push(rpl_tools::quant::observations(&rec).map_err(|e| format!("{}: {e}", r.display()))?);
+            }
+            let e = rpl_tools::quant::compare(&w, &episodes);
+            if e.steps == 0 {
+                return Err("the recordings hold no /observation messages".into());
+            }
+            emit(&serde_json::to_string_pretty(&e.to_json()).map_err(|e| e.to_string())?);
             Ok(())
         }
         Command::Weights {

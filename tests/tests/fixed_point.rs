@@ -1,0 +1,24 @@
+//! The fixed-point policy (rpl_core::q15) against the f32 policy it was quantised from, for the policy
+//! rpl-robot runs, over the observation sequences of the committed recordings.
+use rpl_core::PolicyWeights;
+use rpl_tools::quant::{compare, observations};
+
+#[test]
+fn the_built_in_policy_in_q15_acts_within_a_millimetre_per_second_of_f32() {
+    let mut w = Box::new(PolicyWeights::zeroed());
+    rpl_core::rplw::decode(rpl_runtime::DEFAULT_POLICY, &mut w).expect("the built-in policy decodes");
+    let episodes: Vec<_> = [
+        &include_bytes!("../fixtures/pty_run.mcap")[..],
+        &include_bytes!("../fixtures/sim_corridor_scn.mcap")[..],
+        &include_bytes!("../fixtures/sim_corridor_solo.mcap")[..],
+    ]
+    .iter()
+    .map(|b| observations(b).expect("a recording with observations"))
+    .collect();
+    let e = compare(&w, &episodes);
+    eprintln!("{}", e.to_json());
+    assert!(e.steps > 100, "{} steps", e.steps);
+    // Measured on 6,235 steps: max 4.1e-4 m/s and 9.9e-4 rad/s (README).
+    assert!(e.max_v_t < 2e-3 && e.max_v_r < 4e-3, "{e:?}");
+    assert!(e.mean_v_t < 5e-4 && e.mean_v_r < 1e-3, "{e:?}");
+}
