@@ -41,7 +41,7 @@
 //! gives the same bits on a Cortex-M3 (tested under qemu by rpl-tests' `cortex_m.rs`).
 //!
 //! On a Cortex-M3 without an FPU the f32 step costs 7.5-8.4 million instructions (soft-float; more than the
-//! 100 ms period at 72 MHz), the fixed-point step of [`q15`] 267,127-267,224 (at least 3.7 ms), counted by
+//! 100 ms period at 72 MHz), the fixed-point step of [`q15`] 270,849-270,946 (at least 3.8 ms), counted by
 //! `rpl-tools firmware-instructions` on qemu; on the host the Q15 step takes 26.7 µs
 //! (`cargo bench -p rpl-core --bench policy_step -- q15`).
 

@@ -11,6 +11,7 @@
 //! | `R` | host | - | a new episode: the recurrent state is zeroed; answered `K` |
 //! | `K` | device | - | done |
 //! | `I` | host | - | which policy: answered `I` with the policy file's CRC-32 (u32) and its format (u8: 0 f32, 1 Q15) |
+//! | `S` | host | - | resources: answered `S` with the deepest stack use since start (u32 bytes) |
 //! | `E` | device | u8 | the last frame was refused: 1 bad checksum, 2 wrong length for its kind, 3 unknown kind |
 //! | `Q` | host | - | (emulator builds only) end the program |
 //!
@@ -32,6 +33,7 @@ pub const RESET: u8 = b'R';
 pub const DONE: u8 = b'K';
 pub const INFO: u8 = b'I';
 pub const ERROR: u8 = b'E';
+pub const STACK: u8 = b'S';
 pub const QUIT: u8 = b'Q';
 
 /// Why a frame was refused (the code of an `E` reply).
@@ -51,6 +53,8 @@ pub enum Message {
     Done,
     Info,
     InfoReply { checksum: u32, format: u8 },
+    Stack,
+    StackReply { bytes: u32 },
     Error(u8),
     Quit,
 }
@@ -78,6 +82,11 @@ impl Message {
                 payload[..4].copy_from_slice(&checksum.to_le_bytes());
                 payload[4] = format;
                 (INFO, 5)
+            }
+            Message::Stack => (STACK, 0),
+            Message::StackReply { bytes } => {
+                payload[..4].copy_from_slice(&bytes.to_le_bytes());
+                (STACK, 4)
             }
             Message::Error(code) => {
                 payload[0] = code;
@@ -113,6 +122,13 @@ impl Message {
             (RESET, true) => len(0).map(|_| Message::Reset)?,
             (INFO, true) => len(0).map(|_| Message::Info)?,
             (QUIT, true) => len(0).map(|_| Message::Quit)?,
+            (STACK, true) => len(0).map(|_| Message::Stack)?,
+            (STACK, false) => {
+                len(4)?;
+                Message::StackReply {
+                    bytes: u32::from_le_bytes([payload[0], payload[1], payload[2], payload[3]]),
+                }
+            }
             (ACTION, false) => {
                 len(8)?;
                 Message::Action(Action::new(f32_at(0), f32_at(4)))
@@ -217,7 +233,13 @@ mod tests {
         let obs = Observation(core::array::from_fn(|k| k as f32 * 0.25 - 1.0));
         let mut out = [0u8; MAX_FRAME];
         let mut stream = Vec::from(&b"\x00\xA5\x13junk"[..]);
-        for m in [Message::Reset, Message::Observation(obs), Message::Info, Message::Quit] {
+        for m in [
+            Message::Reset,
+            Message::Observation(obs),
+            Message::Info,
+            Message::Stack,
+            Message::Quit,
+        ] {
             let n = m.encode(&mut out);
             stream.extend_from_slice(&out[..n]);
             stream.extend_from_slice(b"\xA5");
@@ -229,6 +251,7 @@ mod tests {
                 Ok(Message::Reset),
                 Ok(Message::Observation(obs)),
                 Ok(Message::Info),
+                Ok(Message::Stack),
                 Ok(Message::Quit)
             ]
         );
@@ -240,6 +263,7 @@ mod tests {
                 checksum: 0xDEADBEEF,
                 format: 1,
             },
+            Message::StackReply { bytes: 4242 },
             Message::Error(2),
         ] {
             let n = m.encode(&mut out);

@@ -59,11 +59,15 @@ fn firmware(features: &[&str], target_dir: &str) -> Option<PathBuf> {
     Some(dir.join(target_dir).join("thumbv7m-none-eabi/release/rpl-firmware"))
 }
 
-/// Info, reset, the test observations, a second reset and the first observation again.
+/// Info, reset, the test observations, a second reset and the first observation again, the stack's depth.
 fn requests() -> Vec<Message> {
     let mut r = vec![Message::Info, Message::Reset];
     r.extend((0..STEPS).map(|t| Message::Observation(test_observation(t))));
-    r.extend([Message::Reset, Message::Observation(test_observation(0))]);
+    r.extend([
+        Message::Reset,
+        Message::Observation(test_observation(0)),
+        Message::Stack,
+    ]);
     r
 }
 
@@ -95,17 +99,25 @@ fn bits(m: &[Message]) -> Vec<(u32, u32)> {
         .collect()
 }
 
-fn same_as_host(run: &[Message], host: &[Message]) {
-    assert_eq!(run.len(), host.len(), "{run:?}");
+/// Compares the actions with the host's; returns the firmware's deepest stack use (bytes).
+fn same_as_host(run: &[Message], host: &[Message]) -> u32 {
+    assert_eq!(run.len(), host.len() + 1, "{run:?}");
     assert_eq!(bits(run), bits(host), "the actions differ in their bits");
-    assert_eq!(run, host);
+    assert_eq!(&run[..host.len()], host);
+    let Some(Message::StackReply { bytes }) = run.last() else {
+        panic!("no stack reply: {run:?}")
+    };
+    // The firmware has no static RAM (rpl-tools firmware-size): RAM is the stack, 64 KiB on the target.
+    assert!(*bytes > 1000 && *bytes < 32 * 1024, "{bytes} bytes of stack");
+    *bytes
 }
 
 #[test]
 fn f32_firmware_actions_equal_the_hosts_bit_for_bit() {
     let Some(elf) = firmware(&[], "target") else { return };
     let run = run_on_qemu(&elf, &requests(), false).expect("the firmware runs on qemu");
-    same_as_host(&run.replies, &host_replies(&baked::POLICY, 0));
+    let stack = same_as_host(&run.replies, &host_replies(&baked::POLICY, 0));
+    eprintln!("f32 firmware: deepest stack {stack} bytes");
 }
 
 #[test]
@@ -114,7 +126,8 @@ fn q15_firmware_actions_equal_the_hosts_and_a_step_takes_under_a_million_instruc
         return;
     };
     let run = run_on_qemu(&elf, &requests(), true).expect("the firmware runs on qemu");
-    same_as_host(&run.replies, &host_replies(&baked_q15::POLICY, 1));
+    let stack = same_as_host(&run.replies, &host_replies(&baked_q15::POLICY, 1));
+    eprintln!("Q15 firmware: deepest stack {stack} bytes");
     assert_eq!(run.step_instructions.len(), STEPS + 1);
     let max = run.step_instructions.iter().copied().max().unwrap_or(u64::MAX);
     let min = run.step_instructions.iter().copied().min().unwrap_or(0);

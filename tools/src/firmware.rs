@@ -99,6 +99,53 @@ pub fn run_on_qemu(elf: &Path, requests: &[Message], trace: bool) -> Result<Run,
     })
 }
 
+/// What `rpl-tools firmware-instructions` reports.
+#[derive(Clone, Debug)]
+pub struct Profile {
+    /// The baked format, as the firmware says: "f32" or "q15".
+    pub format: &'static str,
+    pub step_instructions: Vec<u64>,
+    /// The deepest stack use since start (bytes).
+    pub stack_bytes: u32,
+}
+
+/// Runs `steps` policy steps of [`test_observation`]s on the firmware `elf` under qemu, traced.
+pub fn profile(elf: &Path, steps: usize) -> Result<Profile, String> {
+    let mut requests = vec![Message::Info, Message::Reset];
+    requests.extend((0..steps).map(|t| Message::Observation(test_observation(t))));
+    requests.push(Message::Stack);
+    let run = run_on_qemu(elf, &requests, true)?;
+    let not_rpl = || format!("{} does not answer like the rpl firmware", elf.display());
+    if run.step_instructions.len() != steps {
+        return Err(format!(
+            "{}: {} traced steps of {steps}",
+            not_rpl(),
+            run.step_instructions.len()
+        ));
+    }
+    let format = run
+        .replies
+        .iter()
+        .find_map(|m| match m {
+            Message::InfoReply { format, .. } => Some(if *format == 1 { "q15" } else { "f32" }),
+            _ => None,
+        })
+        .ok_or_else(not_rpl)?;
+    let stack_bytes = run
+        .replies
+        .iter()
+        .find_map(|m| match m {
+            Message::StackReply { bytes } => Some(*bytes),
+            _ => None,
+        })
+        .ok_or_else(not_rpl)?;
+    Ok(Profile {
+        format,
+        step_instructions: run.step_instructions,
+        stack_bytes,
+    })
+}
+
 /// Counts the trace lines between each `rpl_step_begin` and the next `rpl_step_end`; also returns the
 /// lines that are not trace lines (qemu's messages).
 fn count_steps<R: BufRead>(r: R) -> (Vec<u64>, String) {

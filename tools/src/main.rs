@@ -50,7 +50,7 @@ enum Command {
         ram: u64,
     },
     /// Instructions per policy step of a firmware ELF (tools/firmware) on qemu's Cortex-M3, from qemu's
-    /// instruction trace. Needs qemu-system-arm.
+    /// instruction trace, and its deepest stack use. Needs qemu-system-arm.
     FirmwareInstructions {
         elf: PathBuf,
         /// Policy steps to measure (the first starts from a zero state).
@@ -162,29 +162,15 @@ fn run(cli: Cli) -> Result<(), String> {
             Ok(())
         }
         Command::FirmwareInstructions { elf, steps } => {
-            let mut requests = vec![rpl_core::link::Message::Info, rpl_core::link::Message::Reset];
-            requests.extend(
-                (0..steps).map(|t| rpl_core::link::Message::Observation(rpl_tools::firmware::test_observation(t))),
-            );
-            let run = rpl_tools::firmware::run_on_qemu(&elf, &requests, true)?;
-            if run.step_instructions.len() != steps {
-                return Err(format!(
-                    "the trace holds {} policy steps, not {steps} (is {} the rpl firmware?)",
-                    run.step_instructions.len(),
-                    elf.display()
-                ));
-            }
-            let format = run.replies.iter().find_map(|m| match m {
-                rpl_core::link::Message::InfoReply { format, .. } => Some(if *format == 1 { "q15" } else { "f32" }),
-                _ => None,
-            });
-            let max = run.step_instructions.iter().copied().max().unwrap_or(0);
+            let p = rpl_tools::firmware::profile(&elf, steps)?;
+            let max = p.step_instructions.iter().copied().max().unwrap_or(0);
             emit(&format!(
-                "{}: {} policy, instructions per step {:?}; at most {max}, at least {:.1} ms at 72 MHz",
+                "{}: {} policy, instructions per step {:?}; at most {max}, at least {:.1} ms at 72 MHz; deepest stack {} bytes",
                 elf.display(),
-                format.unwrap_or("unknown"),
-                run.step_instructions,
-                max as f64 / 72e3
+                p.format,
+                p.step_instructions,
+                max as f64 / 72e3,
+                p.stack_bytes
             ));
             Ok(())
         }

@@ -117,4 +117,24 @@ mod tests {
         assert!(raw[0]["bytes_hex"].as_str().unwrap().starts_with("aa55"));
         assert_eq!(info(b"junk")["status"], "invalid");
     }
+
+    #[test]
+    fn a_killed_compressed_recording_recovers_its_complete_chunks() {
+        // An emulated run (rpl-tools sim): zstd-compressed chunks after the policy attachment.
+        const SIM: &[u8] = include_bytes!("../../tests/fixtures/sim_corridor_scn.mcap");
+        let all = info(SIM)["messages"].as_u64().unwrap();
+        let mut last = 0;
+        for percent in [70, 80, 90, 99] {
+            let cut = info(&SIM[..SIM.len() * percent / 100]);
+            assert!(
+                cut["status"].as_str().unwrap().starts_with("truncated"),
+                "{percent}%: {cut}"
+            );
+            let some = cut["messages"].as_u64().unwrap();
+            // Cut in the summary at the end, every message is still there.
+            assert!(some > 0 && some >= last && some <= all, "{percent}%: {some} of {all}");
+            assert!(percent > 90 || some < all, "{percent}%: {some} of {all}");
+            last = some;
+        }
+    }
 }

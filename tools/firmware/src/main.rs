@@ -8,6 +8,7 @@
 #![no_std]
 #![no_main]
 
+mod stack;
 mod uart;
 
 use cortex_m_rt::entry;
@@ -39,6 +40,7 @@ pub extern "C" fn rpl_step_end() {
 
 #[entry]
 fn main() -> ! {
+    stack::paint();
     serve(&baked::POLICY)
 }
 
@@ -65,6 +67,7 @@ fn serve<P: Inference>(policy: &P) -> ! {
                     checksum: baked::CHECKSUM,
                     format: FORMAT,
                 },
+                Ok(Message::Stack) => Message::StackReply { bytes: stack::peak() },
                 Ok(Message::Quit) if cfg!(feature = "qemu") => exit(),
                 Ok(_) => Message::Error(LinkError::UnknownKind as u8),
                 Err(e) => Message::Error(e as u8),
