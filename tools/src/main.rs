@@ -90,8 +90,12 @@ enum Command {
         #[arg(long, default_value_t = 0.05)]
         uwb_sigma: f32,
         /// Record the run (MCAP: raw bytes of every port, decoded topics, the world's truth on /sim/truth).
-        #[arg(long)]
+        #[arg(long, conflicts_with = "serve")]
         record: Option<PathBuf>,
+        /// Serve the emulated devices in real time on pseudo-terminals for a separate `rpl-robot run` (the
+        /// command to give it is printed), until the world ends the episode or Ctrl-C.
+        #[arg(long)]
+        serve: bool,
     },
     /// Policy files.
     Weights {
@@ -221,6 +225,7 @@ fn run(cli: Cli) -> Result<(), String> {
             episode,
             uwb_sigma,
             record,
+            serve,
         } => {
             let policy_bytes = match &policy {
                 Some(p) => std::fs::read(p).map_err(|e| format!("cannot read {}: {e}", p.display()))?,
@@ -239,6 +244,25 @@ fn run(cli: Cli) -> Result<(), String> {
                 policy: &policy_bytes,
                 uwb_sigma,
             };
+            if serve {
+                let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+                let flag = stop.clone();
+                ctrlc::set_handler(move || flag.store(true, std::sync::atomic::Ordering::SeqCst))
+                    .map_err(|e| e.to_string())?;
+                let served = rpl_tools::robot_sim::serve(&scenario, &stop, |cmd| {
+                    emit(&format!("emulated devices ready; drive them with:\n  {cmd}"));
+                })?;
+                emit(&format!(
+                    "{} episode {episode} (seed {seed}), real time: {:.1} s; world started at {}; world: {}; nearest pedestrian {:.2} m; goal {:.2} m away at the end",
+                    scenario.scene,
+                    served.seconds,
+                    served.world_started.map_or("never (no Base Control arrived)".into(), |t| format!("{t:.1} s")),
+                    served.world_end.as_deref().unwrap_or("still running"),
+                    served.nearest_person,
+                    served.goal_distance
+                ));
+                return Ok(());
+            }
             let file = match &record {
                 Some(path) => Some(std::io::BufWriter::new(
                     std::fs::File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?,

@@ -3,15 +3,19 @@
 //! host-train's simulator ([`rpl_train::emulated::EmulatedWorld`]), on a simulated clock
 //! ([`rpl_runtime::emulate::lockstep`]). It lives here, not in `rpl-robot`, so that the robot's binary never
 //! links the trainer (and rpl-train already depends on rpl-runtime for the shared MCAP topics).
+//! With `--serve` the same devices run in real time for a separate `rpl-robot run` ([`serve`]).
 
 use rpl_core::Params;
+use rpl_runtime::control::{Goal, Setup};
 use rpl_runtime::emulate::lockstep::{self, Options, Report};
+use rpl_runtime::emulate::realtime::{self, Served};
 use rpl_train::emulated::EmulatedWorld;
 use rpl_train::rollout::{self, derive, NOISE};
 use rpl_train::scene::{registry, EpisodeConfig};
 use rpl_train::sim::Simulator;
 use std::io::{Seek, Write};
 use std::path::Path;
+use std::sync::atomic::AtomicBool;
 
 /// The seed stream of the emulated devices' noise (beside rpl-train's SETUP, NOISE and ACTIONS).
 pub const DEVICES: u64 = 4;
@@ -30,22 +34,63 @@ pub struct Scenario<'p> {
     pub uwb_sigma: f32,
 }
 
-/// Runs `scenario`, recording to `record`.
-pub fn run<W: Write + Seek>(scenario: &Scenario<'_>, record: Option<W>) -> Result<Report, String> {
+/// The scenario's episode in its simulator, handed to `f` as an emulated world with its time limit (s).
+fn with_world<T>(scenario: &Scenario<'_>, f: impl FnOnce(&mut EmulatedWorld<'_, '_>, f64) -> T) -> Result<T, String> {
     let params = Params::PAPER;
     let scene = registry::load_scene(&scenario.scene, &params, scenario.data)?;
     let sim = Simulator::new(&scene, params);
     let (seed, k) = (scenario.seed, scenario.episode);
     let spec = rollout::episode_spec(&scene, &sim, &scenario.config, seed, k)
         .ok_or_else(|| format!("scene '{}' has no person who can stand in for the robot", scene.name))?;
-    // The simulator's own limit, plus time for the start-up and the UWB alignment.
+    // The simulator's own limit, plus time for the start-up.
     let max_seconds = spec.max_steps as f64 * params.dt as f64 + 10.0;
     let mut world = EmulatedWorld::new(&sim, spec, derive(seed, k, NOISE));
-    let options = Options {
-        policy: scenario.policy.to_vec(),
-        seed: derive(seed, k, DEVICES),
-        max_seconds,
-        uwb_sigma: scenario.uwb_sigma,
-    };
-    lockstep::run(&mut world, &options, record).map_err(|e| e.to_string())
+    Ok(f(&mut world, max_seconds))
+}
+
+/// Runs `scenario` on the simulated clock, recording to `record`.
+pub fn run<W: Write + Seek>(scenario: &Scenario<'_>, record: Option<W>) -> Result<Report, String> {
+    with_world(scenario, |world, max_seconds| {
+        let options = Options {
+            policy: scenario.policy.to_vec(),
+            seed: derive(scenario.seed, scenario.episode, DEVICES),
+            max_seconds,
+            uwb_sigma: scenario.uwb_sigma,
+        };
+        lockstep::run(world, &options, record).map_err(|e| e.to_string())
+    })?
+}
+
+/// Serves `scenario`'s devices in real time; `ready` gets the `rpl-robot run` command line that drives them.
+pub fn serve(scenario: &Scenario<'_>, stop: &AtomicBool, ready: impl FnOnce(&str)) -> Result<Served, String> {
+    with_world(scenario, |world, max_seconds| {
+        let setup = lockstep::setup(world);
+        realtime::serve(
+            world,
+            derive(scenario.seed, scenario.episode, DEVICES),
+            scenario.uwb_sigma,
+            max_seconds,
+            stop,
+            |paths| ready(&run_command(paths, &setup)),
+        )
+        .map_err(|e| e.to_string())
+    })?
+}
+
+/// The `rpl-robot run` command line for the emulated ports and the rig's set-up.
+pub fn run_command(paths: &[String; 3], setup: &Setup) -> String {
+    let mut cmd = format!(
+        "rpl-robot run --laser {} --base {} --uwb {} --robot-tag {}",
+        paths[0], paths[1], paths[2], setup.robot_tag
+    );
+    if let Some(c) = &setup.companion_tag {
+        cmd += &format!(" --companion-tag {c}");
+    }
+    if let Goal::Tag(g) = &setup.goal {
+        cmd += &format!(" --goal-tag {g}");
+    }
+    if let Some(h) = setup.initial_heading {
+        cmd += &format!(" --initial-heading {}", h.to_degrees());
+    }
+    cmd + " --record run.mcap"
 }

@@ -19,6 +19,7 @@ pub struct Base {
     /// The gyro's integrated heading (rad) since power-on.
     heading: f64,
     time_s: f64,
+    commanded: bool,
 }
 
 impl Base {
@@ -32,12 +33,18 @@ impl Base {
             ticks: (0.0, 0.0),
             heading: 0.0,
             time_s: 0.0,
+            commanded: false,
         }
     }
 
     /// The true pose.
     pub fn pose(&self) -> Pose {
         self.pose
+    }
+
+    /// Whether a Base Control command has arrived.
+    pub fn commanded(&self) -> bool {
+        self.commanded
     }
 
     /// The executed (v, ω).
@@ -55,6 +62,7 @@ impl Base {
                 Some(Command::BaseControl { speed, radius }) => {
                     let (v, w) = velocities(speed, radius);
                     self.target = (v as f32, w as f32);
+                    self.commanded = true;
                 }
                 Some(Command::RequestExtra(flags)) => out.extend(version_reply(flags)),
                 _ => {}

@@ -5,42 +5,23 @@
 //! [`Session`] (controller and recording) gets every byte the way `rpl-robot run` gives it. The clock is
 //! simulated so that a scenario is a pure function of the world, the policy and the seed: after writing a
 //! device's bytes the rig reads them back on the other side before the clock moves on, and each message is
-//! given its scheduled time. A run is therefore reproducible bit for bit, and as fast as the CPU allows.
+//! given its scheduled time ([`super::rig`]); the control period runs at each 100 ms boundary, right after
+//! the world's step. A run is therefore reproducible bit for bit, and as fast as the CPU allows.
 //!
-//! The schedule of every 100 ms period, from its start t (ms): t: the world steps with the robot's pose, then
-//! the control tick, whose Base Control the base executes from then on; every 10 ms the base moves
-//! (acceleration limits, unicycle); t+10, t+30, ...: Kobuki feedback (50 Hz); t+50: the URG-04LX's scan of
-//! the world (walls ray cast, people as two legs, range noise); t+70: the DWM1001 listener's update of the
-//! robot's, the companion's and the goal's tags (UWB frame = world frame).
-//!
-//! The world holds still until the runtime's policy takes over: until every device has answered and the robot
-//! has crept the 0.5 m that align its UWB frame with odometry ([`crate::control`]), the people stand where
-//! the episode starts them and nothing is judged; a real companion waits the same way. The episode then runs
-//! from where the robot stands.
-//!
-//! Limits: the laser sits at the robot's centre (as the runtime assumes); people do not react to the robot
-//! (they replay their recordings, as in the simulator).
+//! The world holds still until the runtime's policy takes over (its first observation): until every device
+//! has answered, the people stand where the episode starts them and nothing is judged; a real companion
+//! waits the same way. The runtime is told the robot's initial heading (`--initial-heading`), so it needs no
+//! alignment creep.
 
-use super::base::Base;
-use super::dwm::Listener;
-use super::urg::Urg;
-use super::{cast_legs, World};
+use super::rig::{Devices, Pty, RigError, COMPANION_TAG, GOAL_TAG, ROBOT_TAG};
+use super::World;
 use crate::control::{Controller, Goal, Port, Setup, StopReason, Timeouts};
-use crate::session::{Session, SessionError};
+use crate::session::Session;
 use crate::topics;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
-use rpl_core::laser::N_BEAMS;
 use serde_json::json;
-use serialport::{SerialPort, TTYPort};
+use serialport::SerialPort;
 use std::io::{Read, Seek, Write};
 use std::time::{Duration, Instant};
-
-/// The UWB tags of an emulated run.
-pub const ROBOT_TAG: &str = "1A01";
-pub const COMPANION_TAG: &str = "2B02";
-pub const GOAL_TAG: &str = "3C03";
 
 /// What an emulated run takes besides the world.
 #[derive(Clone, Debug)]
@@ -61,7 +42,7 @@ pub struct Report {
     /// Simulated seconds until the robot stopped.
     pub seconds: f64,
     pub ticks: u64,
-    /// Simulated seconds until the policy took over (start-up, then the creep that aligns the UWB frame).
+    /// Simulated seconds until the policy took over (the devices' start-up).
     pub warm_up: f64,
     /// Why the simulated world ended the episode, if it did.
     pub world_end: Option<String>,
@@ -73,52 +54,28 @@ pub struct Report {
     pub goal_distance: f32,
 }
 
-/// Why an emulated run could not go on.
-#[derive(Debug, thiserror::Error)]
-pub enum RigError {
-    #[error("pseudo-terminal: {0}")]
-    Pty(String),
-    #[error("the {port:?} pseudo-terminal: {error}")]
-    Io { port: Port, error: std::io::Error },
-    #[error(transparent)]
-    Session(#[from] SessionError),
-}
-
-/// One device's pseudo-terminal pair.
+/// One device's pseudo-terminal with the runtime's side opened as a serial port.
 struct Link {
     port: Port,
-    device: TTYPort,
+    pty: Pty,
     host: Box<dyn SerialPort>,
-    /// Held so the slave side stays open for the whole run.
-    _slave: TTYPort,
 }
 
 impl Link {
     fn open(port: Port) -> Result<Link, RigError> {
-        let (mut device, slave) = TTYPort::pair().map_err(|e| RigError::Pty(e.to_string()))?;
-        let path = slave
-            .name()
-            .ok_or_else(|| RigError::Pty("the slave side has no path".into()))?;
-        let host = crate::serial::open(&path, 115_200).map_err(RigError::Pty)?;
-        device
-            .set_timeout(Duration::from_millis(20))
-            .map_err(|e| RigError::Pty(e.to_string()))?;
-        Ok(Link {
-            port,
-            device,
-            host,
-            _slave: slave,
-        })
+        let pty = Pty::open()?;
+        let host = crate::serial::open(&pty.path, 115_200).map_err(RigError::Pty)?;
+        Ok(Link { port, pty, host })
     }
 
     /// Device → runtime: what the runtime's side read.
     fn pass_to_host(&mut self, bytes: &[u8]) -> Result<Vec<u8>, RigError> {
-        pass(&mut self.device, &mut *self.host, bytes).map_err(|error| RigError::Io { port: self.port, error })
+        pass(&mut self.pty.device, &mut *self.host, bytes).map_err(|error| RigError::Io { port: self.port, error })
     }
 
     /// Runtime → device.
     fn pass_to_device(&mut self, bytes: &[u8]) -> Result<Vec<u8>, RigError> {
-        pass(&mut *self.host, &mut self.device, bytes).map_err(|error| RigError::Io { port: self.port, error })
+        pass(&mut *self.host, &mut self.pty.device, bytes).map_err(|error| RigError::Io { port: self.port, error })
     }
 }
 
@@ -158,51 +115,43 @@ fn pass<A: Write + ?Sized, B: Read + ?Sized>(from: &mut A, to: &mut B, bytes: &[
 
 const MS: u64 = 1_000_000;
 
-/// The three emulated devices on their links.
-struct Devices {
+/// The devices on their links, and the session they talk to.
+struct Bench<W: Write + Seek> {
     links: [Link; 3],
-    urg: Urg,
-    base: Base,
-    dwm: Listener,
+    devices: Devices,
+    session: Session<W>,
 }
 
-impl Devices {
-    fn link(&mut self, port: Port) -> &mut Link {
-        &mut self.links[port as usize]
-    }
-
-    /// Bytes the runtime sends on `port`: through the terminal to the device, whose replies come back.
-    fn host_sends<W: Write + Seek>(
-        &mut self,
-        session: &mut Session<W>,
-        port: Port,
-        t_ns: u64,
-        bytes: &[u8],
-    ) -> Result<(), RigError> {
-        let got = self.link(port).pass_to_device(bytes)?;
-        let reply = match port {
-            Port::Laser => self.urg.receive(&got),
-            Port::Base => self.base.receive(&got),
-            Port::Uwb => self.dwm.receive(&got),
-        };
-        // The device answers within a millisecond.
-        self.device_sends(session, port, t_ns + MS, &reply)
+impl<W: Write + Seek> Bench<W> {
+    /// Bytes the runtime sends on `port` at `t_ns`: through the terminal to the device, whose answer comes
+    /// back a millisecond later.
+    fn host_sends(&mut self, port: Port, t_ns: u64, bytes: &[u8]) -> Result<(), RigError> {
+        let got = self.links[port as usize].pass_to_device(bytes)?;
+        let reply = self.devices.receive(port, &got);
+        self.device_sends(port, t_ns + MS, &reply)
     }
 
     /// Bytes a device sends: through the terminal to the runtime at `t_ns`.
-    fn device_sends<W: Write + Seek>(
-        &mut self,
-        session: &mut Session<W>,
-        port: Port,
-        t_ns: u64,
-        bytes: &[u8],
-    ) -> Result<(), RigError> {
+    fn device_sends(&mut self, port: Port, t_ns: u64, bytes: &[u8]) -> Result<(), RigError> {
         if bytes.is_empty() {
             return Ok(());
         }
-        let got = self.link(port).pass_to_host(bytes)?;
-        session.received(port, t_ns, &got)?;
+        let got = self.links[port as usize].pass_to_host(bytes)?;
+        self.session.received(port, t_ns, &got)?;
         Ok(())
+    }
+}
+
+/// The runtime's set-up for an emulated world: the rig's tags, and the robot's true initial heading.
+pub fn setup<W: World>(world: &W) -> Setup {
+    Setup {
+        params: rpl_core::Params::PAPER,
+        robot_tag: ROBOT_TAG.into(),
+        companion_tag: world.companion().map(|_| COMPANION_TAG.into()),
+        goal: Goal::Tag(GOAL_TAG.into()),
+        // The operator places the robot and tells the runtime which way it faces.
+        initial_heading: Some(world.start().phi),
+        timeouts: Timeouts::default(),
     }
 }
 
@@ -216,26 +165,14 @@ pub fn run<W: World, R: Write + Seek>(world: &mut W, options: &Options, record: 
         Link::open(Port::Base)?,
         Link::open(Port::Uwb)?,
     ];
-    let setup = Setup {
-        params: rpl_core::Params::PAPER,
-        robot_tag: ROBOT_TAG.into(),
-        companion_tag: world.companion().map(|_| COMPANION_TAG.into()),
-        goal: Goal::Tag(GOAL_TAG.into()),
-        // The operator places the robot and tells the runtime which way it faces.
-        initial_heading: Some(world.start().phi),
-        timeouts: Timeouts::default(),
-    };
-    let mut session = Session::new(setup, &options.policy, record)?;
     let start = world.start();
-    let mut dev = Devices {
+    let mut bench = Bench {
         links,
-        urg: Urg::new(),
-        base: Base::new(start),
-        dwm: Listener::new(options.uwb_sigma, options.seed),
+        devices: Devices::new(world, options.seed, options.uwb_sigma),
+        session: Session::new(setup(world), &options.policy, record)?,
     };
-    let mut laser_noise = ChaCha8Rng::seed_from_u64(options.seed ^ 0x4C41_5345_5200_0000);
     // Foxglove relates the world (truth) and odometry (the robot's belief) frames through the start pose.
-    session.annotate(
+    bench.session.annotate(
         "/tf",
         &topics::FRAME_TRANSFORM,
         0,
@@ -244,89 +181,63 @@ pub fn run<W: World, R: Write + Seek>(world: &mut W, options: &Options, record: 
             "rotation": topics::pose(0.0, 0.0, start.phi)["orientation"].clone() }),
     )?;
     for (port, bytes) in Controller::startup() {
-        session.sent(port, 0, &bytes)?;
-        dev.host_sends(&mut session, port, 0, &bytes)?;
+        bench.session.sent(port, 0, &bytes)?;
+        bench.host_sends(port, 0, &bytes)?;
     }
     let mut report = Report {
         seconds: 0.0,
         ticks: 0,
+        warm_up: 0.0,
         world_end: None,
         stop: None,
-        warm_up: 0.0,
         nearest_person: f32::INFINITY,
         goal_distance: start.position().distance(world.goal()),
     };
-    let mut ranges = [f32::INFINITY; N_BEAMS];
-    let mut started = false;
     let max_ms = (options.max_seconds.max(0.0) * 1000.0) as u64;
-    for step in 1u64.. {
-        let t_ms = 10 * step;
-        let t_ns = t_ms * MS;
-        dev.base.advance(0.01);
-        let pose = dev.base.pose();
-        if t_ms % 100 == 0 {
-            let ended = if started { world.advance(pose) } else { None };
-            if let Some(why) = ended {
-                session.annotate(
+    loop {
+        let step = bench.devices.advance(world);
+        let t_ns = step.t_ms * MS;
+        let pose = bench.devices.robot();
+        if step.period {
+            if let Some(why) = step.world_end {
+                bench.session.annotate(
                     "/sim/end",
                     &topics::STOP,
                     t_ns,
                     &json!({ "timestamp": topics::time(t_ns), "reason": why }),
                 )?;
-                session.stop(t_ns, format!("the simulated world ended the episode: {why}"))?;
+                bench
+                    .session
+                    .stop(t_ns, format!("the simulated world ended the episode: {why}"))?;
                 report.world_end = Some(why);
-            } else if t_ms >= max_ms {
-                session.stop(t_ns, "the emulated run's time limit".into())?;
+            } else if step.t_ms >= max_ms {
+                bench.session.stop(t_ns, "the emulated run's time limit".into())?;
             }
-            record_truth(&mut session, world, pose, t_ns)?;
+            record_truth(&mut bench.session, world, pose, t_ns)?;
             for p in world.people() {
                 report.nearest_person = report.nearest_person.min(pose.position().distance(p.position));
             }
-            let tick = session.tick(t_ns)?;
+            let tick = bench.session.tick(t_ns)?;
             report.ticks += 1;
-            if !started && tick.observation.is_some() {
-                started = true;
-                report.warm_up = t_ms as f64 / 1000.0;
+            if !bench.devices.world_started() && tick.observation.is_some() {
+                bench.devices.start_world();
+                report.warm_up = step.t_ms as f64 / 1000.0;
             }
             for (port, bytes) in &tick.send {
-                dev.host_sends(&mut session, *port, t_ns, bytes)?;
+                bench.host_sends(*port, t_ns, bytes)?;
             }
             if tick.stopped.is_some() {
                 report.stop = tick.stopped;
-                report.seconds = t_ms as f64 / 1000.0;
+                report.seconds = step.t_ms as f64 / 1000.0;
                 report.goal_distance = pose.position().distance(world.goal());
                 break;
             }
         }
-        if t_ms % 20 == 10 {
-            let feedback = dev.base.feedback();
-            dev.device_sends(&mut session, Port::Base, t_ns, &feedback)?;
-        }
-        if t_ms % 100 == 50 {
-            world.wall_ranges(pose, &mut ranges);
-            let mut people = world.people();
-            people.extend(world.companion());
-            cast_legs(pose, &people, &mut ranges);
-            for r in ranges.iter_mut().filter(|r| r.is_finite()) {
-                // The URG-04LX's accuracy: ±10 mm to 1 m, ±1% beyond, taken as two standard deviations.
-                let sigma = 0.005 * r.max(1.0);
-                let n: f32 = StandardNormal.sample(&mut laser_noise);
-                *r += sigma * n;
-            }
-            let scan = dev.urg.scan((t_ms & 0xFF_FFFF) as u32, &ranges);
-            dev.device_sends(&mut session, Port::Laser, t_ns, &scan)?;
-        }
-        if t_ms % 100 == 70 {
-            let mut tags = vec![(ROBOT_TAG, pose.position())];
-            if let Some(c) = world.companion() {
-                tags.push((COMPANION_TAG, c.position));
-            }
-            tags.push((GOAL_TAG, world.goal()));
-            let lines = dev.dwm.update(&tags);
-            dev.device_sends(&mut session, Port::Uwb, t_ns, &lines)?;
+        for (port, bytes) in &step.sends {
+            bench.device_sends(*port, t_ns, bytes)?;
         }
     }
-    session.finish()?;
+    bench.session.finish()?;
     Ok(report)
 }
 

@@ -6,11 +6,17 @@
 //!   DWM1001 passive listener printing noisy tag positions).
 //! - [`World`]: the small interface through which a simulated world (host-train's, in `rpl-train`) drives
 //!   them; this crate never links the trainer.
-//! - [`lockstep`]: the whole runtime against the three emulators over pseudo-terminals, on a simulated clock.
+//! - [`rig`]: the three emulators around a world on their 10 ms schedule, and their pseudo-terminals.
+//! - [`lockstep`]: the whole runtime against the rig over pseudo-terminals, on a simulated clock
+//!   (deterministic: `rpl-tools sim`).
+//! - [`realtime`]: the rig in real time on pseudo-terminals, for a separate `rpl-robot run` to drive
+//!   (`rpl-tools sim --serve`).
 
 pub mod base;
 pub mod dwm;
 pub mod lockstep;
+pub mod realtime;
+pub mod rig;
 pub mod urg;
 
 use crate::hokuyo::{self, Request};

@@ -1,0 +1,139 @@
+//! `rpl-robot run` itself, in real time, against the emulated URG-04LX, Kobuki and DWM1001 on
+//! pseudo-terminals (rpl_runtime::emulate::realtime) in a small world: an empty 8 m × 6 m room with the goal
+//! 3 m ahead. The robot's binary drives to the goal through its own serial threads and clock, stops when the
+//! world ends the episode (its ports close), and its recording replays bit for bit.
+use rpl_core::laser::{beam_angle, N_BEAMS};
+use rpl_core::{Point, Pose};
+use rpl_runtime::emulate::lockstep::setup;
+use rpl_runtime::emulate::realtime::serve;
+use rpl_runtime::emulate::{Walker, World};
+use std::process::{Command, Stdio};
+use std::sync::atomic::AtomicBool;
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+struct Room {
+    walls: [(Point, Point); 4],
+    steps: u32,
+}
+
+impl Room {
+    fn new() -> Self {
+        let (a, b, c, d) = (
+            Point::new(-2.0, -3.0),
+            Point::new(6.0, -3.0),
+            Point::new(6.0, 3.0),
+            Point::new(-2.0, 3.0),
+        );
+        Room {
+            walls: [(a, b), (b, c), (c, d), (d, a)],
+            steps: 0,
+        }
+    }
+}
+
+impl World for Room {
+    fn start(&self) -> Pose {
+        Pose::new(0.0, 0.0, 0.0)
+    }
+
+    fn advance(&mut self, robot: Pose) -> Option<String> {
+        self.steps += 1;
+        if robot.position().distance(self.goal()) < 0.9 {
+            Some("reached the goal".into())
+        } else if self.steps > 400 {
+            Some("time out".into())
+        } else {
+            None
+        }
+    }
+
+    fn wall_ranges(&self, laser: Pose, ranges: &mut [f32; N_BEAMS]) {
+        for (i, r) in ranges.iter_mut().enumerate() {
+            let a = laser.phi + beam_angle(i);
+            let d = (a.cos(), a.sin());
+            *r = f32::INFINITY;
+            for (p, q) in self.walls {
+                // origin + t d = p + s (q - p)
+                let e = (q.x - p.x, q.y - p.y);
+                let den = d.0 * e.1 - d.1 * e.0;
+                if den.abs() < 1e-9 {
+                    continue;
+                }
+                let w = (p.x - laser.x, p.y - laser.y);
+                let t = (w.0 * e.1 - w.1 * e.0) / den;
+                let s = (w.0 * d.1 - w.1 * d.0) / den;
+                if t > 0.0 && (0.0..=1.0).contains(&s) && t < 5.6 {
+                    *r = r.min(t);
+                }
+            }
+        }
+    }
+
+    fn people(&self) -> Vec<Walker> {
+        Vec::new()
+    }
+
+    fn companion(&self) -> Option<Walker> {
+        None
+    }
+
+    fn goal(&self) -> Point {
+        Point::new(3.0, 0.0)
+    }
+}
+
+#[test]
+fn rpl_robot_drives_the_emulated_devices_to_the_goal_in_real_time() {
+    let dir = std::env::temp_dir().join(format!("rpl-emulated-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let recording = dir.join("run.mcap");
+    let mut room = Room::new();
+    let s = setup(&room);
+    let (tx, rx) = mpsc::channel();
+    let stop = AtomicBool::new(false);
+    let served = std::thread::scope(|scope| {
+        let server = scope.spawn(|| serve(&mut room, 7, 0.05, 60.0, &stop, |paths| tx.send(paths.clone()).unwrap()));
+        let paths = rx.recv().expect("the rig opens its terminals");
+        let mut child = Command::new(env!("CARGO_BIN_EXE_rpl-robot"))
+            .args(["run", "--laser", &paths[0], "--base", &paths[1], "--uwb", &paths[2]])
+            .args([
+                "--robot-tag",
+                &s.robot_tag,
+                "--goal-tag",
+                "3C03",
+                "--initial-heading",
+                "0",
+                "--record",
+            ])
+            .arg(&recording)
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("rpl-robot runs");
+        let served = server.join().expect("the rig thread").expect("the rig runs");
+        // The rig has closed its terminals: the runtime must notice and end within a few periods.
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while child.try_wait().expect("wait").is_none() {
+            if Instant::now() > deadline {
+                let _ = child.kill();
+                panic!("rpl-robot did not stop after its ports closed");
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        (served, child.wait_with_output().expect("rpl-robot's output"))
+    });
+    let (served, out) = served;
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("lost the"), "{stderr}");
+    assert_eq!(
+        served.world_end.as_deref(),
+        Some("reached the goal"),
+        "{served:?}\n{stderr}"
+    );
+    assert!(served.world_started.is_some_and(|t| t < 5.0), "{served:?}");
+    let bytes = std::fs::read(&recording).expect("the recording exists");
+    let r = rpl_runtime::session::replay(&bytes).expect("a complete recording");
+    assert!(r.ticks > 20, "{} periods", r.ticks);
+    assert_eq!(r.first_mismatch, None);
+}
