@@ -12,7 +12,10 @@ fn main() {
             println!("cargo:rerun-if-changed={}", path.display());
             let bytes = std::fs::read(&path)
                 .unwrap_or_else(|e| panic!("RPL_FIRMWARE_POLICY={}: cannot read it: {e}", path.display()));
-            let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            let name = path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
             (bytes, name)
         }
         // The fixture of rpl_tools::bake::test_fixture (the same bytes for the tests and the firmware).
