@@ -2,12 +2,13 @@
 //! the RPL simulator whose robot is the emulated Kobuki, seen by the emulated URG-04LX and DWM1001, so that
 //! the robot's whole runtime can be run against a recorded crowd (`rpl-tools sim`).
 
+use crate::rollout::EpisodeLog;
 use crate::scene::EpisodeSpec;
 use crate::sim::{Episode, Simulator};
 use crate::world::scan::Laser;
 use crate::world::ObstacleMap;
 use rpl_core::laser::{MAX_RANGE, N_BEAMS};
-use rpl_core::{wrap_angle, Action, Point, Pose};
+use rpl_core::{wrap_angle, Action, Outcome, Point, Pose};
 use rpl_runtime::emulate::{Walker, World};
 
 /// One episode as the emulators' world.
@@ -17,17 +18,42 @@ pub struct EmulatedWorld<'s, 'a> {
     walls: ObstacleMap,
     laser: Laser,
     last: Pose,
+    /// The robot's true pose at every step (the start included) and the companion's positions, for the plot.
+    poses: Vec<Pose>,
+    companion: Vec<Point>,
+    min_pedestrian: f32,
 }
 
 impl<'s, 'a> EmulatedWorld<'s, 'a> {
     pub fn new(sim: &'s Simulator<'a>, spec: EpisodeSpec, noise_seed: u64) -> Self {
         let walls = ObstacleMap::new(sim.scene.map.segments().to_vec(), MAX_RANGE);
         let last = spec.start;
+        let episode = Episode::new(sim, spec, noise_seed);
+        let companion = episode.companion_position().into_iter().collect();
         EmulatedWorld {
-            episode: Episode::new(sim, spec, noise_seed),
+            episode,
             walls,
             laser: Laser::new(MAX_RANGE),
             last,
+            poses: vec![last],
+            companion,
+            min_pedestrian: f32::INFINITY,
+        }
+    }
+
+    /// The run so far as an episode log (for [`crate::plot::episode_svg`]); the outcome is the world's, or
+    /// a time-out when the runtime stopped the robot first.
+    pub fn log(&self) -> EpisodeLog {
+        EpisodeLog {
+            spec: self.episode.spec.clone(),
+            poses: self.poses.clone(),
+            companion: self.companion.clone(),
+            outcome: self.episode.outcome().unwrap_or(Outcome::TimeOut),
+            steps: self.episode.step_index(),
+            total_reward: 0.0,
+            min_pedestrian_distance: self.min_pedestrian,
+            max_companion_distance: None,
+            hit_from_outside_view: None,
         }
     }
 
@@ -47,10 +73,13 @@ impl World for EmulatedWorld<'_, '_> {
         let v = self.last.position().distance(robot.position()) / dt;
         let w = wrap_angle(robot.phi - self.last.phi) / dt;
         self.last = robot;
-        self.episode
-            .step_to(robot, Action::new(v, w))
-            .outcome
-            .map(|o| format!("{} ({o:?}) after {} steps", o.code(), self.episode.step_index()))
+        let outcome = self.episode.step_to(robot, Action::new(v, w)).outcome;
+        self.poses.push(robot);
+        self.companion.extend(self.episode.companion_position());
+        self.min_pedestrian = self
+            .min_pedestrian
+            .min(self.episode.true_distances().nearest_pedestrian);
+        outcome.map(|o| format!("{} ({o:?}) after {} steps", o.code(), self.episode.step_index()))
     }
 
     fn wall_ranges(&self, laser: Pose, ranges: &mut [f32; N_BEAMS]) {

@@ -25,7 +25,8 @@ fn scenario<'a>(scene: &str, data: Option<&'a Path>, mode: Mode, seed: u64, epis
 
 fn recorded(s: &Scenario<'_>) -> (Report, Vec<u8>) {
     let mut out = Cursor::new(Vec::new());
-    let report = run(s, Some(&mut out)).expect("the emulated run completes");
+    let (report, svg) = run(s, Some(&mut out)).expect("the emulated run completes");
+    assert!(svg.starts_with("<svg") && svg.contains("</svg>"));
     (report, out.into_inner())
 }
 

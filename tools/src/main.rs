@@ -92,6 +92,9 @@ enum Command {
         /// Record the run (MCAP: raw bytes of every port, decoded topics, the world's truth on /sim/truth).
         #[arg(long, conflicts_with = "serve")]
         record: Option<PathBuf>,
+        /// Draw the run as SVG (the robot's true path among the people, like the paper's Fig. 4).
+        #[arg(long, conflicts_with = "serve")]
+        plot: Option<PathBuf>,
         /// Serve the emulated devices in real time on pseudo-terminals for a separate `rpl-robot run` (the
         /// command to give it is printed), until the world ends the episode or Ctrl-C.
         #[arg(long)]
@@ -225,6 +228,7 @@ fn run(cli: Cli) -> Result<(), String> {
             episode,
             uwb_sigma,
             record,
+            plot,
             serve,
         } => {
             let policy_bytes = match &policy {
@@ -269,9 +273,12 @@ fn run(cli: Cli) -> Result<(), String> {
                 )),
                 None => None,
             };
-            let r = rpl_tools::robot_sim::run(&scenario, file)?;
+            let (r, svg) = rpl_tools::robot_sim::run(&scenario, file)?;
+            if let Some(p) = &plot {
+                std::fs::write(p, svg).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+            }
             emit(&format!(
-                "{} episode {episode} (seed {seed}): {:.1} s ({:.1} s start-up and UWB alignment), {} control periods; world: {}; runtime: {}; nearest pedestrian {:.2} m; goal {:.2} m away at the end",
+                "{} episode {episode} (seed {seed}): {:.1} s ({:.1} s device start-up), {} control periods; world: {}; runtime: {}; nearest pedestrian {:.2} m; goal {:.2} m away at the end",
                 scenario.scene,
                 r.seconds,
                 r.warm_up,

@@ -11,7 +11,7 @@ use rpl_runtime::emulate::lockstep::{self, Options, Report};
 use rpl_runtime::emulate::realtime::{self, Served};
 use rpl_train::emulated::EmulatedWorld;
 use rpl_train::rollout::{self, derive, NOISE};
-use rpl_train::scene::{registry, EpisodeConfig};
+use rpl_train::scene::{registry, EpisodeConfig, Scene};
 use rpl_train::sim::Simulator;
 use std::io::{Seek, Write};
 use std::path::Path;
@@ -34,8 +34,11 @@ pub struct Scenario<'p> {
     pub uwb_sigma: f32,
 }
 
-/// The scenario's episode in its simulator, handed to `f` as an emulated world with its time limit (s).
-fn with_world<T>(scenario: &Scenario<'_>, f: impl FnOnce(&mut EmulatedWorld<'_, '_>, f64) -> T) -> Result<T, String> {
+/// The scenario's episode in its simulator, handed to `f` with the scene and its time limit (s).
+fn with_world<T>(
+    scenario: &Scenario<'_>,
+    f: impl FnOnce(&mut EmulatedWorld<'_, '_>, &Scene, f64) -> T,
+) -> Result<T, String> {
     let params = Params::PAPER;
     let scene = registry::load_scene(&scenario.scene, &params, scenario.data)?;
     let sim = Simulator::new(&scene, params);
@@ -45,25 +48,39 @@ fn with_world<T>(scenario: &Scenario<'_>, f: impl FnOnce(&mut EmulatedWorld<'_, 
     // The simulator's own limit, plus time for the start-up.
     let max_seconds = spec.max_steps as f64 * params.dt as f64 + 10.0;
     let mut world = EmulatedWorld::new(&sim, spec, derive(seed, k, NOISE));
-    Ok(f(&mut world, max_seconds))
+    Ok(f(&mut world, &scene, max_seconds))
 }
 
-/// Runs `scenario` on the simulated clock, recording to `record`.
-pub fn run<W: Write + Seek>(scenario: &Scenario<'_>, record: Option<W>) -> Result<Report, String> {
-    with_world(scenario, |world, max_seconds| {
+/// Runs `scenario` on the simulated clock, recording to `record`; returns the report and the run drawn as
+/// SVG (the robot's true path among the people, like the paper's Fig. 4).
+pub fn run<W: Write + Seek>(scenario: &Scenario<'_>, record: Option<W>) -> Result<(Report, String), String> {
+    with_world(scenario, |world, scene, max_seconds| {
         let options = Options {
             policy: scenario.policy.to_vec(),
             seed: derive(scenario.seed, scenario.episode, DEVICES),
             max_seconds,
             uwb_sigma: scenario.uwb_sigma,
         };
-        lockstep::run(world, &options, record).map_err(|e| e.to_string())
+        let report = lockstep::run(world, &options, record).map_err(|e| e.to_string())?;
+        let title = format!(
+            "{} / rpl-robot on emulated devices / seed {} episode {}: {}",
+            scene.name,
+            scenario.seed,
+            scenario.episode,
+            report
+                .world_end
+                .clone()
+                .or_else(|| report.stop.as_ref().map(|s| format!("stopped: {s:?}")))
+                .unwrap_or_default()
+        );
+        let svg = rpl_train::plot::episode_svg(scene, &world.log(), &title);
+        Ok((report, svg))
     })?
 }
 
 /// Serves `scenario`'s devices in real time; `ready` gets the `rpl-robot run` command line that drives them.
 pub fn serve(scenario: &Scenario<'_>, stop: &AtomicBool, ready: impl FnOnce(&str)) -> Result<Served, String> {
-    with_world(scenario, |world, max_seconds| {
+    with_world(scenario, |world, _, max_seconds| {
         let setup = lockstep::setup(world);
         realtime::serve(
             world,
