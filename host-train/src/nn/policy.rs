@@ -27,7 +27,7 @@ use std::ops::Range;
 pub struct Packed {
     /// Packed position j -> index of the trajectory in the caller's order (longest first, ties by index).
     pub order: Vec<usize>,
-    /// offsets[t]..offsets[t+1] are the rows of step t.
+    /// `offsets[t]..offsets[t + 1]` are the rows of step t.
     pub offsets: Vec<usize>,
     /// Length of each trajectory in packed order.
     pub lengths: Vec<usize>,
