@@ -61,16 +61,20 @@ pub struct IterationLog {
     pub sigma: f32,
     pub value_loss_before: f64,
     pub value_loss_after: f64,
+    /// 1 − (the value network's squared error before its step) / (the variance of its targets): how much of
+    /// the returns the baseline behind this iteration's advantages explains. (Added after the paper run of
+    /// `docs/paper-run-seed0`, whose log has no such column.)
+    pub value_explained_variance: f64,
     pub seconds: f64,
 }
 
-pub const CSV_HEADER: &str = "iteration,avg_discounted_return,episodes,steps,RG,LC,HC,HP,HO,TO,mean_kl,surrogate_gain,line_search_steps,accepted,sigma,value_loss_before,value_loss_after,seconds";
+pub const CSV_HEADER: &str = "iteration,avg_discounted_return,episodes,steps,RG,LC,HC,HP,HO,TO,mean_kl,surrogate_gain,line_search_steps,accepted,sigma,value_loss_before,value_loss_after,value_explained_variance,seconds";
 
 impl IterationLog {
     pub fn csv_row(&self) -> String {
         let r = &self.rates;
         format!(
-            "{},{:.4},{},{},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.6e},{:.6e},{},{},{:.4},{:.6e},{:.6e},{:.3}",
+            "{},{:.4},{},{},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.6e},{:.6e},{},{},{:.4},{:.6e},{:.6e},{:.4},{:.3}",
             self.iteration,
             self.avg_discounted_return,
             self.episodes,
@@ -88,6 +92,7 @@ impl IterationLog {
             self.sigma,
             self.value_loss_before,
             self.value_loss_after,
+            self.value_explained_variance,
             self.seconds
         )
     }
@@ -246,6 +251,10 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>]) -> IterationLog {
     standardise(&mut advs);
 
     let step = policy_step(&mut ck.policy, &trajs, &advs, sigma, &cfg);
+    // How much of the targets' variance the baseline that made these advantages explains.
+    let n = rets.len().max(1) as f64;
+    let mean = rets.iter().map(|&r| r as f64).sum::<f64>() / n;
+    let variance = rets.iter().map(|&r| (r as f64 - mean).powi(2)).sum::<f64>() / n;
     let vstep = value_step(&mut ck.value, &fit_x, &rets, &cfg);
     ck.iterations_done += 1;
 
@@ -263,6 +272,11 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>]) -> IterationLog {
         sigma,
         value_loss_before: vstep.loss_before,
         value_loss_after: vstep.loss_after,
+        value_explained_variance: if variance > 0.0 {
+            1.0 - vstep.loss_before / variance
+        } else {
+            0.0
+        },
         seconds: started.elapsed().as_secs_f64(),
     }
 }
