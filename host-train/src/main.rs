@@ -89,6 +89,10 @@ enum Command {
         mode: Mode,
         #[arg(long, value_enum, default_value = "capped-at-robot-limit")]
         pace: CompanionPace,
+        /// Value-network trust-region steps per iteration, each under ε₁ (default 1, the paper's). A new
+        /// run's setting: a resumed run keeps its own.
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100))]
+        value_steps: Option<u32>,
     },
     /// Measure the trainer on the real network sizes: (a) surrogate forward+backward through time over a
     /// 50,000-step batch, (b) one Fisher-vector product on 5,000 steps, (c) one training iteration with its
@@ -187,12 +191,26 @@ fn run(cli: Cli) -> Result<(), String> {
             threads,
             mode,
             pace,
+            value_steps,
         } => {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
                 .build()
                 .map_err(|e| e.to_string())?;
-            pool.install(|| train(data, out, resume, scenes, iterations, batch_steps, seed, mode, pace))
+            pool.install(|| {
+                train(
+                    data,
+                    out,
+                    resume,
+                    scenes,
+                    iterations,
+                    batch_steps,
+                    seed,
+                    mode,
+                    pace,
+                    value_steps,
+                )
+            })
         }
         Command::Bench { data, threads, json } => {
             let pool = rayon::ThreadPoolBuilder::new()
@@ -423,6 +441,7 @@ fn train(
     seed: u64,
     mode: Mode,
     pace: CompanionPace,
+    value_steps: Option<u32>,
 ) -> Result<(), String> {
     use rpl_train::trpo::train::{iteration, Checkpoint, RunConfig, RunDir};
     let params = Params::PAPER;
@@ -430,6 +449,13 @@ fn train(
         Some(dir) => {
             let run = RunDir { dir };
             let mut ck = Checkpoint::load(&run.checkpoint())?;
+            if value_steps.is_some_and(|v| v as usize != ck.config.trpo.value_steps) {
+                return Err(format!(
+                    "{} runs {} value steps per iteration; a resumed run keeps its setting",
+                    run.dir.display(),
+                    ck.config.trpo.value_steps
+                ));
+            }
             if let Some(n) = iterations {
                 ck.config.iterations = n;
             }
@@ -454,7 +480,10 @@ fn train(
                 scenes,
                 mode,
                 pace,
-                trpo: Default::default(),
+                trpo: rpl_train::trpo::TrpoConfig {
+                    value_steps: value_steps.unwrap_or(1) as usize,
+                    ..Default::default()
+                },
             };
             let json = serde_json::to_string_pretty(&config).map_err(|e| e.to_string())?;
             std::fs::write(run.config(), json).map_err(|e| format!("cannot write {}: {e}", run.config().display()))?;

@@ -34,6 +34,8 @@ pub struct TrpoConfig {
     pub kl_times_sigma: f32,
     /// ε₁ of Eq. 34.
     pub value_kl: f32,
+    /// Value trust-region steps per iteration, each under ε₁ (the paper: one).
+    pub value_steps: usize,
     pub cg_iterations: usize,
     pub cg_damping: f32,
     pub backtrack_ratio: f32,
@@ -52,6 +54,7 @@ impl Default for TrpoConfig {
             lambda: 0.96,
             kl_times_sigma: 0.01,
             value_kl: 0.1,
+            value_steps: 1,
             cg_iterations: 10,
             cg_damping: 1e-5,
             backtrack_ratio: 0.8,

@@ -1,7 +1,8 @@
 //! A training run: initialisation, iterations, the per-iteration log, atomic checkpoints and resumption.
 //!
-//! A run directory holds `config.json` (what was asked), `checkpoint.bin` (postcard, CRC-32 checked: the
-//! iteration count and both networks' parameters), `log.csv` (one row per iteration), `returns.svg` (the
+//! A run directory holds `config.json` (what was asked), `checkpoint.bin` (a magic, postcard, CRC-32: the
+//! configuration, the iteration count and both networks' parameters; older files without the magic still
+//! load), `log.csv` (one row per iteration), `returns.svg` (the
 //! average discounted return per iteration, like Fig. 5) and `policy.rplw` (the latest policy). All
 //! randomness derives from (seed, iteration, episode), so a resumed run continues bit-identically.
 
@@ -158,6 +159,78 @@ pub fn init_value(seed: u64) -> Vec<f32> {
     p
 }
 
+/// The first bytes of a checkpoint file (version 2; version 1 files had none).
+pub const CHECKPOINT_MAGIC: &[u8; 8] = b"RPLCKPT2";
+
+/// The checkpoint layout before `TrpoConfig::value_steps`, read so older runs can be resumed.
+pub mod legacy {
+    use super::*;
+
+    #[derive(serde::Serialize, serde::Deserialize)]
+    pub struct TrpoConfigV1 {
+        pub gamma: f32,
+        pub lambda: f32,
+        pub kl_times_sigma: f32,
+        pub value_kl: f32,
+        pub cg_iterations: usize,
+        pub cg_damping: f32,
+        pub backtrack_ratio: f32,
+        pub max_backtracks: usize,
+        pub fisher_every: usize,
+        pub sigma_start: f32,
+        pub sigma_end: f32,
+        pub sigma_decay_iterations: u32,
+    }
+
+    #[derive(serde::Serialize, serde::Deserialize)]
+    pub struct CheckpointV1 {
+        pub seed: u64,
+        pub iterations: u32,
+        pub batch_steps: usize,
+        pub scenes: Vec<String>,
+        pub mode: Mode,
+        pub pace: CompanionPace,
+        pub trpo: TrpoConfigV1,
+        pub iterations_done: u32,
+        pub policy: Vec<f32>,
+        pub value: Vec<f32>,
+    }
+
+    impl From<CheckpointV1> for Checkpoint {
+        fn from(c: CheckpointV1) -> Self {
+            let t = c.trpo;
+            Checkpoint {
+                config: RunConfig {
+                    seed: c.seed,
+                    iterations: c.iterations,
+                    batch_steps: c.batch_steps,
+                    scenes: c.scenes,
+                    mode: c.mode,
+                    pace: c.pace,
+                    trpo: TrpoConfig {
+                        gamma: t.gamma,
+                        lambda: t.lambda,
+                        kl_times_sigma: t.kl_times_sigma,
+                        value_kl: t.value_kl,
+                        value_steps: 1,
+                        cg_iterations: t.cg_iterations,
+                        cg_damping: t.cg_damping,
+                        backtrack_ratio: t.backtrack_ratio,
+                        max_backtracks: t.max_backtracks,
+                        fisher_every: t.fisher_every,
+                        sigma_start: t.sigma_start,
+                        sigma_end: t.sigma_end,
+                        sigma_decay_iterations: t.sigma_decay_iterations,
+                    },
+                },
+                iterations_done: c.iterations_done,
+                policy: c.policy,
+                value: c.value,
+            }
+        }
+    }
+}
+
 impl Checkpoint {
     pub fn new(config: RunConfig, params: &Params) -> Self {
         let policy = init_policy(params, config.seed);
@@ -170,8 +243,10 @@ impl Checkpoint {
         }
     }
 
+    /// The file: [`CHECKPOINT_MAGIC`], the postcard encoding, its CRC-32.
     pub fn save(&self, path: &Path) -> std::io::Result<()> {
-        let mut bytes = postcard::to_allocvec(self).map_err(|e| std::io::Error::other(e.to_string()))?;
+        let mut bytes = CHECKPOINT_MAGIC.to_vec();
+        bytes.extend(postcard::to_allocvec(self).map_err(|e| std::io::Error::other(e.to_string()))?);
         let crc = rpl_core::rplw::crc32(&bytes);
         bytes.extend_from_slice(&crc.to_le_bytes());
         write_atomically(path, &bytes)
@@ -186,8 +261,12 @@ impl Checkpoint {
         if rpl_core::rplw::crc32(body).to_le_bytes() != tail {
             return Err(format!("{}: checkpoint is corrupted (CRC-32 mismatch)", path.display()));
         }
-        let ck: Checkpoint =
-            postcard::from_bytes(body).map_err(|e| format!("{}: not a checkpoint: {e}", path.display()))?;
+        let not = |e: postcard::Error| format!("{}: not a checkpoint: {e}", path.display());
+        let ck: Checkpoint = match body.strip_prefix(CHECKPOINT_MAGIC) {
+            Some(rest) => postcard::from_bytes(rest).map_err(not)?,
+            // Written before the format had a magic (session 1's runs): no value_steps, which was one.
+            None => postcard::from_bytes::<legacy::CheckpointV1>(body).map_err(not)?.into(),
+        };
         if ck.policy.len() != N_PARAMS || ck.value.len() != value::layout::N_PARAMS {
             return Err(format!("{}: checkpoint of other network sizes", path.display()));
         }
@@ -255,7 +334,10 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>]) -> IterationLog {
     let n = rets.len().max(1) as f64;
     let mean = rets.iter().map(|&r| r as f64).sum::<f64>() / n;
     let variance = rets.iter().map(|&r| (r as f64 - mean).powi(2)).sum::<f64>() / n;
-    let vstep = value_step(&mut ck.value, &fit_x, &rets, &cfg);
+    let mut vstep = value_step(&mut ck.value, &fit_x, &rets, &cfg);
+    for _ in 1..cfg.value_steps {
+        vstep.loss_after = value_step(&mut ck.value, &fit_x, &rets, &cfg).loss_after;
+    }
     ck.iterations_done += 1;
 
     let steps: usize = trajs.iter().map(Trajectory::len).sum();
@@ -408,5 +490,72 @@ impl RunDir {
         save_policy(&self.policy(), &w, params, &meta)?;
         // The checkpoint last: once it says N iterations, every other file has them too.
         ck.save(&self.checkpoint())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::legacy::{CheckpointV1, TrpoConfigV1};
+    use super::*;
+
+    #[test]
+    fn checkpoints_round_trip_and_version_1_files_still_load() {
+        let dir = std::env::temp_dir().join(format!("rpl-ckpt-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let config = RunConfig {
+            seed: 3,
+            iterations: 7,
+            batch_steps: 100,
+            scenes: vec!["corridor".into()],
+            mode: Mode::Mixed,
+            pace: CompanionPace::CappedAtRobotLimit,
+            trpo: TrpoConfig {
+                value_steps: 4,
+                ..Default::default()
+            },
+        };
+        let ck = Checkpoint::new(config, &Params::PAPER);
+        let path = dir.join("v2.bin");
+        ck.save(&path).unwrap();
+        assert_eq!(Checkpoint::load(&path).unwrap(), ck);
+        // A version 1 file: no magic, no value_steps.
+        let t = TrpoConfig::default();
+        let v1 = CheckpointV1 {
+            seed: 3,
+            iterations: 7,
+            batch_steps: 100,
+            scenes: vec!["corridor".into()],
+            mode: Mode::Mixed,
+            pace: CompanionPace::CappedAtRobotLimit,
+            trpo: TrpoConfigV1 {
+                gamma: t.gamma,
+                lambda: t.lambda,
+                kl_times_sigma: t.kl_times_sigma,
+                value_kl: t.value_kl,
+                cg_iterations: t.cg_iterations,
+                cg_damping: t.cg_damping,
+                backtrack_ratio: t.backtrack_ratio,
+                max_backtracks: t.max_backtracks,
+                fisher_every: t.fisher_every,
+                sigma_start: t.sigma_start,
+                sigma_end: t.sigma_end,
+                sigma_decay_iterations: t.sigma_decay_iterations,
+            },
+            iterations_done: 2,
+            policy: ck.policy.clone(),
+            value: ck.value.clone(),
+        };
+        let mut bytes = postcard::to_allocvec(&v1).unwrap();
+        let crc = rpl_core::rplw::crc32(&bytes);
+        bytes.extend_from_slice(&crc.to_le_bytes());
+        let old = dir.join("v1.bin");
+        std::fs::write(&old, &bytes).unwrap();
+        let loaded = Checkpoint::load(&old).unwrap();
+        assert_eq!(loaded.config.trpo, TrpoConfig::default());
+        assert_eq!((loaded.iterations_done, &loaded.policy), (2, &ck.policy));
+        // Damage is an error, not a misread.
+        bytes[20] ^= 1;
+        std::fs::write(&old, &bytes).unwrap();
+        assert!(Checkpoint::load(&old).unwrap_err().contains("corrupted"));
     }
 }
