@@ -121,17 +121,24 @@ impl<const N_IN: usize, const N_OUT: usize, const N_W: usize> QLayer<N_IN, N_OUT
         out
     }
 
-    /// `y[o] = b[o] + Σ_k w[o][k] · x[k]` with `x` in Q`q_in`, as the accumulator (scale 2^(15 − e_o + q_in))
-    /// shifted to Q`q_out`.
+    /// Output `o`'s sum `b[o] + Σ_k w[o][k] · x[k]` with `x` in Q`q_in`: the accumulator and its fraction
+    /// bits (15 − e_o + q_in).
+    #[inline(always)]
+    fn accumulate(&self, o: usize, x: &[i32; N_IN], q_in: i32) -> (i64, i32) {
+        let frac = 15 - self.exp[o] as i32 + q_in;
+        let row = &self.w[o * N_IN..(o + 1) * N_IN];
+        let mut acc = shift_round(self.b[o] as i64, Q_BIAS - frac);
+        for (&w, &xk) in row.iter().zip(x.iter()) {
+            acc += w as i64 * xk as i64;
+        }
+        (acc, frac)
+    }
+
+    /// Every output's sum shifted to Q`q_out`.
     #[inline(always)]
     fn forward(&self, x: &[i32; N_IN], q_in: i32, q_out: i32, y: &mut [i32; N_OUT]) {
         for o in 0..N_OUT {
-            let frac = 15 - self.exp[o] as i32 + q_in;
-            let row = &self.w[o * N_IN..(o + 1) * N_IN];
-            let mut acc = shift_round(self.b[o] as i64, Q_BIAS - frac);
-            for (&w, &xk) in row.iter().zip(x.iter()) {
-                acc += w as i64 * xk as i64;
-            }
+            let (acc, frac) = self.accumulate(o, x, q_in);
             y[o] = shift_round(acc, frac - q_out).clamp(i32::MIN as i64, i32::MAX as i64) as i32;
         }
     }
@@ -253,12 +260,7 @@ pub fn step(w: &Q15Weights, state: &mut Q15State, obs: &Observation) -> Action {
     // The head straight from its accumulator to f32: μ = acc · 2^-(15 − e + 15).
     let mut mu = [0.0f32; ACT];
     for o in 0..ACT {
-        let frac = 15 - w.head.exp[o] as i32 + Q_ACT;
-        let row = &w.head.w[o * LSTM..(o + 1) * LSTM];
-        let mut acc = shift_round(w.head.b[o] as i64, Q_BIAS - frac);
-        for (&wk, &hk) in row.iter().zip(state.h.iter()) {
-            acc += wk as i64 * hk as i64;
-        }
+        let (acc, frac) = w.head.accumulate(o, &state.h, Q_ACT);
         mu[o] = scaled(acc as f32, -frac);
     }
     Action::new(mu[0], mu[1])

@@ -47,6 +47,40 @@ enum PlannerKind {
     Orca,
 }
 
+/// The options of `rpl-train train`.
+#[derive(clap::Args)]
+struct TrainArgs {
+    /// The crowd data directory (not needed for --scenes corridor).
+    #[arg(long, env = "RPL_DATA_DIR")]
+    data: Option<PathBuf>,
+    /// The run directory to create.
+    #[arg(long, required_unless_present = "resume")]
+    out: Option<PathBuf>,
+    /// Continue the run in this directory (bit-identically); --iterations may raise its target.
+    #[arg(long, conflicts_with = "out")]
+    resume: Option<PathBuf>,
+    /// Training scenes, comma-separated (default: the paper's public ones; `corridor` needs no data).
+    #[arg(long, value_delimiter = ',')]
+    scenes: Option<Vec<String>>,
+    #[arg(long)]
+    iterations: Option<u32>,
+    #[arg(long, default_value_t = 50_000)]
+    batch_steps: usize,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Worker threads (0: one per core). The run is the same for any number.
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    #[arg(long, value_enum, default_value = "mixed")]
+    mode: Mode,
+    #[arg(long, value_enum, default_value = "capped-at-robot-limit")]
+    pace: CompanionPace,
+    /// Value-network trust-region steps per iteration, each under ε₁ (default 1, the paper's). A new
+    /// run's setting: a resumed run keeps its own.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100))]
+    value_steps: Option<u32>,
+}
+
 #[derive(Subcommand)]
 enum DatasetCommand {
     /// Per scene: trajectories, companions, duration, map size and occupancy, and how many samples fall on
@@ -63,37 +97,7 @@ enum DatasetCommand {
 #[derive(Subcommand)]
 enum Command {
     /// Train the policy with PO-TRPO (Algorithms 1-2); checkpoints after every iteration.
-    Train {
-        /// The crowd data directory (not needed for --scenes corridor).
-        #[arg(long, env = "RPL_DATA_DIR")]
-        data: Option<PathBuf>,
-        /// The run directory to create.
-        #[arg(long, required_unless_present = "resume")]
-        out: Option<PathBuf>,
-        /// Continue the run in this directory (bit-identically); --iterations may raise its target.
-        #[arg(long, conflicts_with = "out")]
-        resume: Option<PathBuf>,
-        /// Training scenes, comma-separated (default: the paper's public ones; `corridor` needs no data).
-        #[arg(long, value_delimiter = ',')]
-        scenes: Option<Vec<String>>,
-        #[arg(long)]
-        iterations: Option<u32>,
-        #[arg(long, default_value_t = 50_000)]
-        batch_steps: usize,
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// Worker threads (0: one per core). The run is the same for any number.
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
-        #[arg(long, value_enum, default_value = "mixed")]
-        mode: Mode,
-        #[arg(long, value_enum, default_value = "capped-at-robot-limit")]
-        pace: CompanionPace,
-        /// Value-network trust-region steps per iteration, each under ε₁ (default 1, the paper's). A new
-        /// run's setting: a resumed run keeps its own.
-        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100))]
-        value_steps: Option<u32>,
-    },
+    Train(TrainArgs),
     /// Measure the trainer on the real network sizes: (a) surrogate forward+backward through time over a
     /// 50,000-step batch, (b) one Fisher-vector product on 5,000 steps, (c) one training iteration with its
     /// rollouts, (d) rollout steps per second.
@@ -180,37 +184,12 @@ enum Command {
 
 fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
-        Command::Train {
-            data,
-            out,
-            resume,
-            scenes,
-            iterations,
-            batch_steps,
-            seed,
-            threads,
-            mode,
-            pace,
-            value_steps,
-        } => {
+        Command::Train(args) => {
             let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
+                .num_threads(args.threads)
                 .build()
                 .map_err(|e| e.to_string())?;
-            pool.install(|| {
-                train(
-                    data,
-                    out,
-                    resume,
-                    scenes,
-                    iterations,
-                    batch_steps,
-                    seed,
-                    mode,
-                    pace,
-                    value_steps,
-                )
-            })
+            pool.install(|| train(args))
         }
         Command::Bench { data, threads, json } => {
             let pool = rayon::ThreadPoolBuilder::new()
@@ -430,19 +409,20 @@ fn make_planner(kind: PlannerKind, weights: Option<&rpl_core::PolicyWeights>, pa
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn train(
-    data: Option<PathBuf>,
-    out: Option<PathBuf>,
-    resume: Option<PathBuf>,
-    scenes: Option<Vec<String>>,
-    iterations: Option<u32>,
-    batch_steps: usize,
-    seed: u64,
-    mode: Mode,
-    pace: CompanionPace,
-    value_steps: Option<u32>,
-) -> Result<(), String> {
+fn train(args: TrainArgs) -> Result<(), String> {
+    let TrainArgs {
+        data,
+        out,
+        resume,
+        scenes,
+        iterations,
+        batch_steps,
+        seed,
+        threads: _,
+        mode,
+        pace,
+        value_steps,
+    } = args;
     use rpl_train::trpo::train::{iteration, Checkpoint, RunConfig, RunDir};
     let params = Params::PAPER;
     let (run, mut ck) = match resume {

@@ -75,7 +75,7 @@ pub fn cast_legs(laser: Pose, people: &[Walker], ranges: &mut [f32; N_BEAMS]) {
                 p.position.x + side * LEG_OFFSET * nx,
                 p.position.y + side * LEG_OFFSET * ny,
             );
-            if origin.distance(c) < crate::emulate::urg::DMAX_MM as f32 / 1000.0 + LEG_RADIUS {
+            if origin.distance(c) < rpl_core::laser::MAX_RANGE + LEG_RADIUS {
                 legs.push(c);
             }
         }

@@ -73,8 +73,7 @@ pub fn serve<W: World>(
                         break
                     }
                     Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-                    // No runtime attached yet (a pty master reads EIO while its slave is closed): nothing sent.
-                    Err(e) if e.raw_os_error() == Some(5) => break,
+                    Err(e) if nobody_attached(&e) => break,
                     Err(error) => return Err(RigError::Io { port, error }),
                 }
             }
@@ -107,6 +106,11 @@ pub fn serve<W: World>(
     Ok(served)
 }
 
+/// A pty master reads and writes EIO while no one holds its slave open: no runtime attached yet (or any more).
+fn nobody_attached(e: &std::io::Error) -> bool {
+    e.raw_os_error() == Some(nix::libc::EIO)
+}
+
 /// Writes a device's bytes; what the terminal cannot take within the port's 1 ms timeout is dropped (no one
 /// is reading), as a serial line drops what nobody receives.
 fn send(pty: &mut Pty, port: Port, bytes: &[u8]) -> Result<(), RigError> {
@@ -116,7 +120,7 @@ fn send(pty: &mut Pty, port: Port, bytes: &[u8]) -> Result<(), RigError> {
     match pty.device.write_all(bytes).and_then(|_| pty.device.flush()) {
         Ok(()) => Ok(()),
         Err(e) if matches!(e.kind(), std::io::ErrorKind::TimedOut | std::io::ErrorKind::WouldBlock) => Ok(()),
-        Err(e) if e.raw_os_error() == Some(5) => Ok(()),
+        Err(e) if nobody_attached(&e) => Ok(()),
         Err(error) => Err(RigError::Io { port, error }),
     }
 }

@@ -2,11 +2,8 @@
 //! streams MD/MS scans, one every 100 ms (the sensor's 600 rpm), from ranges the caller ray casts.
 
 use super::{hokuyo_scan, hokuyo_status};
-use crate::hokuyo::Request;
+use crate::hokuyo::{Request, MAX_RANGE_MM, MIN_VALID_MM};
 use rpl_core::laser::{FIRST_STEP, N_BEAMS};
-
-/// The longest range the URG-04LX reports (mm): farther returns are given as this value.
-pub const DMAX_MM: u32 = 5600;
 
 /// The responder's state.
 #[derive(Debug, Default)]
@@ -91,24 +88,9 @@ impl Urg {
             self.taken += 1;
             if (self.taken - 1) % (interval as u32 + 1) == 0 {
                 // The echo carries the scans still to come (00 for an endless stream).
-                let left = remaining.map_or(0, |r| r - 1);
-                let echo = match request {
-                    Request::Measure {
-                        encoding,
-                        start,
-                        end,
-                        cluster,
-                        interval,
-                        scans,
-                    } if scans > 0 => Request::Measure {
-                        encoding,
-                        start,
-                        end,
-                        cluster,
-                        interval,
-                        scans: left as u8,
-                    },
-                    r => r,
+                let echo = match remaining {
+                    Some(r) => request.with_scans((r - 1) as u8),
+                    None => request,
                 };
                 out.extend(hokuyo_scan(&echo, timestamp_ms, &values(&request, ranges_m)));
                 self.streaming = match remaining {
@@ -143,7 +125,7 @@ fn values(request: &Request, ranges_m: &[f32; N_BEAMS]) -> Vec<u32> {
             start,
             end,
             cluster.max(1),
-            if encoding.width() == 2 { 4095 } else { DMAX_MM },
+            if encoding.width() == 2 { 4095 } else { MAX_RANGE_MM },
         ),
         _ => return Vec::new(),
     };
@@ -152,9 +134,9 @@ fn values(request: &Request, ranges_m: &[f32; N_BEAMS]) -> Vec<u32> {
         let r = *ranges_m.get(i)?;
         // No return within reach: the sensor reports its maximum.
         Some(if r.is_finite() {
-            ((r * 1000.0).round() as u32).clamp(20, DMAX_MM)
+            ((r * 1000.0).round() as u32).clamp(MIN_VALID_MM, MAX_RANGE_MM)
         } else {
-            DMAX_MM
+            MAX_RANGE_MM
         })
     };
     let steps: Vec<u16> = (start..=end).collect();
@@ -193,7 +175,7 @@ mod tests {
             assert_eq!(*timestamp_ms, 100 * k);
             assert_eq!(values.len(), N_BEAMS);
             assert_eq!(values[340], 1235);
-            assert_eq!(values[0], DMAX_MM);
+            assert_eq!(values[0], MAX_RANGE_MM);
             assert_eq!(r[0].status, "99");
         }
         urg.receive(b"QT\n");

@@ -42,6 +42,8 @@ pub fn encode(value: u32, width: usize) -> Vec<u8> {
 
 /// Distances below this are error codes, not distances (mm).
 pub const MIN_VALID_MM: u32 = 20;
+/// The URG-04LX's DMAX (mm): farther returns are reported as this value, so it means "no return".
+pub const MAX_RANGE_MM: u32 = 5600;
 
 /// Unwraps the sensor's 24-bit millisecond timestamp into a monotonic count (hokuyo_node's rule: a smaller
 /// value than the last one is a wrap).

@@ -97,6 +97,29 @@ impl Request {
         }
     }
 
+    /// The same MD/MS request with `scans` in its scan count (a streamed scan's echo carries the scans still
+    /// to come there); other requests unchanged.
+    pub fn with_scans(self, scans: u8) -> Request {
+        match self {
+            Request::Measure {
+                encoding,
+                start,
+                end,
+                cluster,
+                interval,
+                ..
+            } => Request::Measure {
+                encoding,
+                start,
+                end,
+                cluster,
+                interval,
+                scans,
+            },
+            r => r,
+        }
+    }
+
     /// The bytes to send.
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut b = self.command().into_bytes();
@@ -114,6 +137,14 @@ impl Request {
             let t = s.get(a..b)?;
             t.bytes().all(|c| c.is_ascii_digit()).then(|| t.parse().ok()).flatten()
         };
+        // GD/MD: 3-character values; GS/MS: 2-character.
+        let encoding = || {
+            if s.as_bytes().get(1) == Some(&b'D') {
+                Encoding::ThreeChar
+            } else {
+                Encoding::TwoChar
+            }
+        };
         Some(match s {
             "SCIP2.0" => Request::Scip2,
             "VV" => Request::Vv,
@@ -123,21 +154,13 @@ impl Request {
             "QT" => Request::Qt,
             "RS" => Request::Rs,
             _ if s.len() == 12 && (s.starts_with("GD") || s.starts_with("GS")) => Request::Get {
-                encoding: if s.as_bytes()[1] == b'D' {
-                    Encoding::ThreeChar
-                } else {
-                    Encoding::TwoChar
-                },
+                encoding: encoding(),
                 start: num(2, 6)? as u16,
                 end: num(6, 10)? as u16,
                 cluster: num(10, 12)? as u8,
             },
             _ if s.len() == 15 && (s.starts_with("MD") || s.starts_with("MS")) => Request::Measure {
-                encoding: if s.as_bytes()[1] == b'D' {
-                    Encoding::ThreeChar
-                } else {
-                    Encoding::TwoChar
-                },
+                encoding: encoding(),
                 start: num(2, 6)? as u16,
                 end: num(6, 10)? as u16,
                 cluster: num(10, 12)? as u8,
