@@ -136,3 +136,67 @@ fn group_mates_start_beside_the_replayed_person() {
         assert!(n > 50 && distances[n / 2] < 1.5, "{name}: median {}", distances[n / 2]);
     }
 }
+
+/// ETH and Hotel annotate every 0.4 s (ETH mostly on the 0.1 s grid, Hotel 0.04 s off it): a track starts at its person's first
+/// annotation's step (rounded inwards when it is off the grid) and ends at the last one's, and where that
+/// annotation is on the grid the track's sample is its position.
+#[test]
+fn every_track_keeps_its_first_and_last_sample() {
+    use std::collections::BTreeMap;
+    let Some(data) = data_dir() else { return };
+    for (name, file, frame_seconds) in [
+        (
+            "eth",
+            "eth/seq_eth/obsmat.txt",
+            rpl_train::data::ewap::ETH_FRAME_SECONDS,
+        ),
+        (
+            "hotel",
+            "eth/seq_hotel/obsmat.txt",
+            rpl_train::data::ewap::HOTEL_FRAME_SECONDS,
+        ),
+    ] {
+        let Some((scene, _)) = load(name) else { return };
+        let text = std::fs::read_to_string(data.join(file)).unwrap();
+        // Per id: (first frame, its position), (last frame, its position).
+        let mut ends: BTreeMap<u32, ((f64, Point), (f64, Point))> = BTreeMap::new();
+        for line in text.lines() {
+            let c: Vec<f64> = line.split_whitespace().map(|v| v.parse().unwrap()).collect();
+            if c.is_empty() {
+                continue;
+            }
+            let (frame, id, p) = (c[0], c[1] as u32, Point::new(c[2] as f32, c[4] as f32));
+            let e = ends.entry(id).or_insert(((frame, p), (frame, p)));
+            if frame < e.0 .0 {
+                e.0 = (frame, p);
+            }
+            if frame > e.1 .0 {
+                e.1 = (frame, p);
+            }
+        }
+        let mut on_grid = 0;
+        for t in scene.tracks() {
+            let ((f0, p0), (f1, p1)) = ends[&t.id];
+            let (s0, s1) = (f0 * frame_seconds / 0.1, f1 * frame_seconds / 0.1);
+            let on = |s: f64| (s - s.round()).abs() < 1e-6;
+            assert_eq!(
+                (t.start, t.end()),
+                ((s0 - 1e-6).ceil() as i64, (s1 + 1e-6).floor() as i64),
+                "{name} id {}",
+                t.id
+            );
+            if on(s0) {
+                assert_eq!(t.points[0], p0, "{name} id {}", t.id);
+                on_grid += 1;
+            }
+            if on(s1) {
+                assert_eq!(t.points[t.points.len() - 1], p1, "{name} id {}", t.id);
+                on_grid += 1;
+            }
+        }
+        // Hotel's frames are 1 mod 10 (0.04 s off the grid): its ends are all rounded inwards.
+        if name == "eth" {
+            assert!(on_grid > scene.tracks().len(), "{name}: {on_grid} ends on the grid");
+        }
+    }
+}

@@ -69,6 +69,17 @@ pub(crate) fn read_text(path: &Path) -> Result<String, DataError> {
     })
 }
 
+/// The simulator's period as the f64 the user meant: the shortest decimal that reads back as the f32 `dt`
+/// (0.1f32 is 0.100000001490116; widened with `as f64` its error grows over a long recording's 7,700 steps
+/// to 1.1e-5 s, and an annotation at exactly k·0.1 s then falls just outside the grid and loses its sample).
+pub fn clock_step(dt: f32) -> f64 {
+    dt.to_string().parse().unwrap_or(dt as f64)
+}
+
+/// Annotation times within this many steps of a grid point are on it (1e-6 steps: 0.1 µs at 0.1 s, far below
+/// any file's time resolution and far above f64 rounding over hours of recording).
+const ON_GRID: f64 = 1e-6;
+
 /// One annotated position at time `t` (s) on the file's clock.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sample {
@@ -90,21 +101,27 @@ pub fn resample(id: u32, samples: &[Sample], dt: f64) -> Option<Track> {
         return None;
     }
     // Steps are computed in f64 so long recordings (ETH runs for minutes) keep their 0.1 s grid exact.
-    let first = (clean[0].t / dt - 1e-9).ceil() as i64;
-    let last = (clean[clean.len() - 1].t / dt + 1e-9).floor() as i64;
+    let first = (clean[0].t / dt - ON_GRID).ceil() as i64;
+    let last = (clean[clean.len() - 1].t / dt + ON_GRID).floor() as i64;
     if last <= first {
         return None;
     }
     let mut points = Vec::with_capacity((last - first + 1) as usize);
     let mut seg = 0usize;
     for k in first..=last {
-        let t = k as f64 * dt;
+        // Clamped so that a first or last annotation a hair off the grid still gives that very sample.
+        let t = (k as f64 * dt).clamp(clean[0].t, clean[clean.len() - 1].t);
         while seg + 2 < clean.len() && clean[seg + 1].t < t {
             seg += 1;
         }
         let (a, b) = (clean[seg], clean[seg + 1]);
         let f = ((t - a.t) / (b.t - a.t)).clamp(0.0, 1.0) as f32;
-        points.push(Point::new(a.p.x + f * (b.p.x - a.p.x), a.p.y + f * (b.p.y - a.p.y)));
+        // At an annotation the sample is that annotation's position, bit for bit.
+        points.push(if f >= 1.0 {
+            b.p
+        } else {
+            Point::new(a.p.x + f * (b.p.x - a.p.x), a.p.y + f * (b.p.y - a.p.y))
+        });
     }
     Some(Track {
         id,
@@ -144,5 +161,30 @@ mod tests {
         assert!((t.at(8).unwrap().x - 0.4).abs() < 1e-6);
         assert!((t.at(12).unwrap().y - 0.8).abs() < 1e-6);
         assert!(resample(1, &s[..1], 0.1).is_none());
+    }
+
+    #[test]
+    fn the_clock_step_is_the_decimal_of_the_f32() {
+        assert_eq!(clock_step(0.1), 0.1f64);
+        assert_eq!(clock_step(0.25), 0.25f64);
+        // ETH-like times, frame · 0.4/6 s, over a long recording: first and last annotations are kept.
+        let frame = 0.4 / 6.0;
+        for (f0, f1) in [(780.0, 12_000.0), (6.0, 11_574.0), (0.0, 99_990.0)] {
+            let s = [
+                Sample {
+                    t: f0 * frame,
+                    p: Point::new(1.0, 2.0),
+                },
+                Sample {
+                    t: f1 * frame,
+                    p: Point::new(3.0, 4.0),
+                },
+            ];
+            let t = resample(1, &s, clock_step(0.1f32)).unwrap();
+            assert_eq!(t.start, (f0 * 4.0 / 6.0).round() as i64, "{f0}");
+            assert_eq!(t.end(), (f1 * 4.0 / 6.0).round() as i64, "{f1}");
+            assert_eq!(t.points[0], Point::new(1.0, 2.0));
+            assert_eq!(*t.points.last().unwrap(), Point::new(3.0, 4.0));
+        }
     }
 }

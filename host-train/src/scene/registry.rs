@@ -190,7 +190,7 @@ pub struct LoadReport {
 impl SceneDef {
     /// Loads the scene's trajectories and map from `data`.
     pub fn load(&self, data: &Path, params: &Params) -> Result<(Scene, LoadReport), DataError> {
-        let dt = params.dt as f64;
+        let dt = crate::data::clock_step(params.dt);
         let res = OccupancyGrid::DEFAULT_RESOLUTION;
         let (tracks, groups, people, grid) = match self.source {
             Source::Ewap { dir, frame_seconds } => {
