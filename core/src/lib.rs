@@ -14,6 +14,7 @@
 //! - [`q15`]: the same policy in fixed point (Q15 weights, i64 sums, a tanh table), for controllers without an
 //!   FPU; [`policy::Inference`] steps either.
 //! - [`rplw`]: the `.rplw` policy file (magic, version, sizes, Params, metadata, weights, CRC-32).
+//! - [`tracking`]: the constant-velocity Kalman filter of a tracked person (robot tracker and simulator).
 //! - [`math`]: exp, tanh, sigmoid with the same bits on every target.
 //!
 //! # The paper's symbols in code
@@ -59,6 +60,7 @@ pub mod policy;
 pub mod q15;
 pub mod rplw;
 pub mod termination;
+pub mod tracking;
 
 pub use geometry::{wrap_angle, Point, Polar, Pose};
 pub use kinematics::Action;

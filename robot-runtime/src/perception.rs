@@ -13,6 +13,7 @@
 //!   people are not obstacles; [`pedestrians`]: the confirmed tracks except the one that is the companion.
 
 use rpl_core::laser::{step_angle, STEP_ANGLE};
+use rpl_core::tracking::ConstantVelocity;
 use rpl_core::{Point, Polar, Pose};
 
 /// Valid returns of a scan as polar points (m, rad) in the robot frame; `first_step` is the scan's first step.
@@ -88,70 +89,21 @@ pub fn detect_people(points: &[Polar]) -> Vec<Point> {
     people
 }
 
-/// One axis of a constant-velocity Kalman filter: state (position, velocity), covariance P.
-#[derive(Clone, Copy, Debug)]
-struct Axis {
-    p: f32,
-    v: f32,
-    cov: [[f32; 2]; 2],
-}
-
-/// Process noise (acceleration spectral density, m²/s³) and measurement noise (m²).
-const Q: f32 = 2.0;
-const R: f32 = 0.05 * 0.05;
-
-impl Axis {
-    fn new(p: f32) -> Self {
-        Axis {
-            p,
-            v: 0.0,
-            cov: [[R, 0.0], [0.0, 1.0]],
-        }
-    }
-
-    fn predict(&mut self, dt: f32) {
-        self.p += self.v * dt;
-        let c = self.cov;
-        let (dt2, dt3) = (dt * dt, dt * dt * dt);
-        self.cov = [
-            [
-                c[0][0] + dt * (c[0][1] + c[1][0]) + dt2 * c[1][1] + Q * dt3 / 3.0,
-                c[0][1] + dt * c[1][1] + Q * dt2 / 2.0,
-            ],
-            [c[1][0] + dt * c[1][1] + Q * dt2 / 2.0, c[1][1] + Q * dt],
-        ];
-    }
-
-    fn update(&mut self, z: f32) {
-        let s = self.cov[0][0] + R;
-        let (k0, k1) = (self.cov[0][0] / s, self.cov[1][0] / s);
-        let y = z - self.p;
-        self.p += k0 * y;
-        self.v += k1 * y;
-        let c = self.cov;
-        self.cov = [
-            [(1.0 - k0) * c[0][0], (1.0 - k0) * c[0][1]],
-            [c[1][0] - k1 * c[0][0], c[1][1] - k1 * c[0][1]],
-        ];
-    }
-}
-
 /// A tracked person.
 #[derive(Clone, Copy, Debug)]
 pub struct PersonTrack {
     pub id: u32,
-    x: Axis,
-    y: Axis,
+    filter: ConstantVelocity,
     hits: u32,
     misses: u32,
 }
 
 impl PersonTrack {
     pub fn position(&self) -> Point {
-        Point::new(self.x.p, self.y.p)
+        self.filter.position()
     }
     pub fn velocity(&self) -> Point {
-        Point::new(self.x.v, self.y.v)
+        self.filter.velocity()
     }
     pub fn confirmed(&self) -> bool {
         self.hits >= Tracker::CONFIRM
@@ -173,8 +125,7 @@ impl Tracker {
     /// One scan's detections (odometry frame), `dt` seconds after the previous scan.
     pub fn update(&mut self, detections: &[Point], dt: f32) {
         for t in &mut self.tracks {
-            t.x.predict(dt);
-            t.y.predict(dt);
+            t.filter.predict(dt);
         }
         let mut pairs: Vec<(f32, usize, usize)> = Vec::new();
         for (i, t) in self.tracks.iter().enumerate() {
@@ -192,8 +143,7 @@ impl Tracker {
                 t_used[i] = true;
                 d_used[j] = true;
                 let t = &mut self.tracks[i];
-                t.x.update(detections[j].x);
-                t.y.update(detections[j].y);
+                t.filter.update(detections[j]);
                 t.hits += 1;
                 t.misses = 0;
             }
@@ -208,8 +158,7 @@ impl Tracker {
             if !used {
                 self.tracks.push(PersonTrack {
                     id: self.next_id,
-                    x: Axis::new(d.x),
-                    y: Axis::new(d.y),
+                    filter: ConstantVelocity::new(*d),
                     hits: 1,
                     misses: 0,
                 });
