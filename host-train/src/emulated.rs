@@ -54,6 +54,8 @@ impl<'s, 'a> EmulatedWorld<'s, 'a> {
             min_pedestrian_distance: self.min_pedestrian,
             max_companion_distance: None,
             hit_from_outside_view: None,
+            hit_from_behind: None,
+            planner_seconds: 0.0,
         }
     }
 

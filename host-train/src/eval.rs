@@ -4,8 +4,9 @@
 //! Trial k of a seed is the same episode (person, companion, noise) for every planner, so rows compare.
 //! D_ped is the mean over trials (with a pedestrian present) of the smallest distance to a pedestrian;
 //! D_com the mean over SCN trials of the largest distance to the companion; the time to goal is the mean
-//! over trials that reached it. HP is split by whether the pedestrian came from outside the field of view
-//! (see [`crate::rollout::UNSEEN_STEPS`]).
+//! over trials that reached it. HP is split two ways: hits by a pedestrian behind the robot (bearing beyond
+//! ±90°), and hits by one who had been outside the field of view for the second before (see
+//! [`crate::rollout::UNSEEN_STEPS`]); most hits are both.
 
 use crate::planner::Planner;
 use crate::rollout::{derive, episode_spec, run_episode, EpisodeLog, NOISE};
@@ -22,6 +23,7 @@ pub struct EvalReport {
     pub planner: String,
     pub mode: String,
     pub companion_pace: String,
+    pub pedestrians: String,
     pub seed: u64,
     pub trials: usize,
     /// Percent of trials.
@@ -33,6 +35,8 @@ pub struct EvalReport {
     pub timeout: f64,
     /// Percent of trials that ended by a pedestrian coming from outside the field of view (part of `hp`).
     pub hp_from_outside_view: f64,
+    /// Percent of trials that ended by a pedestrian hitting from behind, bearing beyond ±90° (part of `hp`).
+    pub hp_from_behind: f64,
     pub mean_time_to_goal_s: Option<f64>,
     pub d_ped_m: Option<f64>,
     pub d_com_m: Option<f64>,
@@ -71,6 +75,7 @@ pub fn report(
     planner: &str,
     mode: &str,
     pace: &str,
+    pedestrians: &str,
     seed: u64,
     dt: f32,
 ) -> EvalReport {
@@ -81,6 +86,7 @@ pub fn report(
         planner: planner.into(),
         mode: mode.into(),
         companion_pace: pace.into(),
+        pedestrians: pedestrians.into(),
         seed,
         trials: logs.len(),
         rg: r[0],
@@ -90,6 +96,7 @@ pub fn report(
         ho: r[4],
         timeout: r[5],
         hp_from_outside_view: 100.0 * logs.iter().filter(|l| l.hit_from_outside_view == Some(true)).count() as f64 / n,
+        hp_from_behind: 100.0 * logs.iter().filter(|l| l.hit_from_behind == Some(true)).count() as f64 / n,
         mean_time_to_goal_s: mean(
             logs.iter()
                 .filter(|l| l.outcome == Outcome::ReachedGoal)
@@ -102,6 +109,12 @@ pub fn report(
         ),
         d_com_m: mean(logs.iter().filter_map(|l| l.max_companion_distance.map(|d| d as f64))),
     }
+}
+
+/// The planner's mean wall-clock decision time per step (ms) over `logs`.
+pub fn decision_ms(logs: &[EpisodeLog]) -> f64 {
+    let steps: u64 = logs.iter().map(|l| l.steps as u64).sum();
+    1e3 * logs.iter().map(|l| l.planner_seconds).sum::<f64>() / steps.max(1) as f64
 }
 
 /// The paper's figures (Tables II and III) for the same mode: (row name, RG, LC, HC, HP, HO).
@@ -135,16 +148,17 @@ pub fn paper_rows(scn: bool) -> Vec<(&'static str, [Option<f64>; 5])> {
 pub fn markdown(r: &EvalReport) -> String {
     let f = |v: Option<f64>| v.map_or("-".to_owned(), |x| format!("{x:.1}"));
     let mut s = format!(
-        "{} trials on {} ({} mode, companion pace {}), seed {}\n\n| | RG | LC | HC | HP | of which unseen | HO | TO | time to goal (s) | D_ped (m) | D_com (m) |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
-        r.trials, r.scene, r.mode, r.companion_pace, r.seed
+        "{} trials on {} ({} mode, companion pace {}, pedestrians {}), seed {}\n\n| | RG | LC | HC | HP | HP from behind | HP unseen | HO | TO | time to goal (s) | D_ped (m) | D_com (m) |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        r.trials, r.scene, r.mode, r.companion_pace, r.pedestrians, r.seed
     );
     s += &format!(
-        "| this run: {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {} | {} | {} |\n",
+        "| this run: {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {} | {} | {} |\n",
         r.planner,
         r.rg,
         r.lc,
         r.hc,
         r.hp,
+        r.hp_from_behind,
         r.hp_from_outside_view,
         r.ho,
         r.timeout,
@@ -154,7 +168,7 @@ pub fn markdown(r: &EvalReport) -> String {
     );
     for (name, v) in paper_rows(r.mode == "scn") {
         s += &format!(
-            "| {name} | {} | {} | {} | {} | - | {} | - | - | - | - |\n",
+            "| {name} | {} | {} | {} | {} | - | - | {} | - | - | - | - |\n",
             f(v[0]),
             f(v[1]),
             f(v[2]),
@@ -187,13 +201,13 @@ mod tests {
         };
         let (a, b) = (run(1), run(2));
         let (ra, rb) = (
-            report(&a, "corridor", "straight", "scn", "capped", 3, 0.1),
-            report(&b, "corridor", "straight", "scn", "capped", 3, 0.1),
+            report(&a, "corridor", "straight", "scn", "capped", "replay", 3, 0.1),
+            report(&b, "corridor", "straight", "scn", "capped", "replay", 3, 0.1),
         );
         assert_eq!(serde_json::to_string(&ra).unwrap(), serde_json::to_string(&rb).unwrap());
         let sum = ra.rg + ra.lc + ra.hc + ra.hp + ra.ho + ra.timeout;
         assert!((sum - 100.0).abs() < 1e-9, "{sum}");
-        assert!(ra.hp_from_outside_view <= ra.hp);
+        assert!(ra.hp_from_outside_view <= ra.hp && ra.hp_from_behind <= ra.hp);
         assert_eq!(ra.trials, 40);
         assert!(ra.d_com_m.is_some());
         assert!(markdown(&ra).contains("paper: RVO (Table II)"));

@@ -10,7 +10,8 @@
 //! - [`eval`]: the paper's evaluation (Tables II-III): rates, time to goal, D_ped, D_com.
 //! - [`nn`]: the trainable policy and value networks (forward, backward through time, forward-mode).
 //! - [`orca`]: the ORCA (RVO2) baseline planner.
-//! - [`planner`]: what drives the robot in an episode: straight to the goal, or a policy file.
+//! - [`planner`]: what drives the robot in an episode: straight to the goal, ORCA, a policy file.
+//! - [`search`]: the ceiling ladder: receding-horizon search planners from the true future to the robot's view.
 //! - [`record`]: episodes as MCAP files (Foxglove topics).
 //! - [`rollout`]: running whole episodes, deterministic for a seed.
 //! - [`trpo`]: PO-TRPO (Algorithm 2): batches, GAE, the policy and value trust-region steps, training runs.
@@ -26,6 +27,7 @@ pub mod plot;
 pub mod record;
 pub mod rollout;
 pub mod scene;
+pub mod search;
 pub mod sim;
 pub mod track;
 pub mod trpo;

@@ -3,10 +3,12 @@
 use clap::{Parser, Subcommand, ValueEnum};
 use rpl_core::q15::Q15Weights;
 use rpl_core::Params;
-use rpl_train::planner::{self, OrcaPlanner, Planner, PolicyPlanner, Straight};
+use rpl_train::planner::{self, OrcaConfig, OrcaPlanner, Planner, PolicyPlanner, Straight};
 use rpl_train::rollout::{self, derive, NOISE};
 use rpl_train::scene::{registry, EpisodeConfig, GroupMates, Mode, Scene};
+use rpl_train::search::{Foresight, SearchPlanner};
 use rpl_train::sim::companion::CompanionPace;
+use rpl_train::sim::crowd::Pedestrians;
 use rpl_train::sim::Simulator;
 use std::path::PathBuf;
 
@@ -34,7 +36,7 @@ struct Cli {
     command: Command,
 }
 
-#[derive(Clone, Copy, ValueEnum)]
+#[derive(Clone, Copy, PartialEq, ValueEnum)]
 enum PlannerKind {
     /// Straight at the goal, ignoring everyone.
     Straight,
@@ -43,8 +45,41 @@ enum PlannerKind {
     /// The same policy quantised to fixed point (rpl_core::q15: what `rpl-tools bake --format q15` puts on
     /// a microcontroller without an FPU).
     PolicyQ15,
-    /// The paper's baseline: ORCA (RVO2) with every person as an agent and the exact map.
+    /// The paper's baseline: ORCA (RVO2) with every person as an agent and the exact map (--orca-* options;
+    /// --orca-sensing robot limits it to the robot's own tracker).
     Orca,
+    /// The ceiling ladder (rpl_train::search): a receding-horizon search that knows everyone's true future.
+    SearchTrueFuture,
+    /// The search, predicting everyone all around at constant velocity (what ORCA is given).
+    SearchCvAll,
+    /// The search, predicting at constant velocity only what the robot's own tracker reports.
+    SearchCvView,
+    /// The search, taking the people the robot's tracker reports to stand still.
+    SearchStandingView,
+}
+
+/// How an episode's world behaves, beside its companion mode.
+#[derive(clap::Args)]
+struct WorldArgs {
+    #[arg(long, value_enum, default_value = "capped-at-robot-limit")]
+    pace: CompanionPace,
+    /// The replayed person's group mates (ETH, Hotel): leave the scene or stay as pedestrians.
+    #[arg(long, value_enum, default_value = "leave")]
+    group_mates: GroupMates,
+    /// Pedestrians replayed as recorded (the paper's) or reacting to the robot (rpl_train::sim::crowd).
+    #[arg(long, value_enum, default_value = "replay")]
+    pedestrians: Pedestrians,
+}
+
+impl WorldArgs {
+    fn config(&self, mode: Mode) -> EpisodeConfig {
+        EpisodeConfig {
+            mode,
+            pace: self.pace,
+            group_mates: self.group_mates,
+            pedestrians: self.pedestrians,
+        }
+    }
 }
 
 /// The options of `rpl-train train`.
@@ -121,14 +156,13 @@ enum Command {
         planner: PlannerKind,
         #[arg(long)]
         policy: Option<PathBuf>,
+        #[command(flatten)]
+        orca: OrcaConfig,
         /// scn (a walking companion, Table II) or solo (the synthesized companion, Table III).
         #[arg(long, value_enum)]
         mode: Mode,
-        #[arg(long, value_enum, default_value = "capped-at-robot-limit")]
-        pace: CompanionPace,
-        /// The replayed person's group mates (ETH, Hotel): leave the scene or stay as pedestrians.
-        #[arg(long, value_enum, default_value = "leave")]
-        group_mates: GroupMates,
+        #[command(flatten)]
+        world: WorldArgs,
         #[arg(long, default_value_t = 300)]
         trials: u64,
         #[arg(long, default_value_t = 0)]
@@ -159,13 +193,12 @@ enum Command {
         /// A .rplw policy file (for --planner policy).
         #[arg(long)]
         policy: Option<PathBuf>,
+        #[command(flatten)]
+        orca: OrcaConfig,
         #[arg(long, value_enum, default_value = "mixed")]
         mode: Mode,
-        #[arg(long, value_enum, default_value = "capped-at-robot-limit")]
-        pace: CompanionPace,
-        /// The replayed person's group mates (ETH, Hotel): leave the scene or stay as pedestrians.
-        #[arg(long, value_enum, default_value = "leave")]
-        group_mates: GroupMates,
+        #[command(flatten)]
+        world: WorldArgs,
         #[arg(long, default_value_t = 1)]
         seed: u64,
         #[arg(long, default_value_t = 1)]
@@ -239,9 +272,9 @@ fn run(cli: Cli) -> Result<(), String> {
             scene,
             planner,
             policy,
+            orca,
             mode,
-            pace,
-            group_mates,
+            world,
             trials,
             seed,
             threads,
@@ -254,31 +287,40 @@ fn run(cli: Cli) -> Result<(), String> {
             let (weights, params) = planner_setup(planner, policy.as_ref())?;
             let scene = registry::load_scene(&scene, &params, data.as_deref())?;
             let sim = Simulator::new(&scene, params);
-            let config = EpisodeConfig {
-                mode,
-                pace,
-                group_mates,
-            };
+            let config = world.config(mode);
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
                 .build()
                 .map_err(|e| e.to_string())?;
             let bar = indicatif::ProgressBar::new(trials);
             let tick = || bar.inc(1);
-            let make = || make_planner(planner, weights.as_deref(), &params);
+            let make = || make_planner(planner, weights.as_deref(), &params, orca);
             let logs = pool.install(|| rpl_train::eval::run_trials(&sim, &config, seed, trials, make, &tick));
             bar.finish_and_clear();
             let mode_name = if mode == Mode::Scn { "scn" } else { "solo" };
-            let pace_name = match pace {
-                CompanionPace::Recorded => "recorded",
-                CompanionPace::CappedAtRobotLimit => "capped-at-robot-limit",
-            };
-            let planner_name = make_planner(planner, weights.as_deref(), &params).name();
-            let r = rpl_train::eval::report(&logs, &scene.name, planner_name, mode_name, pace_name, seed, params.dt);
+            let name_of = |v: &dyn ValueEnumName| v.name();
+            let planner_name = make_planner(planner, weights.as_deref(), &params, orca).name();
+            let r = rpl_train::eval::report(
+                &logs,
+                &scene.name,
+                planner_name,
+                mode_name,
+                &name_of(&world.pace),
+                &name_of(&world.pedestrians),
+                seed,
+                params.dt,
+            );
+            let decision_ms = rpl_train::eval::decision_ms(&logs);
             if json {
-                out!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
+                let mut v = serde_json::to_value(&r).map_err(|e| e.to_string())?;
+                v["decision_ms_per_step"] = serde_json::json!(decision_ms);
+                if planner == PlannerKind::Orca {
+                    v["orca"] = serde_json::to_value(orca).map_err(|e| e.to_string())?;
+                }
+                out!("{v}");
             } else {
                 print!("{}", rpl_train::eval::markdown(&r));
+                out!("\nplanner decision time: {decision_ms:.3} ms per step (wall clock, this machine)");
             }
             if let Some(dir) = plots {
                 std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
@@ -300,9 +342,9 @@ fn run(cli: Cli) -> Result<(), String> {
             data,
             planner,
             policy,
+            orca,
             mode,
-            pace,
-            group_mates,
+            world,
             seed,
             episodes,
             plot,
@@ -310,14 +352,10 @@ fn run(cli: Cli) -> Result<(), String> {
             json,
         } => {
             let (weights, params) = planner_setup(planner, policy.as_ref())?;
-            let mut planner = make_planner(planner, weights.as_deref(), &params);
+            let mut planner = make_planner(planner, weights.as_deref(), &params, orca);
             let scene = registry::load_scene(&scene, &params, data.as_deref())?;
             let sim = Simulator::new(&scene, params);
-            let config = EpisodeConfig {
-                mode,
-                pace,
-                group_mates,
-            };
+            let config = world.config(mode);
             for k in 0..episodes {
                 let spec = rollout::episode_spec(&scene, &sim, &config, seed, k)
                     .ok_or_else(|| format!("scene '{}' has no person who can stand in for the robot", scene.name))?;
@@ -400,12 +438,33 @@ fn planner_setup(
     }
 }
 
-fn make_planner(kind: PlannerKind, weights: Option<&rpl_core::PolicyWeights>, params: &Params) -> Box<dyn Planner> {
+fn make_planner(
+    kind: PlannerKind,
+    weights: Option<&rpl_core::PolicyWeights>,
+    params: &Params,
+    orca: OrcaConfig,
+) -> Box<dyn Planner> {
     match (kind, weights) {
         (PlannerKind::Policy, Some(w)) => Box::new(PolicyPlanner::new(Box::new(w.clone()))),
         (PlannerKind::PolicyQ15, Some(w)) => Box::new(PolicyPlanner::new(Box::new(Q15Weights::quantize(w)))),
-        (PlannerKind::Orca, _) => Box::new(OrcaPlanner::new(params)),
+        (PlannerKind::Orca, _) => Box::new(OrcaPlanner::new(params, orca)),
+        (PlannerKind::SearchTrueFuture, _) => Box::new(SearchPlanner::new(Foresight::TrueFuture)),
+        (PlannerKind::SearchCvAll, _) => Box::new(SearchPlanner::new(Foresight::ConstantVelocityAll)),
+        (PlannerKind::SearchCvView, _) => Box::new(SearchPlanner::new(Foresight::ConstantVelocityView)),
+        (PlannerKind::SearchStandingView, _) => Box::new(SearchPlanner::new(Foresight::StandingView)),
         _ => Box::new(Straight),
+    }
+}
+
+/// The command-line spelling of an option's value.
+trait ValueEnumName {
+    fn name(&self) -> String;
+}
+
+impl<T: ValueEnum> ValueEnumName for T {
+    fn name(&self) -> String {
+        self.to_possible_value()
+            .map_or_else(String::new, |v| v.get_name().to_owned())
     }
 }
 

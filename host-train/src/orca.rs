@@ -16,8 +16,10 @@
 //! obstacles, and it draws an unseeded random number when two agents overlap exactly; this implementation
 //! resolves the exact-overlap case deterministically (see [`Orca::new_velocity`]).
 //!
-//! Holonomic to unicycle: the robot turns towards the new velocity's direction at 2 rad/s per radian of
-//! heading error and drives at the new velocity's projection on its heading, both within the limits.
+//! Holonomic to unicycle, as RVO2's users steer a differential-drive robot: it turns towards the new
+//! velocity's direction as fast as the limit allows (v_R = err / Δt, clamped to ±v̄_R) and drives at the
+//! new velocity's projection on its heading, v_T = |v| cos(err), never backwards. (Until 2026-12 this turned
+//! at 2·err rad/s, a handicap measured in `docs/orca-sweep.md`.)
 
 use rpl_core::{Point, Pose};
 
@@ -71,8 +73,7 @@ pub struct Neighbour {
 /// ORCA's parameters (documented defaults).
 #[derive(Clone, Copy, Debug)]
 pub struct Orca {
-    /// The robot's radius for ORCA: 0.2 m (with a person's 0.25 m, agents keep 0.45 m apart, beyond the
-    /// 0.4 m collision threshold; and 0.2 m from walls is the obstacle threshold).
+    /// The robot's radius for ORCA (m).
     pub radius: f32,
     pub max_speed: f32,
     /// Agents considered: those within this distance (m), at most `max_neighbours` of them, nearest first.
@@ -82,21 +83,23 @@ pub struct Orca {
     pub time_horizon: f32,
     /// Time horizon for obstacles (s).
     pub time_horizon_obstacles: f32,
-    /// Margin added to the radius against walls (m).
-    pub obstacle_margin: f32,
+    /// Safety margin added to the sum of the radii against agents and to the radius against walls (m).
+    pub margin: f32,
     pub dt: f32,
 }
 
 impl Orca {
+    /// RVO2's example settings for the robot: radius 0.3 m, no margin, horizons 2 s and 1 s, 10 neighbours
+    /// within 4 m. The baseline planner's defaults are [`crate::planner::OrcaConfig`]'s.
     pub fn new(max_speed: f32, dt: f32) -> Self {
         Orca {
-            radius: 0.2,
+            radius: 0.3,
             max_speed,
             neighbour_distance: 4.0,
             max_neighbours: 10,
             time_horizon: 2.0,
             time_horizon_obstacles: 1.0,
-            obstacle_margin: 0.05,
+            margin: 0.0,
             dt,
         }
     }
@@ -118,7 +121,7 @@ impl Orca {
         for &w in walls {
             let rel = sub(w, position);
             let d = norm(rel);
-            let r = self.radius + self.obstacle_margin;
+            let r = self.radius + self.margin;
             if d > self.neighbour_distance || d <= 0.0 {
                 continue;
             }
@@ -142,7 +145,7 @@ impl Orca {
             let rel_pos = sub(o.position, position);
             let rel_vel = sub(velocity, o.velocity);
             let dist_sq = abs_sq(rel_pos);
-            let r = self.radius + o.radius;
+            let r = self.radius + o.radius + self.margin;
             let r_sq = r * r;
             let (direction, u);
             if dist_sq > r_sq {
@@ -315,14 +318,15 @@ pub fn preferred_velocity(position: Point, goal: Point, max_speed: f32) -> Point
     }
 }
 
-/// A holonomic velocity as unicycle commands (see the module docs): (v_T, v_R) before clamping.
-pub fn to_unicycle(pose: Pose, v: Point) -> (f32, f32) {
+/// A holonomic velocity as unicycle commands (see the module docs): v_R = err / Δt within ±`v_r_max`,
+/// v_T = |v| cos(err) when positive.
+pub fn to_unicycle(pose: Pose, v: Point, dt: f32, v_r_max: f32) -> (f32, f32) {
     let speed = norm(v);
     if speed < EPS {
         return (0.0, 0.0);
     }
     let err = rpl_core::wrap_angle(libm::atan2f(v.y, v.x) - pose.phi);
-    (speed * libm::cosf(err).max(0.0), 2.0 * err)
+    (speed * libm::cosf(err).max(0.0), (err / dt).clamp(-v_r_max, v_r_max))
 }
 
 #[cfg(test)]

@@ -17,10 +17,15 @@ pub struct View<'e> {
     pub velocity: Point,
     pub goal: Point,
     pub params: &'e Params,
-    /// Every person, measured (noisy positions, velocities): for the ORCA baseline only.
+    /// Every person, measured (noisy positions, track velocities), all around: what the paper gives ORCA.
     pub people: &'e [MeasuredPerson],
+    /// What the robot's own tracker reports ([`crate::sim::tracker`]): people in its field of view and range,
+    /// with filtered positions and velocities, and the companion.
+    pub tracked: &'e [MeasuredPerson],
     /// The exact map: for the ORCA baseline only (the policy sees obstacles through its laser).
     pub map: &'e ObstacleMap,
+    /// The episode itself: for the planner that knows everyone's true future (the ladder's upper bound) only.
+    pub episode: &'e crate::sim::Episode<'e, 'e>,
 }
 
 pub trait Planner {
@@ -62,38 +67,104 @@ impl Planner for Straight {
     }
 }
 
+/// What the ORCA baseline is told about the people.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+pub enum OrcaSensing {
+    /// Everyone's measured position and velocity, all around (the paper's comparison, Sec. V).
+    #[default]
+    All,
+    /// Only what the robot's own laser tracker reports: its field of view, range, noise and filter
+    /// ([`crate::sim::tracker`]), and the companion by UWB.
+    Robot,
+}
+
+/// The ORCA baseline's settings. Defaults chosen by the sweep on the training scenes (never ETH) in
+/// `docs/orca-sweep.md`.
+#[derive(Clone, Copy, Debug, PartialEq, clap::Args, serde::Serialize)]
+pub struct OrcaConfig {
+    /// ORCA: what the robot is told about the people.
+    #[arg(long = "orca-sensing", value_enum, default_value = "all")]
+    pub sensing: OrcaSensing,
+    /// ORCA: the robot's radius (m).
+    #[arg(long = "orca-radius", default_value_t = 0.3)]
+    pub radius: f32,
+    /// ORCA: every person's radius (m).
+    #[arg(long = "orca-person-radius", default_value_t = 0.3)]
+    pub person_radius: f32,
+    /// ORCA: safety margin added to the radii, against people and walls (m).
+    #[arg(long = "orca-margin", default_value_t = 0.0)]
+    pub margin: f32,
+    /// ORCA: time horizon for people (s).
+    #[arg(long = "orca-horizon", default_value_t = 2.0)]
+    pub time_horizon: f32,
+    /// ORCA: time horizon for walls (s).
+    #[arg(long = "orca-horizon-obstacles", default_value_t = 1.0)]
+    pub time_horizon_obstacles: f32,
+    /// ORCA: people farther than this are ignored (m).
+    #[arg(long = "orca-neighbour-distance", default_value_t = 4.0)]
+    pub neighbour_distance: f32,
+}
+
+impl Default for OrcaConfig {
+    fn default() -> Self {
+        OrcaConfig {
+            sensing: OrcaSensing::All,
+            radius: 0.3,
+            person_radius: 0.3,
+            margin: 0.0,
+            time_horizon: 2.0,
+            time_horizon_obstacles: 1.0,
+            neighbour_distance: 4.0,
+        }
+    }
+}
+
 /// The paper's baseline: ORCA with the robot, its companion and the pedestrians as agents (see [`crate::orca`]).
 pub struct OrcaPlanner {
     pub orca: Orca,
-    /// The radius ORCA gives every person (m).
-    pub person_radius: f32,
+    pub config: OrcaConfig,
+    v_r_max: f32,
 }
 
 impl OrcaPlanner {
-    pub fn new(params: &Params) -> Self {
+    pub fn new(params: &Params, config: OrcaConfig) -> Self {
         OrcaPlanner {
-            orca: Orca::new(params.v_t_max, params.dt),
-            person_radius: 0.25,
+            orca: Orca {
+                radius: config.radius,
+                margin: config.margin,
+                time_horizon: config.time_horizon,
+                time_horizon_obstacles: config.time_horizon_obstacles,
+                neighbour_distance: config.neighbour_distance,
+                ..Orca::new(params.v_t_max, params.dt)
+            },
+            config,
+            v_r_max: params.v_r_max,
         }
     }
 }
 
 impl Planner for OrcaPlanner {
     fn name(&self) -> &'static str {
-        "orca"
+        match self.config.sensing {
+            OrcaSensing::All => "orca",
+            OrcaSensing::Robot => "orca-robot-sensing",
+        }
     }
 
     fn reset(&mut self) {}
 
     fn act(&mut self, view: &View<'_>) -> Action {
         let here = view.pose.position();
-        let neighbours: Vec<Neighbour> = view
-            .people
+        let people = match self.config.sensing {
+            OrcaSensing::All => view.people,
+            OrcaSensing::Robot => view.tracked,
+        };
+        let neighbours: Vec<Neighbour> = people
             .iter()
             .map(|p| Neighbour {
                 position: p.position,
                 velocity: p.velocity,
-                radius: self.person_radius,
+                radius: self.config.person_radius,
             })
             .collect();
         // The nearest point of every wall segment within reach.
@@ -116,7 +187,7 @@ impl Planner for OrcaPlanner {
         let v = self
             .orca
             .new_velocity(here, view.velocity, preferred, &neighbours, &walls);
-        let (v_t, v_r) = orca::to_unicycle(view.pose, v);
+        let (v_t, v_r) = orca::to_unicycle(view.pose, v, view.params.dt, self.v_r_max);
         Action::new(v_t, v_r)
     }
 }

@@ -61,6 +61,11 @@ pub struct EpisodeLog {
     /// the [`UNSEEN_STEPS`] steps before (overtaken from behind, which replayed people who do not react and
     /// walk twice the robot's speed do).
     pub hit_from_outside_view: Option<bool>,
+    /// For a pedestrian hit: whether the pedestrian who hit was behind the robot (bearing beyond ±90°).
+    pub hit_from_behind: Option<bool>,
+    /// Wall-clock seconds the planner spent deciding, over the whole episode (not deterministic: never part
+    /// of a report that is compared across runs).
+    pub planner_seconds: f64,
 }
 
 /// Steps a pedestrian must have been out of the robot's view before a hit for the hit to count as coming
@@ -102,6 +107,7 @@ pub fn run_episode_observed(
     let (mut total, mut min_ped, mut max_com) = (0.0f32, f32::INFINITY, None::<f32>);
     // The last step at which each pedestrian was inside the pedestrian detector's field of view.
     let mut last_seen: HashMap<u32, u32> = HashMap::new();
+    let mut planner_seconds = 0.0;
     let outcome = loop {
         let pose = ep.pose();
         for (id, p) in ep.pedestrians() {
@@ -112,7 +118,9 @@ pub fn run_episode_observed(
         }
         let sensed = ep.sense();
         let view = ep.view(&sensed);
+        let started = std::time::Instant::now();
         let action = planner.act(&view);
+        planner_seconds += started.elapsed().as_secs_f64();
         on_step(&StepRecord {
             step: ep.step_index(),
             pose,
@@ -135,15 +143,18 @@ pub fn run_episode_observed(
             break o;
         }
     };
-    let hit_from_outside_view = (outcome == Outcome::HitPedestrian).then(|| {
-        let here = ep.pose().position();
-        let hitter = ep
-            .pedestrians()
-            .min_by(|a, b| here.distance(a.1).total_cmp(&here.distance(b.1)))
-            .map(|(id, _)| id);
-        let now = ep.step_index();
-        hitter.is_some_and(|id| last_seen.get(&id).is_none_or(|&s| now - s > UNSEEN_STEPS))
-    });
+    let here = ep.pose();
+    let hitter = (outcome == Outcome::HitPedestrian)
+        .then(|| {
+            ep.pedestrians()
+                .min_by(|a, b| here.position().distance(a.1).total_cmp(&here.position().distance(b.1)))
+        })
+        .flatten();
+    let now = ep.step_index();
+    let hit_from_outside_view = (outcome == Outcome::HitPedestrian)
+        .then(|| hitter.is_some_and(|(id, _)| last_seen.get(&id).is_none_or(|&s| now - s > UNSEEN_STEPS)));
+    let hit_from_behind = (outcome == Outcome::HitPedestrian)
+        .then(|| hitter.is_some_and(|(_, p)| here.polar_of(p).phi.abs() > core::f32::consts::FRAC_PI_2));
     EpisodeLog {
         steps: ep.step_index(),
         spec: ep.spec,
@@ -154,6 +165,8 @@ pub fn run_episode_observed(
         min_pedestrian_distance: min_ped,
         max_companion_distance: max_com,
         hit_from_outside_view,
+        hit_from_behind,
+        planner_seconds,
     }
 }
 

@@ -242,6 +242,7 @@ fn run(cli: Cli) -> Result<(), String> {
                     mode,
                     pace,
                     group_mates,
+                    pedestrians: Default::default(),
                 },
                 seed,
                 episode,

@@ -4,6 +4,7 @@ pub mod corridor;
 pub mod registry;
 
 use crate::sim::companion::CompanionPace;
+use crate::sim::crowd::Pedestrians;
 use crate::track::Track;
 use crate::world::grid::OccupancyGrid;
 use crate::world::ObstacleMap;
@@ -69,6 +70,7 @@ pub struct EpisodeConfig {
     pub mode: Mode,
     pub pace: CompanionPace,
     pub group_mates: GroupMates,
+    pub pedestrians: Pedestrians,
 }
 
 /// Everything that defines one episode before the robot moves.
@@ -85,6 +87,8 @@ pub struct EpisodeSpec {
     pub max_steps: u32,
     /// The recorded person the robot replaces, if any.
     pub person: Option<u32>,
+    /// How the pedestrians move.
+    pub crowd: Pedestrians,
 }
 
 /// The episode cap: twice the time the robot needs for the recorded path at full speed, and at least 10 s.
@@ -110,7 +114,7 @@ impl Scene {
             Mode::Scn => true,
             Mode::Solo => false,
         };
-        match &self.kind {
+        let spec = match &self.kind {
             SceneKind::Corridor => Some(corridor::sample_episode(params, scn, config.pace, rng)),
             SceneKind::Recorded {
                 tracks,
@@ -124,7 +128,11 @@ impl Scene {
                 };
                 recorded_episode(params, tracks, companion_eligible, groups, scn, config.pace, rng)
             }
-        }
+        };
+        spec.map(|s| EpisodeSpec {
+            crowd: config.pedestrians,
+            ..s
+        })
     }
 }
 
@@ -205,5 +213,6 @@ fn recorded_episode<R: Rng>(
         pedestrians,
         max_steps,
         person: Some(me.id),
+        crowd: Pedestrians::Replay,
     })
 }

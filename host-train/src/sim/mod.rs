@@ -13,10 +13,13 @@
 //! planner the same noise at the same step.
 
 pub mod companion;
+pub mod crowd;
+pub mod tracker;
 
 use crate::scene::{EpisodeSpec, Scene};
 use crate::world::scan::{Laser, Ranges};
 use companion::Walker;
+use crowd::Crowd;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -24,6 +27,7 @@ use rpl_core::laser::N_BEAMS;
 use rpl_core::observation::{nearest_pedestrians, ObstacleFeatures};
 use rpl_core::termination::{self, Outcome, TrueDistances};
 use rpl_core::{kinematics, Action, Observation, Params, Point, Polar, Pose};
+use tracker::ViewTracker;
 
 /// The immutable part shared by every episode of a scene (Sync, so episodes run on many threads).
 pub struct Simulator<'a> {
@@ -82,6 +86,9 @@ pub struct Episode<'s, 'a> {
     ranges: Box<Ranges>,
     outcome: Option<Outcome>,
     measured: Vec<MeasuredPerson>,
+    crowd: Crowd,
+    tracker: ViewTracker,
+    tracked: Vec<MeasuredPerson>,
 }
 
 impl<'s, 'a> Episode<'s, 'a> {
@@ -100,6 +107,9 @@ impl<'s, 'a> Episode<'s, 'a> {
             ranges: Box::new([f32::INFINITY; N_BEAMS]),
             outcome: None,
             measured: Vec::new(),
+            crowd: Crowd::new(spec.crowd, spec.pedestrians.len()),
+            tracker: ViewTracker::default(),
+            tracked: Vec::new(),
             spec,
         }
     }
@@ -128,20 +138,39 @@ impl<'s, 'a> Episode<'s, 'a> {
     /// The pedestrians present now, with their true positions.
     pub fn pedestrians(&self) -> impl Iterator<Item = (u32, Point)> + '_ {
         let now = self.step as i64;
-        self.spec
-            .pedestrians
-            .iter()
-            .filter_map(move |t| t.at(now).map(|p| (t.id, p)))
+        let tracks = &self.spec.pedestrians;
+        (0..tracks.len()).filter_map(move |i| Some((tracks[i].id, self.crowd.position(tracks, i, now)?)))
     }
 
-    /// Pedestrians' velocities now (m/s) from their tracks.
+    /// Pedestrians' velocities now (m/s): their recordings', plus any change of their reactive offset.
     pub fn pedestrian_velocities(&self) -> impl Iterator<Item = (u32, Point, Point)> + '_ {
         let now = self.step as i64;
         let dt = self.sim.params.dt;
-        self.spec
-            .pedestrians
-            .iter()
-            .filter_map(move |t| Some((t.id, t.at(now)?, t.velocity_at(now, dt)?)))
+        let tracks = &self.spec.pedestrians;
+        (0..tracks.len()).filter_map(move |i| {
+            Some((
+                tracks[i].id,
+                self.crowd.position(tracks, i, now)?,
+                self.crowd.velocity(tracks, i, now, dt)?,
+            ))
+        })
+    }
+
+    /// The pedestrians' motion model and state (for planners that know the true future).
+    pub fn crowd(&self) -> &Crowd {
+        &self.crowd
+    }
+
+    /// The walking companion (for planners that know the true future).
+    pub fn companion(&self) -> Option<&Walker> {
+        self.companion.as_ref()
+    }
+
+    /// The people the robot's own tracker reports after the last [`Episode::sense`]: confirmed tracks of
+    /// people measured inside the pedestrian detector's field of view and range, and the companion
+    /// ([`tracker`]).
+    pub fn tracked_people(&self) -> &[MeasuredPerson] {
+        &self.tracked
     }
 
     /// The people as measured by the last [`Episode::sense`] (all of them: the ORCA baseline is given every
@@ -159,7 +188,9 @@ impl<'s, 'a> Episode<'s, 'a> {
             goal: self.spec.goal,
             params: &self.sim.params,
             people: &self.measured,
+            tracked: &self.tracked,
             map: &self.sim.scene.map,
+            episode: self,
         }
     }
 
@@ -224,6 +255,24 @@ impl<'s, 'a> Episode<'s, 'a> {
                 (q, q)
             }
         };
+
+        // The robot's tracker: people measured inside the detector's view and range, the companion by UWB.
+        let in_view = |q: &Polar| q.d <= params.ped_range && q.phi >= params.ped_fov_min && q.phi <= params.ped_fov_max;
+        let seen: Vec<(u32, Point, bool)> = noisy_peds
+            .iter()
+            .zip(&self.measured)
+            .filter(|(q, _)| in_view(q))
+            .map(|(_, m)| (m.id, m.position, false))
+            .chain(
+                self.measured
+                    .iter()
+                    .filter(|m| m.is_companion)
+                    .map(|m| (m.id, m.position, true)),
+            )
+            .collect();
+        self.tracker.update(params.dt, seen.into_iter());
+        self.tracked.clear();
+        self.tracked.extend(self.tracker.people());
 
         self.sim.laser.scan(&self.sim.scene.map, pose, &mut self.ranges);
         let true_obs = ObstacleFeatures::from_points(&params, self.sim.laser.points(&self.ranges));
@@ -306,6 +355,18 @@ impl<'s, 'a> Episode<'s, 'a> {
             };
         }
         let params = self.sim.params;
+        let before = self.pose.position();
+        let robot_velocity = Point::new(
+            action.v_t * libm::cosf(self.pose.phi),
+            action.v_t * libm::sinf(self.pose.phi),
+        );
+        self.crowd.advance(
+            &self.spec.pedestrians,
+            self.step as i64,
+            before,
+            robot_velocity,
+            params.dt,
+        );
         self.pose = pose;
         self.action = action;
         if let Some(c) = self.companion.as_mut() {

@@ -6,6 +6,7 @@
 //! sees exactly the grid's obstacles. Segments, not ray marching, make the scan cheap: each nearby segment
 //! fills the beams it subtends with one ray-segment intersection each.
 
+pub mod goal_field;
 pub mod grid;
 pub mod scan;
 

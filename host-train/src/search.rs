@@ -1,0 +1,343 @@
+//! The ceiling ladder: receding-horizon search planners that bound what any policy can reach in this
+//! simulator, and split a shortfall into what the sensor hides and what the planner misses.
+//!
+//! Every rung is the same search; only what it knows of the people differs ([`Foresight`]):
+//!
+//! - [`Foresight::TrueFuture`]: everyone's true future (the recordings ahead; with reactive people, their
+//!   reaction to each candidate path, simulated by the episode's own crowd model) and the companion's: the
+//!   upper bound.
+//! - [`Foresight::ConstantVelocityAll`]: everyone all around, measured as the paper gives ORCA (noisy
+//!   positions, velocities), predicted at constant velocity.
+//! - [`Foresight::ConstantVelocityView`]: only the people the robot's own tracker reports (its field of view
+//!   and range, [`crate::sim::tracker`]), predicted at constant velocity; people outside it do not exist.
+//! - [`Foresight::StandingView`]: the robot's tracker, every person predicted to stand still: what a planner
+//!   makes of an observation without motion (the paper's Eq. 11).
+//!
+//! The search: a tree of three segments of 0.5, 1 and 1.5 s (a 3 s horizon), each holding one of 15 actions
+//! (v_T ∈ {0, ½, 1}·v̄_T × v_R ∈ {-1, -½, 0, ½, 1}·v̄_R), 3,375 action sequences in all. Each sequence is
+//! rolled out with rpl-core's kinematics and scored with the paper's termination (Eqs. 19-23, judged on the
+//! predicted people and the exact map) and reward (Eq. 24), discounted by the trainer's γ = 0.995; a sequence
+//! that ends the episode stops there, and one that does not is closed by an optimistic value of reaching the
+//! goal: +10000·γ^n, n the steps to turn towards the way to the goal and walk it to the goal's edge at full
+//! speed, the way going around the map's obstacles ([`GoalField`], computed once per episode); 0 when that is
+//! past the episode cap. The first action of the best sequence is executed and the search repeats at the
+//! next step. Ties go to the first sequence in a fixed order, so a search is a pure function of its inputs.
+//!
+//! The map is known exactly by every rung (a robot has its map); only people are sensed.
+
+use crate::planner::{Planner, View};
+use crate::sim::crowd::Crowd;
+use crate::sim::MeasuredPerson;
+use crate::world::goal_field::GoalField;
+use crate::world::Segment;
+use rpl_core::termination::{self, Outcome, TrueDistances};
+use rpl_core::{kinematics, wrap_angle, Action, Params, Point, Pose};
+use std::sync::Arc;
+
+/// What the search knows of the people.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+pub enum Foresight {
+    TrueFuture,
+    ConstantVelocityAll,
+    ConstantVelocityView,
+    StandingView,
+}
+
+/// Steps of the three segments.
+pub const SEGMENTS: [u32; 3] = [5, 10, 15];
+/// The horizon (steps).
+pub const HORIZON: usize = 30;
+/// The discount of the score (the trainer's γ).
+pub const GAMMA: f32 = 0.995;
+
+/// The 15 actions of a segment, in the order ties are broken.
+fn actions(params: &Params) -> [Action; 15] {
+    let mut a = [Action::STOP; 15];
+    for (i, vt) in [1.0f32, 0.5, 0.0].iter().enumerate() {
+        for (j, vr) in [0.0f32, -0.5, 0.5, -1.0, 1.0].iter().enumerate() {
+            a[5 * i + j] = Action::new(vt * params.v_t_max, vr * params.v_r_max);
+        }
+    }
+    a
+}
+
+/// A receding-horizon search planner (see the module docs).
+pub struct SearchPlanner {
+    pub foresight: Foresight,
+    /// Each person's predicted positions over the horizon (index 0 is one step ahead; infinitely far when
+    /// the person is not in the scene then).
+    people: Vec<[Point; HORIZON]>,
+    /// The companion's predicted position per step (SCN only).
+    companion: Vec<Point>,
+    /// The walking distance to this episode's goal.
+    field: Option<Arc<GoalField>>,
+}
+
+impl SearchPlanner {
+    pub fn new(foresight: Foresight) -> Self {
+        SearchPlanner {
+            foresight,
+            people: Vec::new(),
+            companion: Vec::new(),
+            field: None,
+        }
+    }
+
+    pub fn name_of(foresight: Foresight) -> &'static str {
+        match foresight {
+            Foresight::TrueFuture => "search-true-future",
+            Foresight::ConstantVelocityAll => "search-cv-all",
+            Foresight::ConstantVelocityView => "search-cv-view",
+            Foresight::StandingView => "search-standing-view",
+        }
+    }
+
+    /// Fills the prediction tables from what this rung knows.
+    fn predict(&mut self, view: &View<'_>) {
+        let dt = view.params.dt;
+        self.people.clear();
+        self.companion.clear();
+        let extrapolate = |people: &[MeasuredPerson], moving: bool, tables: &mut Self| {
+            for m in people {
+                let row: [Point; HORIZON] = core::array::from_fn(|h| {
+                    let t = if moving { (h + 1) as f32 * dt } else { 0.0 };
+                    Point::new(m.position.x + m.velocity.x * t, m.position.y + m.velocity.y * t)
+                });
+                if m.is_companion {
+                    tables.companion.extend(row);
+                } else {
+                    tables.people.push(row);
+                }
+            }
+        };
+        match self.foresight {
+            Foresight::TrueFuture => {
+                let ep = view.episode;
+                let now = ep.step_index() as i64;
+                let tracks = &ep.spec.pedestrians;
+                let crowd = ep.crowd();
+                // With reactive people the rollout simulates their reaction instead (see `rollout`).
+                let far = Point::new(f32::INFINITY, f32::INFINITY);
+                for i in 0..tracks.len() {
+                    self.people.push(core::array::from_fn(|h| {
+                        crowd.position(tracks, i, now + 1 + h as i64).unwrap_or(far)
+                    }));
+                }
+                if let Some(w) = ep.companion() {
+                    let mut w = w.clone();
+                    for _ in 0..HORIZON {
+                        w.advance(dt);
+                        self.companion.push(w.position());
+                    }
+                }
+            }
+            Foresight::ConstantVelocityAll => extrapolate(view.people, true, self),
+            Foresight::ConstantVelocityView => extrapolate(view.tracked, true, self),
+            Foresight::StandingView => extrapolate(view.tracked, false, self),
+        }
+    }
+}
+
+/// What a rollout carries from node to node.
+#[derive(Clone)]
+struct Node {
+    pose: Pose,
+    /// Steps into the horizon.
+    h: usize,
+    /// Discounted reward so far, and the discount of the next step.
+    value: f32,
+    discount: f32,
+    /// The simulated reactive crowd (true future with reactive people only).
+    crowd: Option<Crowd>,
+}
+
+struct Search<'v, 'e> {
+    view: &'v View<'e>,
+    actions: [Action; 15],
+    people: &'v [[Point; HORIZON]],
+    companion: &'v [Point],
+    field: &'v GoalField,
+    /// The wall segments the robot can reach within the horizon.
+    walls: Vec<Segment>,
+    /// The tracks of reactive people the robot can meet within the horizon (true future only).
+    reactive: Vec<usize>,
+    /// Steps left before the episode cap.
+    steps_left: i64,
+}
+
+impl Search<'_, '_> {
+    /// The optimistic value of a pose at the end of the horizon (see the module docs).
+    fn value_to_go(&self, pose: Pose, h: usize) -> f32 {
+        let p = self.view.params;
+        let here = pose.position();
+        let d = self.field.distance(here, p.goal_radius);
+        // The way to go: towards the nearest of eight points 0.3 m around with the least distance left.
+        let way = (0..8)
+            .map(|k| {
+                let a = k as f32 * core::f32::consts::FRAC_PI_4;
+                let q = Point::new(here.x + 0.3 * libm::cosf(a), here.y + 0.3 * libm::sinf(a));
+                (self.field.distance(q, p.goal_radius), a)
+            })
+            .fold((f32::INFINITY, 0.0), |best, c| if c.0 < best.0 { c } else { best });
+        let to = Point::new(self.view.goal.x - pose.x, self.view.goal.y - pose.y);
+        let heading = if d <= 0.3 { libm::atan2f(to.y, to.x) } else { way.1 };
+        let turn = wrap_angle(heading - pose.phi).abs();
+        let steps = ((d / p.v_t_max + turn / p.v_r_max) / p.dt).ceil();
+        if h as i64 + steps as i64 > self.steps_left {
+            return 0.0;
+        }
+        p.reward_goal * libm::powf(GAMMA, steps)
+    }
+
+    /// Runs `steps` steps of `action` from `node`: the node after them, or the final value if the episode
+    /// ended on the way.
+    fn rollout(&self, mut node: Node, action: Action, steps: u32) -> Result<Node, f32> {
+        let p = self.view.params;
+        let ep = self.view.episode;
+        let tracks = &ep.spec.pedestrians;
+        let now = ep.step_index() as i64;
+        for _ in 0..steps {
+            let before = node.pose.position();
+            let velocity = Point::new(
+                action.v_t * libm::cosf(node.pose.phi),
+                action.v_t * libm::sinf(node.pose.phi),
+            );
+            node.pose = kinematics::step(node.pose, action, p.dt);
+            let here = node.pose.position();
+            let nearest_pedestrian = match node.crowd.as_mut() {
+                Some(crowd) => {
+                    let k = now + node.h as i64;
+                    self.reactive
+                        .iter()
+                        .filter_map(|&i| {
+                            crowd.advance_person(tracks, i, k, before, velocity, p.dt);
+                            crowd.position(tracks, i, k + 1)
+                        })
+                        .map(|q| here.distance(q))
+                        .fold(f32::INFINITY, f32::min)
+                }
+                None => self
+                    .people
+                    .iter()
+                    .map(|row| here.distance(row[node.h]))
+                    .fold(f32::INFINITY, f32::min),
+            };
+            let distances = TrueDistances {
+                goal: here.distance(self.view.goal),
+                nearest_pedestrian,
+                companion: self.companion.get(node.h).map(|&c| here.distance(c)),
+                nearest_obstacle: self
+                    .walls
+                    .iter()
+                    .map(|s| s.distance_to(here))
+                    .fold(f32::INFINITY, f32::min),
+            };
+            node.h += 1;
+            let outcome = termination::check(p, &distances, false);
+            node.value += node.discount * termination::reward(p, outcome, action);
+            node.discount *= GAMMA;
+            if outcome.is_some_and(Outcome::is_terminal) {
+                return Err(node.value);
+            }
+        }
+        Ok(node)
+    }
+
+    /// The best value reachable from `node` with segments `depth..`.
+    fn best(&self, node: Node, depth: usize) -> f32 {
+        if depth == SEGMENTS.len() {
+            return node.value + node.discount * self.value_to_go(node.pose, node.h);
+        }
+        let mut best = f32::NEG_INFINITY;
+        for &a in &self.actions {
+            let v = match self.rollout(node.clone(), a, SEGMENTS[depth]) {
+                Ok(next) => self.best(next, depth + 1),
+                Err(v) => v,
+            };
+            best = best.max(v);
+        }
+        best
+    }
+}
+
+impl Planner for SearchPlanner {
+    fn name(&self) -> &'static str {
+        Self::name_of(self.foresight)
+    }
+
+    fn reset(&mut self) {
+        self.field = None;
+    }
+
+    fn act(&mut self, view: &View<'_>) -> Action {
+        self.predict(view);
+        let p = view.params;
+        let ep = view.episode;
+        if self.field.as_ref().is_none_or(|f| f.goal() != view.goal) {
+            let grid = &ep.simulator().scene.grid;
+            self.field = Some(Arc::new(GoalField::new(
+                grid,
+                view.goal,
+                p.goal_radius,
+                p.obs_collision,
+            )));
+        }
+        let Some(field) = self.field.clone() else {
+            return Action::STOP;
+        };
+        let reactive = ep.crowd().kind == crate::sim::crowd::Pedestrians::Reactive;
+        // Only what the robot can reach in the horizon matters: within v̄_T per step (plus the collision
+        // distance) of where it stands. Dropping the rest changes no score and saves most of the work.
+        let here = view.pose.position();
+        let reach = |h: usize, limit: f32| p.v_t_max * (h + 1) as f32 * p.dt + limit + 1e-3;
+        let walls: Vec<Segment> = view
+            .map
+            .candidates(here)
+            .filter(|s| s.distance_to(here) <= reach(HORIZON, p.obs_collision))
+            .copied()
+            .collect();
+        self.people
+            .retain(|row| (0..HORIZON).any(|h| row[h].distance(here) <= reach(h, p.ped_collision)));
+        let tracks = &ep.spec.pedestrians;
+        let now = ep.step_index() as i64;
+        // Reactive people are pushed at most about a metre off their recording; 2 m of slack keeps every one
+        // the robot could meet.
+        let reactive_near: Vec<usize> = (0..tracks.len())
+            .filter(|&i| {
+                (0..HORIZON).any(|h| {
+                    ep.crowd()
+                        .position(tracks, i, now + 1 + h as i64)
+                        .is_some_and(|q| q.distance(here) <= reach(h, p.ped_collision) + 2.0)
+                })
+            })
+            .collect();
+        let search = Search {
+            view,
+            actions: actions(p),
+            people: &self.people,
+            companion: &self.companion,
+            field: &field,
+            walls,
+            reactive: reactive_near,
+            steps_left: ep.spec.max_steps as i64 - ep.step_index() as i64,
+        };
+        let root = Node {
+            pose: view.pose,
+            h: 0,
+            value: 0.0,
+            discount: 1.0,
+            crowd: (self.foresight == Foresight::TrueFuture && reactive).then(|| ep.crowd().clone()),
+        };
+        let mut best = (f32::NEG_INFINITY, Action::STOP);
+        for &a in &search.actions {
+            let v = match search.rollout(root.clone(), a, SEGMENTS[0]) {
+                Ok(next) => search.best(next, 1),
+                Err(v) => v,
+            };
+            if v > best.0 {
+                best = (v, a);
+            }
+        }
+        best.1
+    }
+}

@@ -1,0 +1,196 @@
+//! The pedestrians of an episode: replayed (the paper's) or reacting to the robot (a named departure).
+//!
+//! [`Pedestrians::Replay`] moves everyone along their recording whatever the robot does (Algorithm 1).
+//! [`Pedestrians::Reactive`] lets each person give way as people in the street do, then rejoin the
+//! recording: a person is at their recorded position plus an offset. Each step the person prefers the
+//! velocity that takes them to the next recorded position plus the offset decayed with time constant
+//! [`REJOIN_S`] (so a displaced person drifts back onto their recorded path); when the robot is within
+//! [`REACT_WITHIN`], that preferred velocity goes through ORCA with the robot as the one neighbour (RVO2's
+//! reciprocal rule: the person takes half the responsibility of avoiding the robot, expecting the robot to
+//! take the other half), with a combined radius of [`CLEARANCE`] and a 2 s horizon. A person whose velocity
+//! ORCA leaves unchanged moves exactly by their preferred step, so with no robot near and no offset left they
+//! follow their recording bit for bit. People do not avoid each other (their recordings already do) nor the
+//! walls (offsets are small and decay); the companion is unchanged.
+
+use crate::orca::{Neighbour, Orca};
+use crate::track::Track;
+use rpl_core::Point;
+
+/// How the replayed people move.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+pub enum Pedestrians {
+    /// Along their recordings, whatever the robot does (the paper's Algorithm 1; the default).
+    #[default]
+    Replay,
+    /// Giving way to the robot by reciprocal avoidance, then rejoining their recorded paths.
+    Reactive,
+}
+
+/// Time constant with which a displaced person returns to their recorded path (s).
+pub const REJOIN_S: f32 = 1.0;
+/// People react to a robot closer than this (m).
+pub const REACT_WITHIN: f32 = 3.0;
+/// The distance a person keeps from the robot's centre (m): the 0.4 m collision distance and 0.1 m of room.
+pub const CLEARANCE: f32 = 0.5;
+/// Offsets below this (m) are gone: the person is back on their recording.
+const ON_PATH: f32 = 1e-3;
+
+/// Every pedestrian's displacement from their recording (index-aligned with the episode's tracks).
+#[derive(Clone, Debug)]
+pub struct Crowd {
+    pub kind: Pedestrians,
+    offsets: Vec<Point>,
+    /// Offsets one step earlier (for velocities).
+    previous: Vec<Point>,
+}
+
+impl Crowd {
+    pub fn new(kind: Pedestrians, people: usize) -> Self {
+        Crowd {
+            kind,
+            offsets: vec![Point::default(); people],
+            previous: vec![Point::default(); people],
+        }
+    }
+
+    /// Person `i`'s position at `step`, if present.
+    pub fn position(&self, tracks: &[Track], i: usize, step: i64) -> Option<Point> {
+        let p = tracks[i].at(step)?;
+        let o = self.offsets[i];
+        Some(if o == Point::default() {
+            p
+        } else {
+            Point::new(p.x + o.x, p.y + o.y)
+        })
+    }
+
+    /// Person `i`'s velocity at `step` (m/s): their recording's, plus the change of their offset.
+    pub fn velocity(&self, tracks: &[Track], i: usize, step: i64, dt: f32) -> Option<Point> {
+        let v = tracks[i].velocity_at(step, dt)?;
+        let (o, q) = (self.offsets[i], self.previous[i]);
+        Some(Point::new(v.x + (o.x - q.x) / dt, v.y + (o.y - q.y) / dt))
+    }
+
+    /// Moves everyone from `step` to `step + 1`, the robot being at `robot` with velocity `robot_velocity`
+    /// at `step`.
+    pub fn advance(&mut self, tracks: &[Track], step: i64, robot: Point, robot_velocity: Point, dt: f32) {
+        if self.kind == Pedestrians::Replay {
+            return;
+        }
+        for i in 0..tracks.len() {
+            self.advance_person(tracks, i, step, robot, robot_velocity, dt);
+        }
+    }
+
+    /// [`Crowd::advance`] for person `i` alone (people do not avoid each other, so each moves by itself).
+    pub fn advance_person(
+        &mut self,
+        tracks: &[Track],
+        i: usize,
+        step: i64,
+        robot: Point,
+        robot_velocity: Point,
+        dt: f32,
+    ) {
+        if self.kind == Pedestrians::Replay {
+            return;
+        }
+        let decay = 1.0 - dt / REJOIN_S;
+        let orca = Orca {
+            radius: CLEARANCE / 2.0,
+            time_horizon: 2.0,
+            neighbour_distance: REACT_WITHIN,
+            margin: 0.0,
+            ..Orca::new(0.0, dt)
+        };
+        let t = &tracks[i];
+        {
+            self.previous[i] = self.offsets[i];
+            let (Some(now), Some(next)) = (t.at(step), t.at(step + 1)) else {
+                // Not yet in the scene, or leaving it: no offset.
+                self.offsets[i] = Point::default();
+                return;
+            };
+            let o = self.offsets[i];
+            let mut rejoin = Point::new(o.x * decay, o.y * decay);
+            if rejoin.x.hypot(rejoin.y) < ON_PATH {
+                rejoin = Point::default();
+            }
+            let here = Point::new(now.x + o.x, now.y + o.y);
+            if here.distance(robot) >= REACT_WITHIN {
+                self.offsets[i] = rejoin;
+                return;
+            }
+            let target = Point::new(next.x + rejoin.x, next.y + rejoin.y);
+            let preferred = Point::new((target.x - here.x) / dt, (target.y - here.y) / dt);
+            let current = self.velocity(tracks, i, step, dt).unwrap_or_default();
+            let speed = preferred.x.hypot(preferred.y);
+            let agent = Orca {
+                // Room to step aside: up to half as fast again as the preferred velocity, at least 0.5 m/s.
+                max_speed: (1.5 * speed).max(0.5),
+                ..orca
+            };
+            let robot_agent = Neighbour {
+                position: robot,
+                velocity: robot_velocity,
+                radius: CLEARANCE / 2.0,
+            };
+            let v = agent.new_velocity(here, current, preferred, &[robot_agent], &[]);
+            self.offsets[i] = if v == preferred {
+                rejoin
+            } else {
+                Point::new(here.x + v.x * dt - next.x, here.y + v.y * dt - next.y)
+            };
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A person walking +x at 1.2 m/s along y = 0 for 10 s.
+    fn walker() -> Vec<Track> {
+        vec![Track {
+            id: 1,
+            start: 0,
+            points: (0..=100).map(|k| Point::new(-6.0 + 0.12 * k as f32, 0.0)).collect(),
+        }]
+    }
+
+    #[test]
+    fn with_no_robot_near_they_follow_their_recording_exactly() {
+        let tracks = walker();
+        let mut c = Crowd::new(Pedestrians::Reactive, 1);
+        for k in 0..100 {
+            c.advance(&tracks, k, Point::new(0.0, 5.0), Point::default(), 0.1);
+            assert_eq!(c.position(&tracks, 0, k + 1), tracks[0].at(k + 1));
+        }
+    }
+
+    #[test]
+    fn they_give_way_to_a_robot_standing_on_their_path_and_rejoin_it() {
+        let tracks = walker();
+        let robot = Point::new(0.0, 0.0);
+        let mut c = Crowd::new(Pedestrians::Reactive, 1);
+        let mut closest = f32::INFINITY;
+        let mut max_offset = 0.0f32;
+        for k in 0..100 {
+            c.advance(&tracks, k, robot, Point::default(), 0.1);
+            let p = c.position(&tracks, 0, k + 1).unwrap();
+            closest = closest.min(p.distance(robot));
+            max_offset = max_offset.max(p.distance(tracks[0].at(k + 1).unwrap()));
+        }
+        // The recording walks straight through the robot; the person keeps clear of the 0.4 m collision distance
+        // (taking all of the avoidance, since the robot does not move)...
+        assert!(closest > 0.4, "closest approach {closest}");
+        assert!(max_offset > 0.3, "{max_offset}");
+        // ... and is back on the recording by the end.
+        let end = c.position(&tracks, 0, 100).unwrap();
+        assert!(end.distance(tracks[0].at(100).unwrap()) < 0.05, "{end:?}");
+        // Replayed people walk through.
+        let mut r = Crowd::new(Pedestrians::Replay, 1);
+        r.advance(&tracks, 49, robot, Point::default(), 0.1);
+        assert_eq!(r.position(&tracks, 0, 50), Some(robot));
+    }
+}
