@@ -68,17 +68,27 @@ pub fn run_trials<P: Planner, F: Fn() -> P + Sync>(
         .collect()
 }
 
+/// What a report says it is of.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Labels<'a> {
+    pub scene: &'a str,
+    pub planner: &'a str,
+    pub mode: &'a str,
+    pub pace: &'a str,
+    pub pedestrians: &'a str,
+    pub seed: u64,
+}
+
 /// The report of a set of trials.
-pub fn report(
-    logs: &[EpisodeLog],
-    scene: &str,
-    planner: &str,
-    mode: &str,
-    pace: &str,
-    pedestrians: &str,
-    seed: u64,
-    dt: f32,
-) -> EvalReport {
+pub fn report(logs: &[EpisodeLog], labels: &Labels<'_>, dt: f32) -> EvalReport {
+    let Labels {
+        scene,
+        planner,
+        mode,
+        pace,
+        pedestrians,
+        seed,
+    } = *labels;
     let r = outcome_rates(logs.iter().map(|l| l.outcome));
     let n = logs.len().max(1) as f64;
     EvalReport {
@@ -200,10 +210,15 @@ mod tests {
             pool.install(|| run_trials(&sim, &config, 3, 40, || Straight, &|| ()))
         };
         let (a, b) = (run(1), run(2));
-        let (ra, rb) = (
-            report(&a, "corridor", "straight", "scn", "capped", "replay", 3, 0.1),
-            report(&b, "corridor", "straight", "scn", "capped", "replay", 3, 0.1),
-        );
+        let labels = Labels {
+            scene: "corridor",
+            planner: "straight",
+            mode: "scn",
+            pace: "capped",
+            pedestrians: "replay",
+            seed: 3,
+        };
+        let (ra, rb) = (report(&a, &labels, 0.1), report(&b, &labels, 0.1));
         assert_eq!(serde_json::to_string(&ra).unwrap(), serde_json::to_string(&rb).unwrap());
         let sum = ra.rg + ra.lc + ra.hc + ra.hp + ra.ho + ra.timeout;
         assert!((sum - 100.0).abs() < 1e-9, "{sum}");

@@ -12,6 +12,7 @@
 //! - [`orca`]: the ORCA (RVO2) baseline planner.
 //! - [`planner`]: what drives the robot in an episode: straight to the goal, ORCA, a policy file.
 //! - [`search`]: the ceiling ladder: receding-horizon search planners from the true future to the robot's view.
+//! - [`sweep`]: the sweep on the training scenes that chooses the ORCA baseline's defaults.
 //! - [`record`]: episodes as MCAP files (Foxglove topics).
 //! - [`rollout`]: running whole episodes, deterministic for a seed.
 //! - [`trpo`]: PO-TRPO (Algorithm 2): batches, GAE, the policy and value trust-region steps, training runs.
@@ -29,6 +30,7 @@ pub mod rollout;
 pub mod scene;
 pub mod search;
 pub mod sim;
+pub mod sweep;
 pub mod track;
 pub mod trpo;
 pub mod world;

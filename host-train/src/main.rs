@@ -158,6 +158,10 @@ enum Command {
         policy: Option<PathBuf>,
         #[command(flatten)]
         orca: OrcaConfig,
+        /// The search planners' margin beyond the collision distance from predicted people (m; not used by
+        /// search-true-future).
+        #[arg(long, default_value_t = 0.0)]
+        search_margin: f32,
         /// scn (a walking companion, Table II) or solo (the synthesized companion, Table III).
         #[arg(long, value_enum)]
         mode: Mode,
@@ -175,6 +179,23 @@ enum Command {
         /// Draw the first four trials as SVG into this directory (like Fig. 4).
         #[arg(long)]
         plots: Option<PathBuf>,
+    },
+    /// Choose the ORCA baseline's settings: a grid of radii, margin, horizons and neighbour distance on the
+    /// training scenes only (never ETH), both modes, ranked by the mean goal rate (docs/orca-sweep.md).
+    SweepOrca {
+        #[arg(long, env = "RPL_DATA_DIR")]
+        data: PathBuf,
+        #[arg(long, default_value_t = 300)]
+        trials: u64,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long, value_enum, default_value = "all")]
+        sensing: planner::OrcaSensing,
+        /// Rows of the table (the best first).
+        #[arg(long, default_value_t = 20)]
+        top: usize,
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
     },
     /// The crowd data sets.
     Dataset {
@@ -195,6 +216,10 @@ enum Command {
         policy: Option<PathBuf>,
         #[command(flatten)]
         orca: OrcaConfig,
+        /// The search planners' margin beyond the collision distance from predicted people (m; not used by
+        /// search-true-future).
+        #[arg(long, default_value_t = 0.0)]
+        search_margin: f32,
         #[arg(long, value_enum, default_value = "mixed")]
         mode: Mode,
         #[command(flatten)]
@@ -231,6 +256,53 @@ fn run(cli: Cli) -> Result<(), String> {
                 .map_err(|e| e.to_string())?;
             let threads_used = pool.current_num_threads();
             pool.install(|| bench::run(data.as_ref(), threads_used, json))
+        }
+        Command::SweepOrca {
+            data,
+            trials,
+            seed,
+            sensing,
+            top,
+            threads,
+        } => {
+            let params = Params::PAPER;
+            let names: Vec<String> = registry::training_scenes().map(|s| s.name.to_owned()).collect();
+            let scenes: Vec<Scene> = names
+                .iter()
+                .map(|n| registry::load_scene(n, &params, Some(&data)))
+                .collect::<Result<_, _>>()?;
+            let sims: Vec<Simulator<'_>> = scenes.iter().map(|s| Simulator::new(s, params)).collect();
+            let configs = rpl_train::sweep::grid(sensing);
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .map_err(|e| e.to_string())?;
+            let bar = indicatif::ProgressBar::new(configs.len() as u64);
+            let rows = pool.install(|| rpl_train::sweep::run(&sims, &configs, trials, seed, &|| bar.inc(1)));
+            bar.finish_and_clear();
+            let previous = OrcaConfig {
+                sensing,
+                radius: 0.2,
+                person_radius: 0.25,
+                margin: 0.0,
+                time_horizon: 2.0,
+                time_horizon_obstacles: 1.0,
+                neighbour_distance: 4.0,
+            };
+            let defaults = OrcaConfig {
+                sensing,
+                ..OrcaConfig::default()
+            };
+            out!(
+                "{} settings, {trials} trials per scene and mode, seed {seed}, sensing {}:\n",
+                configs.len(),
+                sensing.name()
+            );
+            out!(
+                "{}",
+                rpl_train::sweep::markdown(&rows, &names, top, &[previous, defaults])
+            );
+            Ok(())
         }
         Command::Dataset {
             command: DatasetCommand::Info { data, json },
@@ -273,6 +345,7 @@ fn run(cli: Cli) -> Result<(), String> {
             planner,
             policy,
             orca,
+            search_margin,
             mode,
             world,
             trials,
@@ -294,22 +367,21 @@ fn run(cli: Cli) -> Result<(), String> {
                 .map_err(|e| e.to_string())?;
             let bar = indicatif::ProgressBar::new(trials);
             let tick = || bar.inc(1);
-            let make = || make_planner(planner, weights.as_deref(), &params, orca);
+            let make = || make_planner(planner, weights.as_deref(), &params, orca, search_margin);
             let logs = pool.install(|| rpl_train::eval::run_trials(&sim, &config, seed, trials, make, &tick));
             bar.finish_and_clear();
             let mode_name = if mode == Mode::Scn { "scn" } else { "solo" };
             let name_of = |v: &dyn ValueEnumName| v.name();
-            let planner_name = make_planner(planner, weights.as_deref(), &params, orca).name();
-            let r = rpl_train::eval::report(
-                &logs,
-                &scene.name,
-                planner_name,
-                mode_name,
-                &name_of(&world.pace),
-                &name_of(&world.pedestrians),
+            let planner_name = make_planner(planner, weights.as_deref(), &params, orca, search_margin).name();
+            let labels = rpl_train::eval::Labels {
+                scene: &scene.name,
+                planner: planner_name,
+                mode: mode_name,
+                pace: &name_of(&world.pace),
+                pedestrians: &name_of(&world.pedestrians),
                 seed,
-                params.dt,
-            );
+            };
+            let r = rpl_train::eval::report(&logs, &labels, params.dt);
             let decision_ms = rpl_train::eval::decision_ms(&logs);
             if json {
                 let mut v = serde_json::to_value(&r).map_err(|e| e.to_string())?;
@@ -343,6 +415,7 @@ fn run(cli: Cli) -> Result<(), String> {
             planner,
             policy,
             orca,
+            search_margin,
             mode,
             world,
             seed,
@@ -352,7 +425,7 @@ fn run(cli: Cli) -> Result<(), String> {
             json,
         } => {
             let (weights, params) = planner_setup(planner, policy.as_ref())?;
-            let mut planner = make_planner(planner, weights.as_deref(), &params, orca);
+            let mut planner = make_planner(planner, weights.as_deref(), &params, orca, search_margin);
             let scene = registry::load_scene(&scene, &params, data.as_deref())?;
             let sim = Simulator::new(&scene, params);
             let config = world.config(mode);
@@ -443,15 +516,16 @@ fn make_planner(
     weights: Option<&rpl_core::PolicyWeights>,
     params: &Params,
     orca: OrcaConfig,
+    search_margin: f32,
 ) -> Box<dyn Planner> {
     match (kind, weights) {
         (PlannerKind::Policy, Some(w)) => Box::new(PolicyPlanner::new(Box::new(w.clone()))),
         (PlannerKind::PolicyQ15, Some(w)) => Box::new(PolicyPlanner::new(Box::new(Q15Weights::quantize(w)))),
         (PlannerKind::Orca, _) => Box::new(OrcaPlanner::new(params, orca)),
-        (PlannerKind::SearchTrueFuture, _) => Box::new(SearchPlanner::new(Foresight::TrueFuture)),
-        (PlannerKind::SearchCvAll, _) => Box::new(SearchPlanner::new(Foresight::ConstantVelocityAll)),
-        (PlannerKind::SearchCvView, _) => Box::new(SearchPlanner::new(Foresight::ConstantVelocityView)),
-        (PlannerKind::SearchStandingView, _) => Box::new(SearchPlanner::new(Foresight::StandingView)),
+        (PlannerKind::SearchTrueFuture, _) => Box::new(SearchPlanner::new(Foresight::TrueFuture, search_margin)),
+        (PlannerKind::SearchCvAll, _) => Box::new(SearchPlanner::new(Foresight::ConstantVelocityAll, search_margin)),
+        (PlannerKind::SearchCvView, _) => Box::new(SearchPlanner::new(Foresight::ConstantVelocityView, search_margin)),
+        (PlannerKind::SearchStandingView, _) => Box::new(SearchPlanner::new(Foresight::StandingView, search_margin)),
         _ => Box::new(Straight),
     }
 }

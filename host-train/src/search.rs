@@ -64,6 +64,10 @@ fn actions(params: &Params) -> [Action; 15] {
 /// A receding-horizon search planner (see the module docs).
 pub struct SearchPlanner {
     pub foresight: Foresight,
+    /// Room (m) kept beyond the collision distance from predicted people (a planning margin against
+    /// prediction error: the score's termination is judged at 0.4 m + margin for them; the episode's own
+    /// termination is unchanged). Not used with the true future, which needs none.
+    pub margin: f32,
     /// Each person's predicted positions over the horizon (index 0 is one step ahead; infinitely far when
     /// the person is not in the scene then).
     people: Vec<[Point; HORIZON]>,
@@ -74,9 +78,14 @@ pub struct SearchPlanner {
 }
 
 impl SearchPlanner {
-    pub fn new(foresight: Foresight) -> Self {
+    pub fn new(foresight: Foresight, margin: f32) -> Self {
         SearchPlanner {
             foresight,
+            margin: if foresight == Foresight::TrueFuture {
+                0.0
+            } else {
+                margin
+            },
             people: Vec::new(),
             companion: Vec::new(),
             field: None,
@@ -163,6 +172,7 @@ struct Search<'v, 'e> {
     reactive: Vec<usize>,
     /// Steps left before the episode cap.
     steps_left: i64,
+    margin: f32,
 }
 
 impl Search<'_, '_> {
@@ -216,11 +226,13 @@ impl Search<'_, '_> {
                         .map(|q| here.distance(q))
                         .fold(f32::INFINITY, f32::min)
                 }
-                None => self
-                    .people
-                    .iter()
-                    .map(|row| here.distance(row[node.h]))
-                    .fold(f32::INFINITY, f32::min),
+                None => {
+                    self.people
+                        .iter()
+                        .map(|row| here.distance(row[node.h]))
+                        .fold(f32::INFINITY, f32::min)
+                        - self.margin
+                }
             };
             let distances = TrueDistances {
                 goal: here.distance(self.view.goal),
@@ -297,7 +309,7 @@ impl Planner for SearchPlanner {
             .copied()
             .collect();
         self.people
-            .retain(|row| (0..HORIZON).any(|h| row[h].distance(here) <= reach(h, p.ped_collision)));
+            .retain(|row| (0..HORIZON).any(|h| row[h].distance(here) <= reach(h, p.ped_collision + self.margin)));
         let tracks = &ep.spec.pedestrians;
         let now = ep.step_index() as i64;
         // Reactive people are pushed at most about a metre off their recording; 2 m of slack keeps every one
@@ -320,6 +332,7 @@ impl Planner for SearchPlanner {
             walls,
             reactive: reactive_near,
             steps_left: ep.spec.max_steps as i64 - ep.step_index() as i64,
+            margin: self.margin,
         };
         let root = Node {
             pose: view.pose,

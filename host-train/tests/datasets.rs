@@ -159,7 +159,8 @@ fn every_track_keeps_its_first_and_last_sample() {
         let Some((scene, _)) = load(name) else { return };
         let text = std::fs::read_to_string(data.join(file)).unwrap();
         // Per id: (first frame, its position), (last frame, its position).
-        let mut ends: BTreeMap<u32, ((f64, Point), (f64, Point))> = BTreeMap::new();
+        type Annotation = (f64, Point);
+        let mut ends: BTreeMap<u32, (Annotation, Annotation)> = BTreeMap::new();
         for line in text.lines() {
             let c: Vec<f64> = line.split_whitespace().map(|v| v.parse().unwrap()).collect();
             if c.is_empty() {
