@@ -79,6 +79,7 @@ pub fn run(data: Option<&PathBuf>, threads: usize, json: bool) -> Result<(), Str
         scenes: names.clone(),
         mode: rpl_train::scene::Mode::Mixed,
         pace: rpl_train::sim::companion::CompanionPace::CappedAtRobotLimit,
+        pedestrians: Default::default(),
         trpo: Default::default(),
     };
     let mut ck = Checkpoint::new(config, &params);

@@ -110,6 +110,9 @@ struct TrainArgs {
     mode: Mode,
     #[arg(long, value_enum, default_value = "capped-at-robot-limit")]
     pace: CompanionPace,
+    /// Pedestrians replayed as recorded (the paper's) or reacting to the robot (rpl_train::sim::crowd).
+    #[arg(long, value_enum, default_value = "replay")]
+    pedestrians: Pedestrians,
     /// Value-network trust-region steps per iteration, each under ε₁ (default 1, the paper's). A new
     /// run's setting: a resumed run keeps its own.
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100))]
@@ -554,6 +557,7 @@ fn train(args: TrainArgs) -> Result<(), String> {
         threads: _,
         mode,
         pace,
+        pedestrians,
         value_steps,
     } = args;
     use rpl_train::trpo::train::{iteration, Checkpoint, RunConfig, RunDir};
@@ -593,6 +597,7 @@ fn train(args: TrainArgs) -> Result<(), String> {
                 scenes,
                 mode,
                 pace,
+                pedestrians,
                 trpo: rpl_train::trpo::TrpoConfig {
                     value_steps: value_steps.unwrap_or(1) as usize,
                     ..Default::default()

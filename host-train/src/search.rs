@@ -354,3 +354,84 @@ impl Planner for SearchPlanner {
         best.1
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planner::Straight;
+    use crate::rollout::run_episode;
+    use crate::scene::{EpisodeSpec, Scene, SceneKind};
+    use crate::sim::companion::CompanionPace;
+    use crate::sim::crowd::Pedestrians;
+    use crate::sim::Simulator;
+    use crate::track::Track;
+    use crate::world::grid::OccupancyGrid;
+    use crate::world::ObstacleMap;
+
+    /// An open square, the robot driving +x to a goal 8 m ahead, and one person overtaking it from behind
+    /// along its line at 1.5 m/s, twice its top speed.
+    fn overtaken(crowd: Pedestrians) -> (Scene, EpisodeSpec) {
+        let scene = Scene {
+            name: "open".into(),
+            grid: OccupancyGrid::new(Point::new(-10.0, -10.0), Point::new(10.0, 10.0), 0.05),
+            map: ObstacleMap::new(Vec::new(), 4.0),
+            kind: SceneKind::Corridor,
+        };
+        let walker = Track {
+            id: 1,
+            start: 0,
+            points: (0..120).map(|k| Point::new(-3.0 + 0.15 * k as f32, 0.0)).collect(),
+        };
+        let spec = EpisodeSpec {
+            start: Pose::new(0.0, 0.0, 0.0),
+            goal: Point::new(8.0, 0.0),
+            companion: None,
+            pace: CompanionPace::CappedAtRobotLimit,
+            pedestrians: vec![walker],
+            max_steps: 300,
+            person: None,
+            crowd,
+        };
+        (scene, spec)
+    }
+
+    #[test]
+    fn the_true_future_gets_out_of_the_way_of_someone_overtaking_from_behind() {
+        let (scene, spec) = overtaken(Pedestrians::Replay);
+        let sim = Simulator::new(&scene, Params::PAPER);
+        let straight = run_episode(&sim, spec.clone(), 1, &mut Straight);
+        assert_eq!(straight.outcome, Outcome::HitPedestrian);
+        assert_eq!(straight.hit_from_behind, Some(true));
+        assert_eq!(straight.hit_from_outside_view, Some(true));
+        let mut oracle = SearchPlanner::new(Foresight::TrueFuture, 0.0);
+        let a = run_episode(&sim, spec.clone(), 1, &mut oracle);
+        assert_eq!(a.outcome, Outcome::ReachedGoal, "{:?}", a.poses.last());
+        assert!(a.min_pedestrian_distance > 0.4);
+        // A search is a pure function of its inputs.
+        let b = run_episode(&sim, spec, 1, &mut oracle);
+        assert_eq!(a.poses, b.poses);
+        // Seeing only ahead, the person comes from nowhere: the view rung is hit like the straight planner.
+        let (scene, spec) = overtaken(Pedestrians::Replay);
+        let sim = Simulator::new(&scene, Params::PAPER);
+        let view = run_episode(
+            &sim,
+            spec,
+            1,
+            &mut SearchPlanner::new(Foresight::ConstantVelocityView, 0.0),
+        );
+        assert_eq!(view.outcome, Outcome::HitPedestrian);
+    }
+
+    #[test]
+    fn reactive_people_give_way_to_a_robot_that_does_not() {
+        let (scene, spec) = overtaken(Pedestrians::Reactive);
+        let sim = Simulator::new(&scene, Params::PAPER);
+        let log = run_episode(&sim, spec, 1, &mut Straight);
+        assert_eq!(
+            log.outcome,
+            Outcome::ReachedGoal,
+            "nearest {}",
+            log.min_pedestrian_distance
+        );
+    }
+}

@@ -19,6 +19,7 @@ fn config(batch_steps: usize, iterations: u32) -> RunConfig {
         scenes: vec!["corridor".into()],
         mode: Mode::Mixed,
         pace: CompanionPace::CappedAtRobotLimit,
+        pedestrians: Default::default(),
         trpo: Default::default(),
     }
 }

@@ -13,6 +13,7 @@ use crate::planner::save_policy;
 use crate::rollout::derive;
 use crate::scene::{EpisodeConfig, Mode};
 use crate::sim::companion::CompanionPace;
+use crate::sim::crowd::Pedestrians;
 use crate::sim::Simulator;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -34,6 +35,9 @@ pub struct RunConfig {
     pub scenes: Vec<String>,
     pub mode: Mode,
     pub pace: CompanionPace,
+    /// How the pedestrians move (replayed, the paper's; or reactive, a departure: `sim::crowd`).
+    #[serde(default)]
+    pub pedestrians: Pedestrians,
     pub trpo: TrpoConfig,
 }
 
@@ -159,8 +163,10 @@ pub fn init_value(seed: u64) -> Vec<f32> {
     p
 }
 
-/// The first bytes of a checkpoint file (version 2; version 1 files had none).
-pub const CHECKPOINT_MAGIC: &[u8; 8] = b"RPLCKPT2";
+/// The first bytes of a checkpoint file (version 3; version 2 files begin `RPLCKPT2`, version 1 had none).
+pub const CHECKPOINT_MAGIC: &[u8; 8] = b"RPLCKPT3";
+/// The magic of version 2 (before `RunConfig::pedestrians`).
+pub const CHECKPOINT_MAGIC_V2: &[u8; 8] = b"RPLCKPT2";
 
 /// The checkpoint layout before `TrpoConfig::value_steps`, read so older runs can be resumed.
 pub mod legacy {
@@ -196,6 +202,41 @@ pub mod legacy {
         pub value: Vec<f32>,
     }
 
+    /// Version 2: the run configuration before `pedestrians` (all replayed).
+    #[derive(serde::Serialize, serde::Deserialize)]
+    pub struct CheckpointV2 {
+        pub seed: u64,
+        pub iterations: u32,
+        pub batch_steps: usize,
+        pub scenes: Vec<String>,
+        pub mode: Mode,
+        pub pace: CompanionPace,
+        pub trpo: TrpoConfig,
+        pub iterations_done: u32,
+        pub policy: Vec<f32>,
+        pub value: Vec<f32>,
+    }
+
+    impl From<CheckpointV2> for Checkpoint {
+        fn from(c: CheckpointV2) -> Self {
+            Checkpoint {
+                config: RunConfig {
+                    seed: c.seed,
+                    iterations: c.iterations,
+                    batch_steps: c.batch_steps,
+                    scenes: c.scenes,
+                    mode: c.mode,
+                    pace: c.pace,
+                    pedestrians: Pedestrians::Replay,
+                    trpo: c.trpo,
+                },
+                iterations_done: c.iterations_done,
+                policy: c.policy,
+                value: c.value,
+            }
+        }
+    }
+
     impl From<CheckpointV1> for Checkpoint {
         fn from(c: CheckpointV1) -> Self {
             let t = c.trpo;
@@ -207,6 +248,7 @@ pub mod legacy {
                     scenes: c.scenes,
                     mode: c.mode,
                     pace: c.pace,
+                    pedestrians: Pedestrians::Replay,
                     trpo: TrpoConfig {
                         gamma: t.gamma,
                         lambda: t.lambda,
@@ -262,10 +304,13 @@ impl Checkpoint {
             return Err(format!("{}: checkpoint is corrupted (CRC-32 mismatch)", path.display()));
         }
         let not = |e: postcard::Error| format!("{}: not a checkpoint: {e}", path.display());
-        let ck: Checkpoint = match body.strip_prefix(CHECKPOINT_MAGIC) {
-            Some(rest) => postcard::from_bytes(rest).map_err(not)?,
+        let ck: Checkpoint = if let Some(rest) = body.strip_prefix(CHECKPOINT_MAGIC) {
+            postcard::from_bytes(rest).map_err(not)?
+        } else if let Some(rest) = body.strip_prefix(CHECKPOINT_MAGIC_V2) {
+            postcard::from_bytes::<legacy::CheckpointV2>(rest).map_err(not)?.into()
+        } else {
             // Written before the format had a magic (session 1's runs): no value_steps, which was one.
-            None => postcard::from_bytes::<legacy::CheckpointV1>(body).map_err(not)?.into(),
+            postcard::from_bytes::<legacy::CheckpointV1>(body).map_err(not)?.into()
         };
         if ck.policy.len() != N_PARAMS || ck.value.len() != value::layout::N_PARAMS {
             return Err(format!("{}: checkpoint of other network sizes", path.display()));
@@ -298,6 +343,7 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>]) -> IterationLog {
     let episode_cfg = EpisodeConfig {
         mode: ck.config.mode,
         pace: ck.config.pace,
+        pedestrians: ck.config.pedestrians,
         ..Default::default()
     };
     let iter_seed = derive(ck.config.seed, it as u64, 0);
@@ -509,15 +555,38 @@ mod tests {
             scenes: vec!["corridor".into()],
             mode: Mode::Mixed,
             pace: CompanionPace::CappedAtRobotLimit,
+            pedestrians: Pedestrians::Reactive,
             trpo: TrpoConfig {
                 value_steps: 4,
                 ..Default::default()
             },
         };
         let ck = Checkpoint::new(config, &Params::PAPER);
-        let path = dir.join("v2.bin");
+        let path = dir.join("v3.bin");
         ck.save(&path).unwrap();
         assert_eq!(Checkpoint::load(&path).unwrap(), ck);
+        // A version 2 file: no pedestrians (replayed).
+        let c = ck.config.clone();
+        let v2 = legacy::CheckpointV2 {
+            seed: c.seed,
+            iterations: c.iterations,
+            batch_steps: c.batch_steps,
+            scenes: c.scenes,
+            mode: c.mode,
+            pace: c.pace,
+            trpo: c.trpo,
+            iterations_done: 1,
+            policy: ck.policy.clone(),
+            value: ck.value.clone(),
+        };
+        let mut bytes = CHECKPOINT_MAGIC_V2.to_vec();
+        bytes.extend(postcard::to_allocvec(&v2).unwrap());
+        let crc = rpl_core::rplw::crc32(&bytes);
+        bytes.extend_from_slice(&crc.to_le_bytes());
+        std::fs::write(dir.join("v2.bin"), &bytes).unwrap();
+        let loaded = Checkpoint::load(&dir.join("v2.bin")).unwrap();
+        assert_eq!(loaded.config.pedestrians, Pedestrians::Replay);
+        assert_eq!((loaded.config.trpo.value_steps, loaded.iterations_done), (4, 1));
         // A version 1 file: no magic, no value_steps.
         let t = TrpoConfig::default();
         let v1 = CheckpointV1 {
