@@ -227,4 +227,36 @@ mod tests {
         assert!(ra.d_com_m.is_some());
         assert!(markdown(&ra).contains("paper: RVO (Table II)"));
     }
+
+    #[test]
+    fn search_and_orca_with_reactive_people_are_deterministic_across_threads() {
+        use crate::planner::{OrcaConfig, OrcaPlanner, OrcaSensing};
+        use crate::search::{Foresight, SearchPlanner};
+        use crate::sim::crowd::Pedestrians;
+        let params = Params::PAPER;
+        let scene = corridor::scene(&params);
+        let sim = Simulator::new(&scene, params);
+        let config = EpisodeConfig {
+            mode: Mode::Scn,
+            pedestrians: Pedestrians::Reactive,
+            ..Default::default()
+        };
+        let orca = OrcaConfig {
+            sensing: OrcaSensing::Robot,
+            ..Default::default()
+        };
+        let run = |threads, search: bool| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let logs = if search {
+                pool.install(|| {
+                    run_trials(&sim, &config, 5, 6, || SearchPlanner::new(Foresight::TrueFuture, 0.0), &|| ())
+                })
+            } else {
+                pool.install(|| run_trials(&sim, &config, 5, 30, || OrcaPlanner::new(&params, orca), &|| ()))
+            };
+            logs.iter().map(|l| (l.poses.clone(), l.outcome)).collect::<Vec<_>>()
+        };
+        assert_eq!(run(1, true), run(2, true));
+        assert_eq!(run(1, false), run(2, false));
+    }
 }

@@ -86,7 +86,7 @@ pub struct OrcaConfig {
     #[arg(long = "orca-sensing", value_enum, default_value = "all")]
     pub sensing: OrcaSensing,
     /// ORCA: the robot's radius (m).
-    #[arg(long = "orca-radius", default_value_t = 0.3)]
+    #[arg(long = "orca-radius", default_value_t = 0.2)]
     pub radius: f32,
     /// ORCA: every person's radius (m).
     #[arg(long = "orca-person-radius", default_value_t = 0.3)]
@@ -98,7 +98,7 @@ pub struct OrcaConfig {
     #[arg(long = "orca-horizon", default_value_t = 2.0)]
     pub time_horizon: f32,
     /// ORCA: time horizon for walls (s).
-    #[arg(long = "orca-horizon-obstacles", default_value_t = 1.0)]
+    #[arg(long = "orca-horizon-obstacles", default_value_t = 0.5)]
     pub time_horizon_obstacles: f32,
     /// ORCA: people farther than this are ignored (m).
     #[arg(long = "orca-neighbour-distance", default_value_t = 4.0)]
@@ -109,11 +109,11 @@ impl Default for OrcaConfig {
     fn default() -> Self {
         OrcaConfig {
             sensing: OrcaSensing::All,
-            radius: 0.3,
+            radius: 0.2,
             person_radius: 0.3,
             margin: 0.0,
             time_horizon: 2.0,
-            time_horizon_obstacles: 1.0,
+            time_horizon_obstacles: 0.5,
             neighbour_distance: 4.0,
         }
     }
