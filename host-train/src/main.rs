@@ -117,6 +117,10 @@ struct TrainArgs {
     /// run's setting: a resumed run keeps its own.
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100))]
     value_steps: Option<u32>,
+    /// The Fisher-vector products on every N-th trajectory (default 10, rllab's 10%; 1: the whole batch). A
+    /// new run's setting.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    fisher_every: Option<u32>,
 }
 
 #[derive(Subcommand)]
@@ -559,13 +563,22 @@ fn train(args: TrainArgs) -> Result<(), String> {
         pace,
         pedestrians,
         value_steps,
+        fisher_every,
     } = args;
     use rpl_train::trpo::train::{iteration, Checkpoint, RunConfig, RunDir};
+    use rpl_train::trpo::TrpoConfig;
     let params = Params::PAPER;
     let (run, mut ck) = match resume {
         Some(dir) => {
             let run = RunDir { dir };
             let mut ck = Checkpoint::load(&run.checkpoint())?;
+            if fisher_every.is_some_and(|v| v as usize != ck.config.trpo.fisher_every) {
+                return Err(format!(
+                    "{} computes the Fisher on every {}th trajectory; a resumed run keeps its setting",
+                    run.dir.display(),
+                    ck.config.trpo.fisher_every
+                ));
+            }
             if value_steps.is_some_and(|v| v as usize != ck.config.trpo.value_steps) {
                 return Err(format!(
                     "{} runs {} value steps per iteration; a resumed run keeps its setting",
@@ -600,6 +613,7 @@ fn train(args: TrainArgs) -> Result<(), String> {
                 pedestrians,
                 trpo: rpl_train::trpo::TrpoConfig {
                     value_steps: value_steps.unwrap_or(1) as usize,
+                    fisher_every: fisher_every.map_or(TrpoConfig::default().fisher_every, |n| n as usize),
                     ..Default::default()
                 },
             };

@@ -135,7 +135,11 @@ pub fn normalise(policy_params: &[f32], o: &[f32; OBS_DIM], out: &mut [f32]) {
 /// What a policy step did.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct PolicyStep {
+    /// The mean KL of the accepted step, measured on the whole batch.
     pub mean_kl: f64,
+    /// The KL the trust region's quadratic model predicts for that step (½ β² xᵀF x, F on the
+    /// `fisher_every` share of the batch): measured / predicted far from 1 says the Fisher's share is too small.
+    pub predicted_kl: f64,
     pub surrogate_gain: f64,
     /// Backtracking steps taken (max_backtracks + 1 when no step was accepted).
     pub line_search_steps: usize,
@@ -253,6 +257,8 @@ pub fn policy_step(
             *theta = trial;
             return PolicyStep {
                 mean_kl: kl,
+                // The quadratic model's KL of this step, on the Fisher's share of the batch.
+                predicted_kl: 0.5 * (frac as f64).powi(2) * xfx as f64,
                 surrogate_gain: sur - sur_old,
                 line_search_steps: k,
                 accepted: true,

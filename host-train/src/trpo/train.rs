@@ -71,15 +71,17 @@ pub struct IterationLog {
     /// `docs/paper-run-seed0`, whose log has no such column.)
     pub value_explained_variance: f64,
     pub seconds: f64,
+    /// [`crate::trpo::PolicyStep::predicted_kl`] (the last column: logs written before it lack it).
+    pub predicted_kl: f64,
 }
 
-pub const CSV_HEADER: &str = "iteration,avg_discounted_return,episodes,steps,RG,LC,HC,HP,HO,TO,mean_kl,surrogate_gain,line_search_steps,accepted,sigma,value_loss_before,value_loss_after,value_explained_variance,seconds";
+pub const CSV_HEADER: &str = "iteration,avg_discounted_return,episodes,steps,RG,LC,HC,HP,HO,TO,mean_kl,surrogate_gain,line_search_steps,accepted,sigma,value_loss_before,value_loss_after,value_explained_variance,seconds,predicted_kl";
 
 impl IterationLog {
     pub fn csv_row(&self) -> String {
         let r = &self.rates;
         format!(
-            "{},{:.4},{},{},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.6e},{:.6e},{},{},{:.4},{:.6e},{:.6e},{:.4},{:.3}",
+            "{},{:.4},{},{},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.6e},{:.6e},{},{},{:.4},{:.6e},{:.6e},{:.4},{:.3},{:.6e}",
             self.iteration,
             self.avg_discounted_return,
             self.episodes,
@@ -98,7 +100,8 @@ impl IterationLog {
             self.value_loss_before,
             self.value_loss_after,
             self.value_explained_variance,
-            self.seconds
+            self.seconds,
+            self.predicted_kl
         )
     }
 }
@@ -406,6 +409,7 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>]) -> IterationLog {
             0.0
         },
         seconds: started.elapsed().as_secs_f64(),
+        predicted_kl: step.predicted_kl,
     }
 }
 
