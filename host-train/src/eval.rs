@@ -249,7 +249,14 @@ mod tests {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             let logs = if search {
                 pool.install(|| {
-                    run_trials(&sim, &config, 5, 6, || SearchPlanner::new(Foresight::TrueFuture, 0.0), &|| ())
+                    run_trials(
+                        &sim,
+                        &config,
+                        5,
+                        6,
+                        || SearchPlanner::new(Foresight::TrueFuture, 0.0),
+                        &|| (),
+                    )
                 })
             } else {
                 pool.install(|| run_trials(&sim, &config, 5, 30, || OrcaPlanner::new(&params, orca), &|| ()))
