@@ -71,17 +71,18 @@ pub struct IterationLog {
     /// `docs/paper-run-seed0`, whose log has no such column.)
     pub value_explained_variance: f64,
     pub seconds: f64,
-    /// [`crate::trpo::PolicyStep::predicted_kl`] (the last column: logs written before it lack it).
+    /// [`crate::trpo::PolicyStep::predicted_kl`] (added 2026-12-16: logs written before lack the column; the
+    /// wall-clock seconds stay the last column).
     pub predicted_kl: f64,
 }
 
-pub const CSV_HEADER: &str = "iteration,avg_discounted_return,episodes,steps,RG,LC,HC,HP,HO,TO,mean_kl,surrogate_gain,line_search_steps,accepted,sigma,value_loss_before,value_loss_after,value_explained_variance,seconds,predicted_kl";
+pub const CSV_HEADER: &str = "iteration,avg_discounted_return,episodes,steps,RG,LC,HC,HP,HO,TO,mean_kl,surrogate_gain,line_search_steps,accepted,sigma,value_loss_before,value_loss_after,value_explained_variance,predicted_kl,seconds";
 
 impl IterationLog {
     pub fn csv_row(&self) -> String {
         let r = &self.rates;
         format!(
-            "{},{:.4},{},{},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.6e},{:.6e},{},{},{:.4},{:.6e},{:.6e},{:.4},{:.3},{:.6e}",
+            "{},{:.4},{},{},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.6e},{:.6e},{},{},{:.4},{:.6e},{:.6e},{:.4},{:.6e},{:.3}",
             self.iteration,
             self.avg_discounted_return,
             self.episodes,
@@ -100,8 +101,8 @@ impl IterationLog {
             self.value_loss_before,
             self.value_loss_after,
             self.value_explained_variance,
-            self.seconds,
-            self.predicted_kl
+            self.predicted_kl,
+            self.seconds
         )
     }
 }
