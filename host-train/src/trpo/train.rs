@@ -172,7 +172,7 @@ pub const CHECKPOINT_MAGIC: &[u8; 8] = b"RPLCKPT3";
 /// The magic of version 2 (before `RunConfig::pedestrians`).
 pub const CHECKPOINT_MAGIC_V2: &[u8; 8] = b"RPLCKPT2";
 
-/// The checkpoint layout before `TrpoConfig::value_steps`, read so older runs can be resumed.
+/// The checkpoint layouts of versions 1 and 2, read so older runs can be resumed.
 pub mod legacy {
     use super::*;
 
@@ -192,58 +192,47 @@ pub mod legacy {
         pub sigma_decay_iterations: u32,
     }
 
+    /// Versions 1 and 2: the run configuration before `pedestrians` (all replayed), flat; version 1 also
+    /// before `TrpoConfig::value_steps` ([`TrpoConfigV1`]).
     #[derive(serde::Serialize, serde::Deserialize)]
-    pub struct CheckpointV1 {
+    pub struct CheckpointBefore3<T> {
         pub seed: u64,
         pub iterations: u32,
         pub batch_steps: usize,
         pub scenes: Vec<String>,
         pub mode: Mode,
         pub pace: CompanionPace,
-        pub trpo: TrpoConfigV1,
+        pub trpo: T,
         pub iterations_done: u32,
         pub policy: Vec<f32>,
         pub value: Vec<f32>,
     }
 
-    /// Version 2: the run configuration before `pedestrians` (all replayed).
-    #[derive(serde::Serialize, serde::Deserialize)]
-    pub struct CheckpointV2 {
-        pub seed: u64,
-        pub iterations: u32,
-        pub batch_steps: usize,
-        pub scenes: Vec<String>,
-        pub mode: Mode,
-        pub pace: CompanionPace,
-        pub trpo: TrpoConfig,
-        pub iterations_done: u32,
-        pub policy: Vec<f32>,
-        pub value: Vec<f32>,
-    }
+    pub type CheckpointV1 = CheckpointBefore3<TrpoConfigV1>;
+    pub type CheckpointV2 = CheckpointBefore3<TrpoConfig>;
 
-    impl From<CheckpointV2> for Checkpoint {
-        fn from(c: CheckpointV2) -> Self {
-            Checkpoint {
-                config: RunConfig {
-                    seed: c.seed,
-                    iterations: c.iterations,
-                    batch_steps: c.batch_steps,
-                    scenes: c.scenes,
-                    mode: c.mode,
-                    pace: c.pace,
-                    pedestrians: Pedestrians::Replay,
-                    trpo: c.trpo,
-                },
-                iterations_done: c.iterations_done,
-                policy: c.policy,
-                value: c.value,
+    impl From<TrpoConfigV1> for TrpoConfig {
+        fn from(t: TrpoConfigV1) -> Self {
+            TrpoConfig {
+                gamma: t.gamma,
+                lambda: t.lambda,
+                kl_times_sigma: t.kl_times_sigma,
+                value_kl: t.value_kl,
+                value_steps: 1,
+                cg_iterations: t.cg_iterations,
+                cg_damping: t.cg_damping,
+                backtrack_ratio: t.backtrack_ratio,
+                max_backtracks: t.max_backtracks,
+                fisher_every: t.fisher_every,
+                sigma_start: t.sigma_start,
+                sigma_end: t.sigma_end,
+                sigma_decay_iterations: t.sigma_decay_iterations,
             }
         }
     }
 
-    impl From<CheckpointV1> for Checkpoint {
-        fn from(c: CheckpointV1) -> Self {
-            let t = c.trpo;
+    impl<T: Into<TrpoConfig>> From<CheckpointBefore3<T>> for Checkpoint {
+        fn from(c: CheckpointBefore3<T>) -> Self {
             Checkpoint {
                 config: RunConfig {
                     seed: c.seed,
@@ -253,21 +242,7 @@ pub mod legacy {
                     mode: c.mode,
                     pace: c.pace,
                     pedestrians: Pedestrians::Replay,
-                    trpo: TrpoConfig {
-                        gamma: t.gamma,
-                        lambda: t.lambda,
-                        kl_times_sigma: t.kl_times_sigma,
-                        value_kl: t.value_kl,
-                        value_steps: 1,
-                        cg_iterations: t.cg_iterations,
-                        cg_damping: t.cg_damping,
-                        backtrack_ratio: t.backtrack_ratio,
-                        max_backtracks: t.max_backtracks,
-                        fisher_every: t.fisher_every,
-                        sigma_start: t.sigma_start,
-                        sigma_end: t.sigma_end,
-                        sigma_decay_iterations: t.sigma_decay_iterations,
-                    },
+                    trpo: c.trpo.into(),
                 },
                 iterations_done: c.iterations_done,
                 policy: c.policy,
