@@ -258,7 +258,7 @@ impl<'s, 'a> Episode<'s, 'a> {
 
         // The robot's tracker: people measured inside the detector's view and range, the companion by UWB.
         let in_view = |q: &Polar| q.d <= params.ped_range && q.phi >= params.ped_fov_min && q.phi <= params.ped_fov_max;
-        let seen: Vec<(u32, Point, bool)> = noisy_peds
+        let seen = noisy_peds
             .iter()
             .zip(&self.measured)
             .filter(|(q, _)| in_view(q))
@@ -268,9 +268,8 @@ impl<'s, 'a> Episode<'s, 'a> {
                     .iter()
                     .filter(|m| m.is_companion)
                     .map(|m| (m.id, m.position, true)),
-            )
-            .collect();
-        self.tracker.update(params.dt, seen.into_iter());
+            );
+        self.tracker.update(params.dt, seen);
         self.tracked.clear();
         self.tracked.extend(self.tracker.people());
 

@@ -14,7 +14,6 @@
 use super::MeasuredPerson;
 use rpl_core::tracking::ConstantVelocity;
 use rpl_core::Point;
-use std::collections::BTreeMap;
 
 /// Measurements before a track is reported (rpl-runtime's `Tracker::CONFIRM`).
 pub const CONFIRM: u32 = 3;
@@ -29,33 +28,43 @@ struct Track {
     is_companion: bool,
 }
 
-/// Tracks keyed by person (the companion under its own key), in a fixed order.
+/// Tracks keyed by person (the companion under its own key), sorted by key: a fixed order, and with the
+/// handful of people in view a sorted Vec is cheaper than a map in the simulator's inner loop.
 #[derive(Clone, Debug, Default)]
 pub struct ViewTracker {
-    tracks: BTreeMap<(bool, u32), Track>,
+    tracks: Vec<((bool, u32), Track)>,
 }
 
 impl ViewTracker {
     /// One step: `dt` seconds after the last, with this step's measurements (id, position, is companion).
     pub fn update(&mut self, dt: f32, measured: impl Iterator<Item = (u32, Point, bool)>) {
-        for t in self.tracks.values_mut() {
+        for (_, t) in &mut self.tracks {
             t.filter.predict(dt);
             t.misses += 1;
         }
         for (id, p, is_companion) in measured {
-            let t = self.tracks.entry((is_companion, id)).or_insert(Track {
-                filter: ConstantVelocity::new(p),
-                hits: 0,
-                misses: 1,
-                is_companion,
-            });
+            let key = (is_companion, id);
+            let k = match self.tracks.binary_search_by_key(&key, |e| e.0) {
+                Ok(k) => k,
+                Err(k) => {
+                    let new = Track {
+                        filter: ConstantVelocity::new(p),
+                        hits: 0,
+                        misses: 1,
+                        is_companion,
+                    };
+                    self.tracks.insert(k, (key, new));
+                    k
+                }
+            };
+            let t = &mut self.tracks[k].1;
             if t.hits > 0 {
                 t.filter.update(p);
             }
             t.hits += 1;
             t.misses = 0;
         }
-        self.tracks.retain(|_, t| t.misses < DELETE_AFTER);
+        self.tracks.retain(|(_, t)| t.misses < DELETE_AFTER);
     }
 
     /// The confirmed tracks as measured people: pedestrians first (by id), then the companion.
@@ -63,7 +72,7 @@ impl ViewTracker {
         self.tracks
             .iter()
             .filter(|(_, t)| t.hits >= CONFIRM)
-            .map(|(&(_, id), t)| MeasuredPerson {
+            .map(|&((_, id), ref t)| MeasuredPerson {
                 id,
                 position: t.filter.position(),
                 velocity: t.filter.velocity(),
