@@ -55,6 +55,7 @@ impl<'s, 'a> EmulatedWorld<'s, 'a> {
             max_companion_distance: None,
             hit_from_outside_view: None,
             hit_from_behind: None,
+            hit_by_newcomer: None,
             planner_seconds: 0.0,
         }
     }

@@ -37,6 +37,9 @@ pub struct EvalReport {
     pub hp_from_outside_view: f64,
     /// Percent of trials that ended by a pedestrian hitting from behind, bearing beyond ±90° (part of `hp`).
     pub hp_from_behind: f64,
+    /// Percent of trials that ended by a pedestrian who had entered the scene within the last second (part of
+    /// `hp`; in the JSON report only).
+    pub hp_by_newcomer: f64,
     pub mean_time_to_goal_s: Option<f64>,
     pub d_ped_m: Option<f64>,
     pub d_com_m: Option<f64>,
@@ -107,6 +110,7 @@ pub fn report(logs: &[EpisodeLog], labels: &Labels<'_>, dt: f32) -> EvalReport {
         timeout: r[5],
         hp_from_outside_view: 100.0 * logs.iter().filter(|l| l.hit_from_outside_view == Some(true)).count() as f64 / n,
         hp_from_behind: 100.0 * logs.iter().filter(|l| l.hit_from_behind == Some(true)).count() as f64 / n,
+        hp_by_newcomer: 100.0 * logs.iter().filter(|l| l.hit_by_newcomer == Some(true)).count() as f64 / n,
         mean_time_to_goal_s: mean(
             logs.iter()
                 .filter(|l| l.outcome == Outcome::ReachedGoal)

@@ -63,6 +63,10 @@ pub struct EpisodeLog {
     pub hit_from_outside_view: Option<bool>,
     /// For a pedestrian hit: whether the pedestrian who hit was behind the robot (bearing beyond ±90°).
     pub hit_from_behind: Option<bool>,
+    /// For a pedestrian hit: whether the pedestrian who hit had entered the scene within the last second
+    /// (a recording that begins next to the robot: a person who appears there, whom no planner can avoid
+    /// unless it knows the future).
+    pub hit_by_newcomer: Option<bool>,
     /// Wall-clock seconds the planner spent deciding, over the whole episode (not deterministic: never part
     /// of a report that is compared across runs).
     pub planner_seconds: f64,
@@ -155,6 +159,14 @@ pub fn run_episode_observed(
         .then(|| hitter.is_some_and(|(id, _)| last_seen.get(&id).is_none_or(|&s| now - s > UNSEEN_STEPS)));
     let hit_from_behind = (outcome == Outcome::HitPedestrian)
         .then(|| hitter.is_some_and(|(_, p)| here.polar_of(p).phi.abs() > core::f32::consts::FRAC_PI_2));
+    let hit_by_newcomer = (outcome == Outcome::HitPedestrian).then(|| {
+        hitter.is_some_and(|(id, _)| {
+            ep.spec
+                .pedestrians
+                .iter()
+                .any(|t| t.id == id && t.start > now as i64 - UNSEEN_STEPS as i64)
+        })
+    });
     EpisodeLog {
         steps: ep.step_index(),
         spec: ep.spec,
@@ -166,6 +178,7 @@ pub fn run_episode_observed(
         max_companion_distance: max_com,
         hit_from_outside_view,
         hit_from_behind,
+        hit_by_newcomer,
         planner_seconds,
     }
 }

@@ -81,6 +81,9 @@ enum Command {
         pace: rpl_train::sim::companion::CompanionPace,
         #[arg(long, value_enum, default_value = "leave")]
         group_mates: rpl_train::scene::GroupMates,
+        /// Pedestrians replayed as recorded (the paper's) or reacting to the robot.
+        #[arg(long, value_enum, default_value = "replay")]
+        pedestrians: rpl_train::sim::crowd::Pedestrians,
         #[arg(long, default_value_t = 1)]
         seed: u64,
         /// Which episode of the seed (numbered as by `rpl-train sim`).
@@ -224,6 +227,7 @@ fn run(cli: Cli) -> Result<(), String> {
             mode,
             pace,
             group_mates,
+            pedestrians,
             seed,
             episode,
             uwb_sigma,
@@ -242,7 +246,7 @@ fn run(cli: Cli) -> Result<(), String> {
                     mode,
                     pace,
                     group_mates,
-                    pedestrians: Default::default(),
+                    pedestrians,
                 },
                 seed,
                 episode,
