@@ -1,6 +1,6 @@
 //! The unicycle (synchro-drive) motion model, Eqs. 1-4, and the velocity limits.
 
-use crate::geometry::{wrap_angle, Pose};
+use crate::geometry::{wrap_angle, Point, Pose};
 use crate::params::Params;
 
 /// The action a = [v_T, v_R]: translational (m/s) and rotational (rad/s, positive turns left) velocity.
@@ -15,6 +15,12 @@ impl Action {
 
     pub const fn new(v_t: f32, v_r: f32) -> Self {
         Action { v_t, v_r }
+    }
+
+    /// The world-frame velocity (m/s) of driving at v_T along `heading` (rad): the robot's velocity as the
+    /// planners and the reacting people see it.
+    pub fn velocity(self, heading: f32) -> Point {
+        Point::new(self.v_t * libm::cosf(heading), self.v_t * libm::sinf(heading))
     }
 
     /// Clamps to 0 ≤ v_T ≤ v̄_T and |v_R| ≤ v̄_R (Sec. III). A NaN component becomes 0, so a broken network

@@ -122,11 +122,10 @@ pub fn nearest_pedestrians<I: IntoIterator<Item = Polar>>(params: &Params, pedes
     let mut slots = [unobserved; N_PED];
     let mut filled = 0usize;
     for p in pedestrians {
-        let phi = wrap_angle(p.phi);
-        if !(p.d >= 0.0 && p.d <= params.ped_range && phi >= params.ped_fov_min && phi <= params.ped_fov_max) {
+        if !params.sees_pedestrian(p) {
             continue;
         }
-        let p = Polar::new(p.d, phi);
+        let p = Polar::new(p.d, wrap_angle(p.phi));
         // Insertion into the sorted slots: find the first slot farther than p.
         let mut at = filled;
         while at > 0 && slots[at - 1].d > p.d {

@@ -5,6 +5,7 @@
 //! constant open, the default is chosen for the Hokuyo URG-04LX the paper's robot carries (range 0.02-5.6 m,
 //! 4 m guaranteed, 0.3516 degrees per step over 240 degrees) and the choice is explained on the field.
 
+use crate::geometry::{wrap_angle, Polar};
 use core::f32::consts::PI;
 use serde::{Deserialize, Serialize};
 
@@ -91,6 +92,15 @@ impl Params {
         synthetic_companion_distance: 0.8,
         noise_fraction: 0.01,
     };
+}
+
+impl Params {
+    /// Whether the pedestrian detector sees a person at `q` (robot frame): within d⁺_ped and inside its field
+    /// of view [φ⁻_ped, φ⁺_ped] (Eq. 12), the angle wrapped first.
+    pub fn sees_pedestrian(&self, q: Polar) -> bool {
+        let phi = wrap_angle(q.phi);
+        q.d >= 0.0 && q.d <= self.ped_range && phi >= self.ped_fov_min && phi <= self.ped_fov_max
+    }
 }
 
 impl Default for Params {

@@ -78,44 +78,48 @@ pub enum OrcaSensing {
     Robot,
 }
 
-/// The ORCA baseline's settings. Defaults chosen by the sweep on the training scenes (never ETH) in
-/// `docs/orca-sweep.md`.
+/// The ORCA baseline's settings, with the command line's defaults ([`OrcaConfig::DEFAULT`]).
 #[derive(Clone, Copy, Debug, PartialEq, clap::Args, serde::Serialize)]
 pub struct OrcaConfig {
     /// ORCA: what the robot is told about the people.
-    #[arg(long = "orca-sensing", value_enum, default_value = "all")]
+    #[arg(long = "orca-sensing", value_enum, default_value_t = OrcaConfig::DEFAULT.sensing)]
     pub sensing: OrcaSensing,
     /// ORCA: the robot's radius (m).
-    #[arg(long = "orca-radius", default_value_t = 0.2)]
+    #[arg(long = "orca-radius", default_value_t = OrcaConfig::DEFAULT.radius)]
     pub radius: f32,
     /// ORCA: every person's radius (m).
-    #[arg(long = "orca-person-radius", default_value_t = 0.3)]
+    #[arg(long = "orca-person-radius", default_value_t = OrcaConfig::DEFAULT.person_radius)]
     pub person_radius: f32,
     /// ORCA: safety margin added to the radii, against people and walls (m).
-    #[arg(long = "orca-margin", default_value_t = 0.0)]
+    #[arg(long = "orca-margin", default_value_t = OrcaConfig::DEFAULT.margin)]
     pub margin: f32,
     /// ORCA: time horizon for people (s).
-    #[arg(long = "orca-horizon", default_value_t = 2.0)]
+    #[arg(long = "orca-horizon", default_value_t = OrcaConfig::DEFAULT.time_horizon)]
     pub time_horizon: f32,
     /// ORCA: time horizon for walls (s).
-    #[arg(long = "orca-horizon-obstacles", default_value_t = 0.5)]
+    #[arg(long = "orca-horizon-obstacles", default_value_t = OrcaConfig::DEFAULT.time_horizon_obstacles)]
     pub time_horizon_obstacles: f32,
     /// ORCA: people farther than this are ignored (m).
-    #[arg(long = "orca-neighbour-distance", default_value_t = 4.0)]
+    #[arg(long = "orca-neighbour-distance", default_value_t = OrcaConfig::DEFAULT.neighbour_distance)]
     pub neighbour_distance: f32,
+}
+
+impl OrcaConfig {
+    /// The defaults: the first row of the sweep on the training scenes (never ETH), `docs/orca-sweep.md`.
+    pub const DEFAULT: OrcaConfig = OrcaConfig {
+        sensing: OrcaSensing::All,
+        radius: 0.2,
+        person_radius: 0.3,
+        margin: 0.0,
+        time_horizon: 2.0,
+        time_horizon_obstacles: 0.5,
+        neighbour_distance: 4.0,
+    };
 }
 
 impl Default for OrcaConfig {
     fn default() -> Self {
-        OrcaConfig {
-            sensing: OrcaSensing::All,
-            radius: 0.2,
-            person_radius: 0.3,
-            margin: 0.0,
-            time_horizon: 2.0,
-            time_horizon_obstacles: 0.5,
-            neighbour_distance: 4.0,
-        }
+        OrcaConfig::DEFAULT
     }
 }
 

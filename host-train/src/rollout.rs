@@ -116,7 +116,7 @@ pub fn run_episode_observed(
         let pose = ep.pose();
         for (id, p) in ep.pedestrians() {
             let q = pose.polar_of(p);
-            if q.d <= params.ped_range && q.phi >= params.ped_fov_min && q.phi <= params.ped_fov_max {
+            if params.sees_pedestrian(q) {
                 last_seen.insert(id, ep.step_index());
             }
         }

@@ -32,7 +32,6 @@ use crate::world::goal_field::GoalField;
 use crate::world::Segment;
 use rpl_core::termination::{self, Outcome, TrueDistances};
 use rpl_core::{kinematics, wrap_angle, Action, Params, Point, Pose};
-use std::sync::Arc;
 
 /// What the search knows of the people.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
@@ -45,8 +44,8 @@ pub enum Foresight {
 
 /// Steps of the three segments.
 pub const SEGMENTS: [u32; 3] = [5, 10, 15];
-/// The horizon (steps).
-pub const HORIZON: usize = 30;
+/// The horizon (steps): the segments' sum.
+pub const HORIZON: usize = (SEGMENTS[0] + SEGMENTS[1] + SEGMENTS[2]) as usize;
 /// The discount of the score (the trainer's γ).
 pub const GAMMA: f32 = 0.995;
 
@@ -74,7 +73,7 @@ pub struct SearchPlanner {
     /// The companion's predicted position per step (SCN only).
     companion: Vec<Point>,
     /// The walking distance to this episode's goal.
-    field: Option<Arc<GoalField>>,
+    field: Option<GoalField>,
 }
 
 impl SearchPlanner {
@@ -89,15 +88,6 @@ impl SearchPlanner {
             people: Vec::new(),
             companion: Vec::new(),
             field: None,
-        }
-    }
-
-    pub fn name_of(foresight: Foresight) -> &'static str {
-        match foresight {
-            Foresight::TrueFuture => "search-true-future",
-            Foresight::ConstantVelocityAll => "search-cv-all",
-            Foresight::ConstantVelocityView => "search-cv-view",
-            Foresight::StandingView => "search-standing-view",
         }
     }
 
@@ -125,9 +115,10 @@ impl SearchPlanner {
                 let now = ep.step_index() as i64;
                 let tracks = &ep.spec.pedestrians;
                 let crowd = ep.crowd();
-                // With reactive people the rollout simulates their reaction instead (see `rollout`).
+                // With reactive people the rollout simulates their reaction instead (see `rollout`): no table.
+                let replayed = crowd.kind == crate::sim::crowd::Pedestrians::Replay;
                 let far = Point::new(f32::INFINITY, f32::INFINITY);
-                for i in 0..tracks.len() {
+                for i in (0..tracks.len()).filter(|_| replayed) {
                     self.people.push(core::array::from_fn(|h| {
                         crowd.position(tracks, i, now + 1 + h as i64).unwrap_or(far)
                     }));
@@ -208,10 +199,7 @@ impl Search<'_, '_> {
         let now = ep.step_index() as i64;
         for _ in 0..steps {
             let before = node.pose.position();
-            let velocity = Point::new(
-                action.v_t * libm::cosf(node.pose.phi),
-                action.v_t * libm::sinf(node.pose.phi),
-            );
+            let velocity = action.velocity(node.pose.phi);
             node.pose = kinematics::step(node.pose, action, p.dt);
             let here = node.pose.position();
             let nearest_pedestrian = match node.crowd.as_mut() {
@@ -274,7 +262,12 @@ impl Search<'_, '_> {
 
 impl Planner for SearchPlanner {
     fn name(&self) -> &'static str {
-        Self::name_of(self.foresight)
+        match self.foresight {
+            Foresight::TrueFuture => "search-true-future",
+            Foresight::ConstantVelocityAll => "search-cv-all",
+            Foresight::ConstantVelocityView => "search-cv-view",
+            Foresight::StandingView => "search-standing-view",
+        }
     }
 
     fn reset(&mut self) {
@@ -287,17 +280,11 @@ impl Planner for SearchPlanner {
         let ep = view.episode;
         if self.field.as_ref().is_none_or(|f| f.goal() != view.goal) {
             let grid = &ep.simulator().scene.grid;
-            self.field = Some(Arc::new(GoalField::new(
-                grid,
-                view.goal,
-                p.goal_radius,
-                p.obs_collision,
-            )));
+            self.field = Some(GoalField::new(grid, view.goal, p.goal_radius, p.obs_collision));
         }
-        let Some(field) = self.field.clone() else {
-            return Action::STOP;
-        };
-        let reactive = ep.crowd().kind == crate::sim::crowd::Pedestrians::Reactive;
+        // The true future of reactive people is their simulated reaction to each candidate path.
+        let simulate_crowd =
+            self.foresight == Foresight::TrueFuture && ep.crowd().kind == crate::sim::crowd::Pedestrians::Reactive;
         // Only what the robot can reach in the horizon matters: within v̄_T per step (plus the collision
         // distance) of where it stands. Dropping the rest changes no score and saves most of the work.
         let here = view.pose.position();
@@ -315,6 +302,7 @@ impl Planner for SearchPlanner {
         // Reactive people are pushed at most about a metre off their recording; 2 m of slack keeps every one
         // the robot could meet.
         let reactive_near: Vec<usize> = (0..tracks.len())
+            .filter(|_| simulate_crowd)
             .filter(|&i| {
                 (0..HORIZON).any(|h| {
                     ep.crowd()
@@ -323,12 +311,15 @@ impl Planner for SearchPlanner {
                 })
             })
             .collect();
+        let Some(field) = self.field.as_ref() else {
+            return Action::STOP;
+        };
         let search = Search {
             view,
             actions: actions(p),
             people: &self.people,
             companion: &self.companion,
-            field: &field,
+            field,
             walls,
             reactive: reactive_near,
             steps_left: ep.spec.max_steps as i64 - ep.step_index() as i64,
@@ -339,7 +330,7 @@ impl Planner for SearchPlanner {
             h: 0,
             value: 0.0,
             discount: 1.0,
-            crowd: (self.foresight == Foresight::TrueFuture && reactive).then(|| ep.crowd().clone()),
+            crowd: simulate_crowd.then(|| ep.crowd().clone()),
         };
         let mut best = (f32::NEG_INFINITY, Action::STOP);
         for &a in &search.actions {

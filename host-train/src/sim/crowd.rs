@@ -96,52 +96,49 @@ impl Crowd {
             return;
         }
         let decay = 1.0 - dt / REJOIN_S;
-        let orca = Orca {
+        let t = &tracks[i];
+        self.previous[i] = self.offsets[i];
+        let (Some(now), Some(next)) = (t.at(step), t.at(step + 1)) else {
+            // Not yet in the scene, or leaving it: no offset.
+            self.offsets[i] = Point::default();
+            return;
+        };
+        let o = self.offsets[i];
+        let mut rejoin = Point::new(o.x * decay, o.y * decay);
+        if rejoin.x.hypot(rejoin.y) < ON_PATH {
+            rejoin = Point::default();
+        }
+        let here = Point::new(now.x + o.x, now.y + o.y);
+        if here.distance(robot) >= REACT_WITHIN {
+            self.offsets[i] = rejoin;
+            return;
+        }
+        let target = Point::new(next.x + rejoin.x, next.y + rejoin.y);
+        let preferred = Point::new((target.x - here.x) / dt, (target.y - here.y) / dt);
+        // Known defect (issue 12's note): `previous` was overwritten above, so this is the recording's velocity,
+        // not the person's own; kept until the reactive figures can be re-measured with the fix.
+        let current = self.velocity(tracks, i, step, dt).unwrap_or_default();
+        let speed = preferred.x.hypot(preferred.y);
+        let agent = Orca {
             radius: CLEARANCE / 2.0,
             time_horizon: 2.0,
             neighbour_distance: REACT_WITHIN,
             margin: 0.0,
+            // Room to step aside: up to half as fast again as the preferred velocity, at least 0.5 m/s.
+            max_speed: (1.5 * speed).max(0.5),
             ..Orca::new(0.0, dt)
         };
-        let t = &tracks[i];
-        {
-            self.previous[i] = self.offsets[i];
-            let (Some(now), Some(next)) = (t.at(step), t.at(step + 1)) else {
-                // Not yet in the scene, or leaving it: no offset.
-                self.offsets[i] = Point::default();
-                return;
-            };
-            let o = self.offsets[i];
-            let mut rejoin = Point::new(o.x * decay, o.y * decay);
-            if rejoin.x.hypot(rejoin.y) < ON_PATH {
-                rejoin = Point::default();
-            }
-            let here = Point::new(now.x + o.x, now.y + o.y);
-            if here.distance(robot) >= REACT_WITHIN {
-                self.offsets[i] = rejoin;
-                return;
-            }
-            let target = Point::new(next.x + rejoin.x, next.y + rejoin.y);
-            let preferred = Point::new((target.x - here.x) / dt, (target.y - here.y) / dt);
-            let current = self.velocity(tracks, i, step, dt).unwrap_or_default();
-            let speed = preferred.x.hypot(preferred.y);
-            let agent = Orca {
-                // Room to step aside: up to half as fast again as the preferred velocity, at least 0.5 m/s.
-                max_speed: (1.5 * speed).max(0.5),
-                ..orca
-            };
-            let robot_agent = Neighbour {
-                position: robot,
-                velocity: robot_velocity,
-                radius: CLEARANCE / 2.0,
-            };
-            let v = agent.new_velocity(here, current, preferred, &[robot_agent], &[]);
-            self.offsets[i] = if v == preferred {
-                rejoin
-            } else {
-                Point::new(here.x + v.x * dt - next.x, here.y + v.y * dt - next.y)
-            };
-        }
+        let robot_agent = Neighbour {
+            position: robot,
+            velocity: robot_velocity,
+            radius: CLEARANCE / 2.0,
+        };
+        let v = agent.new_velocity(here, current, preferred, &[robot_agent], &[]);
+        self.offsets[i] = if v == preferred {
+            rejoin
+        } else {
+            Point::new(here.x + v.x * dt - next.x, here.y + v.y * dt - next.y)
+        };
     }
 }
 

@@ -166,13 +166,6 @@ impl<'s, 'a> Episode<'s, 'a> {
         self.companion.as_ref()
     }
 
-    /// The people the robot's own tracker reports after the last [`Episode::sense`]: confirmed tracks of
-    /// people measured inside the pedestrian detector's field of view and range, and the companion
-    /// ([`tracker`]).
-    pub fn tracked_people(&self) -> &[MeasuredPerson] {
-        &self.tracked
-    }
-
     /// The people as measured by the last [`Episode::sense`] (all of them: the ORCA baseline is given every
     /// agent, Sec. V), pedestrians first, then the walking companion.
     pub fn measured_people(&self) -> &[MeasuredPerson] {
@@ -196,10 +189,7 @@ impl<'s, 'a> Episode<'s, 'a> {
 
     /// The robot's velocity in the world frame (m/s) under its current action.
     pub fn velocity(&self) -> Point {
-        Point::new(
-            self.action.v_t * libm::cosf(self.pose.phi),
-            self.action.v_t * libm::sinf(self.pose.phi),
-        )
+        self.action.velocity(self.pose.phi)
     }
 
     pub fn simulator(&self) -> &'s Simulator<'a> {
@@ -257,11 +247,10 @@ impl<'s, 'a> Episode<'s, 'a> {
         };
 
         // The robot's tracker: people measured inside the detector's view and range, the companion by UWB.
-        let in_view = |q: &Polar| q.d <= params.ped_range && q.phi >= params.ped_fov_min && q.phi <= params.ped_fov_max;
         let seen = noisy_peds
             .iter()
             .zip(&self.measured)
-            .filter(|(q, _)| in_view(q))
+            .filter(|(q, _)| params.sees_pedestrian(**q))
             .map(|(_, m)| (m.id, m.position, false))
             .chain(
                 self.measured
@@ -355,15 +344,11 @@ impl<'s, 'a> Episode<'s, 'a> {
         }
         let params = self.sim.params;
         let before = self.pose.position();
-        let robot_velocity = Point::new(
-            action.v_t * libm::cosf(self.pose.phi),
-            action.v_t * libm::sinf(self.pose.phi),
-        );
         self.crowd.advance(
             &self.spec.pedestrians,
             self.step as i64,
             before,
-            robot_velocity,
+            action.velocity(self.pose.phi),
             params.dt,
         );
         self.pose = pose;
