@@ -66,7 +66,8 @@ struct WorldArgs {
     /// The replayed person's group mates (ETH, Hotel): leave the scene or stay as pedestrians.
     #[arg(long, value_enum, default_value = "leave")]
     group_mates: GroupMates,
-    /// Pedestrians replayed as recorded (the paper's) or reacting to the robot (rpl_train::sim::crowd).
+    /// Pedestrians replayed as recorded (the paper's), reacting to the robot (rpl_train::sim::crowd), or
+    /// `mixed`: each episode one of the two with equal odds.
     #[arg(long, value_enum, default_value = "replay")]
     pedestrians: Pedestrians,
 }
@@ -110,7 +111,8 @@ struct TrainArgs {
     mode: Mode,
     #[arg(long, value_enum, default_value = "capped-at-robot-limit")]
     pace: CompanionPace,
-    /// Pedestrians replayed as recorded (the paper's) or reacting to the robot (rpl_train::sim::crowd).
+    /// Pedestrians replayed as recorded (the paper's), reacting to the robot (rpl_train::sim::crowd), or
+    /// `mixed`: each episode one of the two with equal odds.
     #[arg(long, value_enum, default_value = "replay")]
     pedestrians: Pedestrians,
     /// Value-network trust-region steps per iteration, each under ε₁ (default 1, the paper's). A new
@@ -121,6 +123,21 @@ struct TrainArgs {
     /// new run's setting.
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1000))]
     fisher_every: Option<u32>,
+    /// The probability of a sampled action: `gaussian` (the paper's) or `censored` (a clamped sample's is
+    /// the mass beyond the limit; rpl_train::trpo::Likelihood). A new run's setting.
+    #[arg(long, value_enum)]
+    likelihood: Option<rpl_train::trpo::Likelihood>,
+    /// W of the potential-based progress shaping γΦ(s') − Φ(s), Φ = −W·d_g (per metre; default 0, the
+    /// paper's reward). A new run's setting.
+    #[arg(long, value_parser = finite_non_negative)]
+    progress_shaping: Option<f32>,
+}
+
+fn finite_non_negative(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!("{s:?} is not a finite number >= 0")),
+    }
 }
 
 #[derive(Subcommand)]
@@ -564,6 +581,8 @@ fn train(args: TrainArgs) -> Result<(), String> {
         pedestrians,
         value_steps,
         fisher_every,
+        likelihood,
+        progress_shaping,
     } = args;
     use rpl_train::trpo::train::{iteration, Checkpoint, RunConfig, RunDir};
     use rpl_train::trpo::TrpoConfig;
@@ -572,18 +591,27 @@ fn train(args: TrainArgs) -> Result<(), String> {
         Some(dir) => {
             let run = RunDir { dir };
             let mut ck = Checkpoint::load(&run.checkpoint())?;
-            if fisher_every.is_some_and(|v| v as usize != ck.config.trpo.fisher_every) {
+            let t = &ck.config.trpo;
+            let kept = [
+                (
+                    "--fisher-every",
+                    fisher_every.is_some_and(|v| v as usize != t.fisher_every),
+                ),
+                (
+                    "--value-steps",
+                    value_steps.is_some_and(|v| v as usize != t.value_steps),
+                ),
+                ("--likelihood", likelihood.is_some_and(|v| v != t.likelihood)),
+                (
+                    "--progress-shaping",
+                    progress_shaping.is_some_and(|v| v != t.progress_shaping),
+                ),
+            ];
+            if let Some((option, _)) = kept.iter().find(|(_, differs)| *differs) {
                 return Err(format!(
-                    "{} computes the Fisher on every {}th trajectory; a resumed run keeps its setting",
+                    "{} was started with another {option} ({}); a resumed run keeps its settings",
                     run.dir.display(),
-                    ck.config.trpo.fisher_every
-                ));
-            }
-            if value_steps.is_some_and(|v| v as usize != ck.config.trpo.value_steps) {
-                return Err(format!(
-                    "{} runs {} value steps per iteration; a resumed run keeps its setting",
-                    run.dir.display(),
-                    ck.config.trpo.value_steps
+                    run.config().display()
                 ));
             }
             if let Some(n) = iterations {
@@ -614,6 +642,8 @@ fn train(args: TrainArgs) -> Result<(), String> {
                 trpo: rpl_train::trpo::TrpoConfig {
                     value_steps: value_steps.unwrap_or(1) as usize,
                     fisher_every: fisher_every.map_or(TrpoConfig::default().fisher_every, |n| n as usize),
+                    likelihood: likelihood.unwrap_or_default(),
+                    progress_shaping: progress_shaping.unwrap_or(0.0),
                     ..Default::default()
                 },
             };

@@ -116,7 +116,7 @@ impl SearchPlanner {
                 let tracks = &ep.spec.pedestrians;
                 let crowd = ep.crowd();
                 // With reactive people the rollout simulates their reaction instead (see `rollout`): no table.
-                let replayed = crowd.kind == crate::sim::crowd::Pedestrians::Replay;
+                let replayed = crowd.kind == crate::sim::crowd::Motion::Replay;
                 let far = Point::new(f32::INFINITY, f32::INFINITY);
                 for i in (0..tracks.len()).filter(|_| replayed) {
                     self.people.push(core::array::from_fn(|h| {
@@ -284,7 +284,7 @@ impl Planner for SearchPlanner {
         }
         // The true future of reactive people is their simulated reaction to each candidate path.
         let simulate_crowd =
-            self.foresight == Foresight::TrueFuture && ep.crowd().kind == crate::sim::crowd::Pedestrians::Reactive;
+            self.foresight == Foresight::TrueFuture && ep.crowd().kind == crate::sim::crowd::Motion::Reactive;
         // Only what the robot can reach in the horizon matters: within v̄_T per step (plus the collision
         // distance) of where it stands. Dropping the rest changes no score and saves most of the work.
         let here = view.pose.position();
@@ -353,7 +353,7 @@ mod tests {
     use crate::rollout::run_episode;
     use crate::scene::{EpisodeSpec, Scene, SceneKind};
     use crate::sim::companion::CompanionPace;
-    use crate::sim::crowd::Pedestrians;
+    use crate::sim::crowd::Motion;
     use crate::sim::Simulator;
     use crate::track::Track;
     use crate::world::grid::OccupancyGrid;
@@ -361,7 +361,7 @@ mod tests {
 
     /// An open square, the robot driving +x to a goal 8 m ahead, and one person overtaking it from behind
     /// along its line at 1.5 m/s, twice its top speed.
-    fn overtaken(crowd: Pedestrians) -> (Scene, EpisodeSpec) {
+    fn overtaken(crowd: Motion) -> (Scene, EpisodeSpec) {
         let scene = Scene {
             name: "open".into(),
             grid: OccupancyGrid::new(Point::new(-10.0, -10.0), Point::new(10.0, 10.0), 0.05),
@@ -388,7 +388,7 @@ mod tests {
 
     #[test]
     fn the_true_future_gets_out_of_the_way_of_someone_overtaking_from_behind() {
-        let (scene, spec) = overtaken(Pedestrians::Replay);
+        let (scene, spec) = overtaken(Motion::Replay);
         let sim = Simulator::new(&scene, Params::PAPER);
         let straight = run_episode(&sim, spec.clone(), 1, &mut Straight);
         assert_eq!(straight.outcome, Outcome::HitPedestrian);
@@ -402,7 +402,7 @@ mod tests {
         let b = run_episode(&sim, spec, 1, &mut oracle);
         assert_eq!(a.poses, b.poses);
         // Seeing only ahead, the person comes from nowhere: the view rung is hit like the straight planner.
-        let (scene, spec) = overtaken(Pedestrians::Replay);
+        let (scene, spec) = overtaken(Motion::Replay);
         let sim = Simulator::new(&scene, Params::PAPER);
         let view = run_episode(
             &sim,
@@ -415,7 +415,7 @@ mod tests {
 
     #[test]
     fn reactive_people_give_way_to_a_robot_that_does_not() {
-        let (scene, spec) = overtaken(Pedestrians::Reactive);
+        let (scene, spec) = overtaken(Motion::Reactive);
         let sim = Simulator::new(&scene, Params::PAPER);
         let log = run_episode(&sim, spec, 1, &mut Straight);
         assert_eq!(

@@ -94,7 +94,7 @@ pub(super) fn sample_episode<R: Rng>(params: &Params, scn: bool, pace: Companion
         pedestrians,
         max_steps: 200,
         person: None,
-        crowd: crate::sim::crowd::Pedestrians::Replay,
+        crowd: crate::sim::crowd::Motion::Replay,
     }
 }
 

@@ -4,7 +4,7 @@ pub mod corridor;
 pub mod registry;
 
 use crate::sim::companion::CompanionPace;
-use crate::sim::crowd::Pedestrians;
+use crate::sim::crowd::{Motion, Pedestrians};
 use crate::track::Track;
 use crate::world::grid::OccupancyGrid;
 use crate::world::ObstacleMap;
@@ -88,7 +88,7 @@ pub struct EpisodeSpec {
     /// The recorded person the robot replaces, if any.
     pub person: Option<u32>,
     /// How the pedestrians move.
-    pub crowd: Pedestrians,
+    pub crowd: Motion,
 }
 
 /// The episode cap: twice the time the robot needs for the recorded path at full speed, and at least 10 s.
@@ -129,10 +129,8 @@ impl Scene {
                 recorded_episode(params, tracks, companion_eligible, groups, scn, config.pace, rng)
             }
         };
-        spec.map(|s| EpisodeSpec {
-            crowd: config.pedestrians,
-            ..s
-        })
+        let crowd = config.pedestrians.draw(rng);
+        spec.map(|s| EpisodeSpec { crowd, ..s })
     }
 }
 
@@ -213,6 +211,6 @@ fn recorded_episode<R: Rng>(
         pedestrians,
         max_steps,
         person: Some(me.id),
-        crowd: Pedestrians::Replay,
+        crowd: Motion::Replay,
     })
 }

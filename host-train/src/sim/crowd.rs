@@ -16,7 +16,7 @@ use crate::orca::{Neighbour, Orca};
 use crate::track::Track;
 use rpl_core::Point;
 
-/// How the replayed people move.
+/// How the recorded people move, as a run or an evaluation asks for it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
 pub enum Pedestrians {
     /// Along their recordings, whatever the robot does (the paper's Algorithm 1; the default).
@@ -24,6 +24,31 @@ pub enum Pedestrians {
     Replay,
     /// Giving way to the robot by reciprocal avoidance, then rejoining their recorded paths.
     Reactive,
+    /// Each episode draws one of the two with equal odds (a training curriculum: a policy that meets only
+    /// people who react learns that everyone gives way).
+    Mixed,
+}
+
+/// How the people of one episode move.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Motion {
+    #[default]
+    Replay,
+    Reactive,
+}
+
+impl Pedestrians {
+    /// The motion of one episode; draws from `rng` only for [`Pedestrians::Mixed`], so episodes of the other
+    /// kinds are the same as before the mixed kind existed.
+    pub fn draw<R: rand::Rng + ?Sized>(self, rng: &mut R) -> Motion {
+        use rand::RngExt as _;
+        match self {
+            Pedestrians::Replay => Motion::Replay,
+            Pedestrians::Reactive => Motion::Reactive,
+            Pedestrians::Mixed if rng.random_bool(0.5) => Motion::Reactive,
+            Pedestrians::Mixed => Motion::Replay,
+        }
+    }
 }
 
 /// Time constant with which a displaced person returns to their recorded path (s).
@@ -32,20 +57,22 @@ pub const REJOIN_S: f32 = 1.0;
 pub const REACT_WITHIN: f32 = 3.0;
 /// The distance a person keeps from the robot's centre (m): the 0.4 m collision distance and 0.1 m of room.
 pub const CLEARANCE: f32 = 0.5;
+/// How far a person who must give way turns their preferred velocity to the right (rad; 5°).
+pub const KEEP_RIGHT_RAD: f32 = 5.0 * core::f32::consts::PI / 180.0;
 /// Offsets below this (m) are gone: the person is back on their recording.
 const ON_PATH: f32 = 1e-3;
 
 /// Every pedestrian's displacement from their recording (index-aligned with the episode's tracks).
 #[derive(Clone, Debug)]
 pub struct Crowd {
-    pub kind: Pedestrians,
+    pub kind: Motion,
     offsets: Vec<Point>,
     /// Offsets one step earlier (for velocities).
     previous: Vec<Point>,
 }
 
 impl Crowd {
-    pub fn new(kind: Pedestrians, people: usize) -> Self {
+    pub fn new(kind: Motion, people: usize) -> Self {
         Crowd {
             kind,
             offsets: vec![Point::default(); people],
@@ -74,7 +101,7 @@ impl Crowd {
     /// Moves everyone from `step` to `step + 1`, the robot being at `robot` with velocity `robot_velocity`
     /// at `step`.
     pub fn advance(&mut self, tracks: &[Track], step: i64, robot: Point, robot_velocity: Point, dt: f32) {
-        if self.kind == Pedestrians::Replay {
+        if self.kind == Motion::Replay {
             return;
         }
         for i in 0..tracks.len() {
@@ -92,11 +119,13 @@ impl Crowd {
         robot_velocity: Point,
         dt: f32,
     ) {
-        if self.kind == Pedestrians::Replay {
+        if self.kind == Motion::Replay {
             return;
         }
         let decay = 1.0 - dt / REJOIN_S;
         let t = &tracks[i];
+        // The person's own velocity at `step` (recording plus offset change), read before `previous` moves on.
+        let current = self.velocity(tracks, i, step, dt).unwrap_or_default();
         self.previous[i] = self.offsets[i];
         let (Some(now), Some(next)) = (t.at(step), t.at(step + 1)) else {
             // Not yet in the scene, or leaving it: no offset.
@@ -115,9 +144,6 @@ impl Crowd {
         }
         let target = Point::new(next.x + rejoin.x, next.y + rejoin.y);
         let preferred = Point::new((target.x - here.x) / dt, (target.y - here.y) / dt);
-        // Known defect (issue 12's note): `previous` was overwritten above, so this is the recording's velocity,
-        // not the person's own; kept until the reactive figures can be re-measured with the fix.
-        let current = self.velocity(tracks, i, step, dt).unwrap_or_default();
         let speed = preferred.x.hypot(preferred.y);
         let agent = Orca {
             radius: CLEARANCE / 2.0,
@@ -133,13 +159,25 @@ impl Crowd {
             velocity: robot_velocity,
             radius: CLEARANCE / 2.0,
         };
-        let v = agent.new_velocity(here, current, preferred, &[robot_agent], &[]);
+        let mut v = agent.new_velocity(here, current, preferred, &[robot_agent], &[]);
+        if v != preferred {
+            // Head-on, ORCA's reciprocal rule only slows a person down (the half-plane's normal lies along their
+            // path) and they stop in front of a standing robot for good. People keep right: re-solve with the
+            // preferred velocity turned a little to the right, which breaks the tie to that side.
+            v = agent.new_velocity(here, current, keep_right(preferred), &[robot_agent], &[]);
+        }
         self.offsets[i] = if v == preferred {
             rejoin
         } else {
             Point::new(here.x + v.x * dt - next.x, here.y + v.y * dt - next.y)
         };
     }
+}
+
+/// `v` turned clockwise by [`KEEP_RIGHT_RAD`].
+fn keep_right(v: Point) -> Point {
+    let (s, c) = (libm::sinf(KEEP_RIGHT_RAD), libm::cosf(KEEP_RIGHT_RAD));
+    Point::new(c * v.x + s * v.y, c * v.y - s * v.x)
 }
 
 #[cfg(test)]
@@ -158,7 +196,7 @@ mod tests {
     #[test]
     fn with_no_robot_near_they_follow_their_recording_exactly() {
         let tracks = walker();
-        let mut c = Crowd::new(Pedestrians::Reactive, 1);
+        let mut c = Crowd::new(Motion::Reactive, 1);
         for k in 0..100 {
             c.advance(&tracks, k, Point::new(0.0, 5.0), Point::default(), 0.1);
             assert_eq!(c.position(&tracks, 0, k + 1), tracks[0].at(k + 1));
@@ -169,12 +207,14 @@ mod tests {
     fn they_give_way_to_a_robot_standing_on_their_path_and_rejoin_it() {
         let tracks = walker();
         let robot = Point::new(0.0, 0.0);
-        let mut c = Crowd::new(Pedestrians::Reactive, 1);
+        let mut c = Crowd::new(Motion::Reactive, 1);
         let mut closest = f32::INFINITY;
         let mut max_offset = 0.0f32;
+        let mut leftmost = f32::NEG_INFINITY;
         for k in 0..100 {
             c.advance(&tracks, k, robot, Point::default(), 0.1);
             let p = c.position(&tracks, 0, k + 1).unwrap();
+            leftmost = leftmost.max(p.y);
             closest = closest.min(p.distance(robot));
             max_offset = max_offset.max(p.distance(tracks[0].at(k + 1).unwrap()));
         }
@@ -182,11 +222,13 @@ mod tests {
         // (taking all of the avoidance, since the robot does not move)...
         assert!(closest > 0.4, "closest approach {closest}");
         assert!(max_offset > 0.3, "{max_offset}");
+        // Walking +x, they pass on their right (y < 0), never stepping left.
+        assert!(leftmost <= 0.0, "{leftmost}");
         // ... and is back on the recording by the end.
         let end = c.position(&tracks, 0, 100).unwrap();
         assert!(end.distance(tracks[0].at(100).unwrap()) < 0.05, "{end:?}");
         // Replayed people walk through.
-        let mut r = Crowd::new(Pedestrians::Replay, 1);
+        let mut r = Crowd::new(Motion::Replay, 1);
         r.advance(&tracks, 49, robot, Point::default(), 0.1);
         assert_eq!(r.position(&tracks, 0, 50), Some(robot));
     }

@@ -45,6 +45,81 @@ pub struct TrpoConfig {
     pub sigma_start: f32,
     pub sigma_end: f32,
     pub sigma_decay_iterations: u32,
+    /// How a sampled action's probability is computed (the paper: [`Likelihood::Gaussian`]).
+    #[serde(default)]
+    pub likelihood: Likelihood,
+    /// W of the potential-based progress shaping (per metre; 0: none, the paper's reward): every step's reward
+    /// gains γΦ(s') − Φ(s) with Φ(s) = −W·d_g(s) and Φ = 0 at a terminal state (Ng, Harada & Russell 1999:
+    /// the optimal policy is unchanged). A departure from the paper. `log.csv`'s return stays the paper's.
+    #[serde(default)]
+    pub progress_shaping: f32,
+}
+
+/// The probability of a sampled action in the policy-gradient surrogate.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+pub enum Likelihood {
+    /// The Gaussian density of the unclamped sample (the paper's, rllab's).
+    #[default]
+    Gaussian,
+    /// The density of what the robot executes: a sample beyond a velocity limit is driven at the limit, so
+    /// its probability is the Gaussian's mass beyond that limit (a censored Gaussian). Without this, the
+    /// 72% of SCN steps whose mean speed lies above 0.7 m/s (issue 13) say nothing about slowing down: every
+    /// sample is clamped to the same action, yet its Gaussian density rewards moving the mean toward it.
+    /// The trust region keeps the Gaussian's KL and Fisher, which bound the censored one's from above
+    /// (clamping is a function of the sample, and a function cannot increase a KL). A departure from the paper.
+    Censored,
+}
+
+/// The velocity limits a sample is clamped to (Sec. III): v_T in [0, v̄_T], v_R in [−v̄_R, v̄_R].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ActionBounds {
+    pub lo: [f32; 2],
+    pub hi: [f32; 2],
+}
+
+impl ActionBounds {
+    pub fn of(params: &rpl_core::Params) -> Self {
+        ActionBounds {
+            lo: [0.0, -params.v_r_max],
+            hi: [params.v_t_max, params.v_r_max],
+        }
+    }
+}
+
+/// ln Q(z) = ln P(X > z) for a standard normal X, accurate in both tails.
+fn ln_upper_tail(z: f64) -> f64 {
+    if z < 30.0 {
+        (0.5 * libm::erfc(z / core::f64::consts::SQRT_2)).ln()
+    } else {
+        // Asymptotic series (erfc underflows past z ≈ 37; the series' next term is below 2e-8 here): Q(z) ≈ φ(z)/z · (1 − 1/z² + 3/z⁴).
+        let z2 = z * z;
+        -0.5 * z2 - z.ln() - 0.5 * (2.0 * core::f64::consts::PI).ln() + (1.0 - 1.0 / z2 + 3.0 / (z2 * z2)).ln()
+    }
+}
+
+/// φ(z)/Q(z), the standard normal's inverse Mills ratio.
+fn inverse_mills(z: f64) -> f64 {
+    (-0.5 * z * z - 0.5 * (2.0 * core::f64::consts::PI).ln() - ln_upper_tail(z)).exp()
+}
+
+impl Likelihood {
+    /// ln p(a | μ, σ) of one action component, up to a constant that cancels in probability ratios.
+    fn ln_p(self, a: f64, mu: f64, sigma: f64, lo: f64, hi: f64) -> f64 {
+        match self {
+            Likelihood::Censored if a >= hi => ln_upper_tail((hi - mu) / sigma),
+            Likelihood::Censored if a <= lo => ln_upper_tail((mu - lo) / sigma),
+            _ => -(a - mu).powi(2) / (2.0 * sigma * sigma),
+        }
+    }
+
+    /// ∂ ln p(a | μ, σ) / ∂μ of one action component.
+    fn d_ln_p(self, a: f64, mu: f64, sigma: f64, lo: f64, hi: f64) -> f64 {
+        match self {
+            Likelihood::Censored if a >= hi => inverse_mills((hi - mu) / sigma) / sigma,
+            Likelihood::Censored if a <= lo => -inverse_mills((mu - lo) / sigma) / sigma,
+            _ => (a - mu) / (sigma * sigma),
+        }
+    }
 }
 
 impl Default for TrpoConfig {
@@ -63,6 +138,8 @@ impl Default for TrpoConfig {
             sigma_start: 0.5,
             sigma_end: 0.05,
             sigma_decay_iterations: 100,
+            likelihood: Likelihood::Gaussian,
+            progress_shaping: 0.0,
         }
     }
 }
@@ -162,9 +239,18 @@ pub fn packed_rows<const N: usize>(
     out
 }
 
-/// Mean KL(old ‖ new) and the surrogate mean(ratio · A) of new means against old ones (rows × 2).
-fn surrogate_and_kl(mu_new: &[f32], mu_old: &[f32], actions: &[f32], adv: &[f32], sigma: f32) -> (f64, f64) {
-    let s2 = (sigma as f64) * (sigma as f64);
+/// Mean KL(old ‖ new) of the Gaussians and the surrogate mean(ratio · A) of new means against old ones
+/// (rows × 2), the ratio under `likelihood`.
+fn surrogate_and_kl(
+    mu_new: &[f32],
+    mu_old: &[f32],
+    actions: &[f32],
+    adv: &[f32],
+    sigma: f32,
+    likelihood: Likelihood,
+    bounds: &ActionBounds,
+) -> (f64, f64) {
+    let s = sigma as f64;
     let rows = adv.len();
     let (mut sur, mut kl) = (0.0f64, 0.0f64);
     for i in 0..rows {
@@ -176,11 +262,18 @@ fn surrogate_and_kl(mu_new: &[f32], mu_old: &[f32], actions: &[f32], adv: &[f32]
                 mu_new[2 * i + j] as f64,
                 mu_old[2 * i + j] as f64,
             );
-            logratio += ((a - mo).powi(2) - (a - mn).powi(2)) / (2.0 * s2);
+            logratio += match likelihood {
+                // As the paper's runs computed it (their logs reproduce bit for bit).
+                Likelihood::Gaussian => ((a - mo).powi(2) - (a - mn).powi(2)) / (2.0 * s * s),
+                Likelihood::Censored => {
+                    let (lo, hi) = (bounds.lo[j] as f64, bounds.hi[j] as f64);
+                    likelihood.ln_p(a, mn, s, lo, hi) - likelihood.ln_p(a, mo, s, lo, hi)
+                }
+            };
             d2 += (mn - mo).powi(2);
         }
         sur += logratio.exp() * adv[i] as f64;
-        kl += d2 / (2.0 * s2);
+        kl += d2 / (2.0 * s * s);
     }
     (sur / rows as f64, kl / rows as f64)
 }
@@ -192,6 +285,7 @@ pub fn policy_step(
     adv_per_traj: &[Vec<f32>],
     sigma: f32,
     cfg: &TrpoConfig,
+    bounds: &ActionBounds,
 ) -> PolicyStep {
     let all: Vec<&Trajectory> = trajs.iter().collect();
     let pack = policy::Packed::new(&all.iter().map(|t| t.len()).collect::<Vec<_>>());
@@ -211,9 +305,18 @@ pub fn policy_step(
     let mut cache = policy::Cache::default();
     policy::forward(theta, &pack, &obs, &mut cache);
     let mu_old = cache.mu.clone();
-    // ∇ of mean(ratio · A) at θ⁻: A (a - μ) / σ² / N per mean component.
+    // ∇ of mean(ratio · A) at θ⁻: A ∂ln p/∂μ / N per mean component (Gaussian: A (a - μ) / σ² / N).
     let dmu: Vec<f32> = (0..rows * 2)
-        .map(|k| adv[k / 2] * (actions[k] - mu_old[k]) / s2 / rows as f32)
+        .map(|k| match cfg.likelihood {
+            Likelihood::Gaussian => adv[k / 2] * (actions[k] - mu_old[k]) / s2 / rows as f32,
+            Likelihood::Censored => {
+                let (lo, hi) = (bounds.lo[k % 2] as f64, bounds.hi[k % 2] as f64);
+                let d = cfg
+                    .likelihood
+                    .d_ln_p(actions[k] as f64, mu_old[k] as f64, sigma as f64, lo, hi);
+                adv[k / 2] * d as f32 / rows as f32
+            }
+        })
         .collect();
     let mut g = vec![0.0f32; N_PARAMS];
     policy::backward(theta, &pack, &cache, &dmu, &mut g);
@@ -244,7 +347,7 @@ pub fn policy_step(
         return out;
     }
     let beta = (2.0 * max_kl / xfx).sqrt() as f32;
-    let (sur_old, _) = surrogate_and_kl(&mu_old, &mu_old, &actions, &adv, sigma);
+    let (sur_old, _) = surrogate_and_kl(&mu_old, &mu_old, &actions, &adv, sigma, cfg.likelihood, bounds);
     let mut trial = theta.clone();
     for k in 0..=cfg.max_backtracks {
         let frac = beta * cfg.backtrack_ratio.powi(k as i32);
@@ -252,7 +355,7 @@ pub fn policy_step(
             trial[i] = theta[i] + frac * x[i];
         }
         policy::forward(&trial, &pack, &obs, &mut cache);
-        let (sur, kl) = surrogate_and_kl(&cache.mu, &mu_old, &actions, &adv, sigma);
+        let (sur, kl) = surrogate_and_kl(&cache.mu, &mu_old, &actions, &adv, sigma, cfg.likelihood, bounds);
         if kl <= max_kl && sur > sur_old {
             *theta = trial;
             return PolicyStep {
@@ -382,6 +485,42 @@ mod tests {
         // The last state is worth 100: δ1 = 10 + 50 - 2 = 58.
         assert_eq!(adv[1], 58.0);
         assert_eq!(ret, vec![-1.0 + 0.5 * 60.0, 60.0]);
+    }
+
+    #[test]
+    fn the_censored_likelihood_and_its_gradient() {
+        let (lo, hi, sigma) = (0.0, 0.7, 0.05);
+        // The tail is continuous where its formula changes, and Q(0) = 1/2.
+        assert!((ln_upper_tail(30.0 - 1e-9) - ln_upper_tail(30.0)).abs() < 1e-6);
+        assert!((ln_upper_tail(0.0) - 0.5f64.ln()).abs() < 1e-12);
+        assert!(ln_upper_tail(200.0).is_finite());
+        let c = Likelihood::Censored;
+        for (a, mu) in [
+            (0.8, 0.75),
+            (0.8, 0.6),
+            (0.8, -3.0),
+            (-0.1, 0.02),
+            (-0.1, 0.9),
+            (0.3, 0.31),
+        ] {
+            let h = 1e-6;
+            let numeric = (c.ln_p(a, mu + h, sigma, lo, hi) - c.ln_p(a, mu - h, sigma, lo, hi)) / (2.0 * h);
+            let exact = c.d_ln_p(a, mu, sigma, lo, hi);
+            assert!(
+                (numeric - exact).abs() < 1e-4 * exact.abs().max(1.0),
+                "{a} {mu}: {numeric} vs {exact}"
+            );
+        }
+        // A sample clamped at the top pulls the mean up, one at the bottom down, however far the mean is;
+        // inside the limits it is the Gaussian's.
+        assert!(c.d_ln_p(0.8, 0.2, sigma, lo, hi) > 0.0 && c.d_ln_p(-0.1, 0.5, sigma, lo, hi) < 0.0);
+        // Far inside, the mass beyond the bound barely changes: a mean already above the limit has almost
+        // nothing to gain from a clamped sample, unlike the Gaussian density's (a - μ)/σ² = 8.
+        assert!(c.d_ln_p(0.8, 1.0, sigma, lo, hi) < 1e-3);
+        assert_eq!(
+            c.ln_p(0.3, 0.31, sigma, lo, hi),
+            Likelihood::Gaussian.ln_p(0.3, 0.31, sigma, lo, hi)
+        );
     }
 
     #[test]

@@ -7,7 +7,7 @@
 //! randomness derives from (seed, iteration, episode), so a resumed run continues bit-identically.
 
 use super::batch::{self, Trajectory};
-use super::{gae, normalise, policy_step, value_step, TrpoConfig};
+use super::{gae, normalise, policy_step, value_step, ActionBounds, TrpoConfig};
 use crate::nn::value;
 use crate::planner::save_policy;
 use crate::rollout::derive;
@@ -167,15 +167,29 @@ pub fn init_value(seed: u64) -> Vec<f32> {
     p
 }
 
-/// The first bytes of a checkpoint file (version 3; version 2 files begin `RPLCKPT2`, version 1 had none).
-pub const CHECKPOINT_MAGIC: &[u8; 8] = b"RPLCKPT3";
+/// The first bytes of a checkpoint file (version 4; versions 2 and 3 begin `RPLCKPT2`/`RPLCKPT3`, version 1
+/// had none).
+pub const CHECKPOINT_MAGIC: &[u8; 8] = b"RPLCKPT4";
+/// The magic of version 3 (before the configuration was stored as JSON).
+pub const CHECKPOINT_MAGIC_V3: &[u8; 8] = b"RPLCKPT3";
 /// The magic of version 2 (before `RunConfig::pedestrians`).
 pub const CHECKPOINT_MAGIC_V2: &[u8; 8] = b"RPLCKPT2";
 
-/// The checkpoint layouts of versions 1 and 2, read so older runs can be resumed.
+/// Version 4's body: the configuration as JSON, so options added later (with a serde default) need no new
+/// version; the networks as postcard.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct CheckpointFile {
+    config_json: String,
+    iterations_done: u32,
+    policy: Vec<f32>,
+    value: Vec<f32>,
+}
+
+/// The checkpoint layouts of versions 1 to 3, read so older runs can be resumed.
 pub mod legacy {
     use super::*;
 
+    /// The trainer's configuration of version 1 (before `value_steps`).
     #[derive(serde::Serialize, serde::Deserialize)]
     pub struct TrpoConfigV1 {
         pub gamma: f32,
@@ -190,6 +204,66 @@ pub mod legacy {
         pub sigma_start: f32,
         pub sigma_end: f32,
         pub sigma_decay_iterations: u32,
+    }
+
+    /// The trainer's configuration of versions 2 and 3 (before `likelihood` and `progress_shaping`).
+    #[derive(serde::Serialize, serde::Deserialize)]
+    pub struct TrpoConfigV2 {
+        pub gamma: f32,
+        pub lambda: f32,
+        pub kl_times_sigma: f32,
+        pub value_kl: f32,
+        pub value_steps: usize,
+        pub cg_iterations: usize,
+        pub cg_damping: f32,
+        pub backtrack_ratio: f32,
+        pub max_backtracks: usize,
+        pub fisher_every: usize,
+        pub sigma_start: f32,
+        pub sigma_end: f32,
+        pub sigma_decay_iterations: u32,
+    }
+
+    impl From<TrpoConfigV1> for TrpoConfig {
+        fn from(t: TrpoConfigV1) -> Self {
+            TrpoConfigV2 {
+                gamma: t.gamma,
+                lambda: t.lambda,
+                kl_times_sigma: t.kl_times_sigma,
+                value_kl: t.value_kl,
+                value_steps: 1,
+                cg_iterations: t.cg_iterations,
+                cg_damping: t.cg_damping,
+                backtrack_ratio: t.backtrack_ratio,
+                max_backtracks: t.max_backtracks,
+                fisher_every: t.fisher_every,
+                sigma_start: t.sigma_start,
+                sigma_end: t.sigma_end,
+                sigma_decay_iterations: t.sigma_decay_iterations,
+            }
+            .into()
+        }
+    }
+
+    impl From<TrpoConfigV2> for TrpoConfig {
+        fn from(t: TrpoConfigV2) -> Self {
+            TrpoConfig {
+                gamma: t.gamma,
+                lambda: t.lambda,
+                kl_times_sigma: t.kl_times_sigma,
+                value_kl: t.value_kl,
+                value_steps: t.value_steps,
+                cg_iterations: t.cg_iterations,
+                cg_damping: t.cg_damping,
+                backtrack_ratio: t.backtrack_ratio,
+                max_backtracks: t.max_backtracks,
+                fisher_every: t.fisher_every,
+                sigma_start: t.sigma_start,
+                sigma_end: t.sigma_end,
+                sigma_decay_iterations: t.sigma_decay_iterations,
+                ..TrpoConfig::default()
+            }
+        }
     }
 
     /// Versions 1 and 2: the run configuration before `pedestrians` (all replayed), flat; version 1 also
@@ -209,27 +283,7 @@ pub mod legacy {
     }
 
     pub type CheckpointV1 = CheckpointBefore3<TrpoConfigV1>;
-    pub type CheckpointV2 = CheckpointBefore3<TrpoConfig>;
-
-    impl From<TrpoConfigV1> for TrpoConfig {
-        fn from(t: TrpoConfigV1) -> Self {
-            TrpoConfig {
-                gamma: t.gamma,
-                lambda: t.lambda,
-                kl_times_sigma: t.kl_times_sigma,
-                value_kl: t.value_kl,
-                value_steps: 1,
-                cg_iterations: t.cg_iterations,
-                cg_damping: t.cg_damping,
-                backtrack_ratio: t.backtrack_ratio,
-                max_backtracks: t.max_backtracks,
-                fisher_every: t.fisher_every,
-                sigma_start: t.sigma_start,
-                sigma_end: t.sigma_end,
-                sigma_decay_iterations: t.sigma_decay_iterations,
-            }
-        }
-    }
+    pub type CheckpointV2 = CheckpointBefore3<TrpoConfigV2>;
 
     impl<T: Into<TrpoConfig>> From<CheckpointBefore3<T>> for Checkpoint {
         fn from(c: CheckpointBefore3<T>) -> Self {
@@ -243,6 +297,48 @@ pub mod legacy {
                     pace: c.pace,
                     pedestrians: Pedestrians::Replay,
                     trpo: c.trpo.into(),
+                },
+                iterations_done: c.iterations_done,
+                policy: c.policy,
+                value: c.value,
+            }
+        }
+    }
+
+    /// Version 3's run configuration (postcard, with `pedestrians`).
+    #[derive(serde::Serialize, serde::Deserialize)]
+    pub struct RunConfigV3 {
+        pub seed: u64,
+        pub iterations: u32,
+        pub batch_steps: usize,
+        pub scenes: Vec<String>,
+        pub mode: Mode,
+        pub pace: CompanionPace,
+        pub pedestrians: Pedestrians,
+        pub trpo: TrpoConfigV2,
+    }
+
+    #[derive(serde::Serialize, serde::Deserialize)]
+    pub struct CheckpointV3 {
+        pub config: RunConfigV3,
+        pub iterations_done: u32,
+        pub policy: Vec<f32>,
+        pub value: Vec<f32>,
+    }
+
+    impl From<CheckpointV3> for Checkpoint {
+        fn from(c: CheckpointV3) -> Self {
+            let r = c.config;
+            Checkpoint {
+                config: RunConfig {
+                    seed: r.seed,
+                    iterations: r.iterations,
+                    batch_steps: r.batch_steps,
+                    scenes: r.scenes,
+                    mode: r.mode,
+                    pace: r.pace,
+                    pedestrians: r.pedestrians,
+                    trpo: r.trpo.into(),
                 },
                 iterations_done: c.iterations_done,
                 policy: c.policy,
@@ -266,8 +362,14 @@ impl Checkpoint {
 
     /// The file: [`CHECKPOINT_MAGIC`], the postcard encoding, its CRC-32.
     pub fn save(&self, path: &Path) -> std::io::Result<()> {
+        let file = CheckpointFile {
+            config_json: serde_json::to_string(&self.config).map_err(std::io::Error::other)?,
+            iterations_done: self.iterations_done,
+            policy: self.policy.clone(),
+            value: self.value.clone(),
+        };
         let mut bytes = CHECKPOINT_MAGIC.to_vec();
-        bytes.extend(postcard::to_allocvec(self).map_err(|e| std::io::Error::other(e.to_string()))?);
+        bytes.extend(postcard::to_allocvec(&file).map_err(|e| std::io::Error::other(e.to_string()))?);
         let crc = rpl_core::rplw::crc32(&bytes);
         bytes.extend_from_slice(&crc.to_le_bytes());
         write_atomically(path, &bytes)
@@ -284,7 +386,16 @@ impl Checkpoint {
         }
         let not = |e: postcard::Error| format!("{}: not a checkpoint: {e}", path.display());
         let ck: Checkpoint = if let Some(rest) = body.strip_prefix(CHECKPOINT_MAGIC) {
-            postcard::from_bytes(rest).map_err(not)?
+            let file: CheckpointFile = postcard::from_bytes(rest).map_err(not)?;
+            Checkpoint {
+                config: serde_json::from_str(&file.config_json)
+                    .map_err(|e| format!("{}: checkpoint's configuration: {e}", path.display()))?,
+                iterations_done: file.iterations_done,
+                policy: file.policy,
+                value: file.value,
+            }
+        } else if let Some(rest) = body.strip_prefix(CHECKPOINT_MAGIC_V3) {
+            postcard::from_bytes::<legacy::CheckpointV3>(rest).map_err(not)?.into()
         } else if let Some(rest) = body.strip_prefix(CHECKPOINT_MAGIC_V2) {
             postcard::from_bytes::<legacy::CheckpointV2>(rest).map_err(not)?.into()
         } else {
@@ -326,7 +437,14 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>]) -> IterationLog {
         ..Default::default()
     };
     let iter_seed = derive(ck.config.seed, it as u64, 0);
-    let trajs = batch::collect(sims, &episode_cfg, &weights, sigma, iter_seed, ck.config.batch_steps);
+    let mut trajs = batch::collect(sims, &episode_cfg, &weights, sigma, iter_seed, ck.config.batch_steps);
+    // Fig. 5's quantity, on the paper's reward whatever the shaping.
+    let avg_discounted_return = average_discounted_return(&trajs, cfg.gamma);
+    if cfg.progress_shaping != 0.0 {
+        for t in &mut trajs {
+            shape_progress(t, cfg.progress_shaping, cfg.gamma);
+        }
+    }
 
     // Values of every state s_0..s_T, then GAE per trajectory.
     let state_rows: usize = trajs.iter().map(|t| t.states.len()).sum();
@@ -354,7 +472,11 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>]) -> IterationLog {
     }
     standardise(&mut advs);
 
-    let step = policy_step(&mut ck.policy, &trajs, &advs, sigma, &cfg);
+    let bounds = match sims.first() {
+        Some(sim) => ActionBounds::of(&sim.params),
+        None => ActionBounds::of(&Params::PAPER),
+    };
+    let step = policy_step(&mut ck.policy, &trajs, &advs, sigma, &cfg, &bounds);
     // How much of the targets' variance the baseline that made these advantages explains.
     let n = rets.len().max(1) as f64;
     let mean = rets.iter().map(|&r| r as f64).sum::<f64>() / n;
@@ -368,7 +490,7 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>]) -> IterationLog {
     let steps: usize = trajs.iter().map(Trajectory::len).sum();
     IterationLog {
         iteration: it,
-        avg_discounted_return: average_discounted_return(&trajs, cfg.gamma),
+        avg_discounted_return,
         episodes: trajs.len(),
         steps,
         rates: outcome_rates(trajs.iter().map(|t| t.outcome)),
@@ -386,6 +508,21 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>]) -> IterationLog {
         },
         seconds: started.elapsed().as_secs_f64(),
         predicted_kl: step.predicted_kl,
+    }
+}
+
+/// Adds the potential-based progress shaping γΦ(s_{t+1}) − Φ(s_t), Φ(s) = −w·d_g(s), to every reward (see
+/// [`TrpoConfig::progress_shaping`]). A terminal state's Φ is 0; a time-out's last state is not terminal.
+pub fn shape_progress(t: &mut Trajectory, w: f32, gamma: f32) {
+    let phi = |s: &[f32; OBS_DIM]| -w * s[index::GOAL_D];
+    let n = t.len();
+    for i in 0..n {
+        let next = if i + 1 == n && !t.truncated() {
+            0.0
+        } else {
+            phi(&t.states[i + 1])
+        };
+        t.rewards[i] += gamma * next - phi(&t.states[i]);
     }
 }
 
@@ -524,8 +661,17 @@ mod tests {
     use super::legacy::{CheckpointV1, TrpoConfigV1};
     use super::*;
 
+    /// A file in the framing of versions 1-3: `magic` (none for version 1), postcard, CRC-32.
+    fn framed(magic: &[u8], body: &impl serde::Serialize) -> Vec<u8> {
+        let mut bytes = magic.to_vec();
+        bytes.extend(postcard::to_allocvec(body).unwrap());
+        let crc = rpl_core::rplw::crc32(&bytes);
+        bytes.extend_from_slice(&crc.to_le_bytes());
+        bytes
+    }
+
     #[test]
-    fn checkpoints_round_trip_and_version_1_files_still_load() {
+    fn checkpoints_round_trip_and_older_versions_still_load() {
         let dir = std::env::temp_dir().join(format!("rpl-ckpt-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let config = RunConfig {
@@ -535,18 +681,61 @@ mod tests {
             scenes: vec!["corridor".into()],
             mode: Mode::Mixed,
             pace: CompanionPace::CappedAtRobotLimit,
-            pedestrians: Pedestrians::Reactive,
+            pedestrians: Pedestrians::Mixed,
             trpo: TrpoConfig {
                 value_steps: 4,
+                likelihood: crate::trpo::Likelihood::Censored,
+                progress_shaping: 100.0,
                 ..Default::default()
             },
         };
         let ck = Checkpoint::new(config, &Params::PAPER);
-        let path = dir.join("v3.bin");
+        let path = dir.join("v4.bin");
         ck.save(&path).unwrap();
         assert_eq!(Checkpoint::load(&path).unwrap(), ck);
-        // A version 2 file: no pedestrians (replayed).
+        let t = TrpoConfig::default();
+        let v2_trpo = || legacy::TrpoConfigV2 {
+            gamma: t.gamma,
+            lambda: t.lambda,
+            kl_times_sigma: t.kl_times_sigma,
+            value_kl: t.value_kl,
+            value_steps: 4,
+            cg_iterations: t.cg_iterations,
+            cg_damping: t.cg_damping,
+            backtrack_ratio: t.backtrack_ratio,
+            max_backtracks: t.max_backtracks,
+            fisher_every: 3,
+            sigma_start: t.sigma_start,
+            sigma_end: t.sigma_end,
+            sigma_decay_iterations: t.sigma_decay_iterations,
+        };
+        let older = TrpoConfig {
+            value_steps: 4,
+            fisher_every: 3,
+            ..Default::default()
+        };
+        // A version 3 file: the configuration in postcard, people who react.
         let c = ck.config.clone();
+        let v3 = legacy::CheckpointV3 {
+            config: legacy::RunConfigV3 {
+                seed: c.seed,
+                iterations: c.iterations,
+                batch_steps: c.batch_steps,
+                scenes: c.scenes.clone(),
+                mode: c.mode,
+                pace: c.pace,
+                pedestrians: Pedestrians::Reactive,
+                trpo: v2_trpo(),
+            },
+            iterations_done: 5,
+            policy: ck.policy.clone(),
+            value: ck.value.clone(),
+        };
+        std::fs::write(dir.join("v3.bin"), framed(CHECKPOINT_MAGIC_V3, &v3)).unwrap();
+        let loaded = Checkpoint::load(&dir.join("v3.bin")).unwrap();
+        assert_eq!(loaded.config.pedestrians, Pedestrians::Reactive);
+        assert_eq!((loaded.config.trpo, loaded.iterations_done), (older, 5));
+        // A version 2 file: no pedestrians (replayed).
         let v2 = legacy::CheckpointV2 {
             seed: c.seed,
             iterations: c.iterations,
@@ -554,21 +743,16 @@ mod tests {
             scenes: c.scenes,
             mode: c.mode,
             pace: c.pace,
-            trpo: c.trpo,
+            trpo: v2_trpo(),
             iterations_done: 1,
             policy: ck.policy.clone(),
             value: ck.value.clone(),
         };
-        let mut bytes = CHECKPOINT_MAGIC_V2.to_vec();
-        bytes.extend(postcard::to_allocvec(&v2).unwrap());
-        let crc = rpl_core::rplw::crc32(&bytes);
-        bytes.extend_from_slice(&crc.to_le_bytes());
-        std::fs::write(dir.join("v2.bin"), &bytes).unwrap();
+        std::fs::write(dir.join("v2.bin"), framed(CHECKPOINT_MAGIC_V2, &v2)).unwrap();
         let loaded = Checkpoint::load(&dir.join("v2.bin")).unwrap();
         assert_eq!(loaded.config.pedestrians, Pedestrians::Replay);
-        assert_eq!((loaded.config.trpo.value_steps, loaded.iterations_done), (4, 1));
+        assert_eq!((loaded.config.trpo, loaded.iterations_done), (older, 1));
         // A version 1 file: no magic, no value_steps.
-        let t = TrpoConfig::default();
         let v1 = CheckpointV1 {
             seed: 3,
             iterations: 7,
@@ -594,9 +778,7 @@ mod tests {
             policy: ck.policy.clone(),
             value: ck.value.clone(),
         };
-        let mut bytes = postcard::to_allocvec(&v1).unwrap();
-        let crc = rpl_core::rplw::crc32(&bytes);
-        bytes.extend_from_slice(&crc.to_le_bytes());
+        let mut bytes = framed(b"", &v1);
         let old = dir.join("v1.bin");
         std::fs::write(&old, &bytes).unwrap();
         let loaded = Checkpoint::load(&old).unwrap();
@@ -606,5 +788,33 @@ mod tests {
         bytes[20] ^= 1;
         std::fs::write(&old, &bytes).unwrap();
         assert!(Checkpoint::load(&old).unwrap_err().contains("corrupted"));
+    }
+
+    #[test]
+    fn progress_shaping_telescopes() {
+        // Goal distances 3, 2.5, 2 then the goal (terminal, Φ = 0): with γ = 1 the shaped rewards add W·3.
+        let mut s = [[0.0f32; OBS_DIM]; 4];
+        for (k, d) in [3.0, 2.5, 2.0, 0.7].into_iter().enumerate() {
+            s[k][index::GOAL_D] = d;
+        }
+        let t = Trajectory {
+            obs: s[..3].to_vec(),
+            states: s.to_vec(),
+            actions: vec![[0.0; 2]; 3],
+            rewards: vec![-1.0, 0.0, 10.0],
+            outcome: Outcome::ReachedGoal,
+            scene: 0,
+        };
+        let mut shaped = t.clone();
+        shape_progress(&mut shaped, 100.0, 1.0);
+        assert_eq!(shaped.rewards, vec![-1.0 + 50.0, 50.0, 10.0 + 200.0]);
+        // A time-out's last state keeps its potential: W·(3 − 0.7) in all.
+        let mut cut = Trajectory {
+            outcome: Outcome::TimeOut,
+            ..t
+        };
+        shape_progress(&mut cut, 100.0, 1.0);
+        let gained: f32 = cut.rewards.iter().sum::<f32>() - 9.0;
+        assert!((gained - 230.0).abs() < 1e-3, "{gained}");
     }
 }

@@ -1,0 +1,18 @@
+#!/usr/bin/env python3
+"""Prints docs/ablations.md's table row of a run made by docs/ablations/run.sh: RUN [LABEL]."""
+import csv, json, sys
+
+run = sys.argv[1]
+label = sys.argv[2] if len(sys.argv) > 2 else run
+rows = list(csv.DictReader(open(f"{run}/log.csv")))
+last = rows[-20:]
+mean = lambda k: sum(float(r[k]) for r in last) / len(last)
+seconds = sum(float(r["seconds"]) for r in rows)
+seed = json.load(open(f"{run}/config.json"))["seed"]
+cells = [label, str(seed), f"{seconds:.0f} s", f"{mean('avg_discounted_return'):,.0f}",
+         " / ".join(f"{mean(k):.1f}" for k in ("RG", "HP", "LC", "TO"))]
+for crowd in ("replay", "reactive"):
+    for mode in ("scn", "solo"):
+        e = json.load(open(f"{run}/eth-{crowd}-{mode}.json"))
+        cells.append(f"{e['rg']:.1f} / {e['hp']:.1f} / {e['timeout']:.1f}")
+print("| " + " | ".join(cells) + " |")
