@@ -48,6 +48,12 @@ impl Pose {
         }
     }
 
+    /// A world-frame vector (a velocity) in this pose's frame: x ahead, y to the left.
+    pub fn to_own_frame(&self, v: Point) -> Point {
+        let (s, c) = (libm::sinf(self.phi), libm::cosf(self.phi));
+        Point::new(c * v.x + s * v.y, c * v.y - s * v.x)
+    }
+
     /// The world point at polar coordinates `q` relative to this pose (the inverse of [`Pose::polar_of`]).
     pub fn point_at(&self, q: Polar) -> Point {
         let a = self.phi + q.phi;

@@ -1,14 +1,17 @@
 //! The policy network's inference (Fig. 3, Sec. V): observation normalisation, a feature MLP
-//! 21 → 256 → 64 (tanh), an LSTM of 64 units, and a linear head to the Gaussian's mean μ = (v_T, v_R).
+//! 27 → 256 → 64 (tanh), an LSTM of 64 units, and a linear head to the Gaussian's mean μ = (v_T, v_R).
+//! The input is [`crate::observation::OBS_DIM`] wide, the motion layout's; a paper-layout policy (Eq. 11's
+//! 21 values) has zero normalisation scale and zero first-layer weights on the 6 motion inputs, which makes it
+//! the paper's 21-input network.
 //! σ is not a weight: the trainer samples around μ with its σ, evaluation and the robot use μ itself.
 //!
 //! # Weight layout
-//! All 55,276 parameters live in one flat `[f32; N_PARAMS]` with named views ([`layout`]), in this order:
+//! All 56,824 parameters live in one flat `[f32; N_PARAMS]` with named views ([`layout`]), in this order:
 //!
 //! | view | shape | meaning |
 //! |---|---|---|
-//! | `obs_shift`, `obs_scale` | 21, 21 | x = (o - shift) · scale, per observation slot |
-//! | `w1`, `b1` | 21×256, 256 | first tanh layer |
+//! | `obs_shift`, `obs_scale` | 27, 27 | x = (o - shift) · scale, per observation slot |
+//! | `w1`, `b1` | 27×256, 256 | first tanh layer |
 //! | `w2`, `b2` | 256×64, 64 | second tanh layer |
 //! | `w_lstm`, `b_lstm` | (64+64)×256, 256 | LSTM gates from [x; h_prev] |
 //! | `w_head`, `b_head` | 64×2, 2 | mean μ from h |
@@ -277,12 +280,13 @@ mod tests {
     use super::*;
 
     #[test]
-    fn layout_is_contiguous_and_has_the_papers_size() {
+    fn layout_is_contiguous_and_has_the_papers_size_plus_the_motion_inputs() {
         assert_eq!(
             layout::N_PARAMS,
-            42 + 21 * 256 + 256 + 256 * 64 + 64 + 128 * 256 + 256 + 64 * 2 + 2
+            54 + 27 * 256 + 256 + 256 * 64 + 64 + 128 * 256 + 256 + 64 * 2 + 2
         );
-        assert_eq!(layout::N_PARAMS, 55_276);
+        // The paper's 55,276 and, for 6 more inputs, their normalisation (2 × 6) and first-layer rows (6 × 256).
+        assert_eq!(layout::N_PARAMS, 55_276 + 12 + 6 * 256);
     }
 
     #[test]

@@ -2,26 +2,33 @@
 //!
 //! ```text
 //! "RPLW"                    4 bytes, the magic
-//! version                   postcard varint u16 (this is version 1)
-//! sizes                     obs, hidden1, hidden2, lstm, action: postcard varint u16 each
+//! version                   postcard varint u16 (this is version 2; version 1 files are still read)
+//! sizes                     obs, hidden1, hidden2, lstm, action: postcard varint u16 each (obs: the layout's)
+//! layout                    postcard varint: 0 paper (21 values), 1 motion (27); not in version 1 (paper)
 //! params                    Params: 20 f32, little-endian
 //! metadata                  seed u64, iteration u32, sigma f32, datasets str, note str (postcard)
-//! weights                   postcard byte string: varint length 4·N_PARAMS, then every f32 little-endian
+//! weights                   postcard byte string: varint length, then every stored f32 little-endian
 //!                           in the flat order of crate::policy
 //! crc32                     4 bytes little-endian, CRC-32/ISO-HDLC of every byte before it
 //! ```
+//!
+//! The stored weights are those the layout uses: for the motion layout all of [`N_PARAMS`]; for the paper
+//! layout the same without the input normalisation and first-layer rows of the 6 motion inputs (the
+//! paper's 21-input network exactly, as version 1 stored it). Decoding fills those rows with zeros, so a
+//! paper-layout policy gives the motion inputs no weight.
 //!
 //! Decoding never panics: a file that is truncated, foreign, of another version, of other layer sizes,
 //! corrupted or followed by extra bytes is a typed [`RplwError`]. The checks run in that order, so a flipped
 //! byte in the magic says "not an rplw file" and any other flipped byte says "checksum".
 
-use crate::observation::OBS_DIM;
+use crate::observation::{Layout, OBS_DIM};
 use crate::params::Params;
-use crate::policy::{PolicyWeights, ACT, H1, H2, LSTM, N_PARAMS};
+use crate::policy::{layout as flat, PolicyWeights, ACT, H1, H2, LSTM, N_PARAMS};
+use core::ops::Range;
 use serde::{Deserialize, Serialize};
 
 pub const MAGIC: [u8; 4] = *b"RPLW";
-pub const VERSION: u16 = 1;
+pub const VERSION: u16 = 2;
 // Slice-by-16 tables (16 KiB): decoding checks 221 KB per file. Firmware embeds baked weights and never links
 // the decoder, so the tables cost it nothing.
 const CRC: crc::Crc<u32, crc::Table<16>> = crc::Crc::<u32, crc::Table<16>>::new(&crc::CRC_32_ISO_HDLC);
@@ -37,14 +44,35 @@ pub struct LayerSizes {
 }
 
 impl LayerSizes {
-    /// The sizes this build of rpl-core runs (the paper's).
-    pub const COMPILED: LayerSizes = LayerSizes {
-        obs: OBS_DIM as u16,
-        hidden1: H1 as u16,
-        hidden2: H2 as u16,
-        lstm: LSTM as u16,
-        action: ACT as u16,
-    };
+    /// The sizes this build of rpl-core runs (the paper's, with the motion layout's input width).
+    pub const COMPILED: LayerSizes = LayerSizes::of(Layout::Motion);
+
+    /// The sizes a file of `layout` records.
+    pub const fn of(layout: Layout) -> LayerSizes {
+        LayerSizes {
+            obs: layout.dim() as u16,
+            hidden1: H1 as u16,
+            hidden2: H2 as u16,
+            lstm: LSTM as u16,
+            action: ACT as u16,
+        }
+    }
+}
+
+/// The parts of the flat parameter vector a file of `layout` stores, in order.
+fn stored(layout: Layout) -> [Range<usize>; 4] {
+    let dim = layout.dim();
+    [
+        flat::OBS_SHIFT.start..flat::OBS_SHIFT.start + dim,
+        flat::OBS_SCALE.start..flat::OBS_SCALE.start + dim,
+        flat::W1.start..flat::W1.start + dim * H1,
+        flat::B1.start..N_PARAMS,
+    ]
+}
+
+/// The number of f32 a file of `layout` stores.
+pub fn stored_params(layout: Layout) -> usize {
+    stored(layout).iter().map(|r| r.len()).sum()
 }
 
 /// Where the weights came from.
@@ -67,6 +95,18 @@ struct Header<'a> {
     magic: [u8; 4],
     version: u16,
     sizes: LayerSizes,
+    layout: Layout,
+    params: Params,
+    #[serde(borrow)]
+    meta: Metadata<'a>,
+}
+
+/// Version 1's header: no layout (the paper's).
+#[derive(Serialize, Deserialize)]
+struct HeaderV1<'a> {
+    magic: [u8; 4],
+    version: u16,
+    sizes: LayerSizes,
     params: Params,
     #[serde(borrow)]
     meta: Metadata<'a>,
@@ -85,7 +125,7 @@ pub enum RplwError {
     ChecksumMismatch { stored: u32, computed: u32 },
     /// The checksum matches but the contents do not decode (a writer bug, not corruption).
     Malformed,
-    /// The file's network has other layer sizes than this build's.
+    /// The file's network has other layer sizes than this build runs for its layout.
     SizeMismatch { found: LayerSizes },
     /// The output buffer is too small to encode into.
     BufferTooSmall { needed: usize },
@@ -99,7 +139,7 @@ impl core::fmt::Display for RplwError {
             RplwError::UnsupportedVersion { found } => {
                 write!(
                     f,
-                    "policy file format version {found}, this build reads version {VERSION}"
+                    "policy file format version {found}, this build reads versions 1 to {VERSION}"
                 )
             }
             RplwError::ChecksumMismatch { stored, computed } => {
@@ -111,8 +151,18 @@ impl core::fmt::Display for RplwError {
             RplwError::Malformed => write!(f, "policy file has a valid checksum but does not decode"),
             RplwError::SizeMismatch { found } => write!(
                 f,
-                "policy file has layer sizes {}-{}-{}-lstm{}-{}, this build runs {}-{}-{}-lstm{}-{}",
-                found.obs, found.hidden1, found.hidden2, found.lstm, found.action, OBS_DIM, H1, H2, LSTM, ACT
+                "policy file has layer sizes {}-{}-{}-lstm{}-{}, this build runs {}|{}-{}-{}-lstm{}-{}",
+                found.obs,
+                found.hidden1,
+                found.hidden2,
+                found.lstm,
+                found.action,
+                Layout::Paper.dim(),
+                OBS_DIM,
+                H1,
+                H2,
+                LSTM,
+                ACT
             ),
             RplwError::BufferTooSmall { needed } => write!(f, "output buffer too small ({needed} bytes needed)"),
         }
@@ -124,51 +174,57 @@ impl core::error::Error for RplwError {}
 /// What a decoded file says besides the weights (borrowing its strings from the file's bytes).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RplwInfo<'a> {
+    /// The file's format version (1 or 2).
+    pub version: u16,
+    /// The observation the policy takes.
+    pub layout: Layout,
     pub params: Params,
     pub meta: Metadata<'a>,
     /// The stored CRC-32 (verified).
     pub checksum: u32,
 }
 
-const WEIGHT_BYTES: usize = 4 * N_PARAMS;
-
-fn header<'a>(params: &Params, meta: &Metadata<'a>) -> Header<'a> {
+fn header<'a>(layout: Layout, params: &Params, meta: &Metadata<'a>) -> Header<'a> {
     Header {
         magic: MAGIC,
         version: VERSION,
-        sizes: LayerSizes::COMPILED,
+        sizes: LayerSizes::of(layout),
+        layout,
         params: *params,
         meta: *meta,
     }
 }
 
 /// The exact length of the encoding of `meta`'s file.
-pub fn encoded_len(params: &Params, meta: &Metadata<'_>) -> usize {
-    let header = header(params, meta);
+pub fn encoded_len(layout: Layout, params: &Params, meta: &Metadata<'_>) -> usize {
+    let header = header(layout, params, meta);
+    let bytes = 4 * stored_params(layout);
     let h = postcard::experimental::serialized_size(&header).unwrap_or(0);
-    let l = postcard::experimental::serialized_size(&WEIGHT_BYTES).unwrap_or(0);
-    h + l + WEIGHT_BYTES + 4
+    let l = postcard::experimental::serialized_size(&bytes).unwrap_or(0);
+    h + l + bytes + 4
 }
 
-/// Writes the file into `out`, returning its length.
+/// Writes the file of a policy taking `layout`'s observation into `out`, returning its length. A paper-layout
+/// file leaves out the motion inputs' weights (see the module docs).
 pub fn encode(
     weights: &PolicyWeights,
+    layout: Layout,
     params: &Params,
     meta: &Metadata<'_>,
     out: &mut [u8],
 ) -> Result<usize, RplwError> {
-    let needed = encoded_len(params, meta);
+    let needed = encoded_len(layout, params, meta);
     if out.len() < needed {
         return Err(RplwError::BufferTooSmall { needed });
     }
-    let header = header(params, meta);
+    let header = header(layout, params, meta);
     let mut at = postcard::to_slice(&header, out)
         .map_err(|_| RplwError::BufferTooSmall { needed })?
         .len();
-    at += postcard::to_slice(&WEIGHT_BYTES, &mut out[at..])
+    at += postcard::to_slice(&(4 * stored_params(layout)), &mut out[at..])
         .map_err(|_| RplwError::BufferTooSmall { needed })?
         .len();
-    for v in weights.flat.iter() {
+    for v in stored(layout).into_iter().flat_map(|r| weights.flat[r].iter()) {
         out[at..at + 4].copy_from_slice(&v.to_le_bytes());
         at += 4;
     }
@@ -192,30 +248,50 @@ pub fn decode<'a>(bytes: &'a [u8], weights: &mut PolicyWeights) -> Result<RplwIn
         return Err(RplwError::NotRplw);
     }
     let (version, _) = postcard::take_from_bytes::<u16>(&bytes[4..]).map_err(|_| RplwError::Malformed)?;
-    if version != VERSION {
+    if version != 1 && version != VERSION {
         return Err(RplwError::UnsupportedVersion { found: version });
     }
     let (body, tail) = bytes.split_at(len - 4);
-    let stored = u32::from_le_bytes([tail[0], tail[1], tail[2], tail[3]]);
+    let stored_crc = u32::from_le_bytes([tail[0], tail[1], tail[2], tail[3]]);
     let computed = CRC.checksum(body);
-    if stored != computed {
-        return Err(RplwError::ChecksumMismatch { stored, computed });
+    if stored_crc != computed {
+        return Err(RplwError::ChecksumMismatch {
+            stored: stored_crc,
+            computed,
+        });
     }
-    let (header, rest) = postcard::take_from_bytes::<Header<'a>>(body).map_err(|_| RplwError::Malformed)?;
-    if header.sizes != LayerSizes::COMPILED {
+    let (header, rest) = if version == 1 {
+        let (h, rest) = postcard::take_from_bytes::<HeaderV1<'a>>(body).map_err(|_| RplwError::Malformed)?;
+        let header = Header {
+            magic: h.magic,
+            version: h.version,
+            sizes: h.sizes,
+            layout: Layout::Paper,
+            params: h.params,
+            meta: h.meta,
+        };
+        (header, rest)
+    } else {
+        postcard::take_from_bytes::<Header<'a>>(body).map_err(|_| RplwError::Malformed)?
+    };
+    if header.sizes != LayerSizes::of(header.layout) {
         return Err(RplwError::SizeMismatch { found: header.sizes });
     }
     let (raw, rest) = postcard::take_from_bytes::<&'a [u8]>(rest).map_err(|_| RplwError::Malformed)?;
-    if raw.len() != WEIGHT_BYTES || !rest.is_empty() {
+    if raw.len() != 4 * stored_params(header.layout) || !rest.is_empty() {
         return Err(RplwError::Malformed);
     }
-    for (w, b) in weights.flat.iter_mut().zip(raw.chunks_exact(4)) {
-        *w = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+    weights.flat.fill(0.0);
+    let targets = stored(header.layout).into_iter().flatten();
+    for (i, b) in targets.zip(raw.chunks_exact(4)) {
+        weights.flat[i] = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
     }
     Ok(RplwInfo {
+        version,
+        layout: header.layout,
         params: header.params,
         meta: header.meta,
-        checksum: stored,
+        checksum: stored_crc,
     })
 }
 

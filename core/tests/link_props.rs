@@ -27,9 +27,9 @@ proptest! {
     #[test]
     fn a_frame_after_garbage_and_a_flush_is_found(
         garbage in proptest::collection::vec(any::<u8>(), 0..600),
-        values in proptest::array::uniform21(-10.0f32..10.0),
+        values in proptest::collection::vec(-10.0f32..10.0, rpl_core::OBS_DIM),
     ) {
-        let obs = Observation(values);
+        let obs = Observation(core::array::from_fn(|k| values[k]));
         let mut frame = [0u8; MAX_FRAME];
         let n = Message::Observation(obs).encode(&mut frame);
         // Garbage may announce a long frame; enough zeros end any such wait (a zero length byte frame fails

@@ -63,12 +63,13 @@ impl Reference {
     }
 }
 
-/// The bits of (v_T, v_R) at steps 0, 5, 10, 15, recorded from this implementation.
+/// The bits of (v_T, v_R) at steps 0, 5, 10, 15, recorded from this implementation (re-recorded when the
+/// input grew from 21 to 27 values for the motion layout: the pseudo-random weights of a larger network differ).
 const GOLDEN: [(u32, u32); 4] = [
-    (0xbdb8f98a, 0xbd83147c),
-    (0xbd4c65a4, 0xbe135882),
-    (0xbd84ae21, 0xbdfdc78e),
-    (0xbd14e605, 0xbd80c295),
+    (0x3e28fdb0, 0x3e1f7a4f),
+    (0x3e6a7c79, 0x3e839f34),
+    (0x3e089a03, 0x3dc9acd4),
+    (0x3e0fdcf1, 0x3e335222),
 ];
 
 #[test]

@@ -1,5 +1,6 @@
 //! The .rplw file: round trip, and every kind of damage rejected with a typed error.
-use rpl_core::policy::PolicyWeights;
+use rpl_core::observation::{Layout, PAPER_DIM};
+use rpl_core::policy::{layout, PolicyWeights, H1};
 use rpl_core::rplw::{self, LayerSizes, Metadata, RplwError};
 use rpl_core::Params;
 
@@ -11,11 +12,59 @@ const META: Metadata<'static> = Metadata {
     note: "test",
 };
 
+/// A motion-layout file (it stores every weight).
 fn encoded(weights: &PolicyWeights) -> Vec<u8> {
-    let mut out = vec![0u8; rplw::encoded_len(&Params::PAPER, &META)];
-    let n = rplw::encode(weights, &Params::PAPER, &META, &mut out).expect("encode");
+    encoded_as(weights, Layout::Motion)
+}
+
+fn encoded_as(weights: &PolicyWeights, layout: Layout) -> Vec<u8> {
+    let mut out = vec![0u8; rplw::encoded_len(layout, &Params::PAPER, &META)];
+    let n = rplw::encode(weights, layout, &Params::PAPER, &META, &mut out).expect("encode");
     assert_eq!(n, out.len());
     out
+}
+
+/// Whether flat index `i` is one of the paper layout's unused motion inputs.
+fn motion_only(i: usize) -> bool {
+    let rel = |r: std::ops::Range<usize>| r.contains(&i).then(|| i - r.start);
+    rel(layout::OBS_SHIFT).is_some_and(|k| k >= PAPER_DIM)
+        || rel(layout::OBS_SCALE).is_some_and(|k| k >= PAPER_DIM)
+        || rel(layout::W1).is_some_and(|k| k >= PAPER_DIM * H1)
+}
+
+#[test]
+fn a_paper_layout_file_holds_the_21_input_network_and_decodes_with_zero_motion_rows() {
+    let w = Box::new(PolicyWeights::pseudorandom(4, 1.0));
+    let file = encoded_as(&w, Layout::Paper);
+    assert_eq!(file.len(), encoded(&w).len() - 4 * (2 * 6 + 6 * H1));
+    let mut back = Box::new(PolicyWeights::pseudorandom(9, 1.0));
+    let info = rplw::decode(&file, &mut back).expect("decode");
+    assert_eq!(info.layout, Layout::Paper);
+    for i in 0..rpl_core::N_PARAMS {
+        let expected = if motion_only(i) { 0.0 } else { w.flat[i] };
+        assert_eq!(back.flat[i].to_bits(), expected.to_bits(), "parameter {i}");
+    }
+    // Byte 5 is the input width (the layout's), and the byte after the five sizes is the layout (0: paper).
+    assert_eq!(&file[5..8], &[21, 0x80, 0x02]);
+}
+
+#[test]
+fn version_1_files_are_the_paper_layout() {
+    // Version 1 was version 2's paper layout without the layout byte (after the sizes: 21, 256, 64, 64, 2).
+    let w = Box::new(PolicyWeights::pseudorandom(12, 1.0));
+    let v2 = encoded_as(&w, Layout::Paper);
+    let sizes_end = 5 + 1 + 2 + 1 + 1 + 1;
+    assert_eq!(v2[sizes_end], 0, "the layout byte");
+    let mut v1 = v2[..sizes_end].to_vec();
+    v1[4] = 1;
+    v1.extend_from_slice(&v2[sizes_end + 1..v2.len() - 4]);
+    let v1 = reseal(v1);
+    let mut back = Box::new(PolicyWeights::zeroed());
+    let info = rplw::decode(&v1, &mut back).expect("decode");
+    assert_eq!((info.layout, info.meta), (Layout::Paper, META));
+    let mut from_v2 = Box::new(PolicyWeights::zeroed());
+    rplw::decode(&v2, &mut from_v2).expect("decode");
+    assert!(*back == *from_v2);
 }
 
 fn header_len(file: &[u8]) -> usize {
@@ -30,6 +79,7 @@ fn round_trip_is_exact() {
     assert_eq!(&file[..4], b"RPLW");
     let mut back = Box::new(PolicyWeights::zeroed());
     let info = rplw::decode(&file, &mut back).expect("decode");
+    assert_eq!(info.layout, Layout::Motion);
     assert!(w
         .flat
         .iter()
@@ -135,19 +185,20 @@ fn reseal(mut body: Vec<u8>) -> Vec<u8> {
 fn other_versions_and_sizes_are_typed_errors() {
     let file = encoded(&PolicyWeights::pseudorandom(8, 1.0));
     let body = file[..file.len() - 4].to_vec();
-    // Byte 4 is the version (varint 1).
-    let mut v2 = body.clone();
-    v2[4] = 2;
+    // Byte 4 is the version (varint 2).
+    let mut v3 = body.clone();
+    v3[4] = 3;
     assert_eq!(
-        rplw::decode(&reseal(v2), &mut PolicyWeights::zeroed()),
-        Err(RplwError::UnsupportedVersion { found: 2 })
+        rplw::decode(&reseal(v3), &mut PolicyWeights::zeroed()),
+        Err(RplwError::UnsupportedVersion { found: 3 })
     );
-    // Bytes 5.. are the sizes as varints: 21, then 256 (two bytes 0x80 0x02).
-    assert_eq!(&body[5..8], &[21, 0x80, 0x02]);
+    // Bytes 5.. are the sizes as varints: 27, then 256 (two bytes 0x80 0x02).
+    assert_eq!(&body[5..8], &[27, 0x80, 0x02]);
     let mut other = body.clone();
-    other[5] = 22;
+    other[5] = 21;
+    // A motion file claiming 21 inputs.
     let expected = LayerSizes {
-        obs: 22,
+        obs: 21,
         ..LayerSizes::COMPILED
     };
     assert_eq!(
@@ -167,14 +218,20 @@ fn other_versions_and_sizes_are_typed_errors() {
 fn encoding_into_a_small_buffer_is_an_error() {
     let mut out = vec![0u8; 1000];
     assert!(matches!(
-        rplw::encode(&PolicyWeights::zeroed(), &Params::PAPER, &META, &mut out),
+        rplw::encode(
+            &PolicyWeights::zeroed(),
+            Layout::Motion,
+            &Params::PAPER,
+            &META,
+            &mut out
+        ),
         Err(RplwError::BufferTooSmall { .. })
     ));
 }
 
 #[test]
 fn every_single_byte_flip_is_rejected() {
-    // Exhaustive: every one of the file's 221,310 bytes flipped (XOR 0xff, in place and back).
+    // Exhaustive: every one of the file's 227,502 bytes flipped (XOR 0xff, in place and back).
     let mut file = encoded(&PolicyWeights::pseudorandom(10, 1.0));
     let mut sink = Box::new(PolicyWeights::zeroed());
     for at in 0..file.len() {

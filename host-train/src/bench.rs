@@ -35,7 +35,7 @@ fn best_of(n: usize, mut f: impl FnMut()) -> f64 {
 pub fn run(data: Option<&PathBuf>, threads: usize, json: bool) -> Result<(), String> {
     let params = Params::PAPER;
     let theta = {
-        let mut p = rpl_train::trpo::train::init_policy(&params, 1);
+        let mut p = rpl_train::trpo::train::init_policy(&params, 1, rpl_core::observation::Layout::Paper);
         // Break the small head so every layer carries real signal.
         for (v, r) in p.iter_mut().zip(pseudo(N_PARAMS, 3)) {
             *v += 0.01 * r;
@@ -80,13 +80,22 @@ pub fn run(data: Option<&PathBuf>, threads: usize, json: bool) -> Result<(), Str
         mode: rpl_train::scene::Mode::Mixed,
         pace: rpl_train::sim::companion::CompanionPace::CappedAtRobotLimit,
         pedestrians: Default::default(),
+        observation: Default::default(),
         trpo: Default::default(),
     };
     let mut ck = Checkpoint::new(config, &params);
     let mut weights = Box::new(rpl_core::PolicyWeights::zeroed());
     weights.flat.copy_from_slice(&ck.policy);
     let t = Instant::now();
-    let trajs = batch::collect(&sims, &EpisodeConfig::default(), &weights, 0.5, 99, 50_000);
+    let trajs = batch::collect(
+        &sims,
+        &EpisodeConfig::default(),
+        &weights,
+        rpl_core::observation::Layout::Paper,
+        0.5,
+        99,
+        50_000,
+    );
     let rollout_s = t.elapsed().as_secs_f64();
     let rollout_steps: usize = trajs.iter().map(|t| t.len()).sum();
     let t = Instant::now();

@@ -1,6 +1,7 @@
 //! The rpl-train command line.
 
 use clap::{Parser, Subcommand, ValueEnum};
+use rpl_core::observation::Layout;
 use rpl_core::q15::Q15Weights;
 use rpl_core::Params;
 use rpl_train::planner::{self, OrcaConfig, OrcaPlanner, Planner, PolicyPlanner, Straight};
@@ -127,10 +128,18 @@ struct TrainArgs {
     /// the mass beyond the limit; rpl_train::trpo::Likelihood). A new run's setting.
     #[arg(long, value_enum)]
     likelihood: Option<rpl_train::trpo::Likelihood>,
+    /// The policy's observation: `paper` (Eq. 11's 21 values, the default) or `motion` (with each
+    /// pedestrian slot's velocity, slots kept per tracked person; rpl_core::observation). A new run's setting.
+    #[arg(long, value_parser = observation_layout)]
+    observation: Option<Layout>,
     /// W of the potential-based progress shaping γΦ(s') − Φ(s), Φ = −W·d_g (per metre; default 0, the
     /// paper's reward). A new run's setting.
     #[arg(long, value_parser = finite_non_negative)]
     progress_shaping: Option<f32>,
+}
+
+fn observation_layout(s: &str) -> Result<Layout, String> {
+    Layout::from_name(s).ok_or_else(|| format!("{s:?} is not an observation layout (paper, motion)"))
 }
 
 fn finite_non_negative(s: &str) -> Result<f32, String> {
@@ -391,12 +400,12 @@ fn run(cli: Cli) -> Result<(), String> {
                 .map_err(|e| e.to_string())?;
             let bar = indicatif::ProgressBar::new(trials);
             let tick = || bar.inc(1);
-            let make = || make_planner(planner, weights.as_deref(), &params, orca, search_margin);
+            let make = || make_planner(planner, weights.as_ref(), &params, orca, search_margin);
             let logs = pool.install(|| rpl_train::eval::run_trials(&sim, &config, seed, trials, make, &tick));
             bar.finish_and_clear();
             let mode_name = if mode == Mode::Scn { "scn" } else { "solo" };
             let name_of = |v: &dyn ValueEnumName| v.name();
-            let planner_name = make_planner(planner, weights.as_deref(), &params, orca, search_margin).name();
+            let planner_name = make_planner(planner, weights.as_ref(), &params, orca, search_margin).name();
             let labels = rpl_train::eval::Labels {
                 scene: &scene.name,
                 planner: planner_name,
@@ -449,7 +458,7 @@ fn run(cli: Cli) -> Result<(), String> {
             json,
         } => {
             let (weights, params) = planner_setup(planner, policy.as_ref())?;
-            let mut planner = make_planner(planner, weights.as_deref(), &params, orca, search_margin);
+            let mut planner = make_planner(planner, weights.as_ref(), &params, orca, search_margin);
             let scene = registry::load_scene(&scene, &params, data.as_deref())?;
             let sim = Simulator::new(&scene, params);
             let config = world.config(mode);
@@ -519,17 +528,17 @@ fn run(cli: Cli) -> Result<(), String> {
     }
 }
 
-/// The policy weights (for --planner policy) and the parameters to simulate with: a policy runs with the
+/// A policy's weights and the observation it takes.
+type PolicyOf = (Box<rpl_core::PolicyWeights>, Layout);
+
+/// The policy (for --planner policy) and the parameters to simulate with: a policy runs with the
 /// parameters it was trained with, the other planners with the paper's.
-fn planner_setup(
-    kind: PlannerKind,
-    policy: Option<&PathBuf>,
-) -> Result<(Option<Box<rpl_core::PolicyWeights>>, Params), String> {
+fn planner_setup(kind: PlannerKind, policy: Option<&PathBuf>) -> Result<(Option<PolicyOf>, Params), String> {
     match kind {
         PlannerKind::Policy | PlannerKind::PolicyQ15 => {
             let path = policy.ok_or("--planner policy and policy-q15 need --policy FILE")?;
             let p = planner::load_policy(path).map_err(|e| e.to_string())?;
-            Ok((Some(p.weights), p.params))
+            Ok((Some((p.weights, p.layout)), p.params))
         }
         _ => Ok((None, Params::PAPER)),
     }
@@ -537,14 +546,16 @@ fn planner_setup(
 
 fn make_planner(
     kind: PlannerKind,
-    weights: Option<&rpl_core::PolicyWeights>,
+    policy: Option<&PolicyOf>,
     params: &Params,
     orca: OrcaConfig,
     search_margin: f32,
 ) -> Box<dyn Planner> {
-    match (kind, weights) {
-        (PlannerKind::Policy, Some(w)) => Box::new(PolicyPlanner::new(Box::new(w.clone()))),
-        (PlannerKind::PolicyQ15, Some(w)) => Box::new(PolicyPlanner::new(Box::new(Q15Weights::quantize(w)))),
+    match (kind, policy) {
+        (PlannerKind::Policy, Some((w, layout))) => Box::new(PolicyPlanner::new(w.clone(), *layout)),
+        (PlannerKind::PolicyQ15, Some((w, layout))) => {
+            Box::new(PolicyPlanner::new(Box::new(Q15Weights::quantize(w)), *layout))
+        }
         (PlannerKind::Orca, _) => Box::new(OrcaPlanner::new(params, orca)),
         (PlannerKind::SearchTrueFuture, _) => Box::new(SearchPlanner::new(Foresight::TrueFuture, search_margin)),
         (PlannerKind::SearchCvAll, _) => Box::new(SearchPlanner::new(Foresight::ConstantVelocityAll, search_margin)),
@@ -583,6 +594,7 @@ fn train(args: TrainArgs) -> Result<(), String> {
         fisher_every,
         likelihood,
         progress_shaping,
+        observation,
     } = args;
     use rpl_train::trpo::train::{iteration, Checkpoint, RunConfig, RunDir};
     use rpl_train::trpo::TrpoConfig;
@@ -639,6 +651,7 @@ fn train(args: TrainArgs) -> Result<(), String> {
                 mode,
                 pace,
                 pedestrians,
+                observation: observation.unwrap_or_default(),
                 trpo: rpl_train::trpo::TrpoConfig {
                     value_steps: value_steps.unwrap_or(1) as usize,
                     fisher_every: fisher_every.map_or(TrpoConfig::default().fisher_every, |n| n as usize),

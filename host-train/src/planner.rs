@@ -3,6 +3,7 @@
 use crate::orca::{self, Neighbour, Orca};
 use crate::sim::{MeasuredPerson, Sensed};
 use crate::world::ObstacleMap;
+use rpl_core::observation::Layout;
 use rpl_core::policy::{Inference, PolicyWeights};
 use rpl_core::q15::Q15Weights;
 use rpl_core::rplw::{self, RplwError};
@@ -34,11 +35,18 @@ pub trait Planner {
     fn reset(&mut self);
     /// The action for this step (the simulator clamps it to the limits).
     fn act(&mut self, view: &View<'_>) -> Action;
+    /// The observation layout it reads (what a recording of it writes on `/observation`).
+    fn observation(&self) -> Layout {
+        Layout::Paper
+    }
 }
 
 impl Planner for Box<dyn Planner> {
     fn name(&self) -> &'static str {
         (**self).name()
+    }
+    fn observation(&self) -> Layout {
+        (**self).observation()
     }
     fn reset(&mut self) {
         (**self).reset()
@@ -201,13 +209,16 @@ impl Planner for OrcaPlanner {
 /// `PolicyPlanner<Q15Weights>` (the fixed-point arithmetic of a microcontroller without an FPU).
 pub struct PolicyPlanner<P: Inference = PolicyWeights> {
     pub weights: Box<P>,
+    /// The observation it was trained on (its file's).
+    pub layout: Layout,
     state: P::State,
 }
 
 impl<P: Inference> PolicyPlanner<P> {
-    pub fn new(weights: Box<P>) -> Self {
+    pub fn new(weights: Box<P>, layout: Layout) -> Self {
         PolicyPlanner {
             weights,
+            layout,
             state: P::State::default(),
         }
     }
@@ -223,7 +234,11 @@ impl<P: Inference + NumberFormat> Planner for PolicyPlanner<P> {
     }
 
     fn act(&mut self, view: &View<'_>) -> Action {
-        self.weights.step(&mut self.state, &view.sensed.obs)
+        self.weights.step(&mut self.state, view.sensed.observation(self.layout))
+    }
+
+    fn observation(&self) -> Layout {
+        self.layout
     }
 }
 
@@ -252,6 +267,7 @@ pub enum PolicyFileError {
 /// A policy file's contents.
 pub struct LoadedPolicy {
     pub weights: Box<PolicyWeights>,
+    pub layout: Layout,
     pub params: Params,
     pub seed: u64,
     pub iteration: u32,
@@ -274,6 +290,7 @@ pub fn load_policy(path: &Path) -> Result<LoadedPolicy, PolicyFileError> {
     })?;
     Ok(LoadedPolicy {
         weights,
+        layout: info.layout,
         params: info.params,
         seed: info.meta.seed,
         iteration: info.meta.iteration,
@@ -288,11 +305,13 @@ pub fn load_policy(path: &Path) -> Result<LoadedPolicy, PolicyFileError> {
 pub fn save_policy(
     path: &Path,
     weights: &PolicyWeights,
+    layout: Layout,
     params: &Params,
     meta: &rplw::Metadata<'_>,
 ) -> std::io::Result<()> {
-    let mut bytes = vec![0u8; rplw::encoded_len(params, meta)];
-    let n = rplw::encode(weights, params, meta, &mut bytes).map_err(|e| std::io::Error::other(e.to_string()))?;
+    let mut bytes = vec![0u8; rplw::encoded_len(layout, params, meta)];
+    let n =
+        rplw::encode(weights, layout, params, meta, &mut bytes).map_err(|e| std::io::Error::other(e.to_string()))?;
     bytes.truncate(n);
     let tmp = path.with_extension("rplw.tmp");
     std::fs::write(&tmp, &bytes)?;

@@ -49,6 +49,7 @@ pub fn record_episode<W: Write + Seek>(
     )
     .map_err(err)?;
     let goal = spec.goal;
+    let layout = planner.observation();
     let mut failure: Option<String> = None;
     let log = run_episode_observed(sim, spec, noise_seed, planner, &mut |r| {
         if failure.is_some() {
@@ -92,7 +93,7 @@ pub fn record_episode<W: Write + Seek>(
             (
                 "/observation",
                 &topics::OBSERVATION,
-                topics::observation(ns, &r.sensed.obs),
+                topics::observation(ns, r.sensed.observation(layout), layout),
             ),
             (
                 "/action",

@@ -20,6 +20,7 @@ fn config(batch_steps: usize, iterations: u32) -> RunConfig {
         mode: Mode::Mixed,
         pace: CompanionPace::CappedAtRobotLimit,
         pedestrians: Default::default(),
+        observation: Default::default(),
         trpo: Default::default(),
     }
 }
@@ -106,7 +107,10 @@ fn success_rate(policy: &[f32], sim: &Simulator<'_>) -> f64 {
     };
     let mut w = Box::new(PolicyWeights::zeroed());
     w.flat.copy_from_slice(policy);
-    let logs = run_batch(sim, &config, 12345, 200, 0, || PolicyPlanner::new(w.clone())).unwrap();
+    let logs = run_batch(sim, &config, 12345, 200, 0, || {
+        PolicyPlanner::new(w.clone(), Default::default())
+    })
+    .unwrap();
     logs.iter().filter(|l| l.outcome == Outcome::ReachedGoal).count() as f64 / logs.len() as f64
 }
 

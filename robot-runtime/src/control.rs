@@ -26,7 +26,7 @@ use crate::kobuki::{base_control, limit_acceleration, Command, Feedback, FrameEv
 use crate::odometry::{uwb_point, FrameAligner, Odometry};
 use crate::perception::{self, Tracker};
 use crate::uwb::{self, LineSplitter, ShellLine};
-use rpl_core::observation::{nearest_pedestrians, Observation, ObstacleFeatures};
+use rpl_core::observation::{nearest_pedestrians, Layout, Observation, ObstacleFeatures, PedestrianSlots};
 use rpl_core::policy::{self, LstmState, PolicyWeights};
 use rpl_core::{Action, Params, Point, Polar};
 
@@ -114,6 +114,10 @@ pub struct Tick {
 pub struct Controller {
     setup: Setup,
     weights: Box<PolicyWeights>,
+    /// The observation the policy takes (its file's).
+    layout: Layout,
+    /// The motion layout's slot per tracked person.
+    slots: PedestrianSlots,
     lstm: LstmState,
     hokuyo: ReplyParser,
     kobuki: FrameFinder,
@@ -132,13 +136,15 @@ pub struct Controller {
 }
 
 impl Controller {
-    pub fn new(setup: Setup, weights: Box<PolicyWeights>) -> Self {
+    pub fn new(setup: Setup, weights: Box<PolicyWeights>, layout: Layout) -> Self {
         let aligner = setup
             .initial_heading
             .map_or_else(FrameAligner::default, FrameAligner::starting_at);
         Controller {
             setup,
             weights,
+            layout,
+            slots: PedestrianSlots::default(),
             lstm: LstmState::ZERO,
             hokuyo: ReplyParser::new(),
             kobuki: FrameFinder::new(),
@@ -263,6 +269,11 @@ impl Controller {
     }
 
     /// The action of the last tick (what the base was told to do).
+    /// The observation layout of the policy it runs.
+    pub fn layout(&self) -> Layout {
+        self.layout
+    }
+
     pub fn action(&self) -> Action {
         self.action
     }
@@ -339,13 +350,24 @@ impl Controller {
                                     .and_then(|id| self.tags.get(id))
                                     .map(|x| uwb_to_odom(pose, odom, x.1));
                                 let peds = perception::pedestrians(&self.tracker, odom, companion_odom, 0.6);
-                                let o = Observation::from_parts(
-                                    goal,
-                                    self.action,
-                                    &nearest_pedestrians(&params, peds),
-                                    companion.unwrap_or(Polar::new(params.stray_distance, core::f32::consts::PI)),
-                                    &obstacles,
-                                );
+                                let companion =
+                                    companion.unwrap_or(Polar::new(params.stray_distance, core::f32::consts::PI));
+                                let o = match self.layout {
+                                    Layout::Paper => Observation::from_parts(
+                                        goal,
+                                        self.action,
+                                        &nearest_pedestrians(&params, peds.iter().map(|p| p.at)),
+                                        companion,
+                                        &obstacles,
+                                    ),
+                                    Layout::Motion => Observation::from_slots(
+                                        goal,
+                                        self.action,
+                                        &self.slots.assign(&params, peds),
+                                        companion,
+                                        &obstacles,
+                                    ),
+                                };
                                 observation = Some(o);
                                 policy::step(&self.weights, &mut self.lstm, &o).clamped(&params)
                             }
@@ -439,7 +461,7 @@ mod tests {
 
     #[test]
     fn waits_then_creeps_to_align_then_stops_on_a_bumper() {
-        let mut c = Controller::new(setup(), Box::new(PolicyWeights::pseudorandom(1, 0.1)));
+        let mut c = Controller::new(setup(), Box::new(PolicyWeights::pseudorandom(1, 0.1)), Layout::Paper);
         let t0 = c.tick(0.0);
         assert_eq!(t0.action, Action::STOP);
         assert_eq!(t0.stopped, None, "waiting for inputs is not a stop");
@@ -461,7 +483,7 @@ mod tests {
 
     #[test]
     fn a_stale_laser_stops_the_robot_within_one_period() {
-        let mut c = Controller::new(setup(), Box::new(PolicyWeights::pseudorandom(1, 0.1)));
+        let mut c = Controller::new(setup(), Box::new(PolicyWeights::pseudorandom(1, 0.1)), Layout::Paper);
         c.receive(Port::Laser, 0.0, &scan_reply(3000));
         c.receive(Port::Base, 0.0, &feedback(0, 0, 0, 0));
         c.receive(Port::Uwb, 0.0, b"POS,0,0001,0.00,0.00,0.00,90,1\n");

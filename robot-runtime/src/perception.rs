@@ -13,6 +13,7 @@
 //!   people are not obstacles; [`pedestrians`]: the confirmed tracks except the one that is the companion.
 
 use rpl_core::laser::{step_angle, STEP_ANGLE};
+use rpl_core::observation::TrackedPedestrian;
 use rpl_core::tracking::ConstantVelocity;
 use rpl_core::{Point, Polar, Pose};
 
@@ -185,9 +186,14 @@ pub fn obstacle_points(points: &[Polar], people_robot_frame: &[Point], radius: f
         .collect()
 }
 
-/// The confirmed tracks as robot-frame polar points, without the companion: the track nearest the
-/// companion's position (odometry frame), if within `companion_gate` m, is the companion.
-pub fn pedestrians(tracker: &Tracker, robot: Pose, companion: Option<Point>, companion_gate: f32) -> Vec<Polar> {
+/// The confirmed tracks in the robot frame (position as polar point, velocity), without the companion: the
+/// track nearest the companion's position (odometry frame), if within `companion_gate` m, is the companion.
+pub fn pedestrians(
+    tracker: &Tracker,
+    robot: Pose,
+    companion: Option<Point>,
+    companion_gate: f32,
+) -> Vec<TrackedPedestrian> {
     let companion_track = companion.and_then(|c| {
         tracker
             .confirmed()
@@ -199,7 +205,11 @@ pub fn pedestrians(tracker: &Tracker, robot: Pose, companion: Option<Point>, com
     tracker
         .confirmed()
         .filter(|t| Some(t.id) != companion_track)
-        .map(|t| robot.polar_of(t.position()))
+        .map(|t| TrackedPedestrian {
+            id: t.id,
+            at: robot.polar_of(t.position()),
+            velocity: robot.to_own_frame(t.velocity()),
+        })
         .collect()
 }
 
@@ -310,6 +320,6 @@ mod tests {
         assert_eq!(pedestrians(&t, robot, None, 0.6).len(), 2);
         let peds = pedestrians(&t, robot, Some(Point::new(0.1, 1.1)), 0.6);
         assert_eq!(peds.len(), 1);
-        assert!((peds[0].d - 1.0).abs() < 1e-3 && peds[0].phi.abs() < 1e-3);
+        assert!((peds[0].at.d - 1.0).abs() < 1e-3 && peds[0].at.phi.abs() < 1e-3);
     }
 }

@@ -150,7 +150,7 @@ impl<W: Write + Seek> Session<W> {
             None => None,
         };
         Ok(Session {
-            controller: Controller::new(setup, weights),
+            controller: Controller::new(setup, weights, info.layout),
             recorder,
             ticks: 0,
         })
@@ -206,7 +206,7 @@ impl<W: Write + Seek> Session<W> {
                     "/observation",
                     &topics::OBSERVATION,
                     t_ns,
-                    &topics::observation(t_ns, o),
+                    &topics::observation(t_ns, o, self.controller.layout()),
                 )?;
             }
             r.write(
@@ -330,7 +330,7 @@ pub fn replay(recording: &[u8]) -> Result<ReplayReport, SessionError> {
     let mut weights = Box::new(PolicyWeights::zeroed());
     let info = rplw::decode(&policy.data, &mut weights).map_err(SessionError::Policy)?;
     let setup = setup_from_metadata(&meta.metadata, info.params)?;
-    let mut controller = Controller::new(setup, weights);
+    let mut controller = Controller::new(setup, weights, info.layout);
     let mut report = ReplayReport {
         ticks: 0,
         first_mismatch: None,

@@ -11,7 +11,7 @@
 //! | `/people` | foxglove.SceneUpdate | (robot) tracked people (blue), the companion (orange), the goal (red sphere) |
 //! | `/sim/truth` | foxglove.SceneUpdate | (emulated run) the simulated world's people, companion, goal and the robot's true place |
 //! | `/sim/end` | rpl.Stop | (emulated run) why the simulated world ended the episode |
-//! | `/observation` | rpl.Observation | the 21 values of Eq. 11, with names |
+//! | `/observation` | rpl.Observation | the policy's input: Eq. 11's 21 values, with names; a motion-layout policy's 27, with `layout` and `pedestrian_velocities` |
 //! | `/action` | rpl.Action | (v_T, v_R) sent to the base |
 //! | `/command` | rpl.KobukiCommand | the Base Control (speed mm/s, radius mm) of each control period |
 //! | `/tick` | rpl.Tick | the time of each control period and, once stopped, why |
@@ -65,7 +65,7 @@ pub const SCENE_UPDATE: Schema = schema!(
 );
 pub const OBSERVATION: Schema = schema!(
     "rpl.Observation",
-    r#"{"timestamp":{"type":"object"},"values":{"type":"array","items":{"type":"number"},"minItems":21,"maxItems":21},"goal":{"type":"object"},"action":{"type":"object"},"pedestrians":{"type":"array"},"companion":{"type":"object"},"obstacles":{"type":"object"}}"#
+    r#"{"timestamp":{"type":"object"},"values":{"type":"array","items":{"type":"number"},"minItems":21,"maxItems":27},"layout":{"type":"string"},"pedestrian_velocities":{"type":"array"},"goal":{"type":"object"},"action":{"type":"object"},"pedestrians":{"type":"array"},"companion":{"type":"object"},"obstacles":{"type":"object"}}"#
 );
 pub const ACTION: Schema = schema!(
     "rpl.Action",
@@ -135,13 +135,13 @@ pub fn color(r: f32, g: f32, b: f32, a: f32) -> Value {
     json!({ "r": r, "g": g, "b": b, "a": a })
 }
 
-/// The rpl.Observation message of an observation.
-pub fn observation(ns: u64, o: &rpl_core::Observation) -> Value {
+/// The rpl.Observation message of an observation in `layout` (its `values` are the layout's 21 or 27).
+pub fn observation(ns: u64, o: &rpl_core::Observation, layout: rpl_core::observation::Layout) -> Value {
     let polar = |p: rpl_core::Polar| json!({ "d": p.d, "phi": p.phi });
     let f = o.obstacles();
-    json!({
+    let mut v = json!({
         "timestamp": time(ns),
-        "values": o.0.to_vec(),
+        "values": o.values(layout).to_vec(),
         "goal": polar(o.goal()),
         "action": { "v_t": o.action().v_t, "v_r": o.action().v_r },
         "pedestrians": (0..rpl_core::N_PED).map(|j| polar(o.pedestrian(j))).collect::<Vec<_>>(),
@@ -150,7 +150,16 @@ pub fn observation(ns: u64, o: &rpl_core::Observation) -> Value {
             "front": f.front, "left_near": polar(f.left_near), "right_near": polar(f.right_near),
             "left_far": polar(f.left_far), "right_far": polar(f.right_far),
         },
-    })
+    });
+    // The paper layout's message is what it was before the motion layout existed.
+    if layout == rpl_core::observation::Layout::Motion {
+        let velocity = |p: rpl_core::Point| json!({ "x": p.x, "y": p.y });
+        v["layout"] = json!(layout.name());
+        v["pedestrian_velocities"] = json!((0..rpl_core::N_PED)
+            .map(|j| velocity(o.pedestrian_velocity(j)))
+            .collect::<Vec<_>>());
+    }
+    v
 }
 
 /// An MCAP writer that registers each topic's schema and channel on first use.

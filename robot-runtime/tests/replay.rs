@@ -11,6 +11,10 @@ use std::io::Cursor;
 /// controller ticking at 10 Hz; the simulated base moves as commanded (roughly: the test needs inputs that
 /// change, not physics).
 fn record() -> Vec<u8> {
+    record_with(&common::policy_file(5))
+}
+
+fn record_with(policy: &[u8]) -> Vec<u8> {
     let setup = Setup {
         params: Params::PAPER,
         robot_tag: "0001".into(),
@@ -20,7 +24,7 @@ fn record() -> Vec<u8> {
         timeouts: Timeouts::default(),
     };
     let mut buf = Cursor::new(Vec::new());
-    let mut s = Session::new(setup, &common::policy_file(5), Some(&mut buf)).unwrap();
+    let mut s = Session::new(setup, policy, Some(&mut buf)).unwrap();
     for (port, bytes) in Controller::startup() {
         s.sent(port, 0, &bytes).unwrap();
     }
@@ -81,6 +85,37 @@ fn a_recording_replays_bit_for_bit() {
             .iter()
             .any(|m| !String::from_utf8_lossy(&m.data).contains(r#""speed":0,"#)),
         "all commands were zero"
+    );
+}
+
+#[test]
+fn a_motion_layout_policy_records_its_27_values_and_replays_bit_for_bit() {
+    let rec = record_with(&common::policy_file_as(5, rpl_core::observation::Layout::Motion));
+    let report = replay(&rec).unwrap();
+    assert_eq!((report.ticks, report.first_mismatch), (60, None));
+    let observations: Vec<serde_json::Value> = mcap::MessageStream::new(&rec)
+        .unwrap()
+        .filter_map(Result::ok)
+        .filter(|m| m.channel.topic == "/observation")
+        .map(|m| serde_json::from_slice(&m.data).unwrap())
+        .collect();
+    assert!(!observations.is_empty());
+    for o in &observations {
+        assert_eq!(
+            (o["layout"].as_str(), o["values"].as_array().map(Vec::len)),
+            (Some("motion"), Some(27))
+        );
+    }
+    // The paper layout's messages keep Eq. 11's 21 values and no layout field.
+    let paper: serde_json::Value = mcap::MessageStream::new(&record())
+        .unwrap()
+        .filter_map(Result::ok)
+        .find(|m| m.channel.topic == "/observation")
+        .map(|m| serde_json::from_slice(&m.data).unwrap())
+        .unwrap();
+    assert_eq!(
+        (paper["values"].as_array().map(Vec::len), paper.get("layout")),
+        (Some(21), None)
     );
 }
 

@@ -1,12 +1,13 @@
 //! Baking: a policy file as Rust source.
 //!
-//! The output defines `POLICY` as a `static` (in flash on a microcontroller), `PARAMS: rpl_core::Params` and
-//! `CHECKSUM: u32` (the file's CRC-32). `POLICY`'s type is the format's: `rpl_core::PolicyWeights` (f32) or
+//! The output defines `POLICY` as a `static` (in flash on a microcontroller), `LAYOUT` (the observation it
+//! takes), `PARAMS: rpl_core::Params` and `CHECKSUM: u32` (the file's CRC-32). `POLICY`'s type is the format's: `rpl_core::PolicyWeights` (f32) or
 //! `rpl_core::q15::Q15Weights` (fixed point); both implement `rpl_core::policy::Inference`, so the code
 //! that steps the baked policy is the same for either. Every f32 is written as `f32::from_bits(0x........)`,
 //! so the baked values are the file's (or, for Q15, the quantiser's) to the bit. The same file always gives
 //! the same source.
 
+use rpl_core::observation::Layout;
 use rpl_core::policy::PolicyWeights;
 use rpl_core::q15::Q15Weights;
 use rpl_core::rplw::{self, RplwError};
@@ -83,16 +84,17 @@ pub fn params_source(p: &Params) -> String {
 }
 
 /// A policy file's bytes (rpl-core encodes into a buffer; this sizes it).
-pub fn encode_to_vec(weights: &PolicyWeights, params: &Params, meta: &rplw::Metadata<'_>) -> Vec<u8> {
-    let mut bytes = vec![0u8; rplw::encoded_len(params, meta)];
+pub fn encode_to_vec(weights: &PolicyWeights, layout: Layout, params: &Params, meta: &rplw::Metadata<'_>) -> Vec<u8> {
+    let mut bytes = vec![0u8; rplw::encoded_len(layout, params, meta)];
     // The buffer has exactly the encoded length, so encoding cannot fail.
-    let n = rplw::encode(weights, params, meta, &mut bytes).unwrap_or(0);
+    let n = rplw::encode(weights, layout, params, meta, &mut bytes).unwrap_or(0);
     bytes.truncate(n);
     bytes
 }
 
 /// The fixed pseudo-random policy file that the cross-crate tests and the firmware example bake (the same
-/// bytes in both, so the host side of a comparison has the firmware's weights).
+/// bytes in both, so the host side of a comparison has the firmware's weights). Motion layout: the file keeps
+/// every weight, so decoding it gives `PolicyWeights::pseudorandom(31, 1.3)` exactly.
 pub fn test_fixture() -> Vec<u8> {
     let meta = rplw::Metadata {
         seed: 31,
@@ -101,7 +103,12 @@ pub fn test_fixture() -> Vec<u8> {
         datasets: "none",
         note: "rpl-tests fixture",
     };
-    encode_to_vec(&PolicyWeights::pseudorandom(31, 1.3), &Params::PAPER, &meta)
+    encode_to_vec(
+        &PolicyWeights::pseudorandom(31, 1.3),
+        Layout::Motion,
+        &Params::PAPER,
+        &meta,
+    )
 }
 
 /// Bakes the policy file `bytes` (named `source_name` in the header comment) into Rust source.
@@ -117,6 +124,15 @@ pub fn bake(bytes: &[u8], source_name: &str, format: Format) -> Result<String, R
     );
     let _ = writeln!(s, "\n/// CRC-32 of the policy file this was baked from.");
     let _ = writeln!(s, "pub const CHECKSUM: u32 = 0x{:08x};", info.checksum);
+    let _ = writeln!(s, "\n/// The observation the policy takes.");
+    let layout = match info.layout {
+        Layout::Paper => "Paper",
+        Layout::Motion => "Motion",
+    };
+    let _ = writeln!(
+        s,
+        "pub const LAYOUT: rpl_core::observation::Layout = rpl_core::observation::Layout::{layout};"
+    );
     let _ = writeln!(s, "\n/// The parameters the policy was trained with.");
     let _ = writeln!(
         s,

@@ -10,7 +10,7 @@ pub fn describe(bytes: &[u8]) -> serde_json::Value {
     match rplw::decode(bytes, &mut w) {
         Err(e) => serde_json::json!({ "bytes": bytes.len(), "status": "invalid", "error": e.to_string() }),
         Ok(info) => {
-            let s = LayerSizes::COMPILED;
+            let s = LayerSizes::of(info.layout);
             let finite = w.flat.iter().filter(|v| v.is_finite()).count();
             let max_abs = w
                 .flat
@@ -22,9 +22,11 @@ pub fn describe(bytes: &[u8]) -> serde_json::Value {
                 "bytes": bytes.len(),
                 "status": "ok",
                 "checksum": format!("{:08x}", info.checksum),
-                "format_version": rplw::VERSION,
+                "format_version": info.version,
+                "observation": info.layout.name(),
                 "sizes": { "obs": s.obs, "hidden1": s.hidden1, "hidden2": s.hidden2, "lstm": s.lstm, "action": s.action },
                 "parameters": rpl_core::N_PARAMS,
+                "stored_parameters": rplw::stored_params(info.layout),
                 "finite_parameters": finite,
                 "max_abs_parameter": max_abs,
                 "metadata": {

@@ -2,6 +2,7 @@
 //! (the `/observation` topic of a run or simulator recording: one recording is one episode, both policies
 //! start it with a zero state).
 
+use rpl_core::observation::PAPER_DIM;
 use rpl_core::policy::{self, LstmState, PolicyWeights};
 use rpl_core::q15::{self, Q15State, Q15Weights};
 use rpl_core::{Observation, OBS_DIM};
@@ -16,10 +17,11 @@ pub fn observations(recording: &[u8]) -> Result<Vec<Observation>, String> {
             continue;
         }
         let v: serde_json::Value = serde_json::from_slice(&m.data).map_err(|e| format!("/observation: {e}"))?;
+        // 21 values (the paper layout; every recording made before the motion layout) or 27 (motion).
         let values = v["values"]
             .as_array()
-            .filter(|a| a.len() == OBS_DIM)
-            .ok_or("an /observation message without its 21 values")?;
+            .filter(|a| a.len() == PAPER_DIM || a.len() == OBS_DIM)
+            .ok_or("an /observation message without its 21 or 27 values")?;
         let mut o = [0.0f32; OBS_DIM];
         for (d, x) in o.iter_mut().zip(values) {
             // Recorded as f32 widened to f64: the cast back is exact.

@@ -24,7 +24,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use rpl_core::laser::N_BEAMS;
-use rpl_core::observation::{nearest_pedestrians, ObstacleFeatures};
+use rpl_core::observation::{nearest_pedestrians, Layout, ObstacleFeatures, PedestrianSlots, TrackedPedestrian};
 use rpl_core::termination::{self, Outcome, TrueDistances};
 use rpl_core::{kinematics, Action, Observation, Params, Point, Polar, Pose};
 use tracker::ViewTracker;
@@ -49,12 +49,25 @@ impl<'a> Simulator<'a> {
 /// What the robot senses at one step.
 #[derive(Clone, Copy, Debug)]
 pub struct Sensed {
-    /// The observation o (Eq. 11), with the paper's noise and fields of view: the policy's input.
+    /// The observation o (Eq. 11), with the paper's noise and fields of view: a paper-layout policy's input.
     pub obs: Observation,
-    /// The true state s (Eq. 7) in the same layout: no noise, the three nearest pedestrians in every
-    /// direction, the true companion, and the obstacle features of the noise-free scan. The value network's
-    /// input.
+    /// The motion layout's observation ([`Layout::Motion`]): the same goal, action, companion and obstacles;
+    /// pedestrian slots from the model of the robot's tracker ([`tracker`]), kept per person, with velocities.
+    pub motion: Observation,
+    /// The true state s (Eq. 7): no noise, the three nearest pedestrians in every direction with their true
+    /// velocities (robot frame; a paper-layout network's normalisation zeroes them), the true companion, and
+    /// the obstacle features of the noise-free scan. The value network's input.
     pub state: Observation,
+}
+
+impl Sensed {
+    /// The observation of `layout`.
+    pub fn observation(&self, layout: Layout) -> &Observation {
+        match layout {
+            Layout::Paper => &self.obs,
+            Layout::Motion => &self.motion,
+        }
+    }
 }
 
 /// A person as the robot measured them this step: position from the noisy range along the true bearing
@@ -89,6 +102,7 @@ pub struct Episode<'s, 'a> {
     crowd: Crowd,
     tracker: ViewTracker,
     tracked: Vec<MeasuredPerson>,
+    slots: PedestrianSlots,
 }
 
 impl<'s, 'a> Episode<'s, 'a> {
@@ -110,6 +124,7 @@ impl<'s, 'a> Episode<'s, 'a> {
             crowd: Crowd::new(spec.crowd, spec.pedestrians.len()),
             tracker: ViewTracker::default(),
             tracked: Vec::new(),
+            slots: PedestrianSlots::default(),
             spec,
         }
     }
@@ -288,20 +303,31 @@ impl<'s, 'a> Episode<'s, 'a> {
             noisy_com,
             &noisy_obs,
         );
-        // The state sees pedestrians in every direction (Eq. 12 without a field of view).
-        let all_around = Params {
-            ped_fov_min: -core::f32::consts::PI,
-            ped_fov_max: core::f32::consts::PI,
-            ..params
-        };
-        let state = Observation::from_parts(
+        let tracked = self
+            .tracked
+            .iter()
+            .filter(|m| !m.is_companion)
+            .map(|m| TrackedPedestrian {
+                id: m.id,
+                at: pose.polar_of(m.position),
+                velocity: pose.to_own_frame(m.velocity),
+            });
+        let motion = Observation::from_slots(
             goal,
             self.action,
-            &nearest_pedestrians(&all_around, true_peds),
-            true_com,
-            &true_obs,
+            &self.slots.assign(&params, tracked),
+            noisy_com,
+            &noisy_obs,
         );
-        Sensed { obs, state }
+        // The state sees pedestrians in every direction (Eq. 12 without a field of view), nearest first.
+        let everyone = self.pedestrian_velocities().map(|(id, p, v)| TrackedPedestrian {
+            id,
+            at: pose.polar_of(p),
+            velocity: pose.to_own_frame(v),
+        });
+        let nearest = PedestrianSlots::default().assign(&params, everyone);
+        let state = Observation::from_slots(goal, self.action, &nearest, true_com, &true_obs);
+        Sensed { obs, motion, state }
     }
 
     /// The distances the terminal conditions judge, on the true state now.
@@ -362,6 +388,77 @@ impl<'s, 'a> Episode<'s, 'a> {
         StepResult {
             reward: termination::reward(&params, outcome, action),
             outcome,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{EpisodeSpec, Scene, SceneKind};
+    use crate::sim::companion::CompanionPace;
+    use crate::sim::crowd::Motion;
+    use crate::track::Track;
+    use crate::world::grid::OccupancyGrid;
+    use crate::world::ObstacleMap;
+    use rpl_core::N_PED;
+
+    #[test]
+    fn the_motion_observation_follows_tracked_people_with_their_velocities() {
+        // The robot stands at the origin facing +y; two people cross in front of it, 2 m and 3 m ahead, one
+        // walking +x at 1.2 m/s and one -x at 0.9 m/s (in the robot's frame: to its right and to its left).
+        let scene = Scene {
+            name: "open".into(),
+            grid: OccupancyGrid::new(Point::new(-10.0, -10.0), Point::new(10.0, 10.0), 0.05),
+            map: ObstacleMap::new(Vec::new(), 4.0),
+            kind: SceneKind::Corridor,
+        };
+        let walker = |id, y: f32, vx: f32| Track {
+            id,
+            start: 0,
+            points: (0..60)
+                .map(|k| Point::new(-1.8 * vx.signum() + 0.1 * vx * k as f32, y))
+                .collect(),
+        };
+        let spec = EpisodeSpec {
+            start: Pose::new(0.0, 0.0, core::f32::consts::FRAC_PI_2),
+            goal: Point::new(0.0, 8.0),
+            companion: None,
+            pace: CompanionPace::CappedAtRobotLimit,
+            pedestrians: vec![walker(4, 2.0, 1.2), walker(9, 3.0, -0.9)],
+            max_steps: 300,
+            person: None,
+            crowd: Motion::Replay,
+        };
+        let sim = Simulator::new(&scene, Params::PAPER);
+        let mut ep = Episode::new(&sim, spec, 3);
+        let mut slot_of_4 = None;
+        for k in 0..25 {
+            let s = ep.sense();
+            // The paper layout has no velocities; the state has the true ones, nearest first.
+            assert_eq!(s.obs.pedestrian_velocity(0), Point::default());
+            let v = s.state.pedestrian_velocity(0);
+            assert!((v.x - 0.0).abs() < 1e-4 && (v.y + 1.2).abs() < 1e-4, "state {v:?}");
+            if k < 2 {
+                // Not yet confirmed by the tracker (3 measurements).
+                assert_eq!(s.motion.pedestrian(0).d, Params::PAPER.ped_range);
+            }
+            if k >= 10 {
+                // Each keeps one slot; the velocity estimate (the filter of noisy ranges: within 0.3 m/s) is the
+                // walking velocity in the robot frame
+                // frame (x ahead, y left): +x in the world is -y for a robot facing +y.
+                let j = (0..N_PED)
+                    .find(|&j| (s.motion.pedestrian(j).d - 2.0).abs() < 0.3)
+                    .unwrap();
+                assert_eq!(*slot_of_4.get_or_insert(j), j, "step {k}");
+                let v = s.motion.pedestrian_velocity(j);
+                assert!(v.x.abs() < 0.3 && (v.y + 1.2).abs() < 0.3, "step {k}: {v:?}");
+                let other = (0..N_PED)
+                    .find(|&i| (s.motion.pedestrian(i).d - 3.0).abs() < 0.4)
+                    .unwrap();
+                assert!((s.motion.pedestrian_velocity(other).y - 0.9).abs() < 0.3);
+            }
+            ep.step(Action::STOP);
         }
     }
 }

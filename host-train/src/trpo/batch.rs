@@ -12,7 +12,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
-use rpl_core::observation::OBS_DIM;
+use rpl_core::observation::{Layout, OBS_DIM};
 use rpl_core::policy::{self, LstmState, PolicyWeights};
 use rpl_core::termination::Outcome;
 use rpl_core::Action;
@@ -56,6 +56,7 @@ pub fn run_episode(
     sims: &[Simulator<'_>],
     config: &EpisodeConfig,
     weights: &PolicyWeights,
+    layout: Layout,
     sigma: f32,
     iter_seed: u64,
     k: u64,
@@ -77,9 +78,10 @@ pub fn run_episode(
     };
     loop {
         let sensed = ep.sense();
-        t.obs.push(sensed.obs.0);
+        let obs = sensed.observation(layout);
+        t.obs.push(obs.0);
         t.states.push(sensed.state.0);
-        let mu = policy::step(weights, &mut lstm, &sensed.obs);
+        let mu = policy::step(weights, &mut lstm, obs);
         let e0: f32 = StandardNormal.sample(&mut act_rng);
         let e1: f32 = StandardNormal.sample(&mut act_rng);
         let a = [mu.v_t + sigma * e0, mu.v_r + sigma * e1];
@@ -99,6 +101,7 @@ pub fn collect(
     sims: &[Simulator<'_>],
     config: &EpisodeConfig,
     weights: &PolicyWeights,
+    layout: Layout,
     sigma: f32,
     iter_seed: u64,
     min_steps: usize,
@@ -111,7 +114,7 @@ pub fn collect(
     while steps < min_steps && empty_waves < 100 {
         let wave: Vec<Option<Trajectory>> = (next..next + WAVE)
             .into_par_iter()
-            .map(|k| run_episode(sims, config, weights, sigma, iter_seed, k))
+            .map(|k| run_episode(sims, config, weights, layout, sigma, iter_seed, k))
             .collect();
         next += WAVE;
         let before = out.len();

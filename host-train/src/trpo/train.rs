@@ -18,7 +18,7 @@ use crate::sim::Simulator;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Uniform};
-use rpl_core::observation::{index, OBS_DIM};
+use rpl_core::observation::{index, Layout, OBS_DIM};
 use rpl_core::policy::{layout, PolicyWeights, H1, H2, LSTM, N_PARAMS};
 use rpl_core::rplw::Metadata;
 use rpl_core::termination::Outcome;
@@ -38,6 +38,9 @@ pub struct RunConfig {
     /// How the pedestrians move (replayed, the paper's; or reactive, a departure: `sim::crowd`).
     #[serde(default)]
     pub pedestrians: Pedestrians,
+    /// The policy's observation (Eq. 11, the paper's; or with motion, a departure: `rpl_core::observation`).
+    #[serde(default)]
+    pub observation: Layout,
     pub trpo: TrpoConfig,
 }
 
@@ -107,11 +110,22 @@ impl IterationLog {
     }
 }
 
-/// The fixed input normalisation: distances by their ranges, angles by π, velocities by their limits.
-fn input_scale(params: &Params) -> [f32; OBS_DIM] {
+/// Pedestrians' velocities are divided by this (m/s): brisk walking.
+const PEDESTRIAN_SPEED_SCALE: f32 = 2.0;
+
+/// The fixed input normalisation: distances by their ranges, angles by π, the robot's velocities by their
+/// limits, pedestrians' by [`PEDESTRIAN_SPEED_SCALE`]; inputs `layout` does not use by 0.
+fn input_scale(params: &Params, layout: Layout) -> [f32; OBS_DIM] {
     use index::*;
     let pi = core::f32::consts::PI;
     let mut s = [1.0 / pi; OBS_DIM];
+    for (k, v) in s.iter_mut().enumerate().skip(PED_VEL) {
+        *v = if k < layout.dim() {
+            1.0 / PEDESTRIAN_SPEED_SCALE
+        } else {
+            0.0
+        };
+    }
     s[GOAL_D] = 0.1;
     s[V_T] = 1.0 / params.v_t_max;
     s[V_R] = 1.0 / params.v_r_max;
@@ -135,12 +149,14 @@ fn xavier(rng: &mut ChaCha8Rng, out: &mut [f32], fan_in: usize, fan_out: usize, 
 
 /// Initial policy: Xavier-uniform weights, zero biases but a forget-gate bias of 1 (the usual LSTM
 /// start), a head 100 times smaller than Xavier whose bias starts the robot at half speed straight ahead,
-/// and the fixed input normalisation.
-pub fn init_policy(params: &Params, seed: u64) -> Vec<f32> {
+/// and the fixed input normalisation. The first layer's rows of inputs `observation` does not use stay 0 (and
+/// the random draws are those of the paper's 21-input network for the paper layout).
+pub fn init_policy(params: &Params, seed: u64, observation: Layout) -> Vec<f32> {
     let mut rng = ChaCha8Rng::seed_from_u64(derive(seed, u64::MAX, 1));
     let mut p = vec![0.0f32; N_PARAMS];
-    p[layout::OBS_SCALE].copy_from_slice(&input_scale(params));
-    xavier(&mut rng, &mut p[layout::W1], OBS_DIM, H1, 1.0);
+    let dim = observation.dim();
+    p[layout::OBS_SCALE].copy_from_slice(&input_scale(params, observation));
+    xavier(&mut rng, &mut p[layout::W1][..dim * H1], dim, H1, 1.0);
     xavier(&mut rng, &mut p[layout::W2], H1, H2, 1.0);
     xavier(&mut rng, &mut p[layout::W_LSTM], H2 + LSTM, LSTM, 1.0);
     p[layout::B_LSTM][LSTM..2 * LSTM].fill(1.0);
@@ -149,16 +165,18 @@ pub fn init_policy(params: &Params, seed: u64) -> Vec<f32> {
     p
 }
 
-/// Initial value network: Xavier-uniform, the output layer 100 times smaller.
-pub fn init_value(seed: u64) -> Vec<f32> {
+/// Initial value network: Xavier-uniform, the output layer 100 times smaller; as in [`init_policy`], the
+/// first layer's rows of unused inputs stay 0.
+pub fn init_value(seed: u64, observation: Layout) -> Vec<f32> {
     let mut rng = ChaCha8Rng::seed_from_u64(derive(seed, u64::MAX, 2));
     let mut p = vec![0.0f32; value::layout::N_PARAMS];
-    let sizes = [OBS_DIM, 256, 64, 16, 1];
+    let sizes = [observation.dim(), 256, 64, 16, 1];
     for l in 0..value::layout::LAYERS {
         let gain = if l + 1 == value::layout::LAYERS { 0.01 } else { 1.0 };
+        let w = &mut p[value::layout::weights(l)];
         xavier(
             &mut rng,
-            &mut p[value::layout::weights(l)],
+            &mut w[..sizes[l] * sizes[l + 1]],
             sizes[l],
             sizes[l + 1],
             gain,
@@ -296,6 +314,7 @@ pub mod legacy {
                     mode: c.mode,
                     pace: c.pace,
                     pedestrians: Pedestrians::Replay,
+                    observation: Layout::Paper,
                     trpo: c.trpo.into(),
                 },
                 iterations_done: c.iterations_done,
@@ -338,6 +357,7 @@ pub mod legacy {
                     mode: r.mode,
                     pace: r.pace,
                     pedestrians: r.pedestrians,
+                    observation: Layout::Paper,
                     trpo: r.trpo.into(),
                 },
                 iterations_done: c.iterations_done,
@@ -350,8 +370,8 @@ pub mod legacy {
 
 impl Checkpoint {
     pub fn new(config: RunConfig, params: &Params) -> Self {
-        let policy = init_policy(params, config.seed);
-        let value = init_value(config.seed);
+        let policy = init_policy(params, config.seed, config.observation);
+        let value = init_value(config.seed, config.observation);
         Checkpoint {
             config,
             iterations_done: 0,
@@ -437,7 +457,15 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>]) -> IterationLog {
         ..Default::default()
     };
     let iter_seed = derive(ck.config.seed, it as u64, 0);
-    let mut trajs = batch::collect(sims, &episode_cfg, &weights, sigma, iter_seed, ck.config.batch_steps);
+    let mut trajs = batch::collect(
+        sims,
+        &episode_cfg,
+        &weights,
+        ck.config.observation,
+        sigma,
+        iter_seed,
+        ck.config.batch_steps,
+    );
     // Fig. 5's quantity, on the paper's reward whatever the shaping.
     let avg_discounted_return = average_discounted_return(&trajs, cfg.gamma);
     if cfg.progress_shaping != 0.0 {
@@ -650,7 +678,7 @@ impl RunDir {
             datasets,
             note: &note,
         };
-        save_policy(&self.policy(), &w, params, &meta)?;
+        save_policy(&self.policy(), &w, ck.config.observation, params, &meta)?;
         // The checkpoint last: once it says N iterations, every other file has them too.
         ck.save(&self.checkpoint())
     }
@@ -682,6 +710,7 @@ mod tests {
             mode: Mode::Mixed,
             pace: CompanionPace::CappedAtRobotLimit,
             pedestrians: Pedestrians::Mixed,
+            observation: Layout::Motion,
             trpo: TrpoConfig {
                 value_steps: 4,
                 likelihood: crate::trpo::Likelihood::Censored,
