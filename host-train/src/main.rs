@@ -187,6 +187,8 @@ enum Command {
         scene: String,
         #[arg(long, value_enum)]
         planner: PlannerKind,
+        /// A .rplw policy file (for --planner policy and policy-q15; default: the built-in policy, the one
+        /// rpl-robot runs).
         #[arg(long)]
         policy: Option<PathBuf>,
         #[command(flatten)]
@@ -244,7 +246,8 @@ enum Command {
         data: Option<PathBuf>,
         #[arg(long, value_enum, default_value = "straight")]
         planner: PlannerKind,
-        /// A .rplw policy file (for --planner policy).
+        /// A .rplw policy file (for --planner policy and policy-q15; default: the built-in policy, the one
+        /// rpl-robot runs).
         #[arg(long)]
         policy: Option<PathBuf>,
         #[command(flatten)]
@@ -536,8 +539,10 @@ type PolicyOf = (Box<rpl_core::PolicyWeights>, Layout);
 fn planner_setup(kind: PlannerKind, policy: Option<&PathBuf>) -> Result<(Option<PolicyOf>, Params), String> {
     match kind {
         PlannerKind::Policy | PlannerKind::PolicyQ15 => {
-            let path = policy.ok_or("--planner policy and policy-q15 need --policy FILE")?;
-            let p = planner::load_policy(path).map_err(|e| e.to_string())?;
+            let p = match policy {
+                Some(path) => planner::load_policy(path).map_err(|e| e.to_string())?,
+                None => planner::builtin_policy().map_err(|e| format!("the built-in policy: {e}"))?,
+            };
             Ok((Some((p.weights, p.layout)), p.params))
         }
         _ => Ok((None, Params::PAPER)),
@@ -618,6 +623,7 @@ fn train(args: TrainArgs) -> Result<(), String> {
                     "--progress-shaping",
                     progress_shaping.is_some_and(|v| v != t.progress_shaping),
                 ),
+                ("--observation", observation.is_some_and(|v| v != ck.config.observation)),
             ];
             if let Some((option, _)) = kept.iter().find(|(_, differs)| *differs) {
                 return Err(format!(

@@ -283,11 +283,21 @@ pub fn load_policy(path: &Path) -> Result<LoadedPolicy, PolicyFileError> {
         path: path.into(),
         source,
     })?;
-    let mut weights = Box::new(PolicyWeights::zeroed());
-    let info = rplw::decode(&bytes, &mut weights).map_err(|source| PolicyFileError::Format {
+    decode_policy(&bytes).map_err(|source| PolicyFileError::Format {
         path: path.into(),
         source,
-    })?;
+    })
+}
+
+/// The policy `rpl-robot` runs unless told otherwise ([`rpl_runtime::DEFAULT_POLICY`]), which `rpl-train sim`
+/// and `eval` run when `--policy` is not given.
+pub fn builtin_policy() -> Result<LoadedPolicy, RplwError> {
+    decode_policy(rpl_runtime::DEFAULT_POLICY)
+}
+
+fn decode_policy(bytes: &[u8]) -> Result<LoadedPolicy, RplwError> {
+    let mut weights = Box::new(PolicyWeights::zeroed());
+    let info = rplw::decode(bytes, &mut weights)?;
     Ok(LoadedPolicy {
         weights,
         layout: info.layout,

@@ -139,3 +139,81 @@ fn a_short_run_raises_the_success_rate_clearly() {
         100.0 * after
     );
 }
+
+#[test]
+fn a_motion_layout_run_writes_a_motion_policy_that_sim_and_eval_run_and_a_resume_keeps_its_settings() {
+    let base = std::env::temp_dir().join(format!("rpl-motion-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let run = base.join("run");
+    let ok = |c: &mut Command| {
+        let out = c.output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    ok(train_bin()
+        .args([
+            "train",
+            "--scenes",
+            "corridor",
+            "--iterations",
+            "1",
+            "--batch-steps",
+            "500",
+        ])
+        .args([
+            "--observation",
+            "motion",
+            "--likelihood",
+            "censored",
+            "--progress-shaping",
+            "100",
+            "--pedestrians",
+            "mixed",
+            "--out",
+        ])
+        .arg(&run));
+    let bytes = std::fs::read(run.join("policy.rplw")).unwrap();
+    let mut w = Box::new(PolicyWeights::zeroed());
+    let info = rpl_core::rplw::decode(&bytes, &mut w).unwrap();
+    assert_eq!(info.layout, rpl_core::observation::Layout::Motion);
+    // The file's policy runs in the simulator and the evaluation, and so does the built-in one (no --policy).
+    let policy = run.join("policy.rplw");
+    for args in [
+        vec![
+            "sim",
+            "--scene",
+            "corridor",
+            "--planner",
+            "policy",
+            "--episodes",
+            "2",
+            "--policy",
+        ],
+        vec![
+            "eval",
+            "--scene",
+            "corridor",
+            "--planner",
+            "policy",
+            "--mode",
+            "scn",
+            "--trials",
+            "4",
+            "--policy",
+        ],
+    ] {
+        ok(train_bin().args(&args).arg(&policy));
+        ok(train_bin().args(&args[..args.len() - 1]));
+    }
+    // A resumed run keeps its settings: another observation is refused, the same one is accepted.
+    let out = train_bin()
+        .args(["train", "--iterations", "2", "--observation", "paper", "--resume"])
+        .arg(&run)
+        .output()
+        .unwrap();
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--observation"));
+    ok(train_bin()
+        .args(["train", "--iterations", "2", "--observation", "motion", "--resume"])
+        .arg(&run));
+    let _ = std::fs::remove_dir_all(&base);
+}
