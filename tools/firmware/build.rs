@@ -1,6 +1,6 @@
 //! Bakes the policy into the firmware with rpl-tools, in f32 or (feature `q15`) in fixed point, and hands the
 //! linker its memory map. The policy is the file named by `RPL_FIRMWARE_POLICY` (a `.rplw` from
-//! `rpl-train train`), or by default the fixed test policy the cross-target tests compare with.
+//! `rpl-train train`), or by default the shipped policy (rpl-robot's), which the cross-target tests compare with.
 use std::path::PathBuf;
 
 fn main() {
@@ -18,8 +18,8 @@ fn main() {
                 .unwrap_or_default();
             (bytes, name)
         }
-        // The fixture of rpl_tools::bake::test_fixture (the same bytes for the tests and the firmware).
-        None => (rpl_tools::bake::test_fixture(), "fixture.rplw".to_owned()),
+        // The shipped policy (rpl_tools::bake::default_policy: the same bytes for the tests and the firmware).
+        None => (rpl_tools::bake::default_policy(), "default.rplw".to_owned()),
     };
     let format = if std::env::var_os("CARGO_FEATURE_Q15").is_some() {
         rpl_tools::bake::Format::Q15

@@ -83,32 +83,10 @@ pub fn params_source(p: &Params) -> String {
     s
 }
 
-/// A policy file's bytes (rpl-core encodes into a buffer; this sizes it).
-pub fn encode_to_vec(weights: &PolicyWeights, layout: Layout, params: &Params, meta: &rplw::Metadata<'_>) -> Vec<u8> {
-    let mut bytes = vec![0u8; rplw::encoded_len(layout, params, meta)];
-    // The buffer has exactly the encoded length, so encoding cannot fail.
-    let n = rplw::encode(weights, layout, params, meta, &mut bytes).unwrap_or(0);
-    bytes.truncate(n);
-    bytes
-}
-
-/// The fixed pseudo-random policy file that the cross-crate tests and the firmware example bake (the same
-/// bytes in both, so the host side of a comparison has the firmware's weights). Motion layout: the file keeps
-/// every weight, so decoding it gives `PolicyWeights::pseudorandom(31, 1.3)` exactly.
-pub fn test_fixture() -> Vec<u8> {
-    let meta = rplw::Metadata {
-        seed: 31,
-        iteration: 0,
-        sigma: 0.05,
-        datasets: "none",
-        note: "rpl-tests fixture",
-    };
-    encode_to_vec(
-        &PolicyWeights::pseudorandom(31, 1.3),
-        Layout::Motion,
-        &Params::PAPER,
-        &meta,
-    )
+/// The policy a firmware build bakes unless told otherwise, and the cross-crate tests with it: the one
+/// `rpl-robot` runs ([`rpl_runtime::DEFAULT_POLICY`]), so the Cortex-M3 tests check the shipped policy.
+pub fn default_policy() -> Vec<u8> {
+    rpl_runtime::DEFAULT_POLICY.to_vec()
 }
 
 /// Bakes the policy file `bytes` (named `source_name` in the header comment) into Rust source.

@@ -3,9 +3,9 @@
 //!
 //! The board is qemu's `lm3s6965evb` (a Cortex-M3 with a PL011 UART0), where the tests run it; the policy is
 //! baked in f32 (default) or in fixed point (`--features q15`), and the same code steps either through
-//! `rpl_core::policy::Inference`. The policy is the test fixture unless `RPL_FIRMWARE_POLICY` names a
-//! `.rplw` file: `RPL_FIRMWARE_POLICY=$PWD/../../robot-runtime/policies/paper-seed0.rplw cargo build --release
-//! --features q15 --target-dir target/q15`. Porting to the Kobuki's STM32F103 class means its USART in place of
+//! `rpl_core::policy::Inference`. The policy is the shipped one (rpl-robot's built-in policy) unless
+//! `RPL_FIRMWARE_POLICY` names a `.rplw` file: `RPL_FIRMWARE_POLICY=$PWD/../../runs/RUN/policy.rplw cargo build
+//! --release --features q15 --target-dir target/q15`. Porting to the Kobuki's STM32F103 class means its USART in place of
 //! [`uart`] and its memory map in `memory.x` (512 KiB flash, 64 KiB RAM; this build uses 256 KiB / 64 KiB).
 #![no_std]
 #![no_main]
