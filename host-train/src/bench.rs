@@ -92,7 +92,7 @@ pub fn run(data: Option<&PathBuf>, threads: usize, json: bool) -> Result<(), Str
         &EpisodeConfig::default(),
         &weights,
         rpl_core::observation::Layout::Paper,
-        0.5,
+        [0.5; 2],
         99,
         50_000,
     );

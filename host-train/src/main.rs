@@ -136,6 +136,10 @@ struct TrainArgs {
     /// paper's reward). A new run's setting.
     #[arg(long, value_parser = finite_non_negative)]
     progress_shaping: Option<f32>,
+    /// Learn a state-independent log σ per action component (from 0.5) instead of the paper's schedule
+    /// (rpl_train::trpo::TrpoConfig::learn_sigma). A new run's setting.
+    #[arg(long)]
+    learn_sigma: bool,
 }
 
 fn observation_layout(s: &str) -> Result<Layout, String> {
@@ -600,6 +604,7 @@ fn train(args: TrainArgs) -> Result<(), String> {
         likelihood,
         progress_shaping,
         observation,
+        learn_sigma,
     } = args;
     use rpl_train::trpo::train::{iteration, Checkpoint, RunConfig, RunDir};
     use rpl_train::trpo::TrpoConfig;
@@ -624,6 +629,7 @@ fn train(args: TrainArgs) -> Result<(), String> {
                     progress_shaping.is_some_and(|v| v != t.progress_shaping),
                 ),
                 ("--observation", observation.is_some_and(|v| v != ck.config.observation)),
+                ("--learn-sigma", learn_sigma && !t.learn_sigma),
             ];
             if let Some((option, _)) = kept.iter().find(|(_, differs)| *differs) {
                 return Err(format!(
@@ -663,6 +669,7 @@ fn train(args: TrainArgs) -> Result<(), String> {
                     fisher_every: fisher_every.map_or(TrpoConfig::default().fisher_every, |n| n as usize),
                     likelihood: likelihood.unwrap_or_default(),
                     progress_shaping: progress_shaping.unwrap_or(0.0),
+                    learn_sigma,
                     ..Default::default()
                 },
             };

@@ -51,13 +51,14 @@ impl Trajectory {
     }
 }
 
-/// Runs episode `k` of iteration seed `iter_seed` with the policy `weights` and exploration noise `sigma`.
+/// Runs episode `k` of iteration seed `iter_seed` with the policy `weights` and exploration noise `sigma`
+/// (per action component: v_T, v_R).
 pub fn run_episode(
     sims: &[Simulator<'_>],
     config: &EpisodeConfig,
     weights: &PolicyWeights,
     layout: Layout,
-    sigma: f32,
+    sigma: [f32; 2],
     iter_seed: u64,
     k: u64,
 ) -> Option<Trajectory> {
@@ -84,7 +85,7 @@ pub fn run_episode(
         let mu = policy::step(weights, &mut lstm, obs);
         let e0: f32 = StandardNormal.sample(&mut act_rng);
         let e1: f32 = StandardNormal.sample(&mut act_rng);
-        let a = [mu.v_t + sigma * e0, mu.v_r + sigma * e1];
+        let a = [mu.v_t + sigma[0] * e0, mu.v_r + sigma[1] * e1];
         t.actions.push(a);
         let r = ep.step(Action::new(a[0], a[1]));
         t.rewards.push(r.reward);
@@ -102,7 +103,7 @@ pub fn collect(
     config: &EpisodeConfig,
     weights: &PolicyWeights,
     layout: Layout,
-    sigma: f32,
+    sigma: [f32; 2],
     iter_seed: u64,
     min_steps: usize,
 ) -> Vec<Trajectory> {

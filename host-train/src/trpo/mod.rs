@@ -53,6 +53,11 @@ pub struct TrpoConfig {
     /// the optimal policy is unchanged). A departure from the paper. `log.csv`'s return stays the paper's.
     #[serde(default)]
     pub progress_shaping: f32,
+    /// Learn a state-independent log σ per action component with the policy (in the same trust region,
+    /// starting at `sigma_start`) instead of the paper's schedule (Sec. V: 0.5 → 0.05 over 100 iterations).
+    /// A departure from the paper; the KL bound is then `kl_times_sigma` / the mean σ.
+    #[serde(default)]
+    pub learn_sigma: bool,
 }
 
 /// The probability of a sampled action in the policy-gradient surrogate.
@@ -112,6 +117,30 @@ impl Likelihood {
         }
     }
 
+    /// ln p(a | μ, σ) of one action component with σ's normalisation (−ln σ for a density; a censored mass
+    /// has none), for ratios between different σ.
+    fn ln_p_with_sigma(self, a: f64, mu: f64, sigma: f64, lo: f64, hi: f64) -> f64 {
+        match self {
+            Likelihood::Censored if a >= hi || a <= lo => self.ln_p(a, mu, sigma, lo, hi),
+            _ => -(a - mu).powi(2) / (2.0 * sigma * sigma) - sigma.ln(),
+        }
+    }
+
+    /// ∂ ln p(a | μ, σ) / ∂ln σ of one action component.
+    fn d_ln_p_d_ln_sigma(self, a: f64, mu: f64, sigma: f64, lo: f64, hi: f64) -> f64 {
+        match self {
+            Likelihood::Censored if a >= hi => {
+                let z = (hi - mu) / sigma;
+                z * inverse_mills(z)
+            }
+            Likelihood::Censored if a <= lo => {
+                let z = (mu - lo) / sigma;
+                z * inverse_mills(z)
+            }
+            _ => (a - mu).powi(2) / (sigma * sigma) - 1.0,
+        }
+    }
+
     /// ∂ ln p(a | μ, σ) / ∂μ of one action component.
     fn d_ln_p(self, a: f64, mu: f64, sigma: f64, lo: f64, hi: f64) -> f64 {
         match self {
@@ -140,6 +169,7 @@ impl Default for TrpoConfig {
             sigma_decay_iterations: 100,
             likelihood: Likelihood::Gaussian,
             progress_shaping: 0.0,
+            learn_sigma: false,
         }
     }
 }
@@ -278,28 +308,56 @@ fn surrogate_and_kl(
     (sur / rows as f64, kl / rows as f64)
 }
 
-/// The policy step of Algorithm 2 over the batch; updates `theta` in place.
+/// [`surrogate_and_kl`] when σ changes too (a learned log σ): the Gaussians' KL(old ‖ new) per component is
+/// ln(σ'/σ) + (σ² + (μ − μ')²)/(2σ'²) − ½.
+#[allow(clippy::too_many_arguments)]
+fn surrogate_and_kl_learned(
+    mu_new: &[f32],
+    mu_old: &[f32],
+    s_new: [f64; 2],
+    s_old: [f64; 2],
+    actions: &[f32],
+    adv: &[f32],
+    likelihood: Likelihood,
+    bounds: &ActionBounds,
+) -> (f64, f64) {
+    let rows = adv.len();
+    let (mut sur, mut kl) = (0.0f64, 0.0f64);
+    for i in 0..rows {
+        let mut logratio = 0.0f64;
+        for j in 0..2 {
+            let (a, mn, mo) = (
+                actions[2 * i + j] as f64,
+                mu_new[2 * i + j] as f64,
+                mu_old[2 * i + j] as f64,
+            );
+            let (lo, hi) = (bounds.lo[j] as f64, bounds.hi[j] as f64);
+            logratio += likelihood.ln_p_with_sigma(a, mn, s_new[j], lo, hi)
+                - likelihood.ln_p_with_sigma(a, mo, s_old[j], lo, hi);
+            kl += (s_new[j] / s_old[j]).ln() + (s_old[j].powi(2) + (mo - mn).powi(2)) / (2.0 * s_new[j].powi(2)) - 0.5;
+        }
+        sur += logratio.exp() * adv[i] as f64;
+    }
+    (sur / rows as f64, kl / rows as f64)
+}
+
+/// The policy step of Algorithm 2 over the batch; updates `theta` in place. With `log_sigma` (a learned
+/// σ, [`TrpoConfig::learn_sigma`]) the step also moves log σ, in the same natural-gradient direction and
+/// trust region (its Fisher block is 2 per component, independent of the mean's); `sigma` is then its exp.
 pub fn policy_step(
     theta: &mut Vec<f32>,
+    log_sigma: Option<&mut [f32; 2]>,
     trajs: &[Trajectory],
     adv_per_traj: &[Vec<f32>],
-    sigma: f32,
+    sigma: [f32; 2],
     cfg: &TrpoConfig,
     bounds: &ActionBounds,
 ) -> PolicyStep {
-    let all: Vec<&Trajectory> = trajs.iter().collect();
-    let pack = policy::Packed::new(&all.iter().map(|t| t.len()).collect::<Vec<_>>());
-    let obs = packed_rows(&pack, &all, |t, i| t.obs[i]);
-    let actions = packed_rows(&pack, &all, |t, i| t.actions[i]);
-    let adv = {
-        let mut a = vec![0.0f32; pack.rows()];
-        for (j, &orig) in pack.order.iter().enumerate() {
-            for t in 0..pack.lengths[j] {
-                a[pack.row(j, t)] = adv_per_traj[orig][t];
-            }
-        }
-        a
-    };
+    if let Some(log_sigma) = log_sigma {
+        return policy_step_learned_sigma(theta, log_sigma, trajs, adv_per_traj, cfg, bounds);
+    }
+    let sigma = sigma[0];
+    let (pack, obs, actions, adv) = packed_batch(trajs, adv_per_traj);
     let rows = pack.rows();
     let s2 = sigma * sigma;
     let mut cache = policy::Cache::default();
@@ -321,12 +379,7 @@ pub fn policy_step(
     let mut g = vec![0.0f32; N_PARAMS];
     policy::backward(theta, &pack, &cache, &dmu, &mut g);
 
-    // The Fisher on every fisher_every-th trajectory.
-    let sub: Vec<&Trajectory> = trajs.iter().step_by(cfg.fisher_every.max(1)).collect();
-    let sub_pack = policy::Packed::new(&sub.iter().map(|t| t.len()).collect::<Vec<_>>());
-    let sub_obs = packed_rows(&sub_pack, &sub, |t, i| t.obs[i]);
-    let mut sub_cache = policy::Cache::default();
-    policy::forward(theta, &sub_pack, &sub_obs, &mut sub_cache);
+    let (sub_pack, sub_cache) = fisher_share(theta, trajs, cfg.fisher_every);
     let sub_rows = sub_pack.rows() as f32;
     let mut grad_buf = vec![0.0f32; N_PARAMS];
     let theta_now = theta.clone();
@@ -361,6 +414,126 @@ pub fn policy_step(
             return PolicyStep {
                 mean_kl: kl,
                 // The quadratic model's KL of this step, on the Fisher's share of the batch.
+                predicted_kl: 0.5 * (frac as f64).powi(2) * xfx as f64,
+                surrogate_gain: sur - sur_old,
+                line_search_steps: k,
+                accepted: true,
+            };
+        }
+    }
+    out.accepted = false;
+    out
+}
+
+/// The batch in the policy network's packed order: the packing, observations, actions and advantages.
+fn packed_batch(trajs: &[Trajectory], adv_per_traj: &[Vec<f32>]) -> (policy::Packed, Vec<f32>, Vec<f32>, Vec<f32>) {
+    let all: Vec<&Trajectory> = trajs.iter().collect();
+    let pack = policy::Packed::new(&all.iter().map(|t| t.len()).collect::<Vec<_>>());
+    let obs = packed_rows(&pack, &all, |t, i| t.obs[i]);
+    let actions = packed_rows(&pack, &all, |t, i| t.actions[i]);
+    let mut adv = vec![0.0f32; pack.rows()];
+    for (j, &orig) in pack.order.iter().enumerate() {
+        for t in 0..pack.lengths[j] {
+            adv[pack.row(j, t)] = adv_per_traj[orig][t];
+        }
+    }
+    (pack, obs, actions, adv)
+}
+
+/// The trajectories the Fisher-vector products use (every `every`-th), packed, with a forward pass at `theta`.
+fn fisher_share(theta: &[f32], trajs: &[Trajectory], every: usize) -> (policy::Packed, policy::Cache) {
+    let sub: Vec<&Trajectory> = trajs.iter().step_by(every.max(1)).collect();
+    let sub_pack = policy::Packed::new(&sub.iter().map(|t| t.len()).collect::<Vec<_>>());
+    let sub_obs = packed_rows(&sub_pack, &sub, |t, i| t.obs[i]);
+    let mut sub_cache = policy::Cache::default();
+    policy::forward(theta, &sub_pack, &sub_obs, &mut sub_cache);
+    (sub_pack, sub_cache)
+}
+
+/// [`policy_step`] with a learned log σ: the search direction and the step over (θ, log σ) together.
+fn policy_step_learned_sigma(
+    theta: &mut Vec<f32>,
+    log_sigma: &mut [f32; 2],
+    trajs: &[Trajectory],
+    adv_per_traj: &[Vec<f32>],
+    cfg: &TrpoConfig,
+    bounds: &ActionBounds,
+) -> PolicyStep {
+    let (pack, obs, actions, adv) = packed_batch(trajs, adv_per_traj);
+    let rows = pack.rows();
+    let s_old = [(log_sigma[0] as f64).exp(), (log_sigma[1] as f64).exp()];
+    let mut cache = policy::Cache::default();
+    policy::forward(theta, &pack, &obs, &mut cache);
+    let mu_old = cache.mu.clone();
+    let component = |k: usize| {
+        let j = k % 2;
+        (
+            actions[k] as f64,
+            mu_old[k] as f64,
+            s_old[j],
+            bounds.lo[j] as f64,
+            bounds.hi[j] as f64,
+        )
+    };
+    let lik = cfg.likelihood;
+    // ∇ of mean(ratio · A) at the old parameters, for the means and for log σ.
+    let dmu: Vec<f32> = (0..rows * 2)
+        .map(|k| {
+            let (a, mu, sg, lo, hi) = component(k);
+            (adv[k / 2] as f64 * lik.d_ln_p(a, mu, sg, lo, hi) / rows as f64) as f32
+        })
+        .collect();
+    let n = N_PARAMS;
+    let mut g = vec![0.0f32; n + 2];
+    policy::backward(theta, &pack, &cache, &dmu, &mut g[..n]);
+    for k in 0..rows * 2 {
+        let (a, mu, sg, lo, hi) = component(k);
+        g[n + k % 2] += (adv[k / 2] as f64 * lik.d_ln_p_d_ln_sigma(a, mu, sg, lo, hi) / rows as f64) as f32;
+    }
+    // The Fisher: Jᵀ diag(1/σ²) J for the means (on the Fisher's share), 2 per component for log σ.
+    let (sub_pack, sub_cache) = fisher_share(theta, trajs, cfg.fisher_every);
+    let sub_rows = sub_pack.rows() as f64;
+    let mut grad_buf = vec![0.0f32; n];
+    let theta_now = theta.clone();
+    let mut fvp = |v: &[f32]| -> Vec<f32> {
+        let jv = policy::tangent(&theta_now, &sub_pack, &sub_cache, &v[..n]);
+        let seed: Vec<f32> = jv
+            .iter()
+            .enumerate()
+            .map(|(k, x)| (*x as f64 / (s_old[k % 2].powi(2) * sub_rows)) as f32)
+            .collect();
+        policy::backward(&theta_now, &sub_pack, &sub_cache, &seed, &mut grad_buf);
+        let mut out: Vec<f32> = grad_buf.iter().zip(v).map(|(f, v)| f + cfg.cg_damping * v).collect();
+        out.extend((0..2).map(|j| (2.0 + cfg.cg_damping) * v[n + j]));
+        out
+    };
+    let x = conjugate_gradient(&mut fvp, &g, cfg.cg_iterations);
+    let xfx = dot(&x, &fvp(&x));
+    let max_kl = cfg.kl_times_sigma as f64 / (0.5 * (s_old[0] + s_old[1]));
+    let mut out = PolicyStep {
+        line_search_steps: cfg.max_backtracks + 1,
+        ..Default::default()
+    };
+    if xfx.is_nan() || xfx <= 0.0 {
+        return out;
+    }
+    let beta = (2.0 * max_kl / xfx).sqrt() as f32;
+    let (sur_old, _) = surrogate_and_kl_learned(&mu_old, &mu_old, s_old, s_old, &actions, &adv, lik, bounds);
+    let mut trial = theta.clone();
+    for k in 0..=cfg.max_backtracks {
+        let frac = beta * cfg.backtrack_ratio.powi(k as i32);
+        for i in 0..n {
+            trial[i] = theta[i] + frac * x[i];
+        }
+        let trial_log_sigma = [log_sigma[0] + frac * x[n], log_sigma[1] + frac * x[n + 1]];
+        let s_new = trial_log_sigma.map(|l| (l as f64).exp());
+        policy::forward(&trial, &pack, &obs, &mut cache);
+        let (sur, kl) = surrogate_and_kl_learned(&cache.mu, &mu_old, s_new, s_old, &actions, &adv, lik, bounds);
+        if kl <= max_kl && sur > sur_old {
+            *theta = trial;
+            *log_sigma = trial_log_sigma;
+            return PolicyStep {
+                mean_kl: kl,
                 predicted_kl: 0.5 * (frac as f64).powi(2) * xfx as f64,
                 surrogate_gain: sur - sur_old,
                 line_search_steps: k,
@@ -521,6 +694,50 @@ mod tests {
             c.ln_p(0.3, 0.31, sigma, lo, hi),
             Likelihood::Gaussian.ln_p(0.3, 0.31, sigma, lo, hi)
         );
+    }
+
+    #[test]
+    fn the_learned_sigma_gradient_and_kl() {
+        // Four rows, actions inside and beyond the limits, means near them.
+        let bounds = ActionBounds {
+            lo: [0.0, -1.0],
+            hi: [0.7, 1.0],
+        };
+        let mu = [0.65, 0.2, 0.3, -0.9, 0.69, 0.95, 0.1, 0.0];
+        let actions = [0.8, 0.1, 0.25, -1.2, 0.71, 1.3, -0.05, 0.4];
+        let adv = [1.0, -0.5, 2.0, 0.3];
+        let s = [0.2f64, 0.3];
+        for lik in [Likelihood::Gaussian, Likelihood::Censored] {
+            let (sur0, kl0) = surrogate_and_kl_learned(&mu, &mu, s, s, &actions, &adv, lik, &bounds);
+            assert!(kl0.abs() < 1e-12 && (sur0 - adv.iter().map(|&a| a as f64).sum::<f64>() / 4.0).abs() < 1e-12);
+            for j in 0..2 {
+                let h = 1e-5;
+                let mut up = s;
+                up[j] *= f64::exp(h);
+                let mut down = s;
+                down[j] *= f64::exp(-h);
+                let f = |sn| surrogate_and_kl_learned(&mu, &mu, sn, s, &actions, &adv, lik, &bounds).0;
+                let numeric = (f(up) - f(down)) / (2.0 * h);
+                let exact: f64 = (0..4)
+                    .map(|i| {
+                        let k = 2 * i + j;
+                        adv[i] as f64
+                            * lik.d_ln_p_d_ln_sigma(
+                                actions[k] as f64,
+                                mu[k] as f64,
+                                s[j],
+                                bounds.lo[j] as f64,
+                                bounds.hi[j] as f64,
+                            )
+                    })
+                    .sum::<f64>()
+                    / 4.0;
+                assert!((numeric - exact).abs() < 1e-5, "{lik:?} {j}: {numeric} vs {exact}");
+            }
+            // The KL of a σ change alone: ln(σ'/σ) + σ²/(2σ'²) − ½ per component, averaged over rows.
+            let (_, kl) = surrogate_and_kl_learned(&mu, &mu, [0.4, 0.3], s, &actions, &adv, lik, &bounds);
+            assert!((kl - (2f64.ln() + 0.125 - 0.5)).abs() < 1e-12);
+        }
     }
 
     #[test]

@@ -51,6 +51,18 @@ pub struct Checkpoint {
     pub iterations_done: u32,
     pub policy: Vec<f32>,
     pub value: Vec<f32>,
+    /// The learned log σ of (v_T, v_R) ([`TrpoConfig::learn_sigma`]); None: σ follows the schedule.
+    pub log_sigma: Option<[f32; 2]>,
+}
+
+impl Checkpoint {
+    /// The exploration σ of (v_T, v_R) for the next iteration.
+    pub fn sigma(&self) -> [f32; 2] {
+        match self.log_sigma {
+            Some(l) => l.map(libm::expf),
+            None => [self.config.trpo.sigma(self.iterations_done); 2],
+        }
+    }
 }
 
 /// One row of `log.csv`.
@@ -66,7 +78,10 @@ pub struct IterationLog {
     pub surrogate_gain: f64,
     pub line_search_steps: usize,
     pub accepted: bool,
+    /// The exploration σ of v_T this iteration sampled with (the schedule's, or the learned one).
     pub sigma: f32,
+    /// σ of v_R (the schedule gives both the same; added with the learned log σ, before `seconds`).
+    pub sigma_r: f32,
     pub value_loss_before: f64,
     pub value_loss_after: f64,
     /// 1 − (the value network's squared error before its step) / (the variance of its targets): how much of
@@ -79,13 +94,13 @@ pub struct IterationLog {
     pub predicted_kl: f64,
 }
 
-pub const CSV_HEADER: &str = "iteration,avg_discounted_return,episodes,steps,RG,LC,HC,HP,HO,TO,mean_kl,surrogate_gain,line_search_steps,accepted,sigma,value_loss_before,value_loss_after,value_explained_variance,predicted_kl,seconds";
+pub const CSV_HEADER: &str = "iteration,avg_discounted_return,episodes,steps,RG,LC,HC,HP,HO,TO,mean_kl,surrogate_gain,line_search_steps,accepted,sigma,value_loss_before,value_loss_after,value_explained_variance,predicted_kl,sigma_r,seconds";
 
 impl IterationLog {
     pub fn csv_row(&self) -> String {
         let r = &self.rates;
         format!(
-            "{},{:.4},{},{},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.6e},{:.6e},{},{},{:.4},{:.6e},{:.6e},{:.4},{:.6e},{:.3}",
+            "{},{:.4},{},{},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.6e},{:.6e},{},{},{:.4},{:.6e},{:.6e},{:.4},{:.6e},{:.4},{:.3}",
             self.iteration,
             self.avg_discounted_return,
             self.episodes,
@@ -105,6 +120,7 @@ impl IterationLog {
             self.value_loss_after,
             self.value_explained_variance,
             self.predicted_kl,
+            self.sigma_r,
             self.seconds
         )
     }
@@ -185,18 +201,30 @@ pub fn init_value(seed: u64, observation: Layout) -> Vec<f32> {
     p
 }
 
-/// The first bytes of a checkpoint file (version 4; versions 2 and 3 begin `RPLCKPT2`/`RPLCKPT3`, version 1
+/// The first bytes of a checkpoint file (version 5; versions 2 to 4 begin `RPLCKPT2` to `RPLCKPT4`, version 1
 /// had none).
-pub const CHECKPOINT_MAGIC: &[u8; 8] = b"RPLCKPT4";
+pub const CHECKPOINT_MAGIC: &[u8; 8] = b"RPLCKPT5";
+/// The magic of version 4 (before the learned log σ).
+pub const CHECKPOINT_MAGIC_V4: &[u8; 8] = b"RPLCKPT4";
 /// The magic of version 3 (before the configuration was stored as JSON).
 pub const CHECKPOINT_MAGIC_V3: &[u8; 8] = b"RPLCKPT3";
 /// The magic of version 2 (before `RunConfig::pedestrians`).
 pub const CHECKPOINT_MAGIC_V2: &[u8; 8] = b"RPLCKPT2";
 
-/// Version 4's body: the configuration as JSON, so options added later (with a serde default) need no new
-/// version; the networks as postcard.
+/// Version 5's body: the configuration as JSON, so options added later (with a serde default) need no new
+/// version; the networks as postcard; the learned log σ (empty when σ follows the schedule).
 #[derive(serde::Serialize, serde::Deserialize)]
 struct CheckpointFile {
+    config_json: String,
+    iterations_done: u32,
+    policy: Vec<f32>,
+    value: Vec<f32>,
+    log_sigma: Vec<f32>,
+}
+
+/// Version 4's body (before the learned log σ).
+#[derive(serde::Serialize, serde::Deserialize)]
+struct CheckpointFileV4 {
     config_json: String,
     iterations_done: u32,
     policy: Vec<f32>,
@@ -320,6 +348,7 @@ pub mod legacy {
                 iterations_done: c.iterations_done,
                 policy: c.policy,
                 value: c.value,
+                log_sigma: None,
             }
         }
     }
@@ -363,6 +392,7 @@ pub mod legacy {
                 iterations_done: c.iterations_done,
                 policy: c.policy,
                 value: c.value,
+                log_sigma: None,
             }
         }
     }
@@ -372,11 +402,16 @@ impl Checkpoint {
     pub fn new(config: RunConfig, params: &Params) -> Self {
         let policy = init_policy(params, config.seed, config.observation);
         let value = init_value(config.seed, config.observation);
+        let log_sigma = config
+            .trpo
+            .learn_sigma
+            .then(|| [libm::logf(config.trpo.sigma_start); 2]);
         Checkpoint {
             config,
             iterations_done: 0,
             policy,
             value,
+            log_sigma,
         }
     }
 
@@ -387,6 +422,7 @@ impl Checkpoint {
             iterations_done: self.iterations_done,
             policy: self.policy.clone(),
             value: self.value.clone(),
+            log_sigma: self.log_sigma.map_or_else(Vec::new, |l| l.to_vec()),
         };
         let mut bytes = CHECKPOINT_MAGIC.to_vec();
         bytes.extend(postcard::to_allocvec(&file).map_err(|e| std::io::Error::other(e.to_string()))?);
@@ -405,14 +441,32 @@ impl Checkpoint {
             return Err(format!("{}: checkpoint is corrupted (CRC-32 mismatch)", path.display()));
         }
         let not = |e: postcard::Error| format!("{}: not a checkpoint: {e}", path.display());
+        let config = |json: &str| {
+            serde_json::from_str::<RunConfig>(json)
+                .map_err(|e| format!("{}: checkpoint's configuration: {e}", path.display()))
+        };
         let ck: Checkpoint = if let Some(rest) = body.strip_prefix(CHECKPOINT_MAGIC) {
             let file: CheckpointFile = postcard::from_bytes(rest).map_err(not)?;
+            let log_sigma = match file.log_sigma[..] {
+                [] => None,
+                [t, r] => Some([t, r]),
+                _ => return Err(format!("{}: checkpoint's log σ is not 2 values", path.display())),
+            };
             Checkpoint {
-                config: serde_json::from_str(&file.config_json)
-                    .map_err(|e| format!("{}: checkpoint's configuration: {e}", path.display()))?,
+                config: config(&file.config_json)?,
                 iterations_done: file.iterations_done,
                 policy: file.policy,
                 value: file.value,
+                log_sigma,
+            }
+        } else if let Some(rest) = body.strip_prefix(CHECKPOINT_MAGIC_V4) {
+            let file: CheckpointFileV4 = postcard::from_bytes(rest).map_err(not)?;
+            Checkpoint {
+                config: config(&file.config_json)?,
+                iterations_done: file.iterations_done,
+                policy: file.policy,
+                value: file.value,
+                log_sigma: None,
             }
         } else if let Some(rest) = body.strip_prefix(CHECKPOINT_MAGIC_V3) {
             postcard::from_bytes::<legacy::CheckpointV3>(rest).map_err(not)?.into()
@@ -445,7 +499,7 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>]) -> IterationLog {
     let started = std::time::Instant::now();
     let cfg = ck.config.trpo;
     let it = ck.iterations_done;
-    let sigma = cfg.sigma(it);
+    let sigma = ck.sigma();
     let mut weights = Box::new(PolicyWeights::zeroed());
     weights.flat.copy_from_slice(&ck.policy);
     // Group mates: the default (see GroupMates); a run's config keeps its original fields so checkpoints stay
@@ -504,7 +558,15 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>]) -> IterationLog {
         Some(sim) => ActionBounds::of(&sim.params),
         None => ActionBounds::of(&Params::PAPER),
     };
-    let step = policy_step(&mut ck.policy, &trajs, &advs, sigma, &cfg, &bounds);
+    let step = policy_step(
+        &mut ck.policy,
+        ck.log_sigma.as_mut(),
+        &trajs,
+        &advs,
+        sigma,
+        &cfg,
+        &bounds,
+    );
     // How much of the targets' variance the baseline that made these advantages explains.
     let n = rets.len().max(1) as f64;
     let mean = rets.iter().map(|&r| r as f64).sum::<f64>() / n;
@@ -526,7 +588,8 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>]) -> IterationLog {
         surrogate_gain: step.surrogate_gain,
         line_search_steps: step.line_search_steps,
         accepted: step.accepted,
-        sigma,
+        sigma: sigma[0],
+        sigma_r: sigma[1],
         value_loss_before: vstep.loss_before,
         value_loss_after: vstep.loss_after,
         value_explained_variance: if variance > 0.0 {
@@ -670,7 +733,10 @@ impl RunDir {
             "rpl-train train, {} iterations of {} steps",
             ck.iterations_done, ck.config.batch_steps
         );
-        let sigma = ck.config.trpo.sigma(ck.iterations_done.saturating_sub(1));
+        let sigma = match ck.log_sigma {
+            Some(l) => libm::expf(l[0]),
+            None => ck.config.trpo.sigma(ck.iterations_done.saturating_sub(1)),
+        };
         let meta = Metadata {
             seed: ck.config.seed,
             iteration: ck.iterations_done,
@@ -715,13 +781,36 @@ mod tests {
                 value_steps: 4,
                 likelihood: crate::trpo::Likelihood::Censored,
                 progress_shaping: 100.0,
+                learn_sigma: true,
                 ..Default::default()
             },
         };
-        let ck = Checkpoint::new(config, &Params::PAPER);
-        let path = dir.join("v4.bin");
+        let mut ck = Checkpoint::new(config, &Params::PAPER);
+        assert_eq!(ck.sigma(), [0.5, 0.5]);
+        ck.log_sigma = Some([-1.0, -2.0]);
+        let path = dir.join("v5.bin");
         ck.save(&path).unwrap();
         assert_eq!(Checkpoint::load(&path).unwrap(), ck);
+        // A version 4 file: the same without the log σ.
+        let v4 = CheckpointFileV4 {
+            config_json: serde_json::to_string(&RunConfig {
+                trpo: TrpoConfig {
+                    learn_sigma: false,
+                    ..ck.config.trpo
+                },
+                ..ck.config.clone()
+            })
+            .unwrap(),
+            iterations_done: 6,
+            policy: ck.policy.clone(),
+            value: ck.value.clone(),
+        };
+        std::fs::write(dir.join("v4.bin"), framed(CHECKPOINT_MAGIC_V4, &v4)).unwrap();
+        let loaded = Checkpoint::load(&dir.join("v4.bin")).unwrap();
+        assert_eq!(
+            (loaded.log_sigma, loaded.iterations_done, loaded.sigma()),
+            (None, 6, [0.5 + (0.05 - 0.5) * 0.06; 2])
+        );
         let t = TrpoConfig::default();
         let v2_trpo = || legacy::TrpoConfigV2 {
             gamma: t.gamma,
