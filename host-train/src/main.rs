@@ -248,7 +248,8 @@ enum Command {
         /// The crowd data directory (for the recorded scenes).
         #[arg(long, env = "RPL_DATA_DIR")]
         data: Option<PathBuf>,
-        #[arg(long, value_enum, default_value = "straight")]
+        /// Default: the built-in policy (the shipped one, rpl-robot's).
+        #[arg(long, value_enum, default_value = "policy")]
         planner: PlannerKind,
         /// A .rplw policy file (for --planner policy and policy-q15; default: the built-in policy, the one
         /// rpl-robot runs).

@@ -18,9 +18,11 @@
 //! it. They take arbitrary bytes: damage gives typed errors and resynchronisation, never a panic, and their
 //! buffers are bounded.
 
-/// The policy `rpl-robot` runs unless told otherwise: trained by `rpl-train train` on the paper's public
-/// training scenes (seed 0, 1200 iterations; `policies/paper-seed0.rplw`).
-pub const DEFAULT_POLICY: &[u8] = include_bytes!("../policies/paper-seed0.rplw");
+/// The policy `rpl-robot` runs unless told otherwise (and `rpl-train sim`/`eval`, the firmware build): trained by
+/// `rpl-train train --seed 0 --iterations 150 --pedestrians mixed` on the paper's public training scenes
+/// (`policies/mixed-seed0.rplw`; the paper's observation and PO-TRPO, with episodes half replayed, half with
+/// people who react; README, "The shipped policy"). The paper's own run stays in `policies/paper-seed0.rplw`.
+pub const DEFAULT_POLICY: &[u8] = include_bytes!("../policies/mixed-seed0.rplw");
 
 pub mod control;
 pub mod emulate;

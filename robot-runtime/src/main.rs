@@ -40,8 +40,8 @@ enum Command {
         /// The DWM1001 listener's port.
         #[arg(long)]
         uwb: String,
-        /// The policy (.rplw); default: the policy trained by `rpl-train train` on the paper's public training
-        /// scenes (seed 0, 1200 iterations; robot-runtime/policies/paper-seed0.rplw, built in).
+        /// The policy (.rplw); default: the shipped policy, built in (robot-runtime/policies/mixed-seed0.rplw:
+        /// `rpl-train train --seed 0 --iterations 150 --pedestrians mixed` on the paper's public training scenes).
         #[arg(long)]
         policy: Option<PathBuf>,
         /// The robot's own UWB tag (4 hex digits).
