@@ -341,22 +341,30 @@ fn surrogate_and_kl_learned(
     (sur / rows as f64, kl / rows as f64)
 }
 
-/// The policy step of Algorithm 2 over the batch; updates `theta` in place. With `log_sigma` (a learned
-/// σ, [`TrpoConfig::learn_sigma`]) the step also moves log σ, in the same natural-gradient direction and
-/// trust region (its Fisher block is 2 per component, independent of the mean's); `sigma` is then its exp.
+/// The policy's exploration noise in a step: σ of the paper's schedule (the same for both components, fixed
+/// in the step), or a learned log σ per component ([`TrpoConfig::learn_sigma`]) that the step moves too.
+pub enum Exploration<'a> {
+    Schedule(f32),
+    Learned(&'a mut [f32; 2]),
+}
+
+/// The policy step of Algorithm 2 over the batch; updates `theta` in place. With a learned σ the step also
+/// moves log σ, in the same natural-gradient direction and trust region (its Fisher block is 2 per
+/// component, independent of the mean's).
 pub fn policy_step(
     theta: &mut Vec<f32>,
-    log_sigma: Option<&mut [f32; 2]>,
+    exploration: Exploration<'_>,
     trajs: &[Trajectory],
     adv_per_traj: &[Vec<f32>],
-    sigma: [f32; 2],
     cfg: &TrpoConfig,
     bounds: &ActionBounds,
 ) -> PolicyStep {
-    if let Some(log_sigma) = log_sigma {
-        return policy_step_learned_sigma(theta, log_sigma, trajs, adv_per_traj, cfg, bounds);
-    }
-    let sigma = sigma[0];
+    let sigma = match exploration {
+        Exploration::Schedule(sigma) => sigma,
+        Exploration::Learned(log_sigma) => {
+            return policy_step_learned_sigma(theta, log_sigma, trajs, adv_per_traj, cfg, bounds)
+        }
+    };
     let (pack, obs, actions, adv) = packed_batch(trajs, adv_per_traj);
     let rows = pack.rows();
     let s2 = sigma * sigma;
@@ -392,37 +400,54 @@ pub fn policy_step(
     let x = conjugate_gradient(&mut fvp, &g, cfg.cg_iterations);
     let xfx = dot(&x, &fvp(&x));
     let max_kl = (cfg.kl_times_sigma / sigma) as f64;
-    let mut out = PolicyStep {
-        line_search_steps: cfg.max_backtracks + 1,
-        ..Default::default()
-    };
-    if xfx.is_nan() || xfx <= 0.0 {
-        return out;
-    }
-    let beta = (2.0 * max_kl / xfx).sqrt() as f32;
     let (sur_old, _) = surrogate_and_kl(&mu_old, &mu_old, &actions, &adv, sigma, cfg.likelihood, bounds);
     let mut trial = theta.clone();
-    for k in 0..=cfg.max_backtracks {
-        let frac = beta * cfg.backtrack_ratio.powi(k as i32);
+    let step = backtracking_step(xfx, max_kl, sur_old, cfg, |frac| {
         for i in 0..N_PARAMS {
             trial[i] = theta[i] + frac * x[i];
         }
         policy::forward(&trial, &pack, &obs, &mut cache);
-        let (sur, kl) = surrogate_and_kl(&cache.mu, &mu_old, &actions, &adv, sigma, cfg.likelihood, bounds);
+        surrogate_and_kl(&cache.mu, &mu_old, &actions, &adv, sigma, cfg.likelihood, bounds)
+    });
+    if step.accepted {
+        *theta = trial;
+    }
+    step
+}
+
+/// The step along the search direction x (x^T F x = `xfx`) scaled to the trust region's boundary, ½β²xᵀFx =
+/// `max_kl`, then backtracked until `evaluate(β·ratio^k)` (the trial's surrogate and mean KL) improves on
+/// `sur_old` within `max_kl`; the trial `evaluate` saw last is the accepted one.
+fn backtracking_step(
+    xfx: f64,
+    max_kl: f64,
+    sur_old: f64,
+    cfg: &TrpoConfig,
+    mut evaluate: impl FnMut(f32) -> (f64, f64),
+) -> PolicyStep {
+    let rejected = PolicyStep {
+        line_search_steps: cfg.max_backtracks + 1,
+        ..Default::default()
+    };
+    if xfx.is_nan() || xfx <= 0.0 {
+        return rejected;
+    }
+    let beta = (2.0 * max_kl / xfx).sqrt() as f32;
+    for k in 0..=cfg.max_backtracks {
+        let frac = beta * cfg.backtrack_ratio.powi(k as i32);
+        let (sur, kl) = evaluate(frac);
         if kl <= max_kl && sur > sur_old {
-            *theta = trial;
             return PolicyStep {
                 mean_kl: kl,
                 // The quadratic model's KL of this step, on the Fisher's share of the batch.
-                predicted_kl: 0.5 * (frac as f64).powi(2) * xfx as f64,
+                predicted_kl: 0.5 * (frac as f64).powi(2) * xfx,
                 surrogate_gain: sur - sur_old,
                 line_search_steps: k,
                 accepted: true,
             };
         }
     }
-    out.accepted = false;
-    out
+    rejected
 }
 
 /// The batch in the policy network's packed order: the packing, observations, actions and advantages.
@@ -510,39 +535,23 @@ fn policy_step_learned_sigma(
     let x = conjugate_gradient(&mut fvp, &g, cfg.cg_iterations);
     let xfx = dot(&x, &fvp(&x));
     let max_kl = cfg.kl_times_sigma as f64 / (0.5 * (s_old[0] + s_old[1]));
-    let mut out = PolicyStep {
-        line_search_steps: cfg.max_backtracks + 1,
-        ..Default::default()
-    };
-    if xfx.is_nan() || xfx <= 0.0 {
-        return out;
-    }
-    let beta = (2.0 * max_kl / xfx).sqrt() as f32;
     let (sur_old, _) = surrogate_and_kl_learned(&mu_old, &mu_old, s_old, s_old, &actions, &adv, lik, bounds);
     let mut trial = theta.clone();
-    for k in 0..=cfg.max_backtracks {
-        let frac = beta * cfg.backtrack_ratio.powi(k as i32);
+    let mut trial_log_sigma = *log_sigma;
+    let step = backtracking_step(xfx, max_kl, sur_old, cfg, |frac| {
         for i in 0..n {
             trial[i] = theta[i] + frac * x[i];
         }
-        let trial_log_sigma = [log_sigma[0] + frac * x[n], log_sigma[1] + frac * x[n + 1]];
+        trial_log_sigma = [log_sigma[0] + frac * x[n], log_sigma[1] + frac * x[n + 1]];
         let s_new = trial_log_sigma.map(|l| (l as f64).exp());
         policy::forward(&trial, &pack, &obs, &mut cache);
-        let (sur, kl) = surrogate_and_kl_learned(&cache.mu, &mu_old, s_new, s_old, &actions, &adv, lik, bounds);
-        if kl <= max_kl && sur > sur_old {
-            *theta = trial;
-            *log_sigma = trial_log_sigma;
-            return PolicyStep {
-                mean_kl: kl,
-                predicted_kl: 0.5 * (frac as f64).powi(2) * xfx as f64,
-                surrogate_gain: sur - sur_old,
-                line_search_steps: k,
-                accepted: true,
-            };
-        }
+        surrogate_and_kl_learned(&cache.mu, &mu_old, s_new, s_old, &actions, &adv, lik, bounds)
+    });
+    if step.accepted {
+        *theta = trial;
+        *log_sigma = trial_log_sigma;
     }
-    out.accepted = false;
-    out
+    step
 }
 
 /// What a value step did.

@@ -7,7 +7,7 @@
 //! randomness derives from (seed, iteration, episode), so a resumed run continues bit-identically.
 
 use super::batch::{self, Trajectory};
-use super::{gae, normalise, policy_step, value_step, ActionBounds, TrpoConfig};
+use super::{gae, normalise, policy_step, value_step, ActionBounds, Exploration, TrpoConfig};
 use crate::nn::value;
 use crate::planner::save_policy;
 use crate::rollout::derive;
@@ -558,15 +558,11 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>]) -> IterationLog {
         Some(sim) => ActionBounds::of(&sim.params),
         None => ActionBounds::of(&Params::PAPER),
     };
-    let step = policy_step(
-        &mut ck.policy,
-        ck.log_sigma.as_mut(),
-        &trajs,
-        &advs,
-        sigma,
-        &cfg,
-        &bounds,
-    );
+    let exploration = match ck.log_sigma.as_mut() {
+        Some(log_sigma) => Exploration::Learned(log_sigma),
+        None => Exploration::Schedule(sigma[0]),
+    };
+    let step = policy_step(&mut ck.policy, exploration, &trajs, &advs, &cfg, &bounds);
     // How much of the targets' variance the baseline that made these advantages explains.
     let n = rets.len().max(1) as f64;
     let mean = rets.iter().map(|&r| r as f64).sum::<f64>() / n;
