@@ -227,11 +227,14 @@ impl<'s, 'a> Episode<'s, 'a> {
         let pose = self.pose;
         let goal = pose.polar_of(self.spec.goal);
 
-        let true_peds: Vec<Polar> = self.pedestrians().map(|(_, p)| pose.polar_of(p)).collect();
-        let noisy_peds: Vec<Polar> = true_peds.iter().map(|q| Polar::new(self.noisy(q.d), q.phi)).collect();
-        let velocities: Vec<(u32, Point)> = self.pedestrian_velocities().map(|(id, _, v)| (id, v)).collect();
+        // Every pedestrian present: id, true polar position, true world velocity (read once per step).
+        let truth: Vec<(u32, Polar, Point)> = self
+            .pedestrian_velocities()
+            .map(|(id, p, v)| (id, pose.polar_of(p), v))
+            .collect();
+        let noisy_peds: Vec<Polar> = truth.iter().map(|t| Polar::new(self.noisy(t.1.d), t.1.phi)).collect();
         self.measured.clear();
-        for (q, (id, v)) in noisy_peds.iter().zip(velocities) {
+        for (q, &(id, _, v)) in noisy_peds.iter().zip(&truth) {
             self.measured.push(MeasuredPerson {
                 id,
                 position: pose.point_at(*q),
@@ -320,9 +323,9 @@ impl<'s, 'a> Episode<'s, 'a> {
             &noisy_obs,
         );
         // The state sees pedestrians in every direction (Eq. 12 without a field of view), nearest first.
-        let everyone = self.pedestrian_velocities().map(|(id, p, v)| TrackedPedestrian {
+        let everyone = truth.iter().map(|&(id, at, v)| TrackedPedestrian {
             id,
-            at: pose.polar_of(p),
+            at,
             velocity: pose.to_own_frame(v),
         });
         let nearest = PedestrianSlots::default().assign(&params, everyone);
