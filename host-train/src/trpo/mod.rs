@@ -416,8 +416,9 @@ pub fn policy_step(
 }
 
 /// The step along the search direction x (x^T F x = `xfx`) scaled to the trust region's boundary, ½β²xᵀFx =
-/// `max_kl`, then backtracked until `evaluate(β·ratio^k)` (the trial's surrogate and mean KL) improves on
-/// `sur_old` within `max_kl`; the trial `evaluate` saw last is the accepted one.
+/// `max_kl`, then backtracked until `evaluate(β·ratio^k)` (the trial's objective and mean KL) improves on
+/// `sur_old` within `max_kl`; the trial `evaluate` saw last is the accepted one. The policy step and the value
+/// step (objective −loss) both use it.
 fn backtracking_step(
     xfx: f64,
     max_kl: f64,
@@ -608,26 +609,23 @@ pub fn value_step(zeta: &mut Vec<f32>, x: &[f32], returns: &[f32], cfg: &TrpoCon
     };
     let d = conjugate_gradient(&mut fvp, &g, cfg.cg_iterations);
     let dfd = dot(&d, &fvp(&d));
-    if dfd.is_nan() || dfd <= 0.0 {
-        return out;
-    }
-    let beta = (2.0 * cfg.value_kl as f64 / dfd).sqrt() as f32;
+    // The policy step's line search, maximising −loss under ε₁.
     let mut trial = zeta.clone();
-    for k in 0..=cfg.max_backtracks {
-        let frac = beta * cfg.backtrack_ratio.powi(k as i32);
+    let mut loss = loss_old;
+    let step = backtracking_step(dfd, cfg.value_kl as f64, -loss_old, cfg, |frac| {
         for i in 0..n_params {
             trial[i] = zeta[i] + frac * d[i];
         }
         value::forward(&trial, x, rows, &mut cache);
         let v: Vec<f32> = cache.values().iter().map(|v| v / value::OUTPUT_SCALE).collect();
-        let loss = mse(&v);
+        loss = mse(&v);
         let kl =
             v.iter().zip(&v_old).map(|(a, b)| ((a - b) as f64).powi(2)).sum::<f64>() / rows as f64 / (2.0 * loss_old);
-        if loss < loss_old && kl <= cfg.value_kl as f64 {
-            *zeta = trial;
-            out.loss_after = loss * scale2;
-            return out;
-        }
+        (-loss, kl)
+    });
+    if step.accepted {
+        *zeta = trial;
+        out.loss_after = loss * scale2;
     }
     out
 }
