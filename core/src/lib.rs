@@ -68,3 +68,11 @@ pub use observation::{Observation, ObstacleFeatures, OBS_DIM};
 pub use params::{Params, N_PED};
 pub use policy::{LstmState, PolicyWeights, N_PARAMS};
 pub use termination::{Outcome, TrueDistances};
+
+/// The shipped policy, the one every part of rpl runs unless told otherwise: `rpl-robot run`, `rpl-train sim` and
+/// `eval`, and the firmware build. Trained by `rpl-train train --seed 0 --iterations 150 --pedestrians mixed` on
+/// the paper's public training scenes (`policies/mixed-seed0.rplw`: the paper's observation and PO-TRPO, with
+/// episodes half replayed, half with people who react; README, "The shipped policy"). It lives here, beside the
+/// `.rplw` format, because the trainer and the robot share rpl-core and nothing else. The paper's own run stays in
+/// `policies/paper-seed0.rplw`. An unused `static` costs the firmware no flash (the linker drops it).
+pub const SHIPPED_POLICY: &[u8] = include_bytes!("../policies/mixed-seed0.rplw");

@@ -182,9 +182,9 @@ pub fn dense(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
     }
 }
 
-/// A policy in some number format that can be stepped: the f32 [`PolicyWeights`] or the fixed-point
-/// [`crate::q15::Q15Weights`]. A baked policy is one of them, so code that steps `baked::POLICY` through this
-/// trait runs whichever format was baked.
+/// A policy in some number format that can be stepped: the f32 [`PolicyWeights`], or the fixed-point weights of
+/// the `q15` module (which implements it there: `q15` builds on this module, never the other way). A baked policy
+/// is one of them, so code that steps `baked::POLICY` through this trait runs whichever format was baked.
 pub trait Inference {
     /// The recurrent state, zero (`Default`) at the start of an episode.
     type State: Copy + Default;
@@ -196,13 +196,6 @@ impl Inference for PolicyWeights {
     type State = LstmState;
     fn step(&self, state: &mut LstmState, obs: &Observation) -> Action {
         step(self, state, obs)
-    }
-}
-
-impl Inference for crate::q15::Q15Weights {
-    type State = crate::q15::Q15State;
-    fn step(&self, state: &mut Self::State, obs: &Observation) -> Action {
-        crate::q15::step(self, state, obs)
     }
 }
 

@@ -21,7 +21,7 @@
 
 use crate::kinematics::Action;
 use crate::observation::{Observation, OBS_DIM};
-use crate::policy::{layout, PolicyWeights, ACT, GATES, H1, H2, LSTM};
+use crate::policy::{layout, Inference, PolicyWeights, ACT, GATES, H1, H2, LSTM};
 
 /// Fraction bits of the normalised observation.
 pub const Q_IN: i32 = 12;
@@ -224,6 +224,13 @@ pub fn sigmoid_q(x: i32) -> i32 {
 }
 
 const _: () = assert!(Q_ARG == 12 && Q_ACT == 15);
+
+impl Inference for Q15Weights {
+    type State = Q15State;
+    fn step(&self, state: &mut Q15State, obs: &Observation) -> Action {
+        step(self, state, obs)
+    }
+}
 
 /// One policy step in fixed point: the mean action μ for `obs`, advancing `state`.
 pub fn step(w: &Q15Weights, state: &mut Q15State, obs: &Observation) -> Action {

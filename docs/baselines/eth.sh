@@ -14,7 +14,7 @@ for crowd in ${CROWDS:-replay reactive}; do
     for row in straight orca orca-robot search-true-future search-cv-all search-cv-view search-standing-view policy; do
       case $row in
         orca-robot) args=(--planner orca --orca-sensing robot) ;;
-        policy) args=(--planner policy --policy robot-runtime/policies/paper-seed0.rplw) ;;
+        policy) args=(--planner policy --policy core/policies/paper-seed0.rplw) ;;
         *) args=(--planner "$row") ;;
       esac
       "$bin" eval --data "$data" --scene eth "${args[@]}" --mode "$mode" --pedestrians "$crowd" \

@@ -7,7 +7,7 @@ import json, subprocess, sys
 data = sys.argv[1] if len(sys.argv) > 1 else "../shared/datasets"
 scenes = ["hotel", "zara01", "zara02", "zara03", "students001", "students003"]
 planners = [("straight", ["--planner", "straight"]), ("ORCA (all around)", ["--planner", "orca"]),
-            ("policy paper-seed0", ["--planner", "policy", "--policy", "robot-runtime/policies/paper-seed0.rplw"])]
+            ("policy paper-seed0", ["--planner", "policy", "--policy", "core/policies/paper-seed0.rplw"])]
 for mode in ("scn", "solo"):
     for label, args in planners:
         for crowd in ("replay", "reactive"):

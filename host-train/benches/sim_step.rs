@@ -2,7 +2,7 @@
 //! the 682-beam laser scan, the observation and the termination check, on one core.
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use rpl_core::Params;
-use rpl_train::planner::{Planner, Straight};
+use rpl_train::planner::{Planner, Straight, View};
 use rpl_train::rollout::{derive, episode_spec, NOISE};
 use rpl_train::scene::{corridor, EpisodeConfig};
 use rpl_train::sim::{Episode, Simulator};
@@ -39,7 +39,7 @@ fn bench_scene(c: &mut Criterion, name: &str, scene: &rpl_train::scene::Scene) {
                 ep = Episode::new(&sim, specs[k].clone(), derive(7, k as u64, NOISE));
             }
             let sensed = ep.sense();
-            let view = ep.view(&sensed);
+            let view = View::new(&ep, &sensed);
             let a = planner.act(&view);
             ep.step(a)
         })

@@ -7,7 +7,8 @@ use rpl_train::nn::policy;
 use rpl_train::scene::{corridor, registry, EpisodeConfig, Scene};
 use rpl_train::sim::Simulator;
 use rpl_train::trpo::batch;
-use rpl_train::trpo::train::{iteration, Checkpoint, RunConfig};
+use rpl_train::trpo::checkpoint::{Checkpoint, RunConfig};
+use rpl_train::trpo::train::iteration;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -35,7 +36,7 @@ fn best_of(n: usize, mut f: impl FnMut()) -> f64 {
 pub fn run(data: Option<&PathBuf>, threads: usize, json: bool) -> Result<(), String> {
     let params = Params::PAPER;
     let theta = {
-        let mut p = rpl_train::trpo::train::init_policy(&params, 1, rpl_core::observation::Layout::Paper);
+        let mut p = rpl_train::nn::init::init_policy(&params, 1, rpl_core::observation::Layout::Paper);
         // Break the small head so every layer carries real signal.
         for (v, r) in p.iter_mut().zip(pseudo(N_PARAMS, 3)) {
             *v += 0.01 * r;
@@ -81,9 +82,10 @@ pub fn run(data: Option<&PathBuf>, threads: usize, json: bool) -> Result<(), Str
         pace: rpl_train::sim::companion::CompanionPace::CappedAtRobotLimit,
         pedestrians: Default::default(),
         observation: Default::default(),
+        params: Params::PAPER,
         trpo: Default::default(),
     };
-    let mut ck = Checkpoint::new(config, &params);
+    let mut ck = Checkpoint::new(config);
     let mut weights = Box::new(rpl_core::PolicyWeights::zeroed());
     weights.flat.copy_from_slice(&ck.policy);
     let t = Instant::now();

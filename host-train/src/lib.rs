@@ -6,7 +6,6 @@
 //! - [`track`]: a person's trajectory on a scene's 0.1 s clock.
 //! - [`scene`]: scenes (recorded crowds, the embedded corridor) and how an episode is drawn (Algorithm 1).
 //! - [`sim`]: the episode loop: sensing with the paper's noise, rpl-core's kinematics, termination, reward.
-//! - [`emulated`]: a simulator episode as the world of rpl-runtime's device emulators.
 //! - [`eval`]: the paper's evaluation (Tables II-III): rates, time to goal, D_ped, D_com.
 //! - [`nn`]: the trainable policy and value networks (forward, backward through time, forward-mode).
 //! - [`orca`]: the ORCA (RVO2) baseline planner.
@@ -19,7 +18,6 @@
 //! - [`plot`]: episodes drawn like the paper's Fig. 4.
 
 pub mod data;
-pub mod emulated;
 pub mod eval;
 pub mod nn;
 pub mod orca;

@@ -607,9 +607,9 @@ fn train(args: TrainArgs) -> Result<(), String> {
         observation,
         learn_sigma,
     } = args;
-    use rpl_train::trpo::train::{iteration, Checkpoint, RunConfig, RunDir};
+    use rpl_train::trpo::checkpoint::{Checkpoint, RunConfig};
+    use rpl_train::trpo::train::{self, RunDir};
     use rpl_train::trpo::TrpoConfig;
-    let params = Params::PAPER;
     let (run, mut ck) = match resume {
         Some(dir) => {
             let run = RunDir { dir };
@@ -646,15 +646,6 @@ fn train(args: TrainArgs) -> Result<(), String> {
         }
         None => {
             let dir = out.ok_or("--out RUN is needed for a new run")?;
-            let run = RunDir { dir };
-            if run.checkpoint().exists() {
-                return Err(format!(
-                    "{} already holds a run: continue it with --resume {}",
-                    run.dir.display(),
-                    run.dir.display()
-                ));
-            }
-            std::fs::create_dir_all(&run.dir).map_err(|e| format!("cannot create {}: {e}", run.dir.display()))?;
             let scenes = scenes.unwrap_or_else(|| registry::training_scenes().map(|s| s.name.to_owned()).collect());
             let config = RunConfig {
                 seed,
@@ -665,7 +656,8 @@ fn train(args: TrainArgs) -> Result<(), String> {
                 pace,
                 pedestrians,
                 observation: observation.unwrap_or_default(),
-                trpo: rpl_train::trpo::TrpoConfig {
+                params: Params::PAPER,
+                trpo: TrpoConfig {
                     value_steps: value_steps.unwrap_or(1) as usize,
                     fisher_every: fisher_every.map_or(TrpoConfig::default().fisher_every, |n| n as usize),
                     likelihood: likelihood.unwrap_or_default(),
@@ -674,32 +666,17 @@ fn train(args: TrainArgs) -> Result<(), String> {
                     ..Default::default()
                 },
             };
-            let json = serde_json::to_string_pretty(&config).map_err(|e| e.to_string())?;
-            std::fs::write(run.config(), json).map_err(|e| format!("cannot write {}: {e}", run.config().display()))?;
-            (run, Checkpoint::new(config, &params))
+            let run = RunDir::create(dir, &config)?;
+            (run, Checkpoint::new(config))
         }
     };
-    let scenes: Vec<Scene> = ck
-        .config
-        .scenes
-        .iter()
-        .map(|n| registry::load_scene(n, &params, data.as_deref()))
-        .collect::<Result<_, _>>()?;
-    let sims: Vec<Simulator<'_>> = scenes.iter().map(|s| Simulator::new(s, params)).collect();
-    let datasets = ck.config.scenes.join(",");
-    let mut rows = run.read_log(ck.iterations_done)?;
-    let total = ck.config.iterations;
-    let bar = indicatif::ProgressBar::new(total as u64);
+    let bar = indicatif::ProgressBar::new(ck.config.iterations as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} iterations, eta {eta} {msg}")
             .map_err(|e| e.to_string())?,
     );
     bar.set_position(ck.iterations_done as u64);
-    while ck.iterations_done < total {
-        let log = iteration(&mut ck, &sims);
-        rows.push(log.csv_row());
-        run.save(&ck, &rows, &params, &datasets)
-            .map_err(|e| format!("cannot save the run in {}: {e}", run.dir.display()))?;
+    train::train(&run, &mut ck, data.as_deref(), |log| {
         bar.set_message(format!(
             "return {:.0}, RG {:.1}% LC {:.1}% HC {:.1}% HP {:.1}% HO {:.1}%, {:.1} s/it",
             log.avg_discounted_return,
@@ -711,7 +688,7 @@ fn train(args: TrainArgs) -> Result<(), String> {
             log.seconds
         ));
         bar.inc(1);
-    }
+    })?;
     bar.finish();
     eprintln!(
         "run in {}: {} iterations; policy {}",

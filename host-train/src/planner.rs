@@ -1,7 +1,7 @@
 //! What drives the robot in an episode.
 
 use crate::orca::{self, Neighbour, Orca};
-use crate::sim::{MeasuredPerson, Sensed};
+use crate::sim::{Episode, MeasuredPerson, Sensed};
 use crate::world::ObstacleMap;
 use rpl_core::observation::Layout;
 use rpl_core::policy::{Inference, PolicyWeights};
@@ -26,7 +26,25 @@ pub struct View<'e> {
     /// The exact map: for the ORCA baseline only (the policy sees obstacles through its laser).
     pub map: &'e ObstacleMap,
     /// The episode itself: for the planner that knows everyone's true future (the ladder's upper bound) only.
-    pub episode: &'e crate::sim::Episode<'e, 'e>,
+    pub episode: &'e Episode<'e, 'e>,
+}
+
+impl<'e> View<'e> {
+    /// What a planner sees this step of `episode`, around the `sensed` of [`Episode::sense`].
+    pub fn new(episode: &'e Episode<'e, 'e>, sensed: &'e Sensed) -> Self {
+        let sim = episode.simulator();
+        View {
+            sensed,
+            pose: episode.pose(),
+            velocity: episode.velocity(),
+            goal: episode.spec.goal,
+            params: &sim.params,
+            people: episode.measured_people(),
+            tracked: episode.tracked_people(),
+            map: &sim.scene.map,
+            episode,
+        }
+    }
 }
 
 pub trait Planner {
@@ -289,10 +307,10 @@ pub fn load_policy(path: &Path) -> Result<LoadedPolicy, PolicyFileError> {
     })
 }
 
-/// The policy `rpl-robot` runs unless told otherwise ([`rpl_runtime::DEFAULT_POLICY`]), which `rpl-train sim`
+/// The policy `rpl-robot` runs unless told otherwise ([`rpl_core::SHIPPED_POLICY`]), which `rpl-train sim`
 /// and `eval` run when `--policy` is not given.
 pub fn builtin_policy() -> Result<LoadedPolicy, RplwError> {
-    decode_policy(rpl_runtime::DEFAULT_POLICY)
+    decode_policy(rpl_core::SHIPPED_POLICY)
 }
 
 fn decode_policy(bytes: &[u8]) -> Result<LoadedPolicy, RplwError> {

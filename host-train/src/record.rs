@@ -1,4 +1,4 @@
-//! Episodes as MCAP files that Foxglove opens: the topics of [`rpl_runtime::topics`] on the simulated clock
+//! Episodes as MCAP files that Foxglove opens: the topics of [`rpl_record`] on the simulated clock
 //! (step k at k · 100 ms), in the world frame, with the map drawn once.
 
 use crate::planner::Planner;
@@ -6,7 +6,7 @@ use crate::rollout::{run_episode_observed, EpisodeLog};
 use crate::scene::EpisodeSpec;
 use crate::sim::Simulator;
 use rpl_core::laser::{beam_angle, N_BEAMS};
-use rpl_runtime::topics::{self, Recorder};
+use rpl_record::{self as topics, Recorder};
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};

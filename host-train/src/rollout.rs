@@ -4,7 +4,7 @@
 //! `derive(S, k, NOISE)` (splitmix64 of the three), so trial k is the same episode for every planner and on
 //! any number of threads.
 
-use crate::planner::Planner;
+use crate::planner::{Planner, View};
 use crate::scene::{EpisodeConfig, EpisodeSpec, Scene};
 use crate::sim::{Episode, Simulator};
 use rand::SeedableRng;
@@ -121,7 +121,7 @@ pub fn run_episode_observed(
             }
         }
         let sensed = ep.sense();
-        let view = ep.view(&sensed);
+        let view = View::new(&ep, &sensed);
         let started = std::time::Instant::now();
         let action = planner.act(&view);
         planner_seconds += started.elapsed().as_secs_f64();

@@ -8,7 +8,8 @@ use rpl_train::rollout::run_batch;
 use rpl_train::scene::{corridor, EpisodeConfig, Mode};
 use rpl_train::sim::companion::CompanionPace;
 use rpl_train::sim::Simulator;
-use rpl_train::trpo::train::{iteration, Checkpoint, RunConfig};
+use rpl_train::trpo::checkpoint::{Checkpoint, RunConfig};
+use rpl_train::trpo::train::iteration;
 use std::process::Command;
 
 fn config(batch_steps: usize, iterations: u32) -> RunConfig {
@@ -21,6 +22,7 @@ fn config(batch_steps: usize, iterations: u32) -> RunConfig {
         pace: CompanionPace::CappedAtRobotLimit,
         pedestrians: Default::default(),
         observation: Default::default(),
+        params: Params::PAPER,
         trpo: Default::default(),
     }
 }
@@ -119,7 +121,7 @@ fn a_short_run_raises_the_success_rate_clearly() {
     let params = Params::PAPER;
     let scene = corridor::scene(&params);
     let sims = vec![Simulator::new(&scene, params)];
-    let mut ck = Checkpoint::new(config(5000, 20), &params);
+    let mut ck = Checkpoint::new(config(5000, 20));
     let before = success_rate(&ck.policy, &sims[0]);
     for _ in 0..20 {
         iteration(&mut ck, &sims);

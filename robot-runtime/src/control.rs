@@ -28,6 +28,7 @@ use crate::perception::{self, Tracker};
 use crate::uwb::{self, LineSplitter, ShellLine};
 use rpl_core::observation::{nearest_pedestrians, Layout, Observation, ObstacleFeatures, PedestrianSlots};
 use rpl_core::policy::{self, LstmState, PolicyWeights};
+use rpl_core::rplw;
 use rpl_core::{Action, Params, Point, Polar};
 
 /// The three serial devices.
@@ -79,10 +80,10 @@ pub enum Goal {
     Fixed(Point),
 }
 
-/// What the loop needs to know about the installation.
+/// What the loop needs to know about the installation. (The Params are not here: they come with the policy,
+/// [`Policy::params`], the one source of them on the robot.)
 #[derive(Clone, Debug)]
 pub struct Setup {
-    pub params: Params,
     /// The robot's own UWB tag.
     pub robot_tag: String,
     /// The companion's UWB tag (None: the synthesized companion of the paper's non-SCN mode).
@@ -96,6 +97,30 @@ pub struct Setup {
 }
 
 const PERIOD: f32 = 0.1;
+
+/// A policy as its `.rplw` file gives it: the weights, the observation they take, and the Params the policy was
+/// trained with (the robot's only source of Params: ranges, fields of view, limits, goal radius).
+pub struct Policy {
+    pub weights: Box<PolicyWeights>,
+    pub layout: Layout,
+    pub params: Params,
+    /// The file's CRC-32 (verified), which recordings name.
+    pub checksum: u32,
+}
+
+impl Policy {
+    /// Decodes a `.rplw` file; a damaged or foreign file is an error, never a half-loaded policy.
+    pub fn decode(bytes: &[u8]) -> Result<Policy, rplw::RplwError> {
+        let mut weights = Box::new(PolicyWeights::zeroed());
+        let info = rplw::decode(bytes, &mut weights)?;
+        Ok(Policy {
+            weights,
+            layout: info.layout,
+            params: info.params,
+            checksum: info.checksum,
+        })
+    }
+}
 
 /// What one tick decided.
 #[derive(Clone, Debug)]
@@ -116,6 +141,8 @@ pub struct Controller {
     weights: Box<PolicyWeights>,
     /// The observation the policy takes (its file's).
     layout: Layout,
+    /// The policy's Params (its file's).
+    params: Params,
     /// The motion layout's slot per tracked person.
     slots: PedestrianSlots,
     lstm: LstmState,
@@ -136,14 +163,15 @@ pub struct Controller {
 }
 
 impl Controller {
-    pub fn new(setup: Setup, weights: Box<PolicyWeights>, layout: Layout) -> Self {
+    pub fn new(setup: Setup, policy: Policy) -> Self {
         let aligner = setup
             .initial_heading
             .map_or_else(FrameAligner::default, FrameAligner::starting_at);
         Controller {
             setup,
-            weights,
-            layout,
+            weights: policy.weights,
+            layout: policy.layout,
+            params: policy.params,
             slots: PedestrianSlots::default(),
             lstm: LstmState::ZERO,
             hokuyo: ReplyParser::new(),
@@ -301,7 +329,7 @@ impl Controller {
 
     /// One control period at time `t` (s).
     pub fn tick(&mut self, t: f64) -> Tick {
-        let params = self.setup.params;
+        let params = self.params;
         let mut observation = None;
         let target = if self.stopped.is_some() {
             Action::STOP
@@ -450,7 +478,6 @@ mod tests {
 
     fn setup() -> Setup {
         Setup {
-            params: Params::PAPER,
             robot_tag: "0001".into(),
             companion_tag: None,
             goal: Goal::Fixed(Point::new(5.0, 0.0)),
@@ -459,9 +486,18 @@ mod tests {
         }
     }
 
+    fn pseudorandom_policy() -> Policy {
+        Policy {
+            weights: Box::new(PolicyWeights::pseudorandom(1, 0.1)),
+            layout: Layout::Paper,
+            params: Params::PAPER,
+            checksum: 0,
+        }
+    }
+
     #[test]
     fn waits_then_creeps_to_align_then_stops_on_a_bumper() {
-        let mut c = Controller::new(setup(), Box::new(PolicyWeights::pseudorandom(1, 0.1)), Layout::Paper);
+        let mut c = Controller::new(setup(), pseudorandom_policy());
         let t0 = c.tick(0.0);
         assert_eq!(t0.action, Action::STOP);
         assert_eq!(t0.stopped, None, "waiting for inputs is not a stop");
@@ -483,7 +519,7 @@ mod tests {
 
     #[test]
     fn a_stale_laser_stops_the_robot_within_one_period() {
-        let mut c = Controller::new(setup(), Box::new(PolicyWeights::pseudorandom(1, 0.1)), Layout::Paper);
+        let mut c = Controller::new(setup(), pseudorandom_policy());
         c.receive(Port::Laser, 0.0, &scan_reply(3000));
         c.receive(Port::Base, 0.0, &feedback(0, 0, 0, 0));
         c.receive(Port::Uwb, 0.0, b"POS,0,0001,0.00,0.00,0.00,90,1\n");

@@ -11,18 +11,15 @@
 //! - [`perception`]: laser returns to obstacle features, the leg detector and the people tracker.
 //! - [`serial`]: serial ports (opening with clear errors, timestamping reader threads).
 //! - [`session`]: a run with its MCAP recording (raw bytes both ways, decoded topics), and replay.
-//! - [`topics`]: the MCAP topics and schemas of recordings (shared with the simulator), and a recorder.
+//! - `rpl_record` (core/record): the MCAP topics and schemas of recordings, shared with the simulator, and a recorder.
 //!
 //! Codecs are sans-IO (bytes in, typed messages out; typed commands in, bytes out; no clock and no port
 //! inside), in the two levels of smoltcp's wire layer: a checked view of a frame, and the meaning parsed from
 //! it. They take arbitrary bytes: damage gives typed errors and resynchronisation, never a panic, and their
 //! buffers are bounded.
 
-/// The policy `rpl-robot` runs unless told otherwise (and `rpl-train sim`/`eval`, the firmware build): trained by
-/// `rpl-train train --seed 0 --iterations 150 --pedestrians mixed` on the paper's public training scenes
-/// (`policies/mixed-seed0.rplw`; the paper's observation and PO-TRPO, with episodes half replayed, half with
-/// people who react; README, "The shipped policy"). The paper's own run stays in `policies/paper-seed0.rplw`.
-pub const DEFAULT_POLICY: &[u8] = include_bytes!("../policies/mixed-seed0.rplw");
+/// The policy `rpl-robot` runs unless told otherwise: rpl-core's shipped policy ([`rpl_core::SHIPPED_POLICY`]).
+pub use rpl_core::SHIPPED_POLICY as DEFAULT_POLICY;
 
 pub mod control;
 pub mod emulate;
@@ -32,5 +29,4 @@ pub mod odometry;
 pub mod perception;
 pub mod serial;
 pub mod session;
-pub mod topics;
 pub mod uwb;

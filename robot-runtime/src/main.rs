@@ -40,7 +40,7 @@ enum Command {
         /// The DWM1001 listener's port.
         #[arg(long)]
         uwb: String,
-        /// The policy (.rplw); default: the shipped policy, built in (robot-runtime/policies/mixed-seed0.rplw:
+        /// The policy (.rplw); default: the shipped policy, built in (core/policies/mixed-seed0.rplw:
         /// `rpl-train train --seed 0 --iterations 150 --pedestrians mixed` on the paper's public training scenes).
         #[arg(long)]
         policy: Option<PathBuf>,
@@ -137,7 +137,6 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 None => DEFAULT_POLICY.to_vec(),
             };
             let setup = Setup {
-                params: rpl_core::Params::PAPER,
                 robot_tag,
                 companion_tag,
                 goal,

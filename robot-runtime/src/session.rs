@@ -6,11 +6,10 @@
 //! directions, and per control period the tick, the observation, the action and the Kobuki command: a replay
 //! needs nothing else.
 
-use crate::control::{Controller, Goal, Port, Setup, Tick, Timeouts};
+use crate::control::{Controller, Goal, Policy, Port, Setup, Tick, Timeouts};
 use crate::kobuki::Command;
-use crate::topics::{self, Recorder};
-use rpl_core::policy::PolicyWeights;
-use rpl_core::{rplw, Params, Point};
+use rpl_core::{rplw, Point};
+use rpl_record::{self as topics, Recorder};
 use serde_json::json;
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
@@ -77,7 +76,7 @@ fn setup_metadata(setup: &Setup, policy_checksum: u32) -> BTreeMap<String, Strin
     m
 }
 
-fn setup_from_metadata(m: &BTreeMap<String, String>, params: Params) -> Result<Setup, SessionError> {
+fn setup_from_metadata(m: &BTreeMap<String, String>) -> Result<Setup, SessionError> {
     let bad = |what: &str| SessionError::NotARun(format!("bad or missing '{what}' in rpl.setup"));
     let get = |k: &str| m.get(k).ok_or_else(|| bad(k));
     let goal = get("goal")?;
@@ -111,7 +110,6 @@ fn setup_from_metadata(m: &BTreeMap<String, String>, params: Params) -> Result<S
         ),
     };
     Ok(Setup {
-        params,
         robot_tag: get("robot_tag")?.clone(),
         companion_tag: (!companion.is_empty()).then(|| companion.clone()),
         goal,
@@ -134,23 +132,18 @@ pub struct Session<W: Write + Seek> {
 impl<W: Write + Seek> Session<W> {
     /// Starts a session with the policy file `policy` (its Params are the ones it was trained with).
     pub fn new(setup: Setup, policy: &[u8], record: Option<W>) -> Result<Self, SessionError> {
-        let mut weights = Box::new(PolicyWeights::zeroed());
-        let info = rplw::decode(policy, &mut weights).map_err(SessionError::Policy)?;
-        let setup = Setup {
-            params: info.params,
-            ..setup
-        };
+        let decoded = Policy::decode(policy).map_err(SessionError::Policy)?;
         let recorder = match record {
             Some(w) => {
                 let mut r = Recorder::new(w)?;
-                r.metadata("rpl.setup", setup_metadata(&setup, info.checksum))?;
+                r.metadata("rpl.setup", setup_metadata(&setup, decoded.checksum))?;
                 r.attach("policy.rplw", policy)?;
                 Some(r)
             }
             None => None,
         };
         Ok(Session {
-            controller: Controller::new(setup, weights, info.layout),
+            controller: Controller::new(setup, decoded),
             recorder,
             ticks: 0,
         })
@@ -327,10 +320,9 @@ pub fn replay(recording: &[u8]) -> Result<ReplayReport, SessionError> {
         .find(|a| a.name == "policy.rplw")
         .ok_or_else(|| SessionError::NotARun("no policy.rplw attachment".into()))?;
     let policy = mcap::read::attachment(recording, policy_index)?;
-    let mut weights = Box::new(PolicyWeights::zeroed());
-    let info = rplw::decode(&policy.data, &mut weights).map_err(SessionError::Policy)?;
-    let setup = setup_from_metadata(&meta.metadata, info.params)?;
-    let mut controller = Controller::new(setup, weights, info.layout);
+    let decoded = Policy::decode(&policy.data).map_err(SessionError::Policy)?;
+    let setup = setup_from_metadata(&meta.metadata)?;
+    let mut controller = Controller::new(setup, decoded);
     let mut report = ReplayReport {
         ticks: 0,
         first_mismatch: None,

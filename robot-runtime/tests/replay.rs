@@ -1,6 +1,6 @@
 //! A recorded session replays bit for bit; a changed recording is caught; a damaged one is a clear error.
 mod common;
-use rpl_core::{Params, Point};
+use rpl_core::Point;
 use rpl_runtime::control::{Controller, Goal, Port, Setup, Timeouts};
 use rpl_runtime::emulate;
 use rpl_runtime::hokuyo::Request;
@@ -16,7 +16,6 @@ fn record() -> Vec<u8> {
 
 fn record_with(policy: &[u8]) -> Vec<u8> {
     let setup = Setup {
-        params: Params::PAPER,
         robot_tag: "0001".into(),
         companion_tag: Some("0002".into()),
         goal: Goal::Fixed(Point::new(6.0, 0.0)),

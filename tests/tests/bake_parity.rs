@@ -4,7 +4,7 @@ use rpl_core::policy::{self, Inference, LstmState, PolicyWeights};
 use rpl_core::q15::{self, Q15State, Q15Weights};
 use rpl_core::{rplw, Observation, Params};
 use rpl_tests::{baked, baked_q15, FIXTURE};
-use rpl_train::planner::{Planner, Straight};
+use rpl_train::planner::{Planner, Straight, View};
 use rpl_train::rollout::{derive, episode_spec, NOISE};
 use rpl_train::scene::{corridor, EpisodeConfig};
 use rpl_train::sim::{Episode, Simulator};
@@ -24,7 +24,7 @@ fn recorded_observations() -> Vec<Vec<Observation>> {
             while ep.outcome().is_none() {
                 let sensed = ep.sense();
                 seq.push(sensed.obs);
-                let view = ep.view(&sensed);
+                let view = View::new(&ep, &sensed);
                 let a = planner.act(&view);
                 ep.step(a);
             }

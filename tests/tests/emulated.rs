@@ -18,7 +18,7 @@ fn scenario<'a>(scene: &str, data: Option<&'a Path>, mode: Mode, seed: u64, epis
         },
         seed,
         episode,
-        policy: rpl_runtime::DEFAULT_POLICY,
+        policy: rpl_core::SHIPPED_POLICY,
         uwb_sigma: 0.05,
     }
 }

@@ -6,7 +6,7 @@ use rpl_tools::quant::{compare, observations};
 #[test]
 fn the_built_in_policy_in_q15_acts_within_a_millimetre_per_second_of_f32() {
     let mut w = Box::new(PolicyWeights::zeroed());
-    rpl_core::rplw::decode(rpl_runtime::DEFAULT_POLICY, &mut w).expect("the built-in policy decodes");
+    rpl_core::rplw::decode(rpl_core::SHIPPED_POLICY, &mut w).expect("the built-in policy decodes");
     let episodes: Vec<_> = [
         &include_bytes!("../fixtures/pty_run.mcap")[..],
         &include_bytes!("../fixtures/sim_corridor_scn.mcap")[..],

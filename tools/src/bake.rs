@@ -84,9 +84,9 @@ pub fn params_source(p: &Params) -> String {
 }
 
 /// The policy a firmware build bakes unless told otherwise, and the cross-crate tests with it: the one
-/// `rpl-robot` runs ([`rpl_runtime::DEFAULT_POLICY`]), so the Cortex-M3 tests check the shipped policy.
+/// `rpl-robot` runs ([`rpl_core::SHIPPED_POLICY`]), so the Cortex-M3 tests check the shipped policy.
 pub fn default_policy() -> Vec<u8> {
-    rpl_runtime::DEFAULT_POLICY.to_vec()
+    rpl_core::SHIPPED_POLICY.to_vec()
 }
 
 /// Bakes the policy file `bytes` (named `source_name` in the header comment) into Rust source.

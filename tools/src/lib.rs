@@ -8,12 +8,16 @@
 //! - [`mcapinfo`]: recordings: channels, counts, time span, recovery of killed runs; a topic as JSON lines.
 //! - [`quant`]: the fixed-point policy's action error against f32 over recorded observation sequences.
 //! - [`decode`]: raw device captures (Hokuyo, Kobuki, DWM1001) as JSON lines.
+//! - [`emulated`] (feature `sim`): rpl-train's simulator episode as the world of rpl-runtime's device emulators,
+//!   the one place the trainer and the robot meet.
 //! - [`robot_sim`] (feature `sim`, on by default): the robot's runtime against emulated devices in
-//!   host-train's world.
+//!   rpl-train's world.
 
 pub mod bake;
 pub mod decode;
 pub mod elf;
+#[cfg(feature = "sim")]
+pub mod emulated;
 pub mod firmware;
 pub mod info;
 pub mod mcapinfo;

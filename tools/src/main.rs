@@ -237,7 +237,7 @@ fn run(cli: Cli) -> Result<(), String> {
         } => {
             let policy_bytes = match &policy {
                 Some(p) => std::fs::read(p).map_err(|e| format!("cannot read {}: {e}", p.display()))?,
-                None => rpl_runtime::DEFAULT_POLICY.to_vec(),
+                None => rpl_core::SHIPPED_POLICY.to_vec(),
             };
             let scenario = rpl_tools::robot_sim::Scenario {
                 scene,

@@ -1,15 +1,15 @@
 //! `rpl-tools sim`: the robot's whole runtime (the same [`rpl_runtime::session::Session`] `rpl-robot run`
 //! drives) against emulated URG-04LX, Kobuki and DWM1001 devices over pseudo-terminals, in an episode of
-//! host-train's simulator ([`rpl_train::emulated::EmulatedWorld`]), on a simulated clock
+//! host-train's simulator ([`crate::emulated::EmulatedWorld`]), on a simulated clock
 //! ([`rpl_runtime::emulate::lockstep`]). It lives here, not in `rpl-robot`, so that the robot's binary never
 //! links the trainer (and rpl-train already depends on rpl-runtime for the shared MCAP topics).
 //! With `--serve` the same devices run in real time for a separate `rpl-robot run` ([`serve`]).
 
+use crate::emulated::EmulatedWorld;
 use rpl_core::Params;
 use rpl_runtime::control::{Goal, Setup};
 use rpl_runtime::emulate::lockstep::{self, Options, Report};
 use rpl_runtime::emulate::realtime::{self, Served};
-use rpl_train::emulated::EmulatedWorld;
 use rpl_train::rollout::{self, derive, NOISE};
 use rpl_train::scene::{registry, EpisodeConfig, Scene};
 use rpl_train::sim::Simulator;

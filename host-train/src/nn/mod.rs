@@ -8,6 +8,7 @@
 //! robot runs.
 
 pub mod gemm;
+pub mod init;
 pub mod policy;
 pub mod value;
 

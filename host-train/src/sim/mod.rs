@@ -187,19 +187,10 @@ impl<'s, 'a> Episode<'s, 'a> {
         &self.measured
     }
 
-    /// What a planner sees this step, around the `sensed` of [`Episode::sense`].
-    pub fn view<'e>(&'e self, sensed: &'e Sensed) -> crate::planner::View<'e> {
-        crate::planner::View {
-            sensed,
-            pose: self.pose,
-            velocity: self.velocity(),
-            goal: self.spec.goal,
-            params: &self.sim.params,
-            people: &self.measured,
-            tracked: &self.tracked,
-            map: &self.sim.scene.map,
-            episode: self,
-        }
+    /// The people the robot's own tracker reports after the last [`Episode::sense`] ([`tracker`]): those in its
+    /// field of view and range, with filtered positions and velocities, and the companion.
+    pub fn tracked_people(&self) -> &[MeasuredPerson] {
+        &self.tracked
     }
 
     /// The robot's velocity in the world frame (m/s) under its current action.

@@ -18,6 +18,7 @@
 //! the last state for time-outs. σ decays linearly 0.5 → 0.05 over the first 100 iterations (Sec. V).
 
 pub mod batch;
+pub mod checkpoint;
 pub mod train;
 
 use crate::nn::{dot, policy, value};

@@ -1,68 +1,53 @@
-//! A training run: initialisation, iterations, the per-iteration log, atomic checkpoints and resumption.
+//! A training run, readable beside the paper's algorithms: [`train`] is the outer loop (resumable: it starts
+//! from whatever iteration the checkpoint holds), [`iteration`] one PO-TRPO iteration (Algorithm 1's batch, then
+//! Algorithm 2's updates), [`IterationLog`] its row of the log.
 //!
-//! A run directory holds `config.json` (what was asked), `checkpoint.bin` (a magic, postcard, CRC-32: the
-//! configuration, the iteration count and both networks' parameters; older files without the magic still
-//! load), `log.csv` (one row per iteration), `returns.svg` (the
-//! average discounted return per iteration, like Fig. 5) and `policy.rplw` (the latest policy). All
+//! A run directory ([`RunDir`]) holds `config.json` (what was asked), `checkpoint.bin` (the configuration, the
+//! iteration count and both networks: [`super::checkpoint`]), `log.csv` (one row per iteration), `returns.svg`
+//! (the average discounted return per iteration, like Fig. 5) and `policy.rplw` (the latest policy). All
 //! randomness derives from (seed, iteration, episode), so a resumed run continues bit-identically.
 
 use super::batch::{self, Trajectory};
-use super::{gae, normalise, policy_step, value_step, ActionBounds, Exploration, TrpoConfig};
+use super::checkpoint::{write_atomically, Checkpoint, RunConfig};
+use super::{gae, normalise, policy_step, value_step, ActionBounds, Exploration};
 use crate::nn::value;
 use crate::planner::save_policy;
 use crate::rollout::derive;
-use crate::scene::{EpisodeConfig, Mode};
-use crate::sim::companion::CompanionPace;
-use crate::sim::crowd::Pedestrians;
+use crate::scene::{registry, EpisodeConfig, Scene};
 use crate::sim::Simulator;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Uniform};
-use rpl_core::observation::{index, Layout, OBS_DIM};
-use rpl_core::policy::{layout, PolicyWeights, H1, H2, LSTM, N_PARAMS};
+use rpl_core::observation::{index, OBS_DIM};
+use rpl_core::policy::PolicyWeights;
 use rpl_core::rplw::Metadata;
 use rpl_core::termination::Outcome;
-use rpl_core::Params;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// Everything that defines a run.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct RunConfig {
-    pub seed: u64,
-    pub iterations: u32,
-    pub batch_steps: usize,
-    pub scenes: Vec<String>,
-    pub mode: Mode,
-    pub pace: CompanionPace,
-    /// How the pedestrians move (replayed, the paper's; or reactive, a departure: `sim::crowd`).
-    #[serde(default)]
-    pub pedestrians: Pedestrians,
-    /// The policy's observation (Eq. 11, the paper's; or with motion, a departure: `rpl_core::observation`).
-    #[serde(default)]
-    pub observation: Layout,
-    pub trpo: TrpoConfig,
-}
-
-/// The state of a run after `iterations_done` iterations.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Checkpoint {
-    pub config: RunConfig,
-    pub iterations_done: u32,
-    pub policy: Vec<f32>,
-    pub value: Vec<f32>,
-    /// The learned log σ of (v_T, v_R) ([`TrpoConfig::learn_sigma`]); None: σ follows the schedule.
-    pub log_sigma: Option<[f32; 2]>,
-}
-
-impl Checkpoint {
-    /// The exploration σ of (v_T, v_R) for the next iteration.
-    pub fn sigma(&self) -> [f32; 2] {
-        match self.log_sigma {
-            Some(l) => l.map(libm::expf),
-            None => [self.config.trpo.sigma(self.iterations_done); 2],
-        }
+/// Trains the run in `run` from its checkpoint's iteration up to `ck.config.iterations`, saving every file of
+/// the run after each iteration (so a stopped run loses at most the iteration under way), and calling
+/// `progress` with each iteration's log. The scenes are read from `data` (the crowd data directory; None for
+/// the embedded scenes only).
+pub fn train(
+    run: &RunDir,
+    ck: &mut Checkpoint,
+    data: Option<&Path>,
+    mut progress: impl FnMut(&IterationLog),
+) -> Result<(), String> {
+    let params = ck.config.params;
+    let scenes: Vec<Scene> = ck
+        .config
+        .scenes
+        .iter()
+        .map(|n| registry::load_scene(n, &params, data))
+        .collect::<Result<_, _>>()?;
+    let sims: Vec<Simulator<'_>> = scenes.iter().map(|s| Simulator::new(s, params)).collect();
+    let mut rows = run.read_log(ck.iterations_done)?;
+    while ck.iterations_done < ck.config.iterations {
+        let log = iteration(ck, &sims);
+        rows.push(log.csv_row());
+        run.save(ck, &rows)
+            .map_err(|e| format!("cannot save the run in {}: {e}", run.dir.display()))?;
+        progress(&log);
     }
+    Ok(())
 }
 
 /// One row of `log.csv`.
@@ -126,374 +111,6 @@ impl IterationLog {
     }
 }
 
-/// Pedestrians' velocities are divided by this (m/s): brisk walking.
-const PEDESTRIAN_SPEED_SCALE: f32 = 2.0;
-
-/// The fixed input normalisation: distances by their ranges, angles by π, the robot's velocities by their
-/// limits, pedestrians' by [`PEDESTRIAN_SPEED_SCALE`]; inputs `layout` does not use by 0.
-fn input_scale(params: &Params, layout: Layout) -> [f32; OBS_DIM] {
-    use index::*;
-    let pi = core::f32::consts::PI;
-    let mut s = [1.0 / pi; OBS_DIM];
-    for (k, v) in s.iter_mut().enumerate().skip(PED_VEL) {
-        *v = if k < layout.dim() {
-            1.0 / PEDESTRIAN_SPEED_SCALE
-        } else {
-            0.0
-        };
-    }
-    s[GOAL_D] = 0.1;
-    s[V_T] = 1.0 / params.v_t_max;
-    s[V_R] = 1.0 / params.v_r_max;
-    for j in 0..rpl_core::N_PED {
-        s[PED + 2 * j] = 1.0 / params.ped_range;
-    }
-    s[COM_D] = 1.0 / params.stray_distance;
-    for at in [OBS_FRONT, OBS_LEFT_NEAR, OBS_RIGHT_NEAR, OBS_LEFT_FAR, OBS_RIGHT_FAR] {
-        s[at] = 1.0 / params.obs_range;
-    }
-    s
-}
-
-fn xavier(rng: &mut ChaCha8Rng, out: &mut [f32], fan_in: usize, fan_out: usize, gain: f32) {
-    let limit = gain * (6.0 / (fan_in + fan_out) as f32).sqrt();
-    let u = Uniform::new(-limit, limit).expect("finite limits");
-    for v in out {
-        *v = u.sample(rng);
-    }
-}
-
-/// Initial policy: Xavier-uniform weights, zero biases but a forget-gate bias of 1 (the usual LSTM
-/// start), a head 100 times smaller than Xavier whose bias starts the robot at half speed straight ahead,
-/// and the fixed input normalisation. The first layer's rows of inputs `observation` does not use stay 0 (and
-/// the random draws are those of the paper's 21-input network for the paper layout).
-pub fn init_policy(params: &Params, seed: u64, observation: Layout) -> Vec<f32> {
-    let mut rng = ChaCha8Rng::seed_from_u64(derive(seed, u64::MAX, 1));
-    let mut p = vec![0.0f32; N_PARAMS];
-    let dim = observation.dim();
-    p[layout::OBS_SCALE].copy_from_slice(&input_scale(params, observation));
-    xavier(&mut rng, &mut p[layout::W1][..dim * H1], dim, H1, 1.0);
-    xavier(&mut rng, &mut p[layout::W2], H1, H2, 1.0);
-    xavier(&mut rng, &mut p[layout::W_LSTM], H2 + LSTM, LSTM, 1.0);
-    p[layout::B_LSTM][LSTM..2 * LSTM].fill(1.0);
-    xavier(&mut rng, &mut p[layout::W_HEAD], LSTM, 2, 0.01);
-    p[layout::B_HEAD][0] = 0.5 * params.v_t_max;
-    p
-}
-
-/// Initial value network: Xavier-uniform, the output layer 100 times smaller; as in [`init_policy`], the
-/// first layer's rows of unused inputs stay 0.
-pub fn init_value(seed: u64, observation: Layout) -> Vec<f32> {
-    let mut rng = ChaCha8Rng::seed_from_u64(derive(seed, u64::MAX, 2));
-    let mut p = vec![0.0f32; value::layout::N_PARAMS];
-    let sizes = [observation.dim(), 256, 64, 16, 1];
-    for l in 0..value::layout::LAYERS {
-        let gain = if l + 1 == value::layout::LAYERS { 0.01 } else { 1.0 };
-        let w = &mut p[value::layout::weights(l)];
-        xavier(
-            &mut rng,
-            &mut w[..sizes[l] * sizes[l + 1]],
-            sizes[l],
-            sizes[l + 1],
-            gain,
-        );
-    }
-    p
-}
-
-/// The first bytes of a checkpoint file (version 5; versions 2 to 4 begin `RPLCKPT2` to `RPLCKPT4`, version 1
-/// had none).
-pub const CHECKPOINT_MAGIC: &[u8; 8] = b"RPLCKPT5";
-/// The magic of version 4 (before the learned log σ).
-pub const CHECKPOINT_MAGIC_V4: &[u8; 8] = b"RPLCKPT4";
-/// The magic of version 3 (before the configuration was stored as JSON).
-pub const CHECKPOINT_MAGIC_V3: &[u8; 8] = b"RPLCKPT3";
-/// The magic of version 2 (before `RunConfig::pedestrians`).
-pub const CHECKPOINT_MAGIC_V2: &[u8; 8] = b"RPLCKPT2";
-
-/// Version 5's body: the configuration as JSON, so options added later (with a serde default) need no new
-/// version; the networks as postcard; the learned log σ (empty when σ follows the schedule).
-#[derive(serde::Serialize, serde::Deserialize)]
-struct CheckpointFile {
-    config_json: String,
-    iterations_done: u32,
-    policy: Vec<f32>,
-    value: Vec<f32>,
-    log_sigma: Vec<f32>,
-}
-
-/// Version 4's body (before the learned log σ).
-#[derive(serde::Serialize, serde::Deserialize)]
-struct CheckpointFileV4 {
-    config_json: String,
-    iterations_done: u32,
-    policy: Vec<f32>,
-    value: Vec<f32>,
-}
-
-/// The checkpoint layouts of versions 1 to 3, read so older runs can be resumed.
-pub mod legacy {
-    use super::*;
-
-    /// The trainer's configuration of version 1 (before `value_steps`).
-    #[derive(serde::Serialize, serde::Deserialize)]
-    pub struct TrpoConfigV1 {
-        pub gamma: f32,
-        pub lambda: f32,
-        pub kl_times_sigma: f32,
-        pub value_kl: f32,
-        pub cg_iterations: usize,
-        pub cg_damping: f32,
-        pub backtrack_ratio: f32,
-        pub max_backtracks: usize,
-        pub fisher_every: usize,
-        pub sigma_start: f32,
-        pub sigma_end: f32,
-        pub sigma_decay_iterations: u32,
-    }
-
-    /// The trainer's configuration of versions 2 and 3 (before `likelihood` and `progress_shaping`).
-    #[derive(serde::Serialize, serde::Deserialize)]
-    pub struct TrpoConfigV2 {
-        pub gamma: f32,
-        pub lambda: f32,
-        pub kl_times_sigma: f32,
-        pub value_kl: f32,
-        pub value_steps: usize,
-        pub cg_iterations: usize,
-        pub cg_damping: f32,
-        pub backtrack_ratio: f32,
-        pub max_backtracks: usize,
-        pub fisher_every: usize,
-        pub sigma_start: f32,
-        pub sigma_end: f32,
-        pub sigma_decay_iterations: u32,
-    }
-
-    impl From<TrpoConfigV1> for TrpoConfig {
-        fn from(t: TrpoConfigV1) -> Self {
-            TrpoConfigV2 {
-                gamma: t.gamma,
-                lambda: t.lambda,
-                kl_times_sigma: t.kl_times_sigma,
-                value_kl: t.value_kl,
-                value_steps: 1,
-                cg_iterations: t.cg_iterations,
-                cg_damping: t.cg_damping,
-                backtrack_ratio: t.backtrack_ratio,
-                max_backtracks: t.max_backtracks,
-                fisher_every: t.fisher_every,
-                sigma_start: t.sigma_start,
-                sigma_end: t.sigma_end,
-                sigma_decay_iterations: t.sigma_decay_iterations,
-            }
-            .into()
-        }
-    }
-
-    impl From<TrpoConfigV2> for TrpoConfig {
-        fn from(t: TrpoConfigV2) -> Self {
-            TrpoConfig {
-                gamma: t.gamma,
-                lambda: t.lambda,
-                kl_times_sigma: t.kl_times_sigma,
-                value_kl: t.value_kl,
-                value_steps: t.value_steps,
-                cg_iterations: t.cg_iterations,
-                cg_damping: t.cg_damping,
-                backtrack_ratio: t.backtrack_ratio,
-                max_backtracks: t.max_backtracks,
-                fisher_every: t.fisher_every,
-                sigma_start: t.sigma_start,
-                sigma_end: t.sigma_end,
-                sigma_decay_iterations: t.sigma_decay_iterations,
-                ..TrpoConfig::default()
-            }
-        }
-    }
-
-    /// Versions 1 and 2: the run configuration before `pedestrians` (all replayed), flat; version 1 also
-    /// before `TrpoConfig::value_steps` ([`TrpoConfigV1`]).
-    #[derive(serde::Serialize, serde::Deserialize)]
-    pub struct CheckpointBefore3<T> {
-        pub seed: u64,
-        pub iterations: u32,
-        pub batch_steps: usize,
-        pub scenes: Vec<String>,
-        pub mode: Mode,
-        pub pace: CompanionPace,
-        pub trpo: T,
-        pub iterations_done: u32,
-        pub policy: Vec<f32>,
-        pub value: Vec<f32>,
-    }
-
-    pub type CheckpointV1 = CheckpointBefore3<TrpoConfigV1>;
-    pub type CheckpointV2 = CheckpointBefore3<TrpoConfigV2>;
-
-    impl<T: Into<TrpoConfig>> From<CheckpointBefore3<T>> for Checkpoint {
-        fn from(c: CheckpointBefore3<T>) -> Self {
-            Checkpoint {
-                config: RunConfig {
-                    seed: c.seed,
-                    iterations: c.iterations,
-                    batch_steps: c.batch_steps,
-                    scenes: c.scenes,
-                    mode: c.mode,
-                    pace: c.pace,
-                    pedestrians: Pedestrians::Replay,
-                    observation: Layout::Paper,
-                    trpo: c.trpo.into(),
-                },
-                iterations_done: c.iterations_done,
-                policy: c.policy,
-                value: c.value,
-                log_sigma: None,
-            }
-        }
-    }
-
-    /// Version 3's run configuration (postcard, with `pedestrians`).
-    #[derive(serde::Serialize, serde::Deserialize)]
-    pub struct RunConfigV3 {
-        pub seed: u64,
-        pub iterations: u32,
-        pub batch_steps: usize,
-        pub scenes: Vec<String>,
-        pub mode: Mode,
-        pub pace: CompanionPace,
-        pub pedestrians: Pedestrians,
-        pub trpo: TrpoConfigV2,
-    }
-
-    #[derive(serde::Serialize, serde::Deserialize)]
-    pub struct CheckpointV3 {
-        pub config: RunConfigV3,
-        pub iterations_done: u32,
-        pub policy: Vec<f32>,
-        pub value: Vec<f32>,
-    }
-
-    impl From<CheckpointV3> for Checkpoint {
-        fn from(c: CheckpointV3) -> Self {
-            let r = c.config;
-            Checkpoint {
-                config: RunConfig {
-                    seed: r.seed,
-                    iterations: r.iterations,
-                    batch_steps: r.batch_steps,
-                    scenes: r.scenes,
-                    mode: r.mode,
-                    pace: r.pace,
-                    pedestrians: r.pedestrians,
-                    observation: Layout::Paper,
-                    trpo: r.trpo.into(),
-                },
-                iterations_done: c.iterations_done,
-                policy: c.policy,
-                value: c.value,
-                log_sigma: None,
-            }
-        }
-    }
-}
-
-impl Checkpoint {
-    pub fn new(config: RunConfig, params: &Params) -> Self {
-        let policy = init_policy(params, config.seed, config.observation);
-        let value = init_value(config.seed, config.observation);
-        let log_sigma = config
-            .trpo
-            .learn_sigma
-            .then(|| [libm::logf(config.trpo.sigma_start); 2]);
-        Checkpoint {
-            config,
-            iterations_done: 0,
-            policy,
-            value,
-            log_sigma,
-        }
-    }
-
-    /// The file: [`CHECKPOINT_MAGIC`], the postcard encoding, its CRC-32.
-    pub fn save(&self, path: &Path) -> std::io::Result<()> {
-        let file = CheckpointFile {
-            config_json: serde_json::to_string(&self.config).map_err(std::io::Error::other)?,
-            iterations_done: self.iterations_done,
-            policy: self.policy.clone(),
-            value: self.value.clone(),
-            log_sigma: self.log_sigma.map_or_else(Vec::new, |l| l.to_vec()),
-        };
-        let mut bytes = CHECKPOINT_MAGIC.to_vec();
-        bytes.extend(postcard::to_allocvec(&file).map_err(|e| std::io::Error::other(e.to_string()))?);
-        let crc = rpl_core::rplw::crc32(&bytes);
-        bytes.extend_from_slice(&crc.to_le_bytes());
-        write_atomically(path, &bytes)
-    }
-
-    pub fn load(path: &Path) -> Result<Self, String> {
-        let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-        if bytes.len() < 4 {
-            return Err(format!("{}: truncated checkpoint", path.display()));
-        }
-        let (body, tail) = bytes.split_at(bytes.len() - 4);
-        if rpl_core::rplw::crc32(body).to_le_bytes() != tail {
-            return Err(format!("{}: checkpoint is corrupted (CRC-32 mismatch)", path.display()));
-        }
-        let not = |e: postcard::Error| format!("{}: not a checkpoint: {e}", path.display());
-        let config = |json: &str| {
-            serde_json::from_str::<RunConfig>(json)
-                .map_err(|e| format!("{}: checkpoint's configuration: {e}", path.display()))
-        };
-        let ck: Checkpoint = if let Some(rest) = body.strip_prefix(CHECKPOINT_MAGIC) {
-            let file: CheckpointFile = postcard::from_bytes(rest).map_err(not)?;
-            let log_sigma = match file.log_sigma[..] {
-                [] => None,
-                [t, r] => Some([t, r]),
-                _ => return Err(format!("{}: checkpoint's log σ is not 2 values", path.display())),
-            };
-            Checkpoint {
-                config: config(&file.config_json)?,
-                iterations_done: file.iterations_done,
-                policy: file.policy,
-                value: file.value,
-                log_sigma,
-            }
-        } else if let Some(rest) = body.strip_prefix(CHECKPOINT_MAGIC_V4) {
-            let file: CheckpointFileV4 = postcard::from_bytes(rest).map_err(not)?;
-            Checkpoint {
-                config: config(&file.config_json)?,
-                iterations_done: file.iterations_done,
-                policy: file.policy,
-                value: file.value,
-                log_sigma: None,
-            }
-        } else if let Some(rest) = body.strip_prefix(CHECKPOINT_MAGIC_V3) {
-            postcard::from_bytes::<legacy::CheckpointV3>(rest).map_err(not)?.into()
-        } else if let Some(rest) = body.strip_prefix(CHECKPOINT_MAGIC_V2) {
-            postcard::from_bytes::<legacy::CheckpointV2>(rest).map_err(not)?.into()
-        } else {
-            // Written before the format had a magic (session 1's runs): no value_steps, which was one.
-            postcard::from_bytes::<legacy::CheckpointV1>(body).map_err(not)?.into()
-        };
-        if ck.policy.len() != N_PARAMS || ck.value.len() != value::layout::N_PARAMS {
-            return Err(format!("{}: checkpoint of other network sizes", path.display()));
-        }
-        Ok(ck)
-    }
-}
-
-/// Writes via a temporary file in the same directory and a rename, so a crash leaves the old file or the new.
-pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let tmp = path.with_extension("tmp");
-    {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-    }
-    std::fs::rename(&tmp, path)
-}
-
 /// One PO-TRPO iteration (Algorithm 1's batch, then Algorithm 2), advancing `ck`.
 pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>]) -> IterationLog {
     let started = std::time::Instant::now();
@@ -554,10 +171,7 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>]) -> IterationLog {
     }
     standardise(&mut advs);
 
-    let bounds = match sims.first() {
-        Some(sim) => ActionBounds::of(&sim.params),
-        None => ActionBounds::of(&Params::PAPER),
-    };
+    let bounds = ActionBounds::of(&ck.config.params);
     let exploration = match ck.log_sigma.as_mut() {
         Some(log_sigma) => Exploration::Learned(log_sigma),
         None => Exploration::Schedule(sigma[0]),
@@ -599,7 +213,7 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>]) -> IterationLog {
 }
 
 /// Adds the potential-based progress shaping γΦ(s_{t+1}) − Φ(s_t), Φ(s) = −w·d_g(s), to every reward (see
-/// [`TrpoConfig::progress_shaping`]). A terminal state's Φ is 0; a time-out's last state is not terminal.
+/// [`super::TrpoConfig::progress_shaping`]). A terminal state's Φ is 0; a time-out's last state is not terminal.
 pub fn shape_progress(t: &mut Trajectory, w: f32, gamma: f32) {
     let phi = |s: &[f32; OBS_DIM]| -w * s[index::GOAL_D];
     let n = t.len();
@@ -700,8 +314,24 @@ impl RunDir {
             .collect())
     }
 
+    /// A new run's directory: refused if it already holds a run; `config.json` written.
+    pub fn create(dir: PathBuf, config: &RunConfig) -> Result<RunDir, String> {
+        let run = RunDir { dir };
+        if run.checkpoint().exists() {
+            return Err(format!(
+                "{} already holds a run: continue it with --resume {}",
+                run.dir.display(),
+                run.dir.display()
+            ));
+        }
+        std::fs::create_dir_all(&run.dir).map_err(|e| format!("cannot create {}: {e}", run.dir.display()))?;
+        let json = serde_json::to_string_pretty(config).map_err(|e| e.to_string())?;
+        std::fs::write(run.config(), json).map_err(|e| format!("cannot write {}: {e}", run.config().display()))?;
+        Ok(run)
+    }
+
     /// Writes the checkpoint, the log, the plot and the policy file after an iteration.
-    pub fn save(&self, ck: &Checkpoint, log_rows: &[String], params: &Params, datasets: &str) -> std::io::Result<()> {
+    pub fn save(&self, ck: &Checkpoint, log_rows: &[String]) -> std::io::Result<()> {
         let mut csv = String::from(CSV_HEADER);
         csv.push('\n');
         for r in log_rows {
@@ -733,14 +363,15 @@ impl RunDir {
             Some(l) => libm::expf(l[0]),
             None => ck.config.trpo.sigma(ck.iterations_done.saturating_sub(1)),
         };
+        let datasets = ck.config.scenes.join(",");
         let meta = Metadata {
             seed: ck.config.seed,
             iteration: ck.iterations_done,
             sigma,
-            datasets,
+            datasets: &datasets,
             note: &note,
         };
-        save_policy(&self.policy(), &w, ck.config.observation, params, &meta)?;
+        save_policy(&self.policy(), &w, ck.config.observation, &ck.config.params, &meta)?;
         // The checkpoint last: once it says N iterations, every other file has them too.
         ck.save(&self.checkpoint())
     }
@@ -748,161 +379,7 @@ impl RunDir {
 
 #[cfg(test)]
 mod tests {
-    use super::legacy::{CheckpointV1, TrpoConfigV1};
     use super::*;
-
-    /// A file in the framing of versions 1-3: `magic` (none for version 1), postcard, CRC-32.
-    fn framed(magic: &[u8], body: &impl serde::Serialize) -> Vec<u8> {
-        let mut bytes = magic.to_vec();
-        bytes.extend(postcard::to_allocvec(body).unwrap());
-        let crc = rpl_core::rplw::crc32(&bytes);
-        bytes.extend_from_slice(&crc.to_le_bytes());
-        bytes
-    }
-
-    #[test]
-    fn checkpoints_round_trip_and_older_versions_still_load() {
-        let dir = std::env::temp_dir().join(format!("rpl-ckpt-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let config = RunConfig {
-            seed: 3,
-            iterations: 7,
-            batch_steps: 100,
-            scenes: vec!["corridor".into()],
-            mode: Mode::Mixed,
-            pace: CompanionPace::CappedAtRobotLimit,
-            pedestrians: Pedestrians::Mixed,
-            observation: Layout::Motion,
-            trpo: TrpoConfig {
-                value_steps: 4,
-                likelihood: crate::trpo::Likelihood::Censored,
-                progress_shaping: 100.0,
-                learn_sigma: true,
-                ..Default::default()
-            },
-        };
-        let mut ck = Checkpoint::new(config, &Params::PAPER);
-        assert_eq!(ck.sigma(), [0.5, 0.5]);
-        ck.log_sigma = Some([-1.0, -2.0]);
-        let path = dir.join("v5.bin");
-        ck.save(&path).unwrap();
-        assert_eq!(Checkpoint::load(&path).unwrap(), ck);
-        // A version 4 file: the same without the log σ.
-        let v4 = CheckpointFileV4 {
-            config_json: serde_json::to_string(&RunConfig {
-                trpo: TrpoConfig {
-                    learn_sigma: false,
-                    ..ck.config.trpo
-                },
-                ..ck.config.clone()
-            })
-            .unwrap(),
-            iterations_done: 6,
-            policy: ck.policy.clone(),
-            value: ck.value.clone(),
-        };
-        std::fs::write(dir.join("v4.bin"), framed(CHECKPOINT_MAGIC_V4, &v4)).unwrap();
-        let loaded = Checkpoint::load(&dir.join("v4.bin")).unwrap();
-        assert_eq!(
-            (loaded.log_sigma, loaded.iterations_done, loaded.sigma()),
-            (None, 6, [0.5 + (0.05 - 0.5) * 0.06; 2])
-        );
-        let t = TrpoConfig::default();
-        let v2_trpo = || legacy::TrpoConfigV2 {
-            gamma: t.gamma,
-            lambda: t.lambda,
-            kl_times_sigma: t.kl_times_sigma,
-            value_kl: t.value_kl,
-            value_steps: 4,
-            cg_iterations: t.cg_iterations,
-            cg_damping: t.cg_damping,
-            backtrack_ratio: t.backtrack_ratio,
-            max_backtracks: t.max_backtracks,
-            fisher_every: 3,
-            sigma_start: t.sigma_start,
-            sigma_end: t.sigma_end,
-            sigma_decay_iterations: t.sigma_decay_iterations,
-        };
-        let older = TrpoConfig {
-            value_steps: 4,
-            fisher_every: 3,
-            ..Default::default()
-        };
-        // A version 3 file: the configuration in postcard, people who react.
-        let c = ck.config.clone();
-        let v3 = legacy::CheckpointV3 {
-            config: legacy::RunConfigV3 {
-                seed: c.seed,
-                iterations: c.iterations,
-                batch_steps: c.batch_steps,
-                scenes: c.scenes.clone(),
-                mode: c.mode,
-                pace: c.pace,
-                pedestrians: Pedestrians::Reactive,
-                trpo: v2_trpo(),
-            },
-            iterations_done: 5,
-            policy: ck.policy.clone(),
-            value: ck.value.clone(),
-        };
-        std::fs::write(dir.join("v3.bin"), framed(CHECKPOINT_MAGIC_V3, &v3)).unwrap();
-        let loaded = Checkpoint::load(&dir.join("v3.bin")).unwrap();
-        assert_eq!(loaded.config.pedestrians, Pedestrians::Reactive);
-        assert_eq!((loaded.config.trpo, loaded.iterations_done), (older, 5));
-        // A version 2 file: no pedestrians (replayed).
-        let v2 = legacy::CheckpointV2 {
-            seed: c.seed,
-            iterations: c.iterations,
-            batch_steps: c.batch_steps,
-            scenes: c.scenes,
-            mode: c.mode,
-            pace: c.pace,
-            trpo: v2_trpo(),
-            iterations_done: 1,
-            policy: ck.policy.clone(),
-            value: ck.value.clone(),
-        };
-        std::fs::write(dir.join("v2.bin"), framed(CHECKPOINT_MAGIC_V2, &v2)).unwrap();
-        let loaded = Checkpoint::load(&dir.join("v2.bin")).unwrap();
-        assert_eq!(loaded.config.pedestrians, Pedestrians::Replay);
-        assert_eq!((loaded.config.trpo, loaded.iterations_done), (older, 1));
-        // A version 1 file: no magic, no value_steps.
-        let v1 = CheckpointV1 {
-            seed: 3,
-            iterations: 7,
-            batch_steps: 100,
-            scenes: vec!["corridor".into()],
-            mode: Mode::Mixed,
-            pace: CompanionPace::CappedAtRobotLimit,
-            trpo: TrpoConfigV1 {
-                gamma: t.gamma,
-                lambda: t.lambda,
-                kl_times_sigma: t.kl_times_sigma,
-                value_kl: t.value_kl,
-                cg_iterations: t.cg_iterations,
-                cg_damping: t.cg_damping,
-                backtrack_ratio: t.backtrack_ratio,
-                max_backtracks: t.max_backtracks,
-                fisher_every: t.fisher_every,
-                sigma_start: t.sigma_start,
-                sigma_end: t.sigma_end,
-                sigma_decay_iterations: t.sigma_decay_iterations,
-            },
-            iterations_done: 2,
-            policy: ck.policy.clone(),
-            value: ck.value.clone(),
-        };
-        let mut bytes = framed(b"", &v1);
-        let old = dir.join("v1.bin");
-        std::fs::write(&old, &bytes).unwrap();
-        let loaded = Checkpoint::load(&old).unwrap();
-        assert_eq!(loaded.config.trpo, TrpoConfig::default());
-        assert_eq!((loaded.iterations_done, &loaded.policy), (2, &ck.policy));
-        // Damage is an error, not a misread.
-        bytes[20] ^= 1;
-        std::fs::write(&old, &bytes).unwrap();
-        assert!(Checkpoint::load(&old).unwrap_err().contains("corrupted"));
-    }
 
     #[test]
     fn progress_shaping_telescopes() {

@@ -17,7 +17,7 @@ use super::rig::{Devices, Pty, RigError, COMPANION_TAG, GOAL_TAG, ROBOT_TAG};
 use super::World;
 use crate::control::{Controller, Goal, Port, Setup, StopReason, Timeouts};
 use crate::session::Session;
-use crate::topics;
+use rpl_record as topics;
 use serde_json::json;
 use serialport::SerialPort;
 use std::io::{Read, Seek, Write};
@@ -145,7 +145,6 @@ impl<W: Write + Seek> Bench<W> {
 /// The runtime's set-up for an emulated world: the rig's tags, and the robot's true initial heading.
 pub fn setup<W: World>(world: &W) -> Setup {
     Setup {
-        params: rpl_core::Params::PAPER,
         robot_tag: ROBOT_TAG.into(),
         companion_tag: world.companion().map(|_| COMPANION_TAG.into()),
         goal: Goal::Tag(GOAL_TAG.into()),

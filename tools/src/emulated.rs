@@ -1,15 +1,16 @@
-//! host-train's world behind rpl-runtime's emulated devices ([`rpl_runtime::emulate::World`]): an episode of
+//! rpl-train's world behind rpl-runtime's emulated devices ([`rpl_runtime::emulate::World`]): an episode of
 //! the RPL simulator whose robot is the emulated Kobuki, seen by the emulated URG-04LX and DWM1001, so that
-//! the robot's whole runtime can be run against a recorded crowd (`rpl-tools sim`).
+//! the robot's whole runtime can be run against a recorded crowd (`rpl-tools sim`). It lives here, not in either
+//! crate it joins, so that the trainer and the robot stay siblings over rpl-core (docs/ARCHITECTURE.md).
 
-use crate::rollout::EpisodeLog;
-use crate::scene::EpisodeSpec;
-use crate::sim::{Episode, Simulator};
-use crate::world::scan::Laser;
-use crate::world::ObstacleMap;
 use rpl_core::laser::{MAX_RANGE, N_BEAMS};
 use rpl_core::{wrap_angle, Action, Outcome, Point, Pose};
 use rpl_runtime::emulate::{Walker, World};
+use rpl_train::rollout::EpisodeLog;
+use rpl_train::scene::EpisodeSpec;
+use rpl_train::sim::{Episode, Simulator};
+use rpl_train::world::scan::Laser;
+use rpl_train::world::ObstacleMap;
 
 /// One episode as the emulators' world.
 pub struct EmulatedWorld<'s, 'a> {
@@ -41,7 +42,7 @@ impl<'s, 'a> EmulatedWorld<'s, 'a> {
         }
     }
 
-    /// The run so far as an episode log (for [`crate::plot::episode_svg`]); the outcome is the world's, or
+    /// The run so far as an episode log (for [`rpl_train::plot::episode_svg`]); the outcome is the world's, or
     /// a time-out when the runtime stopped the robot first.
     pub fn log(&self) -> EpisodeLog {
         EpisodeLog {
