@@ -398,12 +398,10 @@ pub fn policy_step(
         policy::backward(&theta_now, &sub_pack, &sub_cache, &seed, &mut grad_buf);
         grad_buf.iter().zip(v).map(|(f, v)| f + cfg.cg_damping * v).collect()
     };
-    let x = conjugate_gradient(&mut fvp, &g, cfg.cg_iterations);
-    let xfx = dot(&x, &fvp(&x));
     let max_kl = (cfg.kl_times_sigma / sigma) as f64;
     let (sur_old, _) = surrogate_and_kl(&mu_old, &mu_old, &actions, &adv, sigma, cfg.likelihood, bounds);
     let mut trial = theta.clone();
-    let step = backtracking_step(xfx, max_kl, sur_old, cfg, |frac| {
+    let step = trust_region_step(&g, &mut fvp, max_kl, sur_old, cfg, |frac, x| {
         for i in 0..N_PARAMS {
             trial[i] = theta[i] + frac * x[i];
         }
@@ -416,17 +414,21 @@ pub fn policy_step(
     step
 }
 
-/// The step along the search direction x (x^T F x = `xfx`) scaled to the trust region's boundary, ½β²xᵀFx =
-/// `max_kl`, then backtracked until `evaluate(β·ratio^k)` (the trial's objective and mean KL) improves on
-/// `sur_old` within `max_kl`; the trial `evaluate` saw last is the accepted one. The policy step and the value
-/// step (objective −loss) both use it.
-fn backtracking_step(
-    xfx: f64,
+/// One trust-region step (Algorithm 2's update, used by the policy and the value step alike): the search
+/// direction x = F⁻¹g by conjugate gradients on the Fisher-vector product `fvp`, scaled to the trust region's
+/// boundary (½β²xᵀFx = `max_kl`), then backtracked until `evaluate(β·ratio^k, x)` (the trial θ + β·ratio^k·x:
+/// its objective and mean KL) improves on `objective_old` within `max_kl`. The trial `evaluate` saw last is
+/// the accepted one. (Spinning Up's trpo.py, `cg` then `set_and_eval` in its backtracking loop.)
+fn trust_region_step(
+    g: &[f32],
+    fvp: &mut dyn FnMut(&[f32]) -> Vec<f32>,
     max_kl: f64,
-    sur_old: f64,
+    objective_old: f64,
     cfg: &TrpoConfig,
-    mut evaluate: impl FnMut(f32) -> (f64, f64),
+    mut evaluate: impl FnMut(f32, &[f32]) -> (f64, f64),
 ) -> PolicyStep {
+    let x = conjugate_gradient(fvp, g, cfg.cg_iterations);
+    let xfx = dot(&x, &fvp(&x));
     let rejected = PolicyStep {
         line_search_steps: cfg.max_backtracks + 1,
         ..Default::default()
@@ -437,13 +439,13 @@ fn backtracking_step(
     let beta = (2.0 * max_kl / xfx).sqrt() as f32;
     for k in 0..=cfg.max_backtracks {
         let frac = beta * cfg.backtrack_ratio.powi(k as i32);
-        let (sur, kl) = evaluate(frac);
-        if kl <= max_kl && sur > sur_old {
+        let (objective, kl) = evaluate(frac, &x);
+        if kl <= max_kl && objective > objective_old {
             return PolicyStep {
                 mean_kl: kl,
                 // The quadratic model's KL of this step, on the Fisher's share of the batch.
                 predicted_kl: 0.5 * (frac as f64).powi(2) * xfx,
-                surrogate_gain: sur - sur_old,
+                surrogate_gain: objective - objective_old,
                 line_search_steps: k,
                 accepted: true,
             };
@@ -534,13 +536,11 @@ fn policy_step_learned_sigma(
         out.extend((0..2).map(|j| (2.0 + cfg.cg_damping) * v[n + j]));
         out
     };
-    let x = conjugate_gradient(&mut fvp, &g, cfg.cg_iterations);
-    let xfx = dot(&x, &fvp(&x));
     let max_kl = cfg.kl_times_sigma as f64 / (0.5 * (s_old[0] + s_old[1]));
     let (sur_old, _) = surrogate_and_kl_learned(&mu_old, &mu_old, s_old, s_old, &actions, &adv, lik, bounds);
     let mut trial = theta.clone();
     let mut trial_log_sigma = *log_sigma;
-    let step = backtracking_step(xfx, max_kl, sur_old, cfg, |frac| {
+    let step = trust_region_step(&g, &mut fvp, max_kl, sur_old, cfg, |frac, x| {
         for i in 0..n {
             trial[i] = theta[i] + frac * x[i];
         }
@@ -608,12 +608,10 @@ pub fn value_step(zeta: &mut Vec<f32>, x: &[f32], returns: &[f32], cfg: &TrpoCon
         value::backward(&zeta_now, &sub_cache, &seed, &mut buf);
         buf.iter().zip(v).map(|(f, v)| f + cfg.cg_damping * v).collect()
     };
-    let d = conjugate_gradient(&mut fvp, &g, cfg.cg_iterations);
-    let dfd = dot(&d, &fvp(&d));
-    // The policy step's line search, maximising −loss under ε₁.
+    // The policy's trust-region step, maximising −loss under ε₁.
     let mut trial = zeta.clone();
     let mut loss = loss_old;
-    let step = backtracking_step(dfd, cfg.value_kl as f64, -loss_old, cfg, |frac| {
+    let step = trust_region_step(&g, &mut fvp, cfg.value_kl as f64, -loss_old, cfg, |frac, d| {
         for i in 0..n_params {
             trial[i] = zeta[i] + frac * d[i];
         }
