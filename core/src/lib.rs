@@ -11,6 +11,7 @@
 //! - [`observation`]: the 21-value observation (Eq. 11, Eqs. 12-18) and the obstacle features.
 //! - [`termination`]: the terminal conditions (Eqs. 19-23), their precedence, and the reward (Eq. 24).
 //! - [`policy`]: the MLP + LSTM forward pass over borrowed weights and a caller-held state.
+//! - [`lstm`]: the LSTM cell of one row, once: forward (robot and trainer), backward and tangent (trainer).
 //! - [`q15`]: the same policy in fixed point (Q15 weights, i64 sums, a tanh table), for controllers without an
 //!   FPU; [`policy::Inference`] steps either.
 //! - [`rplw`]: the `.rplw` policy file (magic, version, sizes, Params, metadata, weights, CRC-32).
@@ -53,6 +54,7 @@ pub mod geometry;
 pub mod kinematics;
 pub mod laser;
 pub mod link;
+pub mod lstm;
 pub mod math;
 pub mod observation;
 pub mod params;

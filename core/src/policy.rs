@@ -31,7 +31,7 @@
 //! and the weights are borrowed (`&'static` when baked into flash).
 
 use crate::kinematics::Action;
-use crate::math::{sigmoid_in_place, tanh_in_place};
+use crate::math::tanh_in_place;
 use crate::observation::{Observation, OBS_DIM};
 
 /// Width of the first feature layer.
@@ -182,6 +182,15 @@ pub fn dense(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
     }
 }
 
+/// The policy's fixed input normalisation x = (o − shift)·scale, with the shift and scale its weights carry (set
+/// at initialisation, never trained). The one definition: the step, the Q15 step, the trainer's batch forward
+/// pass and the value network's inputs all call it.
+pub fn normalise(shift: &[f32], scale: &[f32], o: &[f32], x: &mut [f32]) {
+    for k in 0..OBS_DIM {
+        x[k] = (o[k] - shift[k]) * scale[k];
+    }
+}
+
 /// A policy in some number format that can be stepped: the f32 [`PolicyWeights`], or the fixed-point weights of
 /// the `q15` module (which implements it there: `q15` builds on this module, never the other way). A baked policy
 /// is one of them, so code that steps `baked::POLICY` through this trait runs whichever format was baked.
@@ -222,12 +231,8 @@ pub fn step_traced(
     trace: Option<&mut StepTrace>,
 ) -> Action {
     use layout::*;
-    let shift = weights.view(OBS_SHIFT);
-    let scale = weights.view(OBS_SCALE);
     let mut x = [0.0f32; OBS_DIM];
-    for k in 0..OBS_DIM {
-        x[k] = (obs.0[k] - shift[k]) * scale[k];
-    }
+    normalise(weights.view(OBS_SHIFT), weights.view(OBS_SCALE), &obs.0, &mut x);
 
     let mut h1 = [0.0f32; H1];
     dense(weights.view(W1), weights.view(B1), &x, &mut h1);
@@ -242,19 +247,9 @@ pub fn step_traced(
     let mut z = [0.0f32; GATES];
     dense(weights.view(W_LSTM), weights.view(B_LSTM), &xh, &mut z);
     let mut a = z;
-    sigmoid_in_place(&mut a[..2 * LSTM]);
-    tanh_in_place(&mut a[2 * LSTM..3 * LSTM]);
-    sigmoid_in_place(&mut a[3 * LSTM..]);
-    let (i, f, g, o) = (&a[..LSTM], &a[LSTM..2 * LSTM], &a[2 * LSTM..3 * LSTM], &a[3 * LSTM..]);
-    let mut c = [0.0f32; LSTM];
-    for u in 0..LSTM {
-        c[u] = f[u] * state.c[u] + i[u] * g[u];
-    }
+    let (mut c, mut tc) = ([0.0f32; LSTM], [0.0f32; LSTM]);
+    crate::lstm::forward(&mut a, Some(&state.c), &mut c, &mut tc, &mut state.h);
     state.c = c;
-    tanh_in_place(&mut c);
-    for u in 0..LSTM {
-        state.h[u] = o[u] * c[u];
-    }
 
     let mut mu = [0.0f32; ACT];
     dense(weights.view(W_HEAD), weights.view(B_HEAD), &state.h, &mut mu);

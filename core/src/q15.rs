@@ -21,7 +21,7 @@
 
 use crate::kinematics::Action;
 use crate::observation::{Observation, OBS_DIM};
-use crate::policy::{layout, Inference, PolicyWeights, ACT, GATES, H1, H2, LSTM};
+use crate::policy::{layout, normalise, Inference, PolicyWeights, ACT, GATES, H1, H2, LSTM};
 
 /// Fraction bits of the normalised observation.
 pub const Q_IN: i32 = 12;
@@ -234,12 +234,10 @@ impl Inference for Q15Weights {
 
 /// One policy step in fixed point: the mean action μ for `obs`, advancing `state`.
 pub fn step(w: &Q15Weights, state: &mut Q15State, obs: &Observation) -> Action {
-    let mut x = [0i32; OBS_DIM];
+    let mut normalised = [0.0f32; OBS_DIM];
+    normalise(&w.obs_shift, &w.obs_scale, &obs.0, &mut normalised);
     let lim = 1 << (Q_IN + 12);
-    for k in 0..OBS_DIM {
-        let v = (obs.0[k] - w.obs_shift[k]) * w.obs_scale[k];
-        x[k] = round_sat(scaled(v, Q_IN), -lim, lim);
-    }
+    let x = normalised.map(|v| round_sat(scaled(v, Q_IN), -lim, lim));
     let mut h1 = [0i32; H1];
     w.l1.forward(&x, Q_IN, Q_ARG, &mut h1);
     for v in h1.iter_mut() {

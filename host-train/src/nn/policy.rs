@@ -8,7 +8,9 @@
 //! input half run on all rows at once as large matrix products; only the recurrent half goes step by step.
 //!
 //! Parameters: the flat vector of [`rpl_core::policy::layout`]. The observation normalisation (shift and
-//! scale) is set at initialisation and never trained: its gradient is defined as zero.
+//! scale, [`rpl_core::policy::normalise`]) is set at initialisation and never trained: its gradient is defined
+//! as zero. The LSTM cell is rpl-core's ([`rpl_core::lstm`]: forward, backward and tangent side by side), so the
+//! robot's step and the three passes here are one cell.
 //!
 //! Agreement with rpl-core's forward: not bit-exact, since the matrix kernels sum in blocks and with fused
 //! multiply-adds where the CPU has them, while rpl-core sums each output bias-first in input order; the
@@ -17,9 +19,9 @@
 use super::gemm::{gemm, Mat};
 use super::{column_sums, dense_backward, dense_forward, dense_tangent, tanh_grad, tanh_rows};
 use rayon::prelude::*;
-use rpl_core::math::{sigmoid_in_place, tanh_in_place};
+use rpl_core::lstm;
 use rpl_core::observation::OBS_DIM;
-use rpl_core::policy::{layout, ACT, GATES, H1, H2, LSTM, N_PARAMS};
+use rpl_core::policy::{layout, normalise, ACT, GATES, H1, H2, LSTM, N_PARAMS};
 use std::ops::Range;
 
 /// Time-major packing of trajectories of given lengths.
@@ -131,9 +133,7 @@ pub fn forward(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache) {
 
     let (shift, scale) = (view(p, layout::OBS_SHIFT), view(p, layout::OBS_SCALE));
     for (x, o) in cache.x.chunks_exact_mut(OBS_DIM).zip(obs.chunks_exact(OBS_DIM)) {
-        for k in 0..OBS_DIM {
-            x[k] = (o[k] - shift[k]) * scale[k];
-        }
+        normalise(shift, scale, o, x);
     }
     // h1 = tanh(x W1 + b1), h2 = tanh(h1 W2 + b2)   [rows × 256], [rows × 64]
     dense_forward(&cache.x, rows, view(p, layout::W1), view(p, layout::B1), &mut cache.h1);
@@ -172,18 +172,8 @@ pub fn forward(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache) {
             .enumerate()
             .with_min_len(16)
             .for_each(|(j, (((g, c), tc), h))| {
-                sigmoid_in_place(&mut g[..2 * LSTM]);
-                tanh_in_place(&mut g[2 * LSTM..3 * LSTM]);
-                sigmoid_in_place(&mut g[3 * LSTM..]);
-                for u in 0..LSTM {
-                    let cp = c_prev.map_or(0.0, |p| p[j * LSTM + u]);
-                    c[u] = g[LSTM + u] * cp + g[u] * g[2 * LSTM + u];
-                }
-                tc.copy_from_slice(c);
-                tanh_in_place(tc);
-                for u in 0..LSTM {
-                    h[u] = g[3 * LSTM + u] * tc[u];
-                }
+                let c_prev = c_prev.map(|p| &p[j * LSTM..(j + 1) * LSTM]);
+                lstm::forward(g, c_prev, c, tc, h);
             });
     }
     // mu = h W_head + b_head   [rows × 2]
@@ -243,17 +233,8 @@ pub fn backward(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut
             .enumerate()
             .with_min_len(16)
             .for_each(|(j, (((((z, out), g), tc), dhr), carry))| {
-                for u in 0..LSTM {
-                    let (i, f, gg, o) = (g[u], g[LSTM + u], g[2 * LSTM + u], g[3 * LSTM + u]);
-                    let dhv = dhr[u];
-                    let dc = dhv * o * (1.0 - tc[u] * tc[u]) + carry[u];
-                    let cp = if t > 0 { c_prev[j * LSTM + u] } else { 0.0 };
-                    z[u] = dc * gg * i * (1.0 - i);
-                    z[LSTM + u] = dc * cp * f * (1.0 - f);
-                    z[2 * LSTM + u] = dc * i * (1.0 - gg * gg);
-                    z[3 * LSTM + u] = dhv * tc[u] * o * (1.0 - o);
-                    out[u] = dc * f;
-                }
+                let c_prev = (t > 0).then(|| &c_prev[j * LSTM..(j + 1) * LSTM]);
+                lstm::backward(g, tc, c_prev, dhr, carry, z, out);
             });
         if t > 0 {
             dc_carry[prev * LSTM..(prev + b) * LSTM].copy_from_slice(&carry_out);
@@ -405,23 +386,11 @@ pub fn tangent(p: &[f32], pack: &Packed, cache: &Cache, v: &[f32]) -> Vec<f32> {
             .enumerate()
             .with_min_len(16)
             .for_each(|(j, ((((dcr, dhr), g), z), tc))| {
-                for u in 0..LSTM {
-                    let (i, f, gg, o) = (g[u], g[LSTM + u], g[2 * LSTM + u], g[3 * LSTM + u]);
-                    let (di, df, dg, d_o) = (
-                        z[u] * i * (1.0 - i),
-                        z[LSTM + u] * f * (1.0 - f),
-                        z[2 * LSTM + u] * (1.0 - gg * gg),
-                        z[3 * LSTM + u] * o * (1.0 - o),
-                    );
-                    let (cp, dcp) = if t > 0 {
-                        (c_prev[j * LSTM + u], dc_prev[j * LSTM + u])
-                    } else {
-                        (0.0, 0.0)
-                    };
-                    let dck = df * cp + f * dcp + di * gg + i * dg;
-                    dcr[u] = dck;
-                    dhr[u] = d_o * tc[u] + o * (1.0 - tc[u] * tc[u]) * dck;
-                }
+                let prev = (t > 0).then(|| {
+                    let at = j * LSTM..(j + 1) * LSTM;
+                    (&c_prev[at.clone()], &dc_prev[at])
+                });
+                lstm::tangent(g, tc, prev, z, dcr, dhr);
             });
     }
     let mut dmu = vec![0.0f32; rows * ACT];

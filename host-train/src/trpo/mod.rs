@@ -24,7 +24,7 @@ pub mod train;
 use crate::nn::{dot, policy, value};
 use batch::Trajectory;
 use rpl_core::observation::OBS_DIM;
-use rpl_core::policy::{layout, N_PARAMS};
+use rpl_core::policy::N_PARAMS;
 
 /// The algorithm's constants (defaults: the paper's, and rllab's where the paper is silent).
 #[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize, PartialEq)]
@@ -230,14 +230,6 @@ pub fn gae(t: &Trajectory, values: &[f32], gamma: f32, lambda: f32) -> (Vec<f32>
         ret[i] = r;
     }
     (adv, ret)
-}
-
-/// Normalises a state or observation as the policy's input layer does (x = (o - shift) · scale).
-pub fn normalise(policy_params: &[f32], o: &[f32; OBS_DIM], out: &mut [f32]) {
-    let (shift, scale) = (&policy_params[layout::OBS_SHIFT], &policy_params[layout::OBS_SCALE]);
-    for k in 0..OBS_DIM {
-        out[k] = (o[k] - shift[k]) * scale[k];
-    }
 }
 
 /// What a policy step did.

@@ -9,14 +9,14 @@
 
 use super::batch::{self, Trajectory};
 use super::checkpoint::{write_atomically, Checkpoint, RunConfig};
-use super::{gae, normalise, policy_step, value_step, ActionBounds, Exploration};
+use super::{gae, policy_step, value_step, ActionBounds, Exploration};
 use crate::nn::value;
 use crate::planner::save_policy;
 use crate::rollout::derive;
 use crate::scene::{registry, EpisodeConfig, Scene};
 use crate::sim::Simulator;
 use rpl_core::observation::{index, OBS_DIM};
-use rpl_core::policy::PolicyWeights;
+use rpl_core::policy::{layout, normalise, PolicyWeights};
 use rpl_core::rplw::Metadata;
 use rpl_core::termination::Outcome;
 use std::path::{Path, PathBuf};
@@ -151,7 +151,12 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>]) -> IterationLog {
     let mut at = 0;
     for t in &trajs {
         for s in &t.states {
-            normalise(&ck.policy, s, &mut xs[at * OBS_DIM..(at + 1) * OBS_DIM]);
+            normalise(
+                &ck.policy[layout::OBS_SHIFT],
+                &ck.policy[layout::OBS_SCALE],
+                s,
+                &mut xs[at * OBS_DIM..(at + 1) * OBS_DIM],
+            );
             at += 1;
         }
     }
