@@ -54,6 +54,17 @@ impl Pose {
         Point::new(c * v.x + s * v.y, c * v.y - s * v.x)
     }
 
+    /// A world point in this pose's frame (x ahead, y to the left): the inverse of [`Pose::to_world`].
+    pub fn to_local(&self, p: Point) -> Point {
+        self.to_own_frame(Point::new(p.x - self.x, p.y - self.y))
+    }
+
+    /// A point of this pose's frame in the world (the frame the pose is given in).
+    pub fn to_world(&self, p: Point) -> Point {
+        let (s, c) = (libm::sinf(self.phi), libm::cosf(self.phi));
+        Point::new(self.x + c * p.x - s * p.y, self.y + s * p.x + c * p.y)
+    }
+
     /// The world point at polar coordinates `q` relative to this pose (the inverse of [`Pose::polar_of`]).
     pub fn point_at(&self, q: Polar) -> Point {
         let a = self.phi + q.phi;
@@ -72,6 +83,11 @@ pub struct Polar {
 impl Polar {
     pub const fn new(d: f32, phi: f32) -> Self {
         Polar { d, phi }
+    }
+
+    /// The same point in Cartesian coordinates of the robot's frame.
+    pub fn to_point(self) -> Point {
+        Point::new(self.d * libm::cosf(self.phi), self.d * libm::sinf(self.phi))
     }
 }
 

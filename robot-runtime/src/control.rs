@@ -277,7 +277,7 @@ impl Controller {
         else {
             return (None, None);
         };
-        let to_odom = |p: Point| uwb_to_odom(robot, odom, p);
+        let to_odom = |p: Point| odom.to_world(robot.to_local(p));
         let companion = self
             .setup
             .companion_tag
@@ -347,7 +347,7 @@ impl Controller {
                 .tracker
                 .tracks()
                 .iter()
-                .map(|tr| odom_to_robot(odom, tr.position()))
+                .map(|tr| odom.to_local(tr.position()))
                 .collect();
             let obstacles =
                 ObstacleFeatures::from_points(&params, perception::obstacle_points(&scan, &people_robot, 0.35));
@@ -376,7 +376,7 @@ impl Controller {
                                     .companion_tag
                                     .as_ref()
                                     .and_then(|id| self.tags.get(id))
-                                    .map(|x| uwb_to_odom(pose, odom, x.1));
+                                    .map(|x| odom.to_world(pose.to_local(x.1)));
                                 let peds = perception::pedestrians(&self.tracker, odom, companion_odom, 0.6);
                                 let companion =
                                     companion.unwrap_or(Polar::new(params.stray_distance, core::f32::consts::PI));
@@ -435,26 +435,10 @@ impl Controller {
         let odom = self.odometry.pose();
         let people: Vec<Point> = perception::detect_people(pts)
             .into_iter()
-            .map(|p| robot_to_odom(odom, p))
+            .map(|p| odom.to_world(p))
             .collect();
         self.tracker.update(&people, dt);
     }
-}
-
-fn robot_to_odom(pose: rpl_core::Pose, p: Point) -> Point {
-    let (s, c) = (libm::sinf(pose.phi), libm::cosf(pose.phi));
-    Point::new(pose.x + c * p.x - s * p.y, pose.y + s * p.x + c * p.y)
-}
-
-fn odom_to_robot(pose: rpl_core::Pose, p: Point) -> Point {
-    let (s, c) = (libm::sinf(pose.phi), libm::cosf(pose.phi));
-    let (dx, dy) = (p.x - pose.x, p.y - pose.y);
-    Point::new(c * dx + s * dy, -s * dx + c * dy)
-}
-
-/// A UWB-frame point in the odometry frame, through the robot's pose in both.
-fn uwb_to_odom(robot_uwb: rpl_core::Pose, robot_odom: rpl_core::Pose, p: Point) -> Point {
-    robot_to_odom(robot_odom, odom_to_robot(robot_uwb, p))
 }
 
 /// One period of the base's acceleration limits from `from` towards `to`.

@@ -27,10 +27,6 @@ pub fn scan_points(values_mm: &[u32], first_step: u16, max_range_mm: u32) -> Vec
         .collect()
 }
 
-fn cartesian(q: &Polar) -> Point {
-    Point::new(q.d * libm::cosf(q.phi), q.d * libm::sinf(q.phi))
-}
-
 const JUMP: f32 = 0.1;
 const LEG_MIN: f32 = 0.05;
 const LEG_MAX: f32 = 0.25;
@@ -57,7 +53,7 @@ pub fn detect_people(points: &[Polar]) -> Vec<Point> {
     };
     let mut last: Option<(Point, f32)> = None;
     for q in points {
-        let p = cartesian(q);
+        let p = q.to_point();
         // A new segment where the range jumps, or where beams without a return lie between.
         if last.is_some_and(|(l, phi)| l.distance(p) > JUMP || (q.phi - phi).abs() > 1.5 * STEP_ANGLE) {
             flush(&mut segment);
@@ -182,7 +178,7 @@ pub fn obstacle_points(points: &[Polar], people_robot_frame: &[Point], radius: f
     points
         .iter()
         .copied()
-        .filter(|q| !people_robot_frame.iter().any(|p| cartesian(q).distance(*p) <= radius))
+        .filter(|q| !people_robot_frame.iter().any(|p| q.to_point().distance(*p) <= radius))
         .collect()
 }
 
@@ -262,7 +258,7 @@ mod tests {
         assert!(
             obstacles
                 .iter()
-                .all(|q| (cartesian(q).x - 4.0).abs() < 0.01 || cartesian(q).x > 3.9),
+                .all(|q| (q.to_point().x - 4.0).abs() < 0.01 || q.to_point().x > 3.9),
             "{obstacles:?}"
         );
         // Error codes and maximum-range returns are not points.
