@@ -140,6 +140,17 @@ struct TrainArgs {
     /// (rpl_train::trpo::TrpoConfig::learn_sigma). A new run's setting.
     #[arg(long)]
     learn_sigma: bool,
+    /// Cap the policy step's KL bound at E (default: none, the paper's 0.01/σ, which reaches 0.2 at σ = 0.05;
+    /// rpl_train::trpo::TrpoConfig::max_kl). A new run's setting.
+    #[arg(long, value_parser = finite_positive)]
+    max_kl: Option<f32>,
+}
+
+fn finite_positive(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+        _ => Err(format!("{s:?} is not a positive number")),
+    }
 }
 
 fn observation_layout(s: &str) -> Result<Layout, String> {
@@ -606,6 +617,7 @@ fn train(args: TrainArgs) -> Result<(), String> {
         progress_shaping,
         observation,
         learn_sigma,
+        max_kl,
     } = args;
     use rpl_train::trpo::checkpoint::{Checkpoint, RunConfig};
     use rpl_train::trpo::train::{self, RunDir};
@@ -631,6 +643,7 @@ fn train(args: TrainArgs) -> Result<(), String> {
                 ),
                 ("--observation", observation.is_some_and(|v| v != ck.config.observation)),
                 ("--learn-sigma", learn_sigma && !t.learn_sigma),
+                ("--max-kl", max_kl.is_some_and(|v| Some(v) != t.max_kl)),
             ];
             if let Some((option, _)) = kept.iter().find(|(_, differs)| *differs) {
                 return Err(format!(
@@ -663,6 +676,7 @@ fn train(args: TrainArgs) -> Result<(), String> {
                     likelihood: likelihood.unwrap_or_default(),
                     progress_shaping: progress_shaping.unwrap_or(0.0),
                     learn_sigma,
+                    max_kl,
                     ..Default::default()
                 },
             };

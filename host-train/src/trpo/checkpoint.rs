@@ -397,6 +397,7 @@ mod tests {
                 likelihood: Likelihood::Censored,
                 progress_shaping: 100.0,
                 learn_sigma: true,
+                max_kl: Some(0.02),
                 ..Default::default()
             },
         };

@@ -59,6 +59,11 @@ pub struct TrpoConfig {
     /// A departure from the paper; the KL bound is then `kl_times_sigma` / the mean σ.
     #[serde(default)]
     pub learn_sigma: bool,
+    /// A cap on the policy's KL bound (None: the paper's `kl_times_sigma / σ` alone, which grows to 0.2 at
+    /// σ = 0.05). A departure from the paper: with the paper's bound every late step moves to KL ≈ 0.16 and a
+    /// long run drifts away from its peak (docs/ablations.md, session 5).
+    #[serde(default)]
+    pub max_kl: Option<f32>,
 }
 
 /// The probability of a sampled action in the policy-gradient surrogate.
@@ -171,11 +176,18 @@ impl Default for TrpoConfig {
             likelihood: Likelihood::Gaussian,
             progress_shaping: 0.0,
             learn_sigma: false,
+            max_kl: None,
         }
     }
 }
 
 impl TrpoConfig {
+    /// The policy step's KL bound from the paper's ε = `kl_times_sigma / σ` (computed by the caller), capped
+    /// at [`TrpoConfig::max_kl`] when one is set.
+    pub fn capped_kl(&self, paper_bound: f64) -> f64 {
+        self.max_kl.map_or(paper_bound, |cap| paper_bound.min(cap as f64))
+    }
+
     /// σ at iteration `it` (0-based).
     pub fn sigma(&self, it: u32) -> f32 {
         let f = (it as f32 / self.sigma_decay_iterations.max(1) as f32).min(1.0);
@@ -390,7 +402,7 @@ pub fn policy_step(
         policy::backward(&theta_now, &sub_pack, &sub_cache, &seed, &mut grad_buf);
         grad_buf.iter().zip(v).map(|(f, v)| f + cfg.cg_damping * v).collect()
     };
-    let max_kl = (cfg.kl_times_sigma / sigma) as f64;
+    let max_kl = cfg.capped_kl((cfg.kl_times_sigma / sigma) as f64);
     let (sur_old, _) = surrogate_and_kl(&mu_old, &mu_old, &actions, &adv, sigma, cfg.likelihood, bounds);
     let mut trial = theta.clone();
     let step = trust_region_step(&g, &mut fvp, max_kl, sur_old, cfg, |frac, x| {
@@ -528,7 +540,7 @@ fn policy_step_learned_sigma(
         out.extend((0..2).map(|j| (2.0 + cfg.cg_damping) * v[n + j]));
         out
     };
-    let max_kl = cfg.kl_times_sigma as f64 / (0.5 * (s_old[0] + s_old[1]));
+    let max_kl = cfg.capped_kl(cfg.kl_times_sigma as f64 / (0.5 * (s_old[0] + s_old[1])));
     let (sur_old, _) = surrogate_and_kl_learned(&mu_old, &mu_old, s_old, s_old, &actions, &adv, lik, bounds);
     let mut trial = theta.clone();
     let mut trial_log_sigma = *log_sigma;
