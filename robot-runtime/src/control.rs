@@ -21,11 +21,12 @@
 //! [`crate::odometry::FrameAligner`]) the robot drives straight ahead at 0.15 m/s, unless an obstacle is
 //! within 0.6 m ahead; then the policy takes over.
 
+use crate::codec::Decoder;
 use crate::hokuyo::{ReplyBody, ReplyParser, Request};
-use crate::kobuki::{base_control, limit_acceleration, Command, Feedback, FrameEvent, FrameFinder};
+use crate::kobuki::{base_control, limit_acceleration, Command, FeedbackDecoder};
 use crate::odometry::{uwb_point, FrameAligner, Odometry};
 use crate::perception::{self, Tracker};
-use crate::uwb::{self, LineSplitter, ShellLine};
+use crate::uwb::{ListenerDecoder, ShellLine};
 use rpl_core::observation::{nearest_pedestrians, Layout, Observation, ObstacleFeatures, PedestrianSlots};
 use rpl_core::policy::{self, LstmState, PolicyWeights};
 use rpl_core::rplw;
@@ -147,8 +148,8 @@ pub struct Controller {
     slots: PedestrianSlots,
     lstm: LstmState,
     hokuyo: ReplyParser,
-    kobuki: FrameFinder,
-    uwb: LineSplitter,
+    kobuki: FeedbackDecoder,
+    uwb: ListenerDecoder,
     odometry: Odometry,
     aligner: FrameAligner,
     tracker: Tracker,
@@ -175,8 +176,8 @@ impl Controller {
             slots: PedestrianSlots::default(),
             lstm: LstmState::ZERO,
             hokuyo: ReplyParser::new(),
-            kobuki: FrameFinder::new(),
-            uwb: LineSplitter::default(),
+            kobuki: FeedbackDecoder::new(),
+            uwb: ListenerDecoder::new(),
             odometry: Odometry::default(),
             aligner,
             tracker: Tracker::default(),
@@ -206,22 +207,21 @@ impl Controller {
         match port {
             Port::Laser => {
                 self.hokuyo.push(bytes);
-                while let Some(r) = self.hokuyo.next_reply() {
-                    if let Ok(r) = r {
-                        if let (Some(Request::Measure { start, .. }), ReplyBody::Scan { values, .. }) =
-                            (r.request, &r.body)
-                        {
-                            self.scan = Some((t, perception::scan_points(values, start, crate::hokuyo::MAX_RANGE_MM)));
-                            self.raw_scan = Some((start, values.clone()));
-                        }
+                // Damaged replies are skipped: the stale-laser stop covers a laser that only sends damage.
+                while let Some(reply) = self.hokuyo.next() {
+                    let Ok(r) = reply else { continue };
+                    if let (Some(Request::Measure { start, .. }), ReplyBody::Scan { values, .. }) = (r.request, &r.body)
+                    {
+                        self.scan = Some((t, perception::scan_points(values, start, crate::hokuyo::MAX_RANGE_MM)));
+                        self.raw_scan = Some((start, values.clone()));
                     }
                 }
             }
             Port::Base => {
                 self.kobuki.push(bytes);
-                while let Some(e) = self.kobuki.next_event() {
-                    let FrameEvent::Frame(payload) = e else { continue };
-                    let Ok(fb) = Feedback::parse(&payload) else { continue };
+                // Damaged frames are skipped: the stale-base stop covers a base that only sends damage.
+                while let Some(feedback) = self.kobuki.next() {
+                    let Ok(fb) = feedback else { continue };
                     if let Some(b) = fb.basic() {
                         self.odometry
                             .update(b.left_encoder, b.right_encoder, fb.inertial().map(|(a, _)| a));
@@ -241,10 +241,10 @@ impl Controller {
                 }
             }
             Port::Uwb => {
-                let mut lines = Vec::new();
-                self.uwb.push(bytes, &mut |l| lines.push(l));
-                for l in lines.into_iter().flatten() {
-                    if let Ok(ShellLine::Tag { id, position, .. }) = uwb::parse_line(&l) {
+                self.uwb.push(bytes);
+                // Damaged lines are skipped: the stale-UWB stop covers a tag that only sends damage.
+                while let Some(line) = self.uwb.next() {
+                    if let Ok(ShellLine::Tag { id, position, .. }) = line {
                         let p = uwb_point(&position);
                         if id == self.setup.robot_tag {
                             let o = self.odometry.pose().position();

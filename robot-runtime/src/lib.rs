@@ -1,5 +1,6 @@
 //! rpl-runtime: the robot side of rpl. Module map:
 //!
+//! - [`codec`]: the one shape of the devices' stream decoders: `push(bytes)`, then `next()`.
 //! - [`control`]: the 10 Hz control loop, sans-IO (bytes and times in, Kobuki commands out), with its safety stops.
 //! - [`emulate`]: the devices' side of the protocols: reply builders, emulated URG-04LX, Kobuki and DWM1001
 //!   driven by a simulated world, and the whole runtime against them over pseudo-terminals.
@@ -21,6 +22,7 @@
 /// The policy `rpl-robot` runs unless told otherwise: rpl-core's shipped policy ([`rpl_core::SHIPPED_POLICY`]).
 pub use rpl_core::SHIPPED_POLICY as DEFAULT_POLICY;
 
+pub mod codec;
 pub mod control;
 pub mod emulate;
 pub mod hokuyo;

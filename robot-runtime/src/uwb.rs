@@ -41,7 +41,7 @@ pub enum UwbError {
     NoPosition,
     #[error("malformed line '{line}': {reason}")]
     Line { line: String, reason: String },
-    #[error("a line longer than {} bytes was dropped", LineSplitter::MAX_LINE)]
+    #[error("a line longer than {} bytes was dropped", ListenerDecoder::MAX_LINE)]
     LineTooLong,
 }
 
@@ -266,25 +266,35 @@ pub fn parse_line(line: &str) -> Result<ShellLine, UwbError> {
     }
 }
 
-/// Splits a byte stream into lines (LF-terminated, CR removed), bounded.
+/// The stream decoder of the DWM1001's UART (shell or listener): LF-terminated lines (CR removed, at most
+/// [`ListenerDecoder::MAX_LINE`] bytes), each parsed by [`parse_line`]. A [`crate::codec::Decoder`].
 #[derive(Debug, Default)]
-pub struct LineSplitter {
+pub struct ListenerDecoder {
     line: Vec<u8>,
     overflow: bool,
+    ready: std::collections::VecDeque<Result<ShellLine, UwbError>>,
 }
 
-impl LineSplitter {
+impl ListenerDecoder {
     pub const MAX_LINE: usize = 512;
 
-    /// Feeds bytes; calls `out` with each complete line (or the error of a dropped one).
-    pub fn push(&mut self, bytes: &[u8], out: &mut dyn FnMut(Result<String, UwbError>)) {
+    pub fn new() -> Self {
+        Self::default()
+    }
+}
+
+impl crate::codec::Decoder for ListenerDecoder {
+    type Event = ShellLine;
+    type Error = UwbError;
+
+    fn push(&mut self, bytes: &[u8]) {
         for &b in bytes {
             match b {
                 b'\n' => {
                     if self.overflow {
-                        out(Err(UwbError::LineTooLong));
+                        self.ready.push_back(Err(UwbError::LineTooLong));
                     } else if !self.line.is_empty() {
-                        out(Ok(String::from_utf8_lossy(&self.line).into_owned()));
+                        self.ready.push_back(parse_line(&String::from_utf8_lossy(&self.line)));
                     }
                     self.line.clear();
                     self.overflow = false;
@@ -294,6 +304,10 @@ impl LineSplitter {
                 _ => self.line.push(b),
             }
         }
+    }
+
+    fn next(&mut self) -> Option<Result<ShellLine, UwbError>> {
+        self.ready.pop_front()
     }
 }
 
@@ -410,19 +424,26 @@ mod tests {
 
     #[test]
     fn lines_split_and_stay_bounded() {
-        let mut s = LineSplitter::default();
+        use crate::codec::Decoder;
+        let mut s = ListenerDecoder::new();
         let mut got = Vec::new();
-        s.push(b"POS,1,2", &mut |l| got.push(l));
-        s.push(b".00,3,4\r\n", &mut |l| got.push(l));
-        s.push(&[b'x'; 1000], &mut |l| got.push(l));
-        s.push(b"\nPOS,0.1,0.2,0.3,50\n", &mut |l| got.push(l));
+        for bytes in [
+            &b"POS,1,2"[..],
+            b".00,3,4\r\n",
+            &[b'x'; 1000],
+            b"\nPOS,0.1,0.2,0.3,50\n",
+        ] {
+            s.push(bytes);
+            got.extend(std::iter::from_fn(|| s.next()));
+        }
         assert_eq!(
             got,
             vec![
-                Ok("POS,1,2.00,3,4".into()),
+                parse_line("POS,1,2.00,3,4"),
                 Err(UwbError::LineTooLong),
-                Ok("POS,0.1,0.2,0.3,50".into())
+                parse_line("POS,0.1,0.2,0.3,50")
             ]
         );
+        assert!(got[0].is_ok() && got[2].is_ok());
     }
 }

@@ -1,5 +1,6 @@
 //! The SCIP 2.0 parser on real replies of URG-04LX sensors, and on random and mutated streams.
 use proptest::prelude::*;
+use rpl_runtime::codec::Decoder;
 use rpl_runtime::hokuyo::{ReplyBody, ReplyParser, Request};
 
 const GD: &[u8] = include_bytes!("fixtures/hokuyo_gd_scan_2134B.bin");
@@ -8,7 +9,7 @@ const DECODED: &str = include_str!("fixtures/hokuyo_gd_scan.decoded.tsv");
 fn all(bytes: &[u8]) -> Vec<Result<rpl_runtime::hokuyo::Reply, rpl_runtime::hokuyo::ScipError>> {
     let mut p = ReplyParser::new();
     p.push(bytes);
-    std::iter::from_fn(|| p.next_reply()).collect()
+    std::iter::from_fn(|| p.next()).collect()
 }
 
 #[test]
@@ -63,7 +64,7 @@ proptest! {
         let mut p = ReplyParser::new();
         for c in &chunks {
             p.push(c);
-            while p.next_reply().is_some() {}
+            while p.next().is_some() {}
         }
     }
 

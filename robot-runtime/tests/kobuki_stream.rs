@@ -1,18 +1,19 @@
 //! The Kobuki frame finder on random and mutated streams: no panic, bounded memory, and every intact frame
 //! after the damage is found again.
 use proptest::prelude::*;
-use rpl_runtime::kobuki::{Feedback, FrameEvent, FrameFinder};
+use rpl_runtime::codec::Decoder;
+use rpl_runtime::kobuki::{Feedback, FrameFinder};
 
 const CAPTURE: &[u8] = include_bytes!("fixtures/kobuki_feedback_81B.bin");
 
 fn drain(f: &mut FrameFinder) -> Vec<Vec<u8>> {
     let mut frames = Vec::new();
-    while let Some(e) = f.next_event() {
+    while let Some(e) = f.next() {
         assert!(f.pending() <= FrameFinder::CAPACITY);
-        if let FrameEvent::Frame(p) = e {
+        if let Ok(p) = e {
             // Whatever the finder accepts, the feedback decoder takes without panicking.
             let _ = Feedback::parse(&p);
-            frames.push(p);
+            frames.push(p.to_vec());
         }
     }
     frames

@@ -1,9 +1,10 @@
 //! `rpl-robot run` end to end through real serial I/O: three pseudo-terminals play a URG-04LX, a Kobuki and
 //! a DWM1001 listener; the run drives, stops on Ctrl-C, and its recording replays bit for bit.
 mod common;
+use rpl_runtime::codec::Decoder;
 use rpl_runtime::emulate;
 use rpl_runtime::hokuyo::Request;
-use rpl_runtime::kobuki::{FrameEvent, FrameFinder};
+use rpl_runtime::kobuki::FrameFinder;
 use serialport::{SerialPort, TTYPort};
 use std::io::{Read, Write};
 use std::process::{Command, Stdio};
@@ -98,8 +99,8 @@ fn a_run_over_pseudo_terminals_drives_stops_on_ctrl_c_and_replays() {
         }
         if let Ok(n) = base.read(&mut buf) {
             finder.push(&buf[..n]);
-            while let Some(e) = finder.next_event() {
-                if let FrameEvent::Frame(p) = e {
+            while let Some(e) = finder.next() {
+                if let Ok(p) = e {
                     if p[0] == 1 && p.len() == 6 {
                         commands += 1;
                         moving += (p[2] != 0 || p[3] != 0) as u32;

@@ -1,6 +1,7 @@
 //! The DWM1001 parsers on random input: no panic, bounded lines.
 use proptest::prelude::*;
-use rpl_runtime::uwb::{parse_line, parse_loc_get, parse_pos_get, LineSplitter};
+use rpl_runtime::codec::Decoder;
+use rpl_runtime::uwb::{parse_line, parse_loc_get, parse_pos_get, ListenerDecoder, ShellLine, UwbError};
 
 proptest! {
     #[test]
@@ -11,14 +12,17 @@ proptest! {
         let mut framed = vec![0x40, 0x01, 0x00];
         framed.extend_from_slice(&bytes);
         let _ = parse_loc_get(&framed);
-        let mut s = LineSplitter::default();
-        s.push(&bytes, &mut |l| {
-            if let Ok(l) = l {
-                // The bound is on the bytes held: lossy UTF-8 turns each invalid byte into one character.
-                assert!(l.chars().count() <= LineSplitter::MAX_LINE);
-                let _ = parse_line(&l);
-            }
-        });
+        let mut s = ListenerDecoder::new();
+        s.push(&bytes);
+        while let Some(line) = s.next() {
+            // The bound is on the bytes held: lossy UTF-8 turns each invalid byte into one character.
+            let text = match line {
+                Ok(ShellLine::Other(text)) => text,
+                Err(UwbError::Line { line, .. }) => line,
+                _ => continue,
+            };
+            assert!(text.chars().count() <= ListenerDecoder::MAX_LINE);
+        }
     }
 
     #[test]

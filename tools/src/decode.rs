@@ -1,16 +1,17 @@
 //! `rpl-tools decode`: a raw byte capture of one device as JSON lines, one object per message; a damaged
 //! message is an `{"error": ...}` object and decoding goes on.
 
+use rpl_runtime::codec::Decoder;
 use rpl_runtime::hokuyo::{ReplyBody, ReplyParser};
-use rpl_runtime::kobuki::{Command, Feedback, FrameEvent, FrameFinder, SubPayload};
-use rpl_runtime::uwb::{self, LineSplitter, Position, ShellLine};
+use rpl_runtime::kobuki::{Command, Feedback, FrameFinder, SubPayload};
+use rpl_runtime::uwb::{self, ListenerDecoder, Position, ShellLine};
 use serde_json::{json, Value};
 
 /// Hokuyo SCIP 2.0 replies.
 pub fn hokuyo(bytes: &[u8]) -> Vec<Value> {
     let mut p = ReplyParser::new();
     p.push(bytes);
-    std::iter::from_fn(|| p.next_reply())
+    std::iter::from_fn(|| p.next())
         .map(|r| match r {
             Err(e) => json!({ "error": e.to_string() }),
             Ok(r) => {
@@ -91,18 +92,18 @@ fn command(c: &Command) -> Value {
 pub fn kobuki(bytes: &[u8], commands: bool) -> Vec<Value> {
     let mut f = FrameFinder::new();
     f.push(bytes);
-    std::iter::from_fn(|| f.next_event())
+    std::iter::from_fn(|| f.next())
         .map(|e| match e {
-            FrameEvent::Error(e) => json!({ "error": e.to_string() }),
-            FrameEvent::Frame(payload) if commands => match Command::parse(&payload) {
-                Some(c) => {
+            Err(e) => json!({ "error": e.to_string() }),
+            Ok(payload) if commands => match Command::parse(&payload) {
+                Ok(c) => {
                     let mut v = command(&c);
                     v["kind"] = json!("command");
                     v
                 }
-                None => json!({ "error": "not a known command packet" }),
+                Err(e) => json!({ "error": e.to_string() }),
             },
-            FrameEvent::Frame(payload) => match Feedback::parse(&payload) {
+            Ok(payload) => match Feedback::parse(&payload) {
                 Ok(fb) => {
                     json!({ "kind": "feedback", "sub_payloads": fb.items.iter().map(sub_payload).collect::<Vec<_>>() })
                 }
@@ -132,9 +133,10 @@ pub fn dwm(bytes: &[u8]) -> Vec<Value> {
             .collect();
     }
     let mut out = Vec::new();
-    let mut s = LineSplitter::default();
-    s.push(bytes, &mut |l| {
-        out.push(match l.and_then(|l| uwb::parse_line(&l)) {
+    let mut s = ListenerDecoder::new();
+    s.push(bytes);
+    while let Some(line) = s.next() {
+        out.push(match line {
             Err(e) => json!({ "error": e.to_string() }),
             Ok(ShellLine::Own(p)) => json!({ "kind": "position", "position": position(&p) }),
             Ok(ShellLine::Tag { index, id, position: p }) => {
@@ -147,7 +149,7 @@ pub fn dwm(bytes: &[u8]) -> Vec<Value> {
             }
             Ok(ShellLine::Other(t)) => json!({ "kind": "other", "text": t }),
         });
-    });
+    }
     out
 }
 

@@ -2,7 +2,8 @@
 //! limits, moves a unicycle, and reports 50 Hz feedback with encoders and the gyro's heading from that motion.
 
 use super::kobuki_feedback;
-use crate::kobuki::{checksum, limit_acceleration, velocities, Command, FrameEvent, FrameFinder};
+use crate::codec::Decoder;
+use crate::kobuki::{checksum, limit_acceleration, velocities, Command, FrameFinder};
 use crate::odometry::{TICK_TO_RAD, WHEEL_BASE, WHEEL_RADIUS};
 use rpl_core::{kinematics, Action, Pose};
 
@@ -56,15 +57,15 @@ impl Base {
     pub fn receive(&mut self, bytes: &[u8]) -> Vec<u8> {
         self.frames.push(bytes);
         let mut out = Vec::new();
-        while let Some(e) = self.frames.next_event() {
-            let FrameEvent::Frame(payload) = e else { continue };
+        while let Some(frame) = self.frames.next() {
+            let Ok(payload) = frame else { continue };
             match Command::parse(&payload) {
-                Some(Command::BaseControl { speed, radius }) => {
+                Ok(Command::BaseControl { speed, radius }) => {
                     let (v, w) = velocities(speed, radius);
                     self.target = (v as f32, w as f32);
                     self.commanded = true;
                 }
-                Some(Command::RequestExtra(flags)) => out.extend(version_reply(flags)),
+                Ok(Command::RequestExtra(flags)) => out.extend(version_reply(flags)),
                 _ => {}
             }
         }
@@ -127,14 +128,9 @@ mod tests {
     use crate::odometry::Odometry;
 
     fn frames(bytes: &[u8]) -> Vec<Feedback> {
-        let mut f = FrameFinder::new();
+        let mut f = crate::kobuki::FeedbackDecoder::new();
         f.push(bytes);
-        std::iter::from_fn(|| f.next_event())
-            .filter_map(|e| match e {
-                FrameEvent::Frame(p) => Feedback::parse(&p).ok(),
-                _ => None,
-            })
-            .collect()
+        std::iter::from_fn(|| f.next()).filter_map(Result::ok).collect()
     }
 
     #[test]

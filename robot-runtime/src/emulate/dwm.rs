@@ -92,7 +92,8 @@ impl Listener {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::uwb::{self, LineSplitter, ShellLine};
+    use crate::codec::Decoder;
+    use crate::uwb::{ListenerDecoder, ShellLine};
 
     #[test]
     fn the_runtime_start_up_gives_tag_lines_with_bounded_noise() {
@@ -105,20 +106,16 @@ mod tests {
         assert!(banner.ends_with(b"dwm> "));
         let echo = dwm.receive(b"lec\r");
         assert!(echo.starts_with(b"lec\r\n"));
-        let mut split = LineSplitter::default();
-        let mut found = Vec::new();
+        let mut decoder = ListenerDecoder::new();
+        let mut tags = Vec::new();
         for _ in 0..200 {
-            let bytes = dwm.update(&[("1A01", Point::new(1.0, 2.0)), ("2B02", Point::new(-3.0, 0.5))]);
-            split.push(&bytes, &mut |l| found.push(l));
+            decoder.push(&dwm.update(&[("1A01", Point::new(1.0, 2.0)), ("2B02", Point::new(-3.0, 0.5))]));
+            while let Some(line) = decoder.next() {
+                if let Ok(ShellLine::Tag { id, position, .. }) = line {
+                    tags.push((id, position));
+                }
+            }
         }
-        let tags: Vec<_> = found
-            .into_iter()
-            .flatten()
-            .filter_map(|l| match uwb::parse_line(&l) {
-                Ok(ShellLine::Tag { id, position, .. }) => Some((id, position)),
-                _ => None,
-            })
-            .collect();
         assert_eq!(tags.len(), 400);
         let robot: Vec<_> = tags.iter().filter(|t| t.0 == "1A01").map(|t| t.1).collect();
         let mean_x = robot.iter().map(|p| p.x_mm as f64).sum::<f64>() / robot.len() as f64;

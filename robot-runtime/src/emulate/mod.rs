@@ -20,7 +20,7 @@ pub mod rig;
 pub mod urg;
 
 use crate::hokuyo::{self, Request};
-use crate::kobuki::checksum;
+use crate::kobuki;
 use rpl_core::laser::{beam_angle, N_BEAMS};
 use rpl_core::{Point, Pose};
 
@@ -144,20 +144,17 @@ pub fn hokuyo_status(request_line: &[u8], status: &[u8; 2]) -> Vec<u8> {
 
 /// A Kobuki feedback packet with Basic Sensor Data and (when given) the inertial heading in 0.01°.
 pub fn kobuki_feedback(timestamp_ms: u16, left: u16, right: u16, bumper: u8, heading: Option<i16>) -> Vec<u8> {
-    let mut payload = vec![0x01, 15];
-    payload.extend_from_slice(&timestamp_ms.to_le_bytes());
-    payload.extend_from_slice(&[bumper, 0, 0]);
-    payload.extend_from_slice(&left.to_le_bytes());
-    payload.extend_from_slice(&right.to_le_bytes());
-    payload.extend_from_slice(&[0, 0, 0, 0, 157, 0]);
-    if let Some(h) = heading {
-        payload.extend_from_slice(&[0x04, 7]);
-        payload.extend_from_slice(&h.to_le_bytes());
-        payload.extend_from_slice(&[0, 0, 0, 0, 0]);
-    }
-    let mut out = vec![0xAA, 0x55, payload.len() as u8];
-    out.extend_from_slice(&payload);
-    out.push(checksum(&out[2..]));
+    let basic = kobuki::BasicSensorData {
+        timestamp: timestamp_ms,
+        bumper,
+        left_encoder: left,
+        right_encoder: right,
+        // 15.7 V: a charged battery.
+        battery: 157,
+        ..Default::default()
+    };
+    let mut out = Vec::with_capacity(32);
+    kobuki::emit_feedback(&basic, heading, &mut out);
     out
 }
 

@@ -40,7 +40,7 @@ impl Urg {
     }
 
     fn answer(&mut self, line: &[u8]) -> Vec<u8> {
-        let Some(request) = Request::parse(line) else {
+        let Ok(request) = Request::parse(line) else {
             // SCIP 2.0 answers an unknown command with status 0E.
             return hokuyo_status(line, b"0E");
         };
@@ -149,12 +149,13 @@ fn values(request: &Request, ranges_m: &[f32; N_BEAMS]) -> Vec<u32> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::codec::Decoder;
     use crate::hokuyo::{ReplyBody, ReplyParser};
 
     fn replies(bytes: &[u8]) -> Vec<crate::hokuyo::Reply> {
         let mut p = ReplyParser::new();
         p.push(bytes);
-        std::iter::from_fn(|| p.next_reply()).map(|r| r.unwrap()).collect()
+        std::iter::from_fn(|| p.next()).map(|r| r.unwrap()).collect()
     }
 
     #[test]

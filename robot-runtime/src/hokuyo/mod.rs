@@ -15,7 +15,7 @@ mod reply;
 mod request;
 
 pub use reply::{Reply, ReplyBody, ReplyParser, ScipError};
-pub use request::{Encoding, Request};
+pub use request::{Encoding, Request, RequestError};
 
 /// The SCIP line checksum: (Σ bytes & 0x3F) + 0x30.
 pub fn checksum(payload: &[u8]) -> u8 {

@@ -1,6 +1,7 @@
 //! SCIP 2.0 replies from a byte stream: `echo LF status+sum LF [data+sum LF]* LF`.
 
 use super::{checksum, decode, Request};
+use crate::codec::Decoder;
 
 /// A reply's meaning.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -64,7 +65,7 @@ pub enum ScipError {
     },
 }
 
-/// Splits a byte stream into replies.
+/// Splits a byte stream into replies (a [`Decoder`]: `push` the bytes, then `next` until None).
 #[derive(Debug, Default)]
 pub struct ReplyParser {
     line: Vec<u8>,
@@ -84,24 +85,7 @@ impl ReplyParser {
         Self::default()
     }
 
-    /// Feeds received bytes.
-    pub fn push(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            match b {
-                b'\n' => self.end_line(),
-                b'\r' => {}
-                _ if self.line.len() >= Self::MAX_LINE => self.damage(ScipError::LineTooLong),
-                _ => self.line.push(b),
-            }
-        }
-    }
-
-    /// The next complete reply (or error), if any.
-    pub fn next_reply(&mut self) -> Option<Result<Reply, ScipError>> {
-        self.ready.pop_front()
-    }
-
-    fn damage(&mut self, e: ScipError) {
+    fn damage_once(&mut self, e: ScipError) {
         if self.damaged.is_none() {
             self.damaged = Some(e);
         }
@@ -122,7 +106,7 @@ impl ReplyParser {
         }
         // A known command's echo in the middle of a reply (and not a valid data line) means the reply's end
         // was lost: report it and start over with this line.
-        if self.lines.len() >= 2 && Request::parse(&line).is_some() && !checksum_ok(&line) {
+        if self.lines.len() >= 2 && Request::is_request(&line) && !checksum_ok(&line) {
             let echo = String::from_utf8_lossy(&self.lines[0]).into_owned();
             let e = self.damaged.take().unwrap_or(ScipError::Malformed {
                 echo,
@@ -138,7 +122,7 @@ impl ReplyParser {
         }
         if self.lines.len() >= Self::MAX_LINES {
             self.lines.clear();
-            self.damage(ScipError::TooManyLines);
+            self.damage_once(ScipError::TooManyLines);
             return;
         }
         self.lines.push(line);
@@ -161,13 +145,34 @@ fn checked<'a>(line: &'a [u8], echo: &str, n: usize) -> Result<&'a [u8], ScipErr
     }
 }
 
+impl Decoder for ReplyParser {
+    type Event = Reply;
+    type Error = ScipError;
+
+    fn push(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            match b {
+                b'\n' => self.end_line(),
+                b'\r' => {}
+                _ if self.line.len() >= Self::MAX_LINE => self.damage_once(ScipError::LineTooLong),
+                _ => self.line.push(b),
+            }
+        }
+    }
+
+    /// The next complete reply (or error), if any.
+    fn next(&mut self) -> Option<Result<Reply, ScipError>> {
+        self.ready.pop_front()
+    }
+}
+
 fn parse(lines: &[Vec<u8>]) -> Result<Reply, ScipError> {
     let echo = String::from_utf8_lossy(&lines[0]).into_owned();
     let malformed = |reason: &str| ScipError::Malformed {
         echo: echo.clone(),
         reason: reason.to_owned(),
     };
-    let request = Request::parse(&lines[0]);
+    let request = Request::parse(&lines[0]).ok();
     let status_line = lines.get(1).ok_or_else(|| malformed("no status line"))?;
     let status = match status_line.len() {
         1 => String::from_utf8_lossy(status_line).into_owned(),
@@ -247,7 +252,7 @@ mod tests {
     fn replies(bytes: &[u8]) -> Vec<Result<Reply, ScipError>> {
         let mut p = ReplyParser::new();
         p.push(bytes);
-        std::iter::from_fn(|| p.next_reply()).collect()
+        std::iter::from_fn(|| p.next()).collect()
     }
 
     #[test]

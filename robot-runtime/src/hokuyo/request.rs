@@ -53,6 +53,13 @@ pub enum Request {
     },
 }
 
+/// A command line that is not a request this codec knows.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum RequestError {
+    #[error("not a known SCIP 2.0 request: {0:?}")]
+    Unknown(String),
+}
+
 impl Request {
     /// The full scan the runtime streams: MD 0044-0725, no grouping, every scan, until QT.
     pub const FULL_SCAN: Request = Request::Measure {
@@ -127,9 +134,14 @@ impl Request {
         b
     }
 
-    /// Parses a command line (without terminator); `None` if it is not one of these requests. Scan echoes of
+    /// Parses a command line (without terminator); an error if it is not one of these requests. Scan echoes of
     /// MD/MS carry the remaining scan count in place of the requested one: parse gives that count.
-    pub fn parse(line: &[u8]) -> Option<Request> {
+    pub fn parse(line: &[u8]) -> Result<Request, RequestError> {
+        let unknown = || RequestError::Unknown(String::from_utf8_lossy(line).into_owned());
+        Self::parse_known(line).ok_or_else(unknown)
+    }
+
+    fn parse_known(line: &[u8]) -> Option<Request> {
         let s = std::str::from_utf8(line).ok()?;
         // Optional string characters after ';' are a tag, not part of the command.
         let s = s.split(';').next()?;
@@ -169,6 +181,11 @@ impl Request {
             },
             _ => return None,
         })
+    }
+
+    /// Whether `line` is one of these requests (no allocation).
+    pub fn is_request(line: &[u8]) -> bool {
+        Self::parse_known(line).is_some()
     }
 
     /// The scan's encoding and its number of values, for scan requests.
@@ -222,10 +239,13 @@ mod tests {
             gd,
             Request::FULL_SCAN,
         ] {
-            assert_eq!(Request::parse(r.command().as_bytes()), Some(r));
+            assert_eq!(Request::parse(r.command().as_bytes()), Ok(r));
         }
         assert_eq!(gd.scan_shape(), Some((Encoding::ThreeChar, 682)));
-        assert_eq!(Request::parse(b"GD00x4072501"), None);
-        assert_eq!(Request::parse(b"MD0044072501000;tag"), Some(Request::FULL_SCAN));
+        assert_eq!(
+            Request::parse(b"GD00x4072501"),
+            Err(RequestError::Unknown("GD00x4072501".into()))
+        );
+        assert_eq!(Request::parse(b"MD0044072501000;tag"), Ok(Request::FULL_SCAN));
     }
 }

@@ -1,5 +1,42 @@
 //! Feedback sub-payloads (`kobuki.md` §3), each length checked exactly; unknown ids are skipped by their
-//! length, as the official driver does.
+//! length, as the official driver does. The sub-payloads the runtime and the emulator both use (Basic Sensor
+//! Data, Inertial) have their byte positions named ([`basic`], [`inertial`]) and a `parse` and an `emit` side
+//! by side; [`FeedbackDecoder`] is the stream decoder of the base's port.
+
+use super::frame::{emit_packet, FrameError, FrameFinder, Payload};
+use crate::codec::Decoder;
+
+/// The byte positions of Basic Sensor Data (id 1, 15 bytes).
+pub mod basic {
+    use core::ops::Range;
+    pub const ID: u8 = 1;
+    pub const LEN: u8 = 15;
+    pub const TIMESTAMP: Range<usize> = 0..2;
+    pub const BUMPER: usize = 2;
+    pub const WHEEL_DROP: usize = 3;
+    pub const CLIFF: usize = 4;
+    pub const LEFT_ENCODER: Range<usize> = 5..7;
+    pub const RIGHT_ENCODER: Range<usize> = 7..9;
+    pub const LEFT_PWM: usize = 9;
+    pub const RIGHT_PWM: usize = 10;
+    pub const BUTTONS: usize = 11;
+    pub const CHARGER: usize = 12;
+    pub const BATTERY: usize = 13;
+    pub const OVER_CURRENT: usize = 14;
+}
+
+/// The byte positions of Inertial Sensor Data (id 4, 7 bytes; the last 3 are unused).
+pub mod inertial {
+    use core::ops::Range;
+    pub const ID: u8 = 4;
+    pub const LEN: u8 = 7;
+    pub const ANGLE: Range<usize> = 0..2;
+    pub const ANGLE_RATE: Range<usize> = 2..4;
+}
+
+fn u16_in(d: &[u8], r: core::ops::Range<usize>) -> u16 {
+    u16::from_le_bytes([d[r.start], d[r.start + 1]])
+}
 
 /// Firmware or hardware version (ids 10, 11).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -31,6 +68,57 @@ pub struct BasicSensorData {
     pub battery: u8,
     /// 0x01 left wheel, 0x02 right wheel.
     pub over_current: u8,
+}
+
+impl BasicSensorData {
+    /// Parses the sub-payload's data (exactly [`basic::LEN`] bytes, checked by the caller).
+    fn parse(d: &[u8]) -> Self {
+        use basic::*;
+        BasicSensorData {
+            timestamp: u16_in(d, TIMESTAMP),
+            bumper: d[BUMPER],
+            wheel_drop: d[WHEEL_DROP],
+            cliff: d[CLIFF],
+            left_encoder: u16_in(d, LEFT_ENCODER),
+            right_encoder: u16_in(d, RIGHT_ENCODER),
+            left_pwm: d[LEFT_PWM] as i8,
+            right_pwm: d[RIGHT_PWM] as i8,
+            buttons: d[BUTTONS],
+            charger: d[CHARGER],
+            battery: d[BATTERY],
+            over_current: d[OVER_CURRENT],
+        }
+    }
+
+    /// Emits the sub-payload (id, length, data).
+    pub fn emit(&self, out: &mut Vec<u8>) {
+        use basic::*;
+        let mut d = [0u8; LEN as usize];
+        d[TIMESTAMP].copy_from_slice(&self.timestamp.to_le_bytes());
+        d[BUMPER] = self.bumper;
+        d[WHEEL_DROP] = self.wheel_drop;
+        d[CLIFF] = self.cliff;
+        d[LEFT_ENCODER].copy_from_slice(&self.left_encoder.to_le_bytes());
+        d[RIGHT_ENCODER].copy_from_slice(&self.right_encoder.to_le_bytes());
+        d[LEFT_PWM] = self.left_pwm as u8;
+        d[RIGHT_PWM] = self.right_pwm as u8;
+        d[BUTTONS] = self.buttons;
+        d[CHARGER] = self.charger;
+        d[BATTERY] = self.battery;
+        d[OVER_CURRENT] = self.over_current;
+        out.extend_from_slice(&[ID, LEN]);
+        out.extend_from_slice(&d);
+    }
+}
+
+/// Emits Inertial Sensor Data: the heading and its rate in 0.01° and 0.01°/s (the unused bytes 0).
+pub fn emit_inertial(angle: i16, angle_rate: i16, out: &mut Vec<u8>) {
+    use inertial::*;
+    let mut d = [0u8; LEN as usize];
+    d[ANGLE].copy_from_slice(&angle.to_le_bytes());
+    d[ANGLE_RATE].copy_from_slice(&angle_rate.to_le_bytes());
+    out.extend_from_slice(&[ID, LEN]);
+    out.extend_from_slice(&d);
 }
 
 /// Id 13: raw gyro samples (x, y, z) in 0.00875 °/s per digit, at most 8 per packet (the base sends 2-3).
@@ -98,18 +186,74 @@ pub enum FeedbackError {
     WrongLength { id: u8, len: u8, expected: &'static str },
     #[error("malformed sub-payload: id {id} declares {len} bytes but only {remaining} remain")]
     Truncated { id: u8, len: u8, remaining: usize },
+    #[error("more than {MAX_SUB_PAYLOADS} sub-payloads")]
+    TooMany,
 }
+
+/// What damage on the base's port is reported as.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum BaseError {
+    #[error(transparent)]
+    Frame(#[from] FrameError),
+    #[error(transparent)]
+    Feedback(#[from] FeedbackError),
+}
+
+/// The stream decoder of the base's port: frames ([`FrameFinder`]) decoded into [`Feedback`].
+#[derive(Debug, Default)]
+pub struct FeedbackDecoder {
+    frames: FrameFinder,
+}
+
+impl FeedbackDecoder {
+    pub fn new() -> Self {
+        Self::default()
+    }
+}
+
+impl Decoder for FeedbackDecoder {
+    type Event = Feedback;
+    type Error = BaseError;
+    fn push(&mut self, bytes: &[u8]) {
+        self.frames.push(bytes);
+    }
+    fn next(&mut self) -> Option<Result<Feedback, BaseError>> {
+        Some(match self.frames.next()? {
+            Ok(payload) => Feedback::parse(&payload).map_err(BaseError::from),
+            Err(e) => Err(e.into()),
+        })
+    }
+}
+
+/// Emits a feedback packet holding `items` (Basic Sensor Data and, when given, the inertial heading): what the
+/// emulated base sends.
+pub fn emit_feedback(basic: &BasicSensorData, heading: Option<i16>, out: &mut Vec<u8>) {
+    let mut payload = Vec::with_capacity(26);
+    basic.emit(&mut payload);
+    if let Some(h) = heading {
+        emit_inertial(h, 0, &mut payload);
+    }
+    emit_packet(&payload, out);
+}
+
+/// A frame's payload as the type the finder yields (for tests and tools holding a slice).
+pub fn payload_of(bytes: &[u8]) -> Option<Payload> {
+    Payload::from_slice(bytes).ok()
+}
+
+/// The most sub-payloads a packet can hold (each takes at least 3 of its 255 bytes).
+pub const MAX_SUB_PAYLOADS: usize = 85;
 
 /// The sub-payloads of one feedback packet, in order (errors stop the walk, as the driver drops the rest).
 #[derive(Clone, Debug, PartialEq, Eq, Default)]
 pub struct Feedback {
-    pub items: Vec<SubPayload>,
+    pub items: heapless::Vec<SubPayload, MAX_SUB_PAYLOADS>,
 }
 
 impl Feedback {
-    /// Decodes a frame's payload.
+    /// Decodes a frame's payload, without allocating.
     pub fn parse(payload: &[u8]) -> Result<Feedback, FeedbackError> {
-        let mut items = Vec::new();
+        let mut items = heapless::Vec::new();
         let mut rest = payload;
         while !rest.is_empty() {
             if rest.len() < 2 {
@@ -128,7 +272,9 @@ impl Feedback {
                     remaining: data.len(),
                 });
             }
-            items.push(parse_sub(id, &data[..len as usize])?);
+            items
+                .push(parse_sub(id, &data[..len as usize])?)
+                .map_err(|_| FeedbackError::TooMany)?;
             rest = &data[len as usize..];
         }
         Ok(Feedback { items })
@@ -191,32 +337,19 @@ fn parse_sub(id: u8, d: &[u8]) -> Result<SubPayload, FeedbackError> {
         _ => None,
     };
     Ok(match id {
-        1 if len == 15 => SubPayload::BasicSensorData(BasicSensorData {
-            timestamp: u16_at(0),
-            bumper: d[2],
-            wheel_drop: d[3],
-            cliff: d[4],
-            left_encoder: u16_at(5),
-            right_encoder: u16_at(7),
-            left_pwm: d[9] as i8,
-            right_pwm: d[10] as i8,
-            buttons: d[11],
-            charger: d[12],
-            battery: d[13],
-            over_current: d[14],
-        }),
-        1 => return wrong("15"),
+        basic::ID if len == basic::LEN => SubPayload::BasicSensorData(BasicSensorData::parse(d)),
+        basic::ID => return wrong("15"),
         3 if len == 3 => SubPayload::DockingIr {
             right: d[0],
             central: d[1],
             left: d[2],
         },
         3 => return wrong("3"),
-        4 if len == 7 => SubPayload::Inertial {
-            angle: u16_at(0) as i16,
-            angle_rate: u16_at(2) as i16,
+        inertial::ID if len == inertial::LEN => SubPayload::Inertial {
+            angle: u16_in(d, inertial::ANGLE) as i16,
+            angle_rate: u16_in(d, inertial::ANGLE_RATE) as i16,
         },
-        4 => return wrong("7"),
+        inertial::ID => return wrong("7"),
         5 if len == 6 => SubPayload::Cliff {
             right: u16_at(0),
             central: u16_at(2),
@@ -277,7 +410,7 @@ fn parse_sub(id: u8, d: &[u8]) -> Result<SubPayload, FeedbackError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kobuki::{FrameEvent, FrameFinder};
+    use crate::kobuki::FrameFinder;
 
     /// The real 81-byte feedback packet of `captures/kobuki/rust-aarhus_feedback_frame_81B.bin`.
     const CAPTURE: &[u8] = include_bytes!("../../tests/fixtures/kobuki_feedback_81B.bin");
@@ -286,7 +419,7 @@ mod tests {
     fn the_real_capture_decodes_to_the_spec_values() {
         let mut f = FrameFinder::new();
         f.push(CAPTURE);
-        let Some(FrameEvent::Frame(payload)) = f.next_event() else {
+        let Some(Ok(payload)) = f.next() else {
             panic!("no frame")
         };
         let fb = Feedback::parse(&payload).unwrap();
@@ -341,13 +474,13 @@ mod tests {
             })
         );
         assert_eq!(
-            Feedback::parse(&[99, 1, 7]).unwrap().items,
-            vec![SubPayload::Unknown { id: 99, len: 1 }]
+            Feedback::parse(&[99, 1, 7]).unwrap().items[..],
+            [SubPayload::Unknown { id: 99, len: 1 }]
         );
         let v = Feedback::parse(&[11, 2, 104, 0]).unwrap();
         assert_eq!(
-            v.items,
-            vec![SubPayload::FirmwareVersion(Version {
+            v.items[..],
+            [SubPayload::FirmwareVersion(Version {
                 major: 1,
                 minor: 0,
                 patch: 4

@@ -1,14 +1,49 @@
-//! Framing: the checksum, the stream parser and the command encoder.
+//! Framing: the packet's layout, the checksum, the stream decoder, and the commands' parse and emit.
+//!
+//! A packet (`kobuki.md` §2): `AA 55`, the payload's length N, N payload bytes (sub-payloads `id len data`),
+//! and the XOR checksum of the length byte and the payload.
 
+use crate::codec::Decoder;
 use std::collections::VecDeque;
 
 pub const HEADER: [u8; 2] = [0xAA, 0x55];
 /// Smallest payload: one sub-payload with one data byte.
 const MIN_PAYLOAD: usize = 3;
+/// The largest payload (its length is one byte).
+pub const MAX_PAYLOAD: usize = 255;
+
+/// A packet's payload, held without allocation.
+pub type Payload = heapless::Vec<u8, MAX_PAYLOAD>;
+
+/// The byte positions of a packet.
+pub mod field {
+    use core::ops::Range;
+    pub const HEADER: Range<usize> = 0..2;
+    pub const LENGTH: usize = 2;
+    /// The payload of a packet whose length byte is `n`.
+    pub const fn payload(n: u8) -> Range<usize> {
+        3..3 + n as usize
+    }
+    /// The checksum of a packet whose length byte is `n`.
+    pub const fn checksum(n: u8) -> usize {
+        3 + n as usize
+    }
+}
 
 /// XOR of the bytes (the length byte and the payload).
 pub fn checksum(bytes: &[u8]) -> u8 {
     bytes.iter().fold(0, |x, b| x ^ b)
+}
+
+/// Emits the packet around `payload` (at most [`MAX_PAYLOAD`] bytes: longer input is a caller's bug, and is cut).
+pub fn emit_packet(payload: &[u8], out: &mut Vec<u8>) {
+    let payload = &payload[..payload.len().min(MAX_PAYLOAD)];
+    let n = payload.len() as u8;
+    let start = out.len();
+    out.extend_from_slice(&HEADER);
+    out.push(n);
+    out.extend_from_slice(payload);
+    out.push(checksum(&out[start + field::LENGTH..]));
 }
 
 /// Something the stream did other than deliver a frame.
@@ -22,14 +57,6 @@ pub enum FrameError {
     Checksum { len: u8, stored: u8, computed: u8 },
     #[error("packet of {0} payload bytes passed its checksum but its sub-payloads do not fill it; resynchronising")]
     Structure(u8),
-}
-
-/// What the finder found next.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub enum FrameEvent {
-    /// A frame whose checksum holds: its payload.
-    Frame(Vec<u8>),
-    Error(FrameError),
 }
 
 /// Finds frames in a byte stream. After a checksum failure it rescans from the byte after the rejected
@@ -52,23 +79,28 @@ impl FrameFinder {
         }
     }
 
-    /// Adds received bytes. If the buffer would exceed its capacity, the oldest bytes are dropped (they are
-    /// reported as skipped by the next call to [`FrameFinder::next_event`]).
-    pub fn push(&mut self, bytes: &[u8]) {
-        self.buf.extend(bytes);
-    }
-
     /// Bytes held, waiting for the rest of a frame.
     pub fn pending(&self) -> usize {
         self.buf.len()
     }
+}
 
-    /// The next frame or error, or None when more bytes are needed.
-    pub fn next_event(&mut self) -> Option<FrameEvent> {
+impl Decoder for FrameFinder {
+    /// A frame whose checksum and structure hold: its payload.
+    type Event = Payload;
+    type Error = FrameError;
+
+    /// Adds received bytes. If the buffer would exceed its capacity, the oldest bytes are dropped (they are
+    /// reported as skipped by the next call to `next`).
+    fn push(&mut self, bytes: &[u8]) {
+        self.buf.extend(bytes);
+    }
+
+    fn next(&mut self) -> Option<Result<Payload, FrameError>> {
         if self.buf.len() > Self::CAPACITY {
             let excess = self.buf.len() - Self::CAPACITY;
             self.buf.drain(..excess);
-            return Some(FrameEvent::Error(FrameError::Skipped(excess)));
+            return Some(Err(FrameError::Skipped(excess)));
         }
         // Skip to the first possible header.
         let start = (0..self.buf.len())
@@ -77,41 +109,42 @@ impl FrameFinder {
             None => {
                 let n = self.buf.len();
                 self.buf.clear();
-                return (n > 0).then_some(FrameEvent::Error(FrameError::Skipped(n)));
+                return (n > 0).then_some(Err(FrameError::Skipped(n)));
             }
             Some(s) if s > 0 => {
                 self.buf.drain(..s);
-                return Some(FrameEvent::Error(FrameError::Skipped(s)));
+                return Some(Err(FrameError::Skipped(s)));
             }
             Some(_) => {}
         }
-        if self.buf.len() < 3 {
+        if self.buf.len() <= field::LENGTH {
             return None;
         }
-        let len = self.buf[2];
+        let len = self.buf[field::LENGTH];
         if (len as usize) < MIN_PAYLOAD {
             self.buf.drain(..1);
-            return Some(FrameEvent::Error(FrameError::BadLength(len)));
+            return Some(Err(FrameError::BadLength(len)));
         }
-        let total = 3 + len as usize + 1;
-        if self.buf.len() < total {
+        if self.buf.len() <= field::checksum(len) {
             return None;
         }
-        let frame: Vec<u8> = self.buf.range(2..total).copied().collect();
-        let stored = frame[frame.len() - 1];
-        let computed = checksum(&frame[..frame.len() - 1]);
+        let mut payload = Payload::new();
+        for &b in self.buf.range(field::payload(len)) {
+            // Cannot fail: a length byte counts at most MAX_PAYLOAD bytes.
+            let _ = payload.push(b);
+        }
+        let stored = self.buf[field::checksum(len)];
+        let computed = checksum(&payload) ^ len;
         if stored != computed {
             self.buf.drain(..1);
-            return Some(FrameEvent::Error(FrameError::Checksum { len, stored, computed }));
+            return Some(Err(FrameError::Checksum { len, stored, computed }));
         }
-        let payload = &frame[1..frame.len() - 1];
-        if !sub_payloads_fill(payload) {
+        if !sub_payloads_fill(&payload) {
             self.buf.drain(..1);
-            return Some(FrameEvent::Error(FrameError::Structure(len)));
+            return Some(Err(FrameError::Structure(len)));
         }
-        let payload = payload.to_vec();
-        self.buf.drain(..total);
-        Some(FrameEvent::Frame(payload))
+        self.buf.drain(..=field::checksum(len));
+        Some(Ok(payload))
     }
 }
 
@@ -151,40 +184,70 @@ impl Command {
     pub const GET_VERSION_INFO: Command = Command::RequestExtra(0x000B);
 
     /// The sub-payload (id, data).
-    fn sub_payload(&self) -> (u8, Vec<u8>) {
-        match *self {
-            Command::BaseControl { speed, radius } => (1, [speed.to_le_bytes(), radius.to_le_bytes()].concat()),
-            Command::Sound { note, duration_ms } => (3, [&note.to_le_bytes()[..], &[duration_ms]].concat()),
-            Command::SoundSequence(s) => (4, vec![s]),
-            Command::RequestExtra(flags) => (9, flags.to_le_bytes().to_vec()),
-            Command::GeneralPurposeOutput(w) => (12, w.to_le_bytes().to_vec()),
-            Command::SetControllerGain { kind, p, i, d } => (
-                13,
-                [&[kind][..], &p.to_le_bytes(), &i.to_le_bytes(), &d.to_le_bytes()].concat(),
-            ),
-            Command::GetControllerGain => (14, vec![0]),
+    fn sub_payload(&self) -> (u8, heapless::Vec<u8, 13>) {
+        let parts: &[&[u8]] = match self {
+            Command::BaseControl { speed, radius } => &[&speed.to_le_bytes(), &radius.to_le_bytes()],
+            Command::Sound { note, duration_ms } => &[&note.to_le_bytes(), &[*duration_ms]],
+            Command::SoundSequence(s) => &[&[*s]],
+            Command::RequestExtra(flags) => &[&flags.to_le_bytes()],
+            Command::GeneralPurposeOutput(w) => &[&w.to_le_bytes()],
+            Command::SetControllerGain { kind, p, i, d } => {
+                &[&[*kind], &p.to_le_bytes(), &i.to_le_bytes(), &d.to_le_bytes()]
+            }
+            Command::GetControllerGain => &[&[0]],
+        };
+        let mut data = heapless::Vec::new();
+        for part in parts {
+            // Cannot fail: the largest sub-payload (id 13) is 13 bytes.
+            let _ = data.extend_from_slice(part);
         }
+        (self.id(), data)
+    }
+
+    /// The sub-payload id.
+    pub fn id(&self) -> u8 {
+        match self {
+            Command::BaseControl { .. } => 1,
+            Command::Sound { .. } => 3,
+            Command::SoundSequence(_) => 4,
+            Command::RequestExtra(_) => 9,
+            Command::GeneralPurposeOutput(_) => 12,
+            Command::SetControllerGain { .. } => 13,
+            Command::GetControllerGain => 14,
+        }
+    }
+
+    /// Emits the packet (header, length, the one sub-payload, checksum) onto `out`.
+    pub fn emit(&self, out: &mut Vec<u8>) {
+        let (id, data) = self.sub_payload();
+        let mut payload = heapless::Vec::<u8, 15>::new();
+        // Cannot fail: 2 + 13 bytes at most.
+        let _ = payload.extend_from_slice(&[id, data.len() as u8]);
+        let _ = payload.extend_from_slice(&data);
+        emit_packet(&payload, out);
     }
 
     /// The packet's bytes.
     pub fn to_bytes(&self) -> Vec<u8> {
-        let (id, data) = self.sub_payload();
-        let mut out = vec![HEADER[0], HEADER[1], (data.len() + 2) as u8, id, data.len() as u8];
-        out.extend_from_slice(&data);
-        out.push(checksum(&out[2..]));
+        let mut out = Vec::with_capacity(20);
+        self.emit(&mut out);
         out
     }
 
     /// Parses a command packet's payload (for replay and the emulator): exactly one known sub-payload.
-    pub fn parse(payload: &[u8]) -> Option<Command> {
-        let (&id, rest) = payload.split_first()?;
-        let (&n, data) = rest.split_first()?;
+    pub fn parse(payload: &[u8]) -> Result<Command, CommandError> {
+        let (&id, rest) = payload.split_first().ok_or(CommandError::Empty)?;
+        let (&n, data) = rest.split_first().ok_or(CommandError::Truncated { id })?;
         if data.len() != n as usize {
-            return None;
+            return Err(CommandError::NotOneSubPayload {
+                id,
+                len: n,
+                payload: payload.len(),
+            });
         }
         let u16_at = |k: usize| u16::from_le_bytes([data[k], data[k + 1]]);
         let u32_at = |k: usize| u32::from_le_bytes([data[k], data[k + 1], data[k + 2], data[k + 3]]);
-        Some(match (id, n) {
+        Ok(match (id, n) {
             (1, 4) => Command::BaseControl {
                 speed: u16_at(0) as i16,
                 radius: u16_at(2) as i16,
@@ -203,9 +266,22 @@ impl Command {
                 d: u32_at(9),
             },
             (14, 1) => Command::GetControllerGain,
-            _ => return None,
+            _ => return Err(CommandError::Unknown { id, len: n }),
         })
     }
+}
+
+/// A command payload that does not parse.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum CommandError {
+    #[error("empty command payload")]
+    Empty,
+    #[error("command sub-payload {id} has no length byte")]
+    Truncated { id: u8 },
+    #[error("command sub-payload {id} declares {len} bytes, but the payload of {payload} bytes is not exactly one sub-payload")]
+    NotOneSubPayload { id: u8, len: u8, payload: usize },
+    #[error("no command has id {id} with {len} data bytes")]
+    Unknown { id: u8, len: u8 },
 }
 
 #[cfg(test)]
@@ -254,7 +330,7 @@ mod tests {
         for (cmd, bytes) in cases {
             assert_eq!(cmd.to_bytes(), hex(bytes), "{cmd:?}");
             let b = cmd.to_bytes();
-            assert_eq!(Command::parse(&b[3..b.len() - 1]), Some(cmd));
+            assert_eq!(Command::parse(&b[3..b.len() - 1]), Ok(cmd));
         }
     }
 
@@ -269,13 +345,13 @@ mod tests {
         f.push(&stream);
         let mut frames = 0;
         let mut errors = 0;
-        while let Some(e) = f.next_event() {
+        while let Some(e) = f.next() {
             match e {
-                FrameEvent::Frame(p) => {
-                    assert_eq!(p, hex("03 03 01 00 00"));
+                Ok(p) => {
+                    assert_eq!(p[..], hex("03 03 01 00 00"));
                     frames += 1;
                 }
-                FrameEvent::Error(_) => errors += 1,
+                Err(_) => errors += 1,
             }
         }
         assert_eq!(frames, 1);
@@ -283,8 +359,8 @@ mod tests {
         assert_eq!(f.pending(), 0);
         // A frame split across pushes.
         f.push(&good[..4]);
-        assert_eq!(f.next_event(), None);
+        assert_eq!(f.next(), None);
         f.push(&good[4..]);
-        assert_eq!(f.next_event(), Some(FrameEvent::Frame(hex("03 03 01 00 00"))));
+        assert_eq!(f.next().map(|r| r.map(|p| p.to_vec())), Some(Ok(hex("03 03 01 00 00"))));
     }
 }

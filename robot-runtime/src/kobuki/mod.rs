@@ -2,9 +2,12 @@
 //! `AA 55 len payload checksum` with the payload a sequence of sub-payloads `id len data`, checksum the XOR
 //! of the length byte and the payload; the base streams feedback at 50 Hz and takes one command per packet.
 //!
-//! - [`FrameFinder`]: finds frames in a byte stream, resynchronising after lost or damaged bytes.
-//! - [`Feedback::parse`]: a frame's payload into its typed sub-payloads.
-//! - [`Command`]: the commands, encoded as the official driver does; [`base_control`] converts (v, ω).
+//! - [`FrameFinder`]: finds frames in a byte stream, resynchronising after lost or damaged bytes (a
+//!   [`crate::codec::Decoder`]); [`FeedbackDecoder`] decodes them into [`Feedback`].
+//! - [`Feedback::parse`]: a frame's payload into its typed sub-payloads, without allocating; the emit side
+//!   ([`BasicSensorData::emit`], [`emit_feedback`]) is what the emulated base sends.
+//! - [`Command`]: the commands, emitted as the official driver does and parsed back (replay, emulator);
+//!   [`base_control`] converts (v, ω).
 //!
 //! Guarantees: no function here panics on any input; the finder holds at most [`FrameFinder::CAPACITY`]
 //! bytes.
@@ -14,5 +17,10 @@ mod feedback;
 mod frame;
 
 pub use convert::{base_control, limit_acceleration, velocities, ACCEL, ANG_ACCEL, WHEEL_BASE_M};
-pub use feedback::{BasicSensorData, Feedback, FeedbackError, GyroSamples, SubPayload, Version};
-pub use frame::{checksum, Command, FrameError, FrameEvent, FrameFinder, HEADER};
+pub use feedback::{
+    basic, emit_feedback, emit_inertial, inertial, payload_of, BaseError, BasicSensorData, Feedback, FeedbackDecoder,
+    FeedbackError, GyroSamples, SubPayload, Version, MAX_SUB_PAYLOADS,
+};
+pub use frame::{
+    checksum, emit_packet, field, Command, CommandError, FrameError, FrameFinder, Payload, HEADER, MAX_PAYLOAD,
+};
