@@ -266,6 +266,14 @@ pub fn parse_line(line: &str) -> Result<ShellLine, UwbError> {
     }
 }
 
+/// Emits a passive listener's line for one tag (metres with two decimals, z 0): what [`parse_line`] reads as
+/// [`ShellLine::Tag`], and what the emulated DWM1001 sends.
+pub fn emit_listener_line(index: u8, id: &str, x: f32, y: f32, quality: u8, out: &mut Vec<u8>) {
+    use std::io::Write;
+    // Writing into a Vec cannot fail.
+    let _ = write!(out, "POS,{index},{id},{x:.2},{y:.2},0.00,{quality},1\r\n");
+}
+
 /// The stream decoder of the DWM1001's UART (shell or listener): LF-terminated lines (CR removed, at most
 /// [`ListenerDecoder::MAX_LINE`] bytes), each parsed by [`parse_line`]. A [`crate::codec::Decoder`].
 #[derive(Debug, Default)]

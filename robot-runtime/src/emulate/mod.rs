@@ -106,39 +106,17 @@ pub fn cast_legs(laser: Pose, people: &[Walker], ranges: &mut [f32; N_BEAMS]) {
 }
 
 /// An MD scan reply of the URG-04LX for `request` (its echo), with the 24-bit `timestamp_ms` and one raw
-/// value per step (3-character encoding for MD/GD, 2 for MS/GS).
+/// value per step ([`hokuyo::emit_scan`]).
 pub fn hokuyo_scan(request: &Request, timestamp_ms: u32, values_mm: &[u32]) -> Vec<u8> {
-    let width = request.scan_shape().map_or(3, |(e, _)| e.width());
-    let status: &[u8] = if matches!(request, Request::Measure { .. }) {
-        b"99b"
-    } else {
-        b"00P"
-    };
-    let mut out = request.command().into_bytes();
-    out.push(b'\n');
-    out.extend_from_slice(status);
-    out.push(b'\n');
-    let ts = hokuyo::encode(timestamp_ms & 0xFF_FFFF, 4);
-    out.extend_from_slice(&ts);
-    out.push(hokuyo::checksum(&ts));
-    out.push(b'\n');
-    let data: Vec<u8> = values_mm.iter().flat_map(|&v| hokuyo::encode(v, width)).collect();
-    for chunk in data.chunks(64) {
-        out.extend_from_slice(chunk);
-        out.push(hokuyo::checksum(chunk));
-        out.push(b'\n');
-    }
-    out.push(b'\n');
+    let mut out = Vec::with_capacity(2200);
+    hokuyo::emit_scan(request, timestamp_ms, values_mm, &mut out);
     out
 }
 
-/// A reply with only a status (`00P`, `0Ee`, ...) to a request line.
+/// A reply with only a status (`00P`, `0Ee`, ...) to a request line ([`hokuyo::emit_status`]).
 pub fn hokuyo_status(request_line: &[u8], status: &[u8; 2]) -> Vec<u8> {
-    let mut out = request_line.to_vec();
-    out.push(b'\n');
-    out.extend_from_slice(status);
-    out.push(hokuyo::checksum(status));
-    out.extend_from_slice(b"\n\n");
+    let mut out = Vec::with_capacity(request_line.len() + 6);
+    hokuyo::emit_status(request_line, status, &mut out);
     out
 }
 
@@ -158,9 +136,11 @@ pub fn kobuki_feedback(timestamp_ms: u16, left: u16, right: u16, bumper: u8, hea
     out
 }
 
-/// A DWM1001 passive listener's line for one tag (metres with two decimals).
+/// A DWM1001 passive listener's line for one tag ([`crate::uwb::emit_listener_line`]).
 pub fn uwb_listener_line(index: u8, id: &str, x: f32, y: f32, quality: u8) -> Vec<u8> {
-    format!("POS,{index},{id},{x:.2},{y:.2},0.00,{quality},1\r\n").into_bytes()
+    let mut out = Vec::with_capacity(40);
+    crate::uwb::emit_listener_line(index, id, x, y, quality, &mut out);
+    out
 }
 
 #[cfg(test)]

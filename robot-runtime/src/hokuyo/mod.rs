@@ -14,7 +14,7 @@
 mod reply;
 mod request;
 
-pub use reply::{Reply, ReplyBody, ReplyParser, ScipError};
+pub use reply::{emit_scan, emit_status, Reply, ReplyBody, ReplyParser, ScipError};
 pub use request::{Encoding, Request, RequestError};
 
 /// The SCIP line checksum: (Σ bytes & 0x3F) + 0x30.

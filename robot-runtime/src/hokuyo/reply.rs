@@ -1,6 +1,6 @@
 //! SCIP 2.0 replies from a byte stream: `echo LF status+sum LF [data+sum LF]* LF`.
 
-use super::{checksum, decode, Request};
+use super::{checksum, decode, encode, Request};
 use crate::codec::Decoder;
 
 /// A reply's meaning.
@@ -143,6 +143,42 @@ fn checked<'a>(line: &'a [u8], echo: &str, n: usize) -> Result<&'a [u8], ScipErr
             line: n,
         }),
     }
+}
+
+/// Emits a scan reply to `request` (its echo; MD/MS answer `99`, GD/GS `00`), with the 24-bit `timestamp_ms`
+/// and one raw value per step, in lines of 64 characters each followed by its checksum: what [`parse`] reads
+/// back, and what the emulated URG-04LX sends.
+pub fn emit_scan(request: &Request, timestamp_ms: u32, values_mm: &[u32], out: &mut Vec<u8>) {
+    let width = request.scan_shape().map_or(3, |(e, _)| e.width());
+    let status: &[u8] = if matches!(request, Request::Measure { .. }) {
+        b"99b"
+    } else {
+        b"00P"
+    };
+    out.extend_from_slice(request.command().as_bytes());
+    out.push(b'\n');
+    out.extend_from_slice(status);
+    out.push(b'\n');
+    let ts = encode(timestamp_ms & 0xFF_FFFF, 4);
+    out.extend_from_slice(&ts);
+    out.push(checksum(&ts));
+    out.push(b'\n');
+    let data: Vec<u8> = values_mm.iter().flat_map(|&v| encode(v, width)).collect();
+    for chunk in data.chunks(64) {
+        out.extend_from_slice(chunk);
+        out.push(checksum(chunk));
+        out.push(b'\n');
+    }
+    out.push(b'\n');
+}
+
+/// Emits a reply with only a status (`00`, `0E`, ...) to a request line.
+pub fn emit_status(request_line: &[u8], status: &[u8; 2], out: &mut Vec<u8>) {
+    out.extend_from_slice(request_line);
+    out.push(b'\n');
+    out.extend_from_slice(status);
+    out.push(checksum(status));
+    out.extend_from_slice(b"\n\n");
 }
 
 impl Decoder for ReplyParser {
