@@ -104,8 +104,12 @@ pub fn run(data: Option<&PathBuf>, threads: usize, json: bool) -> Result<(), Str
     let _ = iteration(&mut ck, &sims);
     let c = t.elapsed().as_secs_f64();
     let d = rollout_steps as f64 / rollout_s;
+    let machine = rpl_train::machine::Machine::this();
+    let gflops = rpl_train::machine::gemm_gflops(1024);
     if json {
         let v = serde_json::json!({
+            "machine": machine,
+            "gemm_1024_gflops": gflops,
             "threads": threads,
             "scenes": names,
             "surrogate_forward_backward_50k_steps_s": a,
@@ -115,6 +119,8 @@ pub fn run(data: Option<&PathBuf>, threads: usize, json: bool) -> Result<(), Str
         });
         out!("{v}");
     } else {
+        out!("machine: {}", machine.summary());
+        out!("matrix product (rpl_train::nn::gemm, 1024 x 1024 x 1024 f32, {threads} threads): {gflops:.1} GFLOP/s");
         out!("threads: {threads}, scenes: {}", names.join(","));
         out!("(a) surrogate forward + backward through time, 50,000 steps (250 x 200): {a:.3} s");
         out!("(b) Fisher-vector product, 5,000 steps (10% of the batch): {b:.4} s");

@@ -6,6 +6,7 @@
 //! - [`track`]: a person's trajectory on a scene's 0.1 s clock.
 //! - [`scene`]: scenes (recorded crowds, the embedded corridor) and how an episode is drawn (Algorithm 1).
 //! - [`sim`]: the episode loop: sensing with the paper's noise, rpl-core's kinematics, termination, reward.
+//! - [`machine`]: the CPU a figure was measured on (name, vector features, matrix product rate).
 //! - [`eval`]: the paper's evaluation (Tables II-III): rates, time to goal, D_ped, D_com.
 //! - [`nn`]: the trainable policy and value networks (forward, backward through time, forward-mode).
 //! - [`orca`]: the ORCA (RVO2) baseline planner.
@@ -19,6 +20,7 @@
 
 pub mod data;
 pub mod eval;
+pub mod machine;
 pub mod nn;
 pub mod orca;
 pub mod planner;
