@@ -2,8 +2,9 @@
 //! `dwm_loc_get` (generic mode), and the shell's CSV lines (`lep`, `lec`, and a passive listener's
 //! `POS,idx,id,x,y,z,qf,...` lines for several tags). Positions are in millimetres in the anchors' frame.
 //!
-//! Guarantees: nothing here panics on any input; the line splitter holds at most [`LineSplitter::MAX_LINE`]
-//! bytes; a malformed line or frame is a typed error and the next one is read normally.
+//! Guarantees: nothing here panics on any input; the line decoder holds at most [`ListenerDecoder::MAX_LINE`]
+//! bytes; a malformed line or frame is a typed error and the next one is read normally. TLV responses are read
+//! in place (a view over the bytes, named byte positions in [`field`]), without allocating.
 
 /// A position and its quality factor (percent).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -59,56 +60,96 @@ pub mod request {
     }
 }
 
+/// The byte positions of the TLV values (`uwb.md` §3).
+pub mod field {
+    use core::ops::Range;
+    /// A response begins with the return value TLV `40 01 code`.
+    pub const RETURN_VALUE: [u8; 2] = [0x40, 0x01];
+    pub const RETURN_CODE: usize = 2;
+    pub const FIRST_TLV: usize = 3;
+    /// Type 0x41, position: x, y, z (i32 mm), quality factor (percent).
+    pub const POSITION_TYPE: u8 = 0x41;
+    pub const POSITION_LEN: usize = 13;
+    pub const X: Range<usize> = 0..4;
+    pub const Y: Range<usize> = 4..8;
+    pub const Z: Range<usize> = 8..12;
+    pub const QUALITY: usize = 12;
+}
+
+fn i32_in(v: &[u8], r: core::ops::Range<usize>) -> i32 {
+    i32::from_le_bytes([v[r.start], v[r.start + 1], v[r.start + 2], v[r.start + 3]])
+}
+
+/// A position TLV's value (exactly [`field::POSITION_LEN`] bytes, checked by the caller).
 fn position(v: &[u8]) -> Position {
-    let i = |k: usize| i32::from_le_bytes([v[k], v[k + 1], v[k + 2], v[k + 3]]);
     Position {
-        x_mm: i(0),
-        y_mm: i(4),
-        z_mm: i(8),
-        quality: v[12],
+        x_mm: i32_in(v, field::X),
+        y_mm: i32_in(v, field::Y),
+        z_mm: i32_in(v, field::Z),
+        quality: v[field::QUALITY],
     }
 }
 
-/// The TLVs of a response after checking its return value (`40 01 00`).
-fn tlvs(resp: &[u8]) -> Result<Vec<(u8, &[u8])>, UwbError> {
-    if resp.len() < 3 {
+/// The TLVs of a response after its return value (`40 01 00`), read in place: each item is (type, value), or
+/// the error that ends the walk.
+struct Tlvs<'a> {
+    rest: &'a [u8],
+}
+
+/// The TLVs of a response, checked whole first (a damaged one anywhere is the response's error).
+fn checked_tlvs(resp: &[u8]) -> Result<impl Iterator<Item = (u8, &[u8])>, UwbError> {
+    for tlv in tlvs(resp)? {
+        tlv?;
+    }
+    Ok(tlvs(resp)?.flatten())
+}
+
+fn tlvs(resp: &[u8]) -> Result<Tlvs<'_>, UwbError> {
+    if resp.len() < field::FIRST_TLV {
         return Err(UwbError::Short(resp.len()));
     }
-    if resp[0] != 0x40 || resp[1] != 0x01 {
+    if resp[..2] != field::RETURN_VALUE {
         return Err(UwbError::NoReturnValue);
     }
-    if resp[2] != 0 {
-        return Err(UwbError::Module(resp[2]));
+    if resp[field::RETURN_CODE] != 0 {
+        return Err(UwbError::Module(resp[field::RETURN_CODE]));
     }
-    let mut out = Vec::new();
-    let mut rest = &resp[3..];
-    while !rest.is_empty() {
-        if rest.len() < 2 {
-            return Err(UwbError::Truncated {
-                kind: rest[0],
+    Ok(Tlvs {
+        rest: &resp[field::FIRST_TLV..],
+    })
+}
+
+impl<'a> Iterator for Tlvs<'a> {
+    type Item = Result<(u8, &'a [u8]), UwbError>;
+    fn next(&mut self) -> Option<Self::Item> {
+        let rest = self.rest;
+        let (&kind, after) = rest.split_first()?;
+        let Some((&len, value)) = after.split_first() else {
+            self.rest = &[];
+            return Some(Err(UwbError::Truncated {
+                kind,
                 len: 0,
                 remaining: 0,
-            });
-        }
-        let (kind, len) = (rest[0], rest[1]);
-        if rest.len() - 2 < len as usize {
-            return Err(UwbError::Truncated {
+            }));
+        };
+        if value.len() < len as usize {
+            self.rest = &[];
+            return Some(Err(UwbError::Truncated {
                 kind,
                 len,
-                remaining: rest.len() - 2,
-            });
+                remaining: value.len(),
+            }));
         }
-        out.push((kind, &rest[2..2 + len as usize]));
-        rest = &rest[2 + len as usize..];
+        self.rest = &value[len as usize..];
+        Some(Ok((kind, &value[..len as usize])))
     }
-    Ok(out)
 }
 
 /// The position of a `dwm_pos_get` (or the first part of a `dwm_loc_get`) response.
 pub fn parse_pos_get(resp: &[u8]) -> Result<Position, UwbError> {
-    for (kind, v) in tlvs(resp)? {
-        if kind == 0x41 {
-            return if v.len() == 13 {
+    for (kind, v) in checked_tlvs(resp)? {
+        if kind == field::POSITION_TYPE {
+            return if v.len() == field::POSITION_LEN {
                 Ok(position(v))
             } else {
                 Err(UwbError::WrongLength {
@@ -127,10 +168,10 @@ pub fn parse_pos_get(resp: &[u8]) -> Result<Position, UwbError> {
 pub fn parse_loc_get(resp: &[u8]) -> Result<(Option<Position>, Vec<AnchorRange>), UwbError> {
     let mut pos = None;
     let mut ranges = Vec::new();
-    for (kind, v) in tlvs(resp)? {
+    for (kind, v) in checked_tlvs(resp)? {
         match kind {
-            0x41 if v.len() == 13 => pos = Some(position(v)),
-            0x41 => {
+            field::POSITION_TYPE if v.len() == field::POSITION_LEN => pos = Some(position(v)),
+            field::POSITION_TYPE => {
                 return Err(UwbError::WrongLength {
                     kind,
                     len: v.len() as u8,

@@ -146,7 +146,7 @@ fn checked<'a>(line: &'a [u8], echo: &str, n: usize) -> Result<&'a [u8], ScipErr
 }
 
 /// Emits a scan reply to `request` (its echo; MD/MS answer `99`, GD/GS `00`), with the 24-bit `timestamp_ms`
-/// and one raw value per step, in lines of 64 characters each followed by its checksum: what [`parse`] reads
+/// and one raw value per step, in lines of 64 characters each followed by its checksum: what [`ReplyParser`] reads
 /// back, and what the emulated URG-04LX sends.
 pub fn emit_scan(request: &Request, timestamp_ms: u32, values_mm: &[u32], out: &mut Vec<u8>) {
     let width = request.scan_shape().map_or(3, |(e, _)| e.width());
