@@ -213,7 +213,7 @@ impl Controller {
                     if let (Some(Request::Measure { start, .. }), ReplyBody::Scan { values, .. }) = (r.request, &r.body)
                     {
                         self.scan = Some((t, perception::scan_points(values, start, crate::hokuyo::MAX_RANGE_MM)));
-                        self.raw_scan = Some((start, values.clone()));
+                        self.raw_scan = Some((start, values.to_vec()));
                     }
                 }
             }

@@ -35,7 +35,7 @@ fn the_real_gd_scan_decodes_to_the_published_values() {
         .filter(|l| !l.starts_with('#') && !l.starts_with("index"))
         .map(|l| l.split('\t').nth(4).unwrap().parse().unwrap())
         .collect();
-    assert_eq!(values, &expected);
+    assert_eq!(values[..], expected[..]);
     assert_eq!((values[3], values[21], values[340], values[681]), (4190, 3505, 293, 0));
     assert_eq!(values.iter().filter(|&&v| v < 20).count(), 85);
 }

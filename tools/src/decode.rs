@@ -15,15 +15,19 @@ pub fn hokuyo(bytes: &[u8]) -> Vec<Value> {
         .map(|r| match r {
             Err(e) => json!({ "error": e.to_string() }),
             Ok(r) => {
-                let mut v = json!({ "command": r.echo, "status": r.status, "ok": r.is_ok() });
+                let mut v = json!({ "command": r.echo.as_str(), "status": r.status.as_str(), "ok": r.is_ok() });
                 match r.body {
                     ReplyBody::Empty => {}
                     ReplyBody::Scan { timestamp_ms, values } => {
                         v["timestamp_ms"] = json!(timestamp_ms);
-                        v["ranges_mm"] = json!(values);
+                        v["ranges_mm"] = json!(values.as_slice());
                     }
                     ReplyBody::Params(p) => {
-                        v["params"] = Value::Object(p.into_iter().map(|(k, x)| (k, Value::String(x))).collect());
+                        v["params"] = Value::Object(
+                            p.iter()
+                                .map(|(k, x)| (k.as_str().to_owned(), Value::String(x.as_str().to_owned())))
+                                .collect(),
+                        );
                     }
                 }
                 v

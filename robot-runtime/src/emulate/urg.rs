@@ -211,7 +211,7 @@ mod tests {
             r[0].body,
             ReplyBody::Scan {
                 timestamp_ms: 5,
-                values: vec![500]
+                values: heapless::Vec::from_slice(&[500]).unwrap()
             }
         );
     }

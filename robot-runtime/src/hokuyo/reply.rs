@@ -1,7 +1,24 @@
 //! SCIP 2.0 replies from a byte stream: `echo LF status+sum LF [data+sum LF]* LF`.
+//!
+//! Parsing allocates nothing: lines, the echo, the status, the scan's values and the parameters live in
+//! fixed-capacity `heapless` buffers sized for the longest reply the parser accepts ([`ReplyParser::MAX_LINES`]
+//! lines of at most [`ReplyParser::MAX_LINE`] bytes).
+
+// Replies and errors hold their text and values inline (that is what keeps the parse path free of
+// allocation), so they are large by design; boxing them would allocate again.
+#![allow(clippy::large_enum_variant, clippy::result_large_err)]
 
 use super::{checksum, decode, encode, Request};
 use crate::codec::Decoder;
+
+/// One line of a reply, without its LF.
+pub type Line = heapless::Vec<u8, { ReplyParser::MAX_LINE }>;
+/// Text of at most one line (an echo, a parameter's value).
+pub type LineText = heapless::String<{ ReplyParser::MAX_LINE }>;
+/// The most values a scan reply can carry: every data line full of 2-character values.
+pub const MAX_VALUES: usize = ReplyParser::MAX_LINES * 64 / 2;
+/// The most `key:value` lines of a VV/PP/II reply kept (the URG-04LX sends 5, 9 and 7).
+pub const MAX_PARAMS: usize = 16;
 
 /// A reply's meaning.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -9,20 +26,23 @@ pub enum ReplyBody {
     /// No data lines (acknowledgements, errors, BM/QT/RS, the MD start).
     Empty,
     /// A scan: the sensor's 24-bit timestamp (ms) and one raw value per step group (mm; below 20: error codes).
-    Scan { timestamp_ms: u32, values: Vec<u32> },
+    Scan {
+        timestamp_ms: u32,
+        values: heapless::Vec<u32, MAX_VALUES>,
+    },
     /// VV/PP/II `key:value` lines.
-    Params(Vec<(String, String)>),
+    Params(heapless::Vec<(heapless::String<16>, LineText), MAX_PARAMS>),
 }
 
 /// One reply.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Reply {
     /// The echoed command line.
-    pub echo: String,
+    pub echo: LineText,
     /// The echoed command, when it is one this codec knows.
     pub request: Option<Request>,
     /// The status: two characters, or one for a SCIP 1.1 style reply.
-    pub status: String,
+    pub status: heapless::String<2>,
     pub body: ReplyBody,
 }
 
@@ -46,6 +66,17 @@ impl Reply {
     }
 }
 
+/// Bytes as text (invalid UTF-8 replaced, cut at the capacity): for echoes and parameters.
+fn text<const N: usize>(bytes: &[u8]) -> heapless::String<N> {
+    let mut out = heapless::String::new();
+    for c in String::from_utf8_lossy(bytes).chars() {
+        if out.push(c).is_err() {
+            break;
+        }
+    }
+    out
+}
+
 /// A reply that could not be decoded (it is skipped; the parser goes on with the next one).
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum ScipError {
@@ -53,25 +84,29 @@ pub enum ScipError {
     LineTooLong,
     #[error("a reply of more than {} lines", ReplyParser::MAX_LINES)]
     TooManyLines,
+    #[error("{0} received bytes were dropped: more than {max} waited to be read", max = ReplyParser::MAX_INPUT)]
+    InputOverflow(usize),
     #[error("reply to '{echo}': checksum mismatch on line {line}")]
-    Checksum { echo: String, line: usize },
+    Checksum { echo: LineText, line: usize },
     #[error("reply to '{echo}': {reason}")]
-    Malformed { echo: String, reason: String },
+    Malformed { echo: LineText, reason: &'static str },
     #[error("reply to '{echo}': {found} values where the request asks for {expected}")]
     ValueCount {
-        echo: String,
+        echo: LineText,
         expected: usize,
         found: usize,
     },
 }
 
-/// Splits a byte stream into replies (a [`Decoder`]: `push` the bytes, then `next` until None).
+/// Splits a byte stream into replies (a [`Decoder`]: `push` the bytes, then `next` until None). Bytes wait in
+/// a bounded input buffer until `next` reads them, so a reply is parsed only when asked for.
 #[derive(Debug, Default)]
 pub struct ReplyParser {
-    line: Vec<u8>,
-    lines: Vec<Vec<u8>>,
+    input: std::collections::VecDeque<u8>,
+    dropped: usize,
+    line: Line,
+    lines: heapless::Vec<Line, { ReplyParser::MAX_LINES }>,
     damaged: Option<ScipError>,
-    ready: std::collections::VecDeque<Result<Reply, ScipError>>,
 }
 
 impl ReplyParser {
@@ -80,9 +115,14 @@ impl ReplyParser {
     pub const MAX_LINE: usize = 128;
     /// The most lines in a reply (a full 3-character scan has 36).
     pub const MAX_LINES: usize = 64;
+    /// The most received bytes held before `next` reads them (seven full scans).
+    pub const MAX_INPUT: usize = 16 * 1024;
 
     pub fn new() -> Self {
-        Self::default()
+        ReplyParser {
+            input: std::collections::VecDeque::with_capacity(Self::MAX_INPUT),
+            ..Default::default()
+        }
     }
 
     fn damage_once(&mut self, e: ScipError) {
@@ -91,41 +131,55 @@ impl ReplyParser {
         }
     }
 
-    fn end_line(&mut self) {
-        let line = std::mem::take(&mut self.line);
+    /// One byte; a reply (or error) when it completes one.
+    fn byte(&mut self, b: u8) -> Option<Result<Reply, ScipError>> {
+        match b {
+            b'\n' => self.end_line(),
+            b'\r' => None,
+            _ => {
+                if self.line.push(b).is_err() {
+                    self.damage_once(ScipError::LineTooLong);
+                }
+                None
+            }
+        }
+    }
+
+    fn end_line(&mut self) -> Option<Result<Reply, ScipError>> {
+        let line = core::mem::take(&mut self.line);
         if line.is_empty() {
             // An empty line ends a reply (a stray one between replies is ignored).
             if let Some(e) = self.damaged.take() {
                 self.lines.clear();
-                self.ready.push_back(Err(e));
-            } else if !self.lines.is_empty() {
-                let lines = std::mem::take(&mut self.lines);
-                self.ready.push_back(parse(&lines));
+                return Some(Err(e));
             }
-            return;
+            if self.lines.is_empty() {
+                return None;
+            }
+            let reply = parse(&self.lines);
+            self.lines.clear();
+            return Some(reply);
         }
         // A known command's echo in the middle of a reply (and not a valid data line) means the reply's end
         // was lost: report it and start over with this line.
         if self.lines.len() >= 2 && Request::is_request(&line) && !checksum_ok(&line) {
-            let echo = String::from_utf8_lossy(&self.lines[0]).into_owned();
-            let e = self.damaged.take().unwrap_or(ScipError::Malformed {
-                echo,
-                reason: "cut short by the next reply".into(),
+            let e = self.damaged.take().unwrap_or_else(|| ScipError::Malformed {
+                echo: text(&self.lines[0]),
+                reason: "cut short by the next reply",
             });
-            self.ready.push_back(Err(e));
             self.lines.clear();
-            self.lines.push(line);
-            return;
+            // Cannot fail: the list was just emptied.
+            let _ = self.lines.push(line);
+            return Some(Err(e));
         }
         if self.damaged.is_some() {
-            return;
+            return None;
         }
-        if self.lines.len() >= Self::MAX_LINES {
+        if self.lines.push(line).is_err() {
             self.lines.clear();
             self.damage_once(ScipError::TooManyLines);
-            return;
         }
-        self.lines.push(line);
+        None
     }
 }
 
@@ -135,11 +189,11 @@ fn checksum_ok(line: &[u8]) -> bool {
 }
 
 /// Checks a `payload + sum` line and returns the payload.
-fn checked<'a>(line: &'a [u8], echo: &str, n: usize) -> Result<&'a [u8], ScipError> {
+fn checked<'a>(line: &'a [u8], echo: &LineText, n: usize) -> Result<&'a [u8], ScipError> {
     match line.split_last() {
         Some((&sum, payload)) if checksum(payload) == sum => Ok(payload),
         _ => Err(ScipError::Checksum {
-            echo: echo.to_owned(),
+            echo: echo.clone(),
             line: n,
         }),
     }
@@ -185,42 +239,52 @@ impl Decoder for ReplyParser {
     type Event = Reply;
     type Error = ScipError;
 
+    /// Holds the bytes for `next`; beyond [`ReplyParser::MAX_INPUT`] waiting bytes the oldest are dropped
+    /// (reported by the next `next`).
     fn push(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            match b {
-                b'\n' => self.end_line(),
-                b'\r' => {}
-                _ if self.line.len() >= Self::MAX_LINE => self.damage_once(ScipError::LineTooLong),
-                _ => self.line.push(b),
-            }
+        self.input.extend(bytes);
+        if self.input.len() > Self::MAX_INPUT {
+            let excess = self.input.len() - Self::MAX_INPUT;
+            self.input.drain(..excess);
+            self.dropped += excess;
         }
     }
 
-    /// The next complete reply (or error), if any.
+    /// The next complete reply (or error), if the held bytes complete one.
     fn next(&mut self) -> Option<Result<Reply, ScipError>> {
-        self.ready.pop_front()
+        if self.dropped > 0 {
+            let n = core::mem::take(&mut self.dropped);
+            // The bytes lost may have cut the reply under way.
+            self.line.clear();
+            self.lines.clear();
+            self.damaged = None;
+            return Some(Err(ScipError::InputOverflow(n)));
+        }
+        while let Some(b) = self.input.pop_front() {
+            if let Some(event) = self.byte(b) {
+                return Some(event);
+            }
+        }
+        None
     }
 }
 
-fn parse(lines: &[Vec<u8>]) -> Result<Reply, ScipError> {
-    let echo = String::from_utf8_lossy(&lines[0]).into_owned();
-    let malformed = |reason: &str| ScipError::Malformed {
+fn parse(lines: &[Line]) -> Result<Reply, ScipError> {
+    let echo: LineText = text(&lines[0]);
+    let malformed = |reason: &'static str| ScipError::Malformed {
         echo: echo.clone(),
-        reason: reason.to_owned(),
+        reason,
     };
     let request = Request::parse(&lines[0]).ok();
     let status_line = lines.get(1).ok_or_else(|| malformed("no status line"))?;
     let status = match status_line.len() {
-        1 => String::from_utf8_lossy(status_line).into_owned(),
-        3 => String::from_utf8_lossy(checked(status_line, &echo, 2)?).into_owned(),
+        1 => text(status_line),
+        3 => text(checked(status_line, &echo, 2)?),
         _ => return Err(malformed("the status line is not 1 or 3 characters")),
     };
     let data = &lines[2..];
     let body = match request {
-        Some(r) if data.is_empty() => {
-            let _ = r;
-            ReplyBody::Empty
-        }
+        Some(_) if data.is_empty() => ReplyBody::Empty,
         Some(r @ (Request::Get { .. } | Request::Measure { .. })) => {
             let (encoding, expected) = r
                 .scan_shape()
@@ -230,15 +294,29 @@ fn parse(lines: &[Vec<u8>]) -> Result<Reply, ScipError> {
                 return Err(malformed("the timestamp is not 4 characters"));
             }
             let timestamp_ms = decode(ts).ok_or_else(|| malformed("a timestamp character out of range"))?;
-            let mut chars = Vec::with_capacity(expected * encoding.width());
+            // Values may straddle lines: decode over the lines' payloads as one character stream.
+            let width = encoding.width();
+            let mut values = heapless::Vec::new();
+            let mut value = [0u8; 3];
+            let mut have = 0;
             for (k, l) in data[1..].iter().enumerate() {
-                chars.extend_from_slice(checked(l, &echo, 4 + k)?);
+                for &c in checked(l, &echo, 4 + k)? {
+                    value[have] = c;
+                    have += 1;
+                    if have == width {
+                        let v = decode(&value[..width]).ok_or_else(|| malformed("a data character out of range"))?;
+                        values.push(v).map_err(|_| ScipError::ValueCount {
+                            echo: echo.clone(),
+                            expected,
+                            found: MAX_VALUES + 1,
+                        })?;
+                        have = 0;
+                    }
+                }
             }
-            if chars.len() % encoding.width() != 0 {
+            if have != 0 {
                 return Err(malformed("the data is not a whole number of values"));
             }
-            let values: Option<Vec<u32>> = chars.chunks_exact(encoding.width()).map(decode).collect();
-            let values = values.ok_or_else(|| malformed("a data character out of range"))?;
             if values.len() != expected {
                 return Err(ScipError::ValueCount {
                     echo: echo.clone(),
@@ -249,7 +327,7 @@ fn parse(lines: &[Vec<u8>]) -> Result<Reply, ScipError> {
             ReplyBody::Scan { timestamp_ms, values }
         }
         Some(Request::Vv | Request::Pp | Request::Ii) => {
-            let mut params = Vec::new();
+            let mut params = heapless::Vec::new();
             for (k, l) in data.iter().enumerate() {
                 // `text;sum`, the sum over the text (some firmware may include the ';': accept both, as urg_c does).
                 let ok = l.len() >= 2 && {
@@ -262,11 +340,18 @@ fn parse(lines: &[Vec<u8>]) -> Result<Reply, ScipError> {
                         line: 3 + k,
                     });
                 }
-                let text = String::from_utf8_lossy(&l[..l.len() - 2]).into_owned();
-                let (key, value) = text
-                    .split_once(':')
+                let body = &l[..l.len() - 2];
+                let colon = body
+                    .iter()
+                    .position(|&c| c == b':')
                     .ok_or_else(|| malformed("a parameter line without ':'"))?;
-                params.push((key.to_owned(), value.to_owned()));
+                let (key, value) = (&body[..colon], &body[colon + 1..]);
+                if key.len() > 16 {
+                    return Err(malformed("a parameter name longer than 16 characters"));
+                }
+                params
+                    .push((text(key), text(value)))
+                    .map_err(|_| malformed("more parameter lines than kept"))?;
             }
             ReplyBody::Params(params)
         }
@@ -309,7 +394,7 @@ mod tests {
             scan.body,
             ReplyBody::Scan {
                 timestamp_ms: 123_456,
-                values: vec![1000, 1001, 5432]
+                values: heapless::Vec::from_slice(&[1000, 1001, 5432]).unwrap()
             }
         );
     }
