@@ -246,11 +246,11 @@ impl Controller {
                 while let Some(line) = self.uwb.next() {
                     if let Ok(ShellLine::Tag { id, position, .. }) = line {
                         let p = uwb_point(&position);
-                        if id == self.setup.robot_tag {
+                        if id.as_str() == self.setup.robot_tag {
                             let o = self.odometry.pose().position();
                             self.aligner.observe(o, p);
                         }
-                        self.tags.insert(id, (t, p));
+                        self.tags.insert(id.as_str().to_owned(), (t, p));
                     }
                 }
             }

@@ -4,7 +4,12 @@
 //!
 //! Guarantees: nothing here panics on any input; the line decoder holds at most [`ListenerDecoder::MAX_LINE`]
 //! bytes; a malformed line or frame is a typed error and the next one is read normally. TLV responses are read
-//! in place (a view over the bytes, named byte positions in [`field`]), without allocating.
+//! in place (a view over the bytes, named byte positions in [`field`]), and lines into fixed-capacity
+//! `heapless` values: the parse path allocates nothing.
+
+// Lines and errors hold their text inline (that is what keeps parsing free of allocation), so they are large by
+// design; boxing them would allocate again.
+#![allow(clippy::large_enum_variant, clippy::result_large_err)]
 
 /// A position and its quality factor (percent).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -13,6 +18,26 @@ pub struct Position {
     pub y_mm: i32,
     pub z_mm: i32,
     pub quality: u8,
+}
+
+/// A tag's id as the listener prints it (4 hex digits; up to 16 characters kept).
+pub type TagId = heapless::String<16>;
+/// A shell line's text (lines are at most [`ListenerDecoder::MAX_LINE`] bytes).
+pub type LineText = heapless::String<{ ListenerDecoder::MAX_LINE }>;
+/// The most ranges a response or a line can hold (a `dwm_loc_get` TLV of 255 bytes holds at most 19).
+pub const MAX_RANGES: usize = 20;
+/// The ranges of one report, held without allocation.
+pub type Ranges = heapless::Vec<AnchorRange, MAX_RANGES>;
+
+/// `s`, cut at the capacity (on a character boundary).
+fn text<const N: usize>(s: &str) -> heapless::String<N> {
+    let mut out = heapless::String::new();
+    for c in s.chars() {
+        if out.push(c).is_err() {
+            break;
+        }
+    }
+    out
 }
 
 /// A range to an anchor, with the anchor's position when the tag reports it.
@@ -41,7 +66,9 @@ pub enum UwbError {
     #[error("the response has no position")]
     NoPosition,
     #[error("malformed line '{line}': {reason}")]
-    Line { line: String, reason: String },
+    Line { line: LineText, reason: &'static str },
+    #[error("more than {MAX_RANGES} ranges")]
+    TooManyRanges,
     #[error("a line longer than {} bytes was dropped", ListenerDecoder::MAX_LINE)]
     LineTooLong,
 }
@@ -165,9 +192,9 @@ pub fn parse_pos_get(resp: &[u8]) -> Result<Position, UwbError> {
 
 /// A `dwm_loc_get` response: the node's position and its ranges (a tag's to anchors with their positions,
 /// 0x49; an anchor's to tags, 0x48).
-pub fn parse_loc_get(resp: &[u8]) -> Result<(Option<Position>, Vec<AnchorRange>), UwbError> {
+pub fn parse_loc_get(resp: &[u8]) -> Result<(Option<Position>, Ranges), UwbError> {
     let mut pos = None;
-    let mut ranges = Vec::new();
+    let mut ranges = Ranges::new();
     for (kind, v) in checked_tlvs(resp)? {
         match kind {
             field::POSITION_TYPE if v.len() == field::POSITION_LEN => pos = Some(position(v)),
@@ -199,12 +226,14 @@ pub fn parse_loc_get(resp: &[u8]) -> Result<(Option<Position>, Vec<AnchorRange>)
                     } else {
                         (u64::from_le_bytes([e[0], e[1], e[2], e[3], e[4], e[5], e[6], e[7]]), 8)
                     };
-                    ranges.push(AnchorRange {
-                        id,
-                        distance_mm: u32::from_le_bytes([e[at], e[at + 1], e[at + 2], e[at + 3]]),
-                        quality: e[at + 4],
-                        anchor: (kind == 0x49).then(|| position(&e[at + 5..at + 18])),
-                    });
+                    ranges
+                        .push(AnchorRange {
+                            id,
+                            distance_mm: u32::from_le_bytes([e[at], e[at + 1], e[at + 2], e[at + 3]]),
+                            quality: e[at + 4],
+                            anchor: (kind == 0x49).then(|| position(&e[at + 5..at + 18])),
+                        })
+                        .map_err(|_| UwbError::TooManyRanges)?;
                 }
             }
             _ => {}
@@ -219,14 +248,11 @@ pub enum ShellLine {
     /// `lep`: the node's own position.
     Own(Position),
     /// A passive listener's report of one tag: slot index, the tag's 4-hex-digit id, position.
-    Tag { index: u8, id: String, position: Position },
+    Tag { index: u8, id: TagId, position: Position },
     /// `lec`: ranges to anchors (with their positions) and the position when the location engine runs.
-    Ranges {
-        ranges: Vec<AnchorRange>,
-        position: Option<Position>,
-    },
+    Ranges { ranges: Ranges, position: Option<Position> },
     /// Anything else (the prompt, echoes, banners, other commands' output).
-    Other(String),
+    Other(LineText),
 }
 
 /// Metres with decimals ("2.55", "-0.03") to millimetres; None for nan or garbage.
@@ -242,11 +268,15 @@ fn quality(field: &str) -> Option<u8> {
 /// Parses one shell line (without its terminator).
 pub fn parse_line(line: &str) -> Result<ShellLine, UwbError> {
     let line = line.trim();
-    let err = |reason: &str| UwbError::Line {
-        line: line.to_owned(),
-        reason: reason.to_owned(),
+    let err = |reason: &'static str| UwbError::Line {
+        line: text(line),
+        reason,
     };
-    let f: Vec<&str> = line.split(',').collect();
+    // The longest line a listener sends (DIST with 15 anchors) has 97 fields.
+    let mut f = heapless::Vec::<&str, 128>::new();
+    for field in line.split(',') {
+        f.push(field).map_err(|_| err("more than 128 fields"))?;
+    }
     let pos_at = |k: usize| -> Option<Position> {
         Some(Position {
             x_mm: mm(f.get(k)?)?,
@@ -262,7 +292,7 @@ pub fn parse_line(line: &str) -> Result<ShellLine, UwbError> {
             let position = pos_at(3).ok_or_else(|| err("bad tag position"))?;
             Ok(ShellLine::Tag {
                 index,
-                id: f[2].trim().to_owned(),
+                id: text(f[2].trim()),
                 position,
             })
         }
@@ -275,7 +305,7 @@ pub fn parse_line(line: &str) -> Result<ShellLine, UwbError> {
             if n > 15 || f.len() < 2 + 6 * n {
                 return Err(err("fewer fields than the anchor count needs"));
             }
-            let mut ranges = Vec::with_capacity(n);
+            let mut ranges = Ranges::new();
             for k in 0..n {
                 let a = &f[2 + 6 * k..2 + 6 * (k + 1)];
                 let id = u64::from_str_radix(a[1].trim(), 16).map_err(|_| err("bad anchor id"))?;
@@ -283,17 +313,19 @@ pub fn parse_line(line: &str) -> Result<ShellLine, UwbError> {
                 let (Some(x), Some(y), Some(z), Some(d)) = (x, y, z, d) else {
                     return Err(err("bad anchor fields"));
                 };
-                ranges.push(AnchorRange {
-                    id,
-                    distance_mm: d.max(0) as u32,
-                    quality: 100,
-                    anchor: Some(Position {
-                        x_mm: x,
-                        y_mm: y,
-                        z_mm: z,
+                ranges
+                    .push(AnchorRange {
+                        id,
+                        distance_mm: d.max(0) as u32,
                         quality: 100,
-                    }),
-                });
+                        anchor: Some(Position {
+                            x_mm: x,
+                            y_mm: y,
+                            z_mm: z,
+                            quality: 100,
+                        }),
+                    })
+                    .map_err(|_| UwbError::TooManyRanges)?;
             }
             let rest = &f[2 + 6 * n..];
             let position = match rest.first() {
@@ -303,7 +335,7 @@ pub fn parse_line(line: &str) -> Result<ShellLine, UwbError> {
             };
             Ok(ShellLine::Ranges { ranges, position })
         }
-        _ => Ok(ShellLine::Other(line.to_owned())),
+        _ => Ok(ShellLine::Other(text(line))),
     }
 }
 
@@ -456,7 +488,7 @@ mod tests {
             parse_line("POS,1,0A3C,1.23,-4.56,7.89,20,86").unwrap(),
             ShellLine::Tag {
                 index: 1,
-                id: "0A3C".into(),
+                id: text("0A3C"),
                 position: Position {
                     x_mm: 1230,
                     y_mm: -4560,
@@ -468,7 +500,7 @@ mod tests {
         assert!(parse_line("POS,nan,2.00,1.67,97").is_err());
         assert!(parse_line("POS,1,2").is_err());
         assert!(parse_line("DIST,4,AN0,1151,5.00").is_err());
-        assert_eq!(parse_line("dwm> lec").unwrap(), ShellLine::Other("dwm> lec".into()));
+        assert_eq!(parse_line("dwm> lec").unwrap(), ShellLine::Other(text("dwm> lec")));
     }
 
     #[test]

@@ -144,14 +144,14 @@ pub fn dwm(bytes: &[u8]) -> Vec<Value> {
             Err(e) => json!({ "error": e.to_string() }),
             Ok(ShellLine::Own(p)) => json!({ "kind": "position", "position": position(&p) }),
             Ok(ShellLine::Tag { index, id, position: p }) => {
-                json!({ "kind": "tag", "index": index, "id": id, "position": position(&p) })
+                json!({ "kind": "tag", "index": index, "id": id.as_str(), "position": position(&p) })
             }
             Ok(ShellLine::Ranges { ranges, position: p }) => {
                 json!({ "kind": "ranges", "position": p.as_ref().map(position),
                 "ranges": ranges.iter().map(|a| json!({ "id": format!("{:04x}", a.id), "distance_mm": a.distance_mm,
                     "anchor": a.anchor.as_ref().map(position) })).collect::<Vec<_>>() })
             }
-            Ok(ShellLine::Other(t)) => json!({ "kind": "other", "text": t }),
+            Ok(ShellLine::Other(t)) => json!({ "kind": "other", "text": t.as_str() }),
         });
     }
     out
