@@ -177,6 +177,99 @@ enum DatasetCommand {
     },
 }
 
+#[derive(clap::Args)]
+struct EvalArgs {
+    #[arg(long, env = "RPL_DATA_DIR")]
+    data: Option<PathBuf>,
+    #[arg(long, default_value = "eth")]
+    scene: String,
+    #[arg(long, value_enum)]
+    planner: PlannerKind,
+    /// A .rplw policy file (for --planner policy and policy-q15; default: the built-in policy, the one
+    /// rpl-robot runs).
+    #[arg(long)]
+    policy: Option<PathBuf>,
+    #[command(flatten)]
+    orca: OrcaConfig,
+    /// The search planners' margin beyond the collision distance from predicted people (m; not used by
+    /// search-true-future).
+    #[arg(long, default_value_t = 0.0)]
+    search_margin: f32,
+    /// scn (a walking companion, Table II) or solo (the synthesized companion, Table III).
+    #[arg(long, value_enum)]
+    mode: Mode,
+    #[command(flatten)]
+    world: WorldArgs,
+    #[arg(long, default_value_t = 300)]
+    trials: u64,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Print one JSON object instead of the markdown table.
+    #[arg(long)]
+    json: bool,
+    /// Draw the first four trials as SVG into this directory (like Fig. 4).
+    #[arg(long)]
+    plots: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+struct SweepOrcaArgs {
+    #[arg(long, env = "RPL_DATA_DIR")]
+    data: PathBuf,
+    #[arg(long, default_value_t = 300)]
+    trials: u64,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    #[arg(long, value_enum, default_value = "all")]
+    sensing: planner::OrcaSensing,
+    /// Rows of the table (the best first).
+    #[arg(long, default_value_t = 20)]
+    top: usize,
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+}
+
+#[derive(clap::Args)]
+struct SimArgs {
+    #[arg(long, default_value = "corridor")]
+    scene: String,
+    /// The crowd data directory (for the recorded scenes).
+    #[arg(long, env = "RPL_DATA_DIR")]
+    data: Option<PathBuf>,
+    /// Default: the built-in policy (the shipped one, rpl-robot's).
+    #[arg(long, value_enum, default_value = "policy")]
+    planner: PlannerKind,
+    /// A .rplw policy file (for --planner policy and policy-q15; default: the built-in policy, the one
+    /// rpl-robot runs).
+    #[arg(long)]
+    policy: Option<PathBuf>,
+    #[command(flatten)]
+    orca: OrcaConfig,
+    /// The search planners' margin beyond the collision distance from predicted people (m; not used by
+    /// search-true-future).
+    #[arg(long, default_value_t = 0.0)]
+    search_margin: f32,
+    #[arg(long, value_enum, default_value = "mixed")]
+    mode: Mode,
+    #[command(flatten)]
+    world: WorldArgs,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    #[arg(long, default_value_t = 1)]
+    episodes: u64,
+    /// Draw the first episode as SVG to this file (like Fig. 4).
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Record the first episode as MCAP (Foxglove topics: laser, poses, people, observation, action).
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Print one JSON object per episode instead of a line of text.
+    #[arg(long)]
+    json: bool,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Train the policy with PO-TRPO (Algorithms 1-2); checkpoints after every iteration.
@@ -195,101 +288,17 @@ enum Command {
     },
     /// The paper's evaluation (Tables II-III): rates of RG, LC, HC, HP, HO and time-outs, time to goal, D_ped,
     /// D_com over `--trials` trials of a held-out scene.
-    Eval {
-        #[arg(long, env = "RPL_DATA_DIR")]
-        data: Option<PathBuf>,
-        #[arg(long, default_value = "eth")]
-        scene: String,
-        #[arg(long, value_enum)]
-        planner: PlannerKind,
-        /// A .rplw policy file (for --planner policy and policy-q15; default: the built-in policy, the one
-        /// rpl-robot runs).
-        #[arg(long)]
-        policy: Option<PathBuf>,
-        #[command(flatten)]
-        orca: OrcaConfig,
-        /// The search planners' margin beyond the collision distance from predicted people (m; not used by
-        /// search-true-future).
-        #[arg(long, default_value_t = 0.0)]
-        search_margin: f32,
-        /// scn (a walking companion, Table II) or solo (the synthesized companion, Table III).
-        #[arg(long, value_enum)]
-        mode: Mode,
-        #[command(flatten)]
-        world: WorldArgs,
-        #[arg(long, default_value_t = 300)]
-        trials: u64,
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
-        /// Print one JSON object instead of the markdown table.
-        #[arg(long)]
-        json: bool,
-        /// Draw the first four trials as SVG into this directory (like Fig. 4).
-        #[arg(long)]
-        plots: Option<PathBuf>,
-    },
+    Eval(EvalArgs),
     /// Choose the ORCA baseline's settings: a grid of radii, margin, horizons and neighbour distance on the
     /// training scenes only (never ETH), both modes, ranked by the mean goal rate (docs/orca-sweep.md).
-    SweepOrca {
-        #[arg(long, env = "RPL_DATA_DIR")]
-        data: PathBuf,
-        #[arg(long, default_value_t = 300)]
-        trials: u64,
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        #[arg(long, value_enum, default_value = "all")]
-        sensing: planner::OrcaSensing,
-        /// Rows of the table (the best first).
-        #[arg(long, default_value_t = 20)]
-        top: usize,
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
-    },
+    SweepOrca(SweepOrcaArgs),
     /// The crowd data sets.
     Dataset {
         #[command(subcommand)]
         command: DatasetCommand,
     },
     /// Run and draw episodes of a scene (the embedded `corridor` needs no data).
-    Sim {
-        #[arg(long, default_value = "corridor")]
-        scene: String,
-        /// The crowd data directory (for the recorded scenes).
-        #[arg(long, env = "RPL_DATA_DIR")]
-        data: Option<PathBuf>,
-        /// Default: the built-in policy (the shipped one, rpl-robot's).
-        #[arg(long, value_enum, default_value = "policy")]
-        planner: PlannerKind,
-        /// A .rplw policy file (for --planner policy and policy-q15; default: the built-in policy, the one
-        /// rpl-robot runs).
-        #[arg(long)]
-        policy: Option<PathBuf>,
-        #[command(flatten)]
-        orca: OrcaConfig,
-        /// The search planners' margin beyond the collision distance from predicted people (m; not used by
-        /// search-true-future).
-        #[arg(long, default_value_t = 0.0)]
-        search_margin: f32,
-        #[arg(long, value_enum, default_value = "mixed")]
-        mode: Mode,
-        #[command(flatten)]
-        world: WorldArgs,
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        #[arg(long, default_value_t = 1)]
-        episodes: u64,
-        /// Draw the first episode as SVG to this file (like Fig. 4).
-        #[arg(long)]
-        plot: Option<PathBuf>,
-        /// Record the first episode as MCAP (Foxglove topics: laser, poses, people, observation, action).
-        #[arg(long)]
-        record: Option<PathBuf>,
-        /// Print one JSON object per episode instead of a line of text.
-        #[arg(long)]
-        json: bool,
-    },
+    Sim(SimArgs),
 }
 
 fn run(cli: Cli) -> Result<(), String> {
@@ -309,242 +318,253 @@ fn run(cli: Cli) -> Result<(), String> {
             let threads_used = pool.current_num_threads();
             pool.install(|| bench::run(data.as_ref(), threads_used, json))
         }
-        Command::SweepOrca {
-            data,
-            trials,
-            seed,
-            sensing,
-            top,
-            threads,
-        } => {
-            let params = Params::PAPER;
-            let names: Vec<String> = registry::training_scenes().map(|s| s.name.to_owned()).collect();
-            let scenes: Vec<Scene> = names
-                .iter()
-                .map(|n| registry::load_scene(n, &params, Some(&data)))
-                .collect::<Result<_, _>>()?;
-            let sims: Vec<Simulator<'_>> = scenes.iter().map(|s| Simulator::new(s, params)).collect();
-            let configs = rpl_train::sweep::grid(sensing);
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .map_err(|e| e.to_string())?;
-            let bar = indicatif::ProgressBar::new(configs.len() as u64);
-            let rows = pool.install(|| rpl_train::sweep::run(&sims, &configs, trials, seed, &|| bar.inc(1)));
-            bar.finish_and_clear();
-            let previous = OrcaConfig {
-                sensing,
-                radius: 0.2,
-                person_radius: 0.25,
-                margin: 0.0,
-                time_horizon: 2.0,
-                time_horizon_obstacles: 1.0,
-                neighbour_distance: 4.0,
-            };
-            let defaults = OrcaConfig {
-                sensing,
-                ..OrcaConfig::default()
-            };
-            out!(
-                "{} settings, {trials} trials per scene and mode, seed {seed}, sensing {}:\n",
-                configs.len(),
-                sensing.name()
-            );
-            out!(
-                "{}",
-                rpl_train::sweep::markdown(&rows, &names, top, &[previous, defaults])
-            );
-            Ok(())
-        }
+        Command::SweepOrca(args) => sweep_orca(args),
         Command::Dataset {
             command: DatasetCommand::Info { data, json },
-        } => {
-            let params = Params::PAPER;
-            let mut rows = Vec::new();
-            for def in registry::SCENES {
-                let (scene, report) = def.load(&data, &params).map_err(|e| e.to_string())?;
-                rows.push(registry::SceneSummary::of(def, &scene, &report, params.dt));
-            }
-            if json {
-                out!("{}", serde_json::to_string_pretty(&rows).map_err(|e| e.to_string())?);
-            } else {
-                out!("| scene | paper | role | people in file | trajectories | companions | duration (s) | median speed (m/s) | map (m) | occupied | samples on obstacles |");
-                out!("|---|---|---|---|---|---|---|---|---|---|---|");
-                for r in &rows {
-                    out!(
-                        "| {} | {} | {} | {} | {} | {} | {:.0} | {:.2} | {:.1} x {:.1} | {:.1}% | {:.2}% |",
-                        r.scene,
-                        r.paper_name,
-                        r.role,
-                        r.people_in_file,
-                        r.trajectories,
-                        r.companion_eligible,
-                        r.duration_s,
-                        r.median_speed_mps,
-                        r.map_width_m,
-                        r.map_height_m,
-                        100.0 * r.map_occupancy,
-                        100.0 * r.samples_on_obstacles
-                    );
-                }
-                out!("\nMC (the paper's motion-capture scene) is not public and not available.");
-            }
-            Ok(())
+        } => dataset_info(&data, json),
+        Command::Eval(args) => eval(args),
+        Command::Sim(args) => sim(args),
+    }
+}
+
+/// `rpl-train dataset info`: the per-scene table (or JSON).
+fn dataset_info(data: &std::path::Path, json: bool) -> Result<(), String> {
+    let params = Params::PAPER;
+    let mut rows = Vec::new();
+    for def in registry::SCENES {
+        let (scene, report) = def.load(data, &params).map_err(|e| e.to_string())?;
+        rows.push(registry::SceneSummary::of(def, &scene, &report, params.dt));
+    }
+    if json {
+        out!("{}", serde_json::to_string_pretty(&rows).map_err(|e| e.to_string())?);
+    } else {
+        out!("| scene | paper | role | people in file | trajectories | companions | duration (s) | median speed (m/s) | map (m) | occupied | samples on obstacles |");
+        out!("|---|---|---|---|---|---|---|---|---|---|---|");
+        for r in &rows {
+            out!(
+                "| {} | {} | {} | {} | {} | {} | {:.0} | {:.2} | {:.1} x {:.1} | {:.1}% | {:.2}% |",
+                r.scene,
+                r.paper_name,
+                r.role,
+                r.people_in_file,
+                r.trajectories,
+                r.companion_eligible,
+                r.duration_s,
+                r.median_speed_mps,
+                r.map_width_m,
+                r.map_height_m,
+                100.0 * r.map_occupancy,
+                100.0 * r.samples_on_obstacles
+            );
         }
-        Command::Eval {
-            data,
-            scene,
-            planner,
-            policy,
-            orca,
-            search_margin,
-            mode,
-            world,
-            trials,
-            seed,
-            threads,
-            json,
-            plots,
-        } => {
-            if mode == Mode::Mixed {
-                return Err("--mode is scn or solo for an evaluation (Tables II and III)".into());
-            }
-            let (weights, params) = planner_setup(planner, policy.as_ref())?;
-            let scene = registry::load_scene(&scene, &params, data.as_deref())?;
-            let sim = Simulator::new(&scene, params);
-            let config = world.config(mode);
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .map_err(|e| e.to_string())?;
-            let bar = indicatif::ProgressBar::new(trials);
-            let tick = || bar.inc(1);
-            let make = || make_planner(planner, weights.as_ref(), &params, orca, search_margin);
-            let logs = pool.install(|| rpl_train::eval::run_trials(&sim, &config, seed, trials, make, &tick));
-            bar.finish_and_clear();
-            let mode_name = if mode == Mode::Scn { "scn" } else { "solo" };
-            let name_of = |v: &dyn ValueEnumName| v.name();
-            let planner_name = make_planner(planner, weights.as_ref(), &params, orca, search_margin).name();
-            let labels = rpl_train::eval::Labels {
-                scene: &scene.name,
-                planner: planner_name,
-                mode: mode_name,
-                pace: &name_of(&world.pace),
-                pedestrians: &name_of(&world.pedestrians),
-                seed,
-            };
-            let r = rpl_train::eval::report(&logs, &labels, params.dt);
-            let decision_ms = rpl_train::eval::decision_ms(&logs);
-            if json {
-                let mut v = serde_json::to_value(&r).map_err(|e| e.to_string())?;
-                v["decision_ms_per_step"] = serde_json::json!(decision_ms);
-                if planner == PlannerKind::Orca {
-                    v["orca"] = serde_json::to_value(orca).map_err(|e| e.to_string())?;
-                }
-                out!("{v}");
-            } else {
-                print!("{}", rpl_train::eval::markdown(&r));
-                out!("\nplanner decision time: {decision_ms:.3} ms per step (wall clock, this machine)");
-            }
-            if let Some(dir) = plots {
-                std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-                for (k, log) in logs.iter().take(4).enumerate() {
-                    let path = dir.join(format!("{}-{}-{}-trial{k}.svg", scene.name, planner_name, mode_name));
-                    let title = format!(
-                        "{} / {planner_name} / {mode_name} / seed {seed} trial {k}: {}",
-                        scene.name,
-                        log.outcome.code()
-                    );
-                    std::fs::write(&path, rpl_train::plot::episode_svg(&scene, log, &title))
-                        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-                }
-            }
-            Ok(())
+        out!("\nMC (the paper's motion-capture scene) is not public and not available.");
+    }
+    Ok(())
+}
+
+fn eval(args: EvalArgs) -> Result<(), String> {
+    let EvalArgs {
+        data,
+        scene,
+        planner,
+        policy,
+        orca,
+        search_margin,
+        mode,
+        world,
+        trials,
+        seed,
+        threads,
+        json,
+        plots,
+    } = args;
+    if mode == Mode::Mixed {
+        return Err("--mode is scn or solo for an evaluation (Tables II and III)".into());
+    }
+    let (weights, params) = planner_setup(planner, policy.as_ref())?;
+    let scene = registry::load_scene(&scene, &params, data.as_deref())?;
+    let sim = Simulator::new(&scene, params);
+    let config = world.config(mode);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| e.to_string())?;
+    let bar = indicatif::ProgressBar::new(trials);
+    let tick = || bar.inc(1);
+    let make = || make_planner(planner, weights.as_ref(), &params, orca, search_margin);
+    let logs = pool.install(|| rpl_train::eval::run_trials(&sim, &config, seed, trials, make, &tick));
+    bar.finish_and_clear();
+    let mode_name = if mode == Mode::Scn { "scn" } else { "solo" };
+    let name_of = |v: &dyn ValueEnumName| v.name();
+    let planner_name = make_planner(planner, weights.as_ref(), &params, orca, search_margin).name();
+    let labels = rpl_train::eval::Labels {
+        scene: &scene.name,
+        planner: planner_name,
+        mode: mode_name,
+        pace: &name_of(&world.pace),
+        pedestrians: &name_of(&world.pedestrians),
+        seed,
+    };
+    let r = rpl_train::eval::report(&logs, &labels, params.dt);
+    let decision_ms = rpl_train::eval::decision_ms(&logs);
+    if json {
+        let mut v = serde_json::to_value(&r).map_err(|e| e.to_string())?;
+        v["decision_ms_per_step"] = serde_json::json!(decision_ms);
+        if planner == PlannerKind::Orca {
+            v["orca"] = serde_json::to_value(orca).map_err(|e| e.to_string())?;
         }
-        Command::Sim {
-            scene,
-            data,
-            planner,
-            policy,
-            orca,
-            search_margin,
-            mode,
-            world,
-            seed,
-            episodes,
-            plot,
-            record,
-            json,
-        } => {
-            let (weights, params) = planner_setup(planner, policy.as_ref())?;
-            let mut planner = make_planner(planner, weights.as_ref(), &params, orca, search_margin);
-            let scene = registry::load_scene(&scene, &params, data.as_deref())?;
-            let sim = Simulator::new(&scene, params);
-            let config = world.config(mode);
-            for k in 0..episodes {
-                let spec = rollout::episode_spec(&scene, &sim, &config, seed, k)
-                    .ok_or_else(|| format!("scene '{}' has no person who can stand in for the robot", scene.name))?;
-                let scn = spec.companion.is_some();
-                let log = match (&record, k) {
-                    (Some(path), 0) => {
-                        let file = std::fs::File::create(path)
-                            .map_err(|e| format!("cannot create {}: {e}", path.display()))?;
-                        let desc = format!(
-                            "scene {}, planner {}, seed {seed}, episode 0",
-                            scene.name,
-                            planner.name()
-                        );
-                        let log = rpl_train::record::record_episode(
-                            &sim,
-                            spec,
-                            derive(seed, k, NOISE),
-                            planner.as_mut(),
-                            std::io::BufWriter::new(file),
-                            &desc,
-                        )?;
-                        eprintln!("wrote {}", path.display());
-                        log
-                    }
-                    _ => rollout::run_episode(&sim, spec, derive(seed, k, NOISE), planner.as_mut()),
-                };
-                let time = log.steps as f32 * params.dt;
-                if json {
-                    let v = serde_json::json!({
-                        "scene": scene.name, "planner": planner.name(), "seed": seed, "episode": k,
-                        "mode": if scn { "scn" } else { "solo" }, "outcome": log.outcome.code(),
-                        "steps": log.steps, "time_s": time, "return": log.total_reward,
-                        "min_pedestrian_distance_m": finite(log.min_pedestrian_distance),
-                        "max_companion_distance_m": log.max_companion_distance,
-                    });
-                    out!("{v}");
-                } else {
-                    out!(
-                        "episode {k}: {} {} after {time:.1} s ({} steps), return {:.1}, nearest pedestrian {}, farthest companion {}",
-                        if scn { "SCN" } else { "solo" },
-                        log.outcome.code(),
-                        log.steps,
-                        log.total_reward,
-                        fmt_m(finite(log.min_pedestrian_distance)),
-                        fmt_m(log.max_companion_distance),
-                    );
-                }
-                if k == 0 {
-                    if let Some(path) = &plot {
-                        let title = format!(
-                            "{} / {} / seed {seed} episode 0: {} in {time:.1} s",
-                            scene.name,
-                            planner.name(),
-                            log.outcome.code()
-                        );
-                        std::fs::write(path, rpl_train::plot::episode_svg(&scene, &log, &title))
-                            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-                        eprintln!("wrote {}", path.display());
-                    }
-                }
-            }
-            Ok(())
+        out!("{v}");
+    } else {
+        print!("{}", rpl_train::eval::markdown(&r));
+        out!("\nplanner decision time: {decision_ms:.3} ms per step (wall clock, this machine)");
+    }
+    if let Some(dir) = plots {
+        std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        for (k, log) in logs.iter().take(4).enumerate() {
+            let path = dir.join(format!("{}-{}-{}-trial{k}.svg", scene.name, planner_name, mode_name));
+            let title = format!(
+                "{} / {planner_name} / {mode_name} / seed {seed} trial {k}: {}",
+                scene.name,
+                log.outcome.code()
+            );
+            std::fs::write(&path, rpl_train::plot::episode_svg(&scene, log, &title))
+                .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
         }
     }
+    Ok(())
+}
+
+fn sweep_orca(args: SweepOrcaArgs) -> Result<(), String> {
+    let SweepOrcaArgs {
+        data,
+        trials,
+        seed,
+        sensing,
+        top,
+        threads,
+    } = args;
+    let params = Params::PAPER;
+    let names: Vec<String> = registry::training_scenes().map(|s| s.name.to_owned()).collect();
+    let scenes: Vec<Scene> = names
+        .iter()
+        .map(|n| registry::load_scene(n, &params, Some(&data)))
+        .collect::<Result<_, _>>()?;
+    let sims: Vec<Simulator<'_>> = scenes.iter().map(|s| Simulator::new(s, params)).collect();
+    let configs = rpl_train::sweep::grid(sensing);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| e.to_string())?;
+    let bar = indicatif::ProgressBar::new(configs.len() as u64);
+    let rows = pool.install(|| rpl_train::sweep::run(&sims, &configs, trials, seed, &|| bar.inc(1)));
+    bar.finish_and_clear();
+    let previous = OrcaConfig {
+        sensing,
+        radius: 0.2,
+        person_radius: 0.25,
+        margin: 0.0,
+        time_horizon: 2.0,
+        time_horizon_obstacles: 1.0,
+        neighbour_distance: 4.0,
+    };
+    let defaults = OrcaConfig {
+        sensing,
+        ..OrcaConfig::default()
+    };
+    out!(
+        "{} settings, {trials} trials per scene and mode, seed {seed}, sensing {}:\n",
+        configs.len(),
+        sensing.name()
+    );
+    out!(
+        "{}",
+        rpl_train::sweep::markdown(&rows, &names, top, &[previous, defaults])
+    );
+    Ok(())
+}
+
+fn sim(args: SimArgs) -> Result<(), String> {
+    let SimArgs {
+        scene,
+        data,
+        planner,
+        policy,
+        orca,
+        search_margin,
+        mode,
+        world,
+        seed,
+        episodes,
+        plot,
+        record,
+        json,
+    } = args;
+    let (weights, params) = planner_setup(planner, policy.as_ref())?;
+    let mut planner = make_planner(planner, weights.as_ref(), &params, orca, search_margin);
+    let scene = registry::load_scene(&scene, &params, data.as_deref())?;
+    let sim = Simulator::new(&scene, params);
+    let config = world.config(mode);
+    for k in 0..episodes {
+        let spec = rollout::episode_spec(&scene, &sim, &config, seed, k)
+            .ok_or_else(|| format!("scene '{}' has no person who can stand in for the robot", scene.name))?;
+        let scn = spec.companion.is_some();
+        let log = match (&record, k) {
+            (Some(path), 0) => {
+                let file = std::fs::File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+                let desc = format!(
+                    "scene {}, planner {}, seed {seed}, episode 0",
+                    scene.name,
+                    planner.name()
+                );
+                let log = rpl_train::record::record_episode(
+                    &sim,
+                    spec,
+                    derive(seed, k, NOISE),
+                    planner.as_mut(),
+                    std::io::BufWriter::new(file),
+                    &desc,
+                )?;
+                eprintln!("wrote {}", path.display());
+                log
+            }
+            _ => rollout::run_episode(&sim, spec, derive(seed, k, NOISE), planner.as_mut()),
+        };
+        let time = log.steps as f32 * params.dt;
+        if json {
+            let v = serde_json::json!({
+                "scene": scene.name, "planner": planner.name(), "seed": seed, "episode": k,
+                "mode": if scn { "scn" } else { "solo" }, "outcome": log.outcome.code(),
+                "steps": log.steps, "time_s": time, "return": log.total_reward,
+                "min_pedestrian_distance_m": finite(log.min_pedestrian_distance),
+                "max_companion_distance_m": log.max_companion_distance,
+            });
+            out!("{v}");
+        } else {
+            out!(
+                    "episode {k}: {} {} after {time:.1} s ({} steps), return {:.1}, nearest pedestrian {}, farthest companion {}",
+                    if scn { "SCN" } else { "solo" },
+                    log.outcome.code(),
+                    log.steps,
+                    log.total_reward,
+                    fmt_m(finite(log.min_pedestrian_distance)),
+                    fmt_m(log.max_companion_distance),
+                );
+        }
+        if k == 0 {
+            if let Some(path) = &plot {
+                let title = format!(
+                    "{} / {} / seed {seed} episode 0: {} in {time:.1} s",
+                    scene.name,
+                    planner.name(),
+                    log.outcome.code()
+                );
+                std::fs::write(path, rpl_train::plot::episode_svg(&scene, &log, &title))
+                    .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+                eprintln!("wrote {}", path.display());
+            }
+        }
+    }
+    Ok(())
 }
 
 /// A policy's weights and the observation it takes.
