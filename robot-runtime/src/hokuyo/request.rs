@@ -53,6 +53,21 @@ pub enum Request {
     },
 }
 
+/// The character positions of the scan requests (`hokuyo_scip2.md` §3): `GD` / `GS` start end cluster (12
+/// characters), `MD` / `MS` the same then interval and scan count (15).
+pub mod field {
+    use core::ops::Range;
+    pub const COMMAND: Range<usize> = 0..2;
+    pub const START: Range<usize> = 2..6;
+    pub const END: Range<usize> = 6..10;
+    pub const CLUSTER: Range<usize> = 10..12;
+    pub const INTERVAL: Range<usize> = 12..13;
+    pub const SCANS: Range<usize> = 13..15;
+    /// The length of a GD/GS and of an MD/MS command line.
+    pub const GET_LEN: usize = CLUSTER.end;
+    pub const MEASURE_LEN: usize = SCANS.end;
+}
+
 /// A command line that is not a request this codec knows.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum RequestError {
@@ -145,8 +160,8 @@ impl Request {
         let s = std::str::from_utf8(line).ok()?;
         // Optional string characters after ';' are a tag, not part of the command.
         let s = s.split(';').next()?;
-        let num = |a: usize, b: usize| -> Option<u32> {
-            let t = s.get(a..b)?;
+        let num = |r: core::ops::Range<usize>| -> Option<u32> {
+            let t = s.get(r)?;
             t.bytes().all(|c| c.is_ascii_digit()).then(|| t.parse().ok()).flatten()
         };
         // GD/MD: 3-character values; GS/MS: 2-character.
@@ -165,20 +180,22 @@ impl Request {
             "BM" => Request::Bm,
             "QT" => Request::Qt,
             "RS" => Request::Rs,
-            _ if s.len() == 12 && (s.starts_with("GD") || s.starts_with("GS")) => Request::Get {
+            _ if s.len() == field::GET_LEN && matches!(s.get(field::COMMAND), Some("GD" | "GS")) => Request::Get {
                 encoding: encoding(),
-                start: num(2, 6)? as u16,
-                end: num(6, 10)? as u16,
-                cluster: num(10, 12)? as u8,
+                start: num(field::START)? as u16,
+                end: num(field::END)? as u16,
+                cluster: num(field::CLUSTER)? as u8,
             },
-            _ if s.len() == 15 && (s.starts_with("MD") || s.starts_with("MS")) => Request::Measure {
-                encoding: encoding(),
-                start: num(2, 6)? as u16,
-                end: num(6, 10)? as u16,
-                cluster: num(10, 12)? as u8,
-                interval: num(12, 13)? as u8,
-                scans: num(13, 15)? as u8,
-            },
+            _ if s.len() == field::MEASURE_LEN && matches!(s.get(field::COMMAND), Some("MD" | "MS")) => {
+                Request::Measure {
+                    encoding: encoding(),
+                    start: num(field::START)? as u16,
+                    end: num(field::END)? as u16,
+                    cluster: num(field::CLUSTER)? as u8,
+                    interval: num(field::INTERVAL)? as u8,
+                    scans: num(field::SCANS)? as u8,
+                }
+            }
             _ => return None,
         })
     }
