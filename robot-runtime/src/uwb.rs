@@ -71,6 +71,8 @@ pub enum UwbError {
     TooManyRanges,
     #[error("a line longer than {} bytes was dropped", ListenerDecoder::MAX_LINE)]
     LineTooLong,
+    #[error("{0} received bytes were dropped: more than {max} waited to be read", max = ListenerDecoder::MAX_INPUT)]
+    InputOverflow(usize),
 }
 
 /// TLV requests of the generic API.
@@ -348,19 +350,36 @@ pub fn emit_listener_line(index: u8, id: &str, x: f32, y: f32, quality: u8, out:
 }
 
 /// The stream decoder of the DWM1001's UART (shell or listener): LF-terminated lines (CR removed, at most
-/// [`ListenerDecoder::MAX_LINE`] bytes), each parsed by [`parse_line`]. A [`crate::codec::Decoder`].
-#[derive(Debug, Default)]
+/// [`ListenerDecoder::MAX_LINE`] bytes), each parsed by [`parse_line`] when `next` reaches its end. A
+/// [`crate::codec::Decoder`]; bytes wait in a bounded input ([`ListenerDecoder::MAX_INPUT`]; an overflow is
+/// reported as [`UwbError::InputOverflow`]).
+#[derive(Debug)]
 pub struct ListenerDecoder {
-    line: Vec<u8>,
+    input: crate::codec::InputBuffer,
+    line: heapless::Vec<u8, { ListenerDecoder::MAX_LINE }>,
     overflow: bool,
-    ready: std::collections::VecDeque<Result<ShellLine, UwbError>>,
+    /// The line under way lost bytes to an input overflow (already reported): drop it at its end.
+    cut: bool,
+}
+
+impl Default for ListenerDecoder {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 impl ListenerDecoder {
     pub const MAX_LINE: usize = 512;
+    /// The most received bytes held before `next` reads them (about a second of ten tags at 10 Hz).
+    pub const MAX_INPUT: usize = 8 * 1024;
 
     pub fn new() -> Self {
-        Self::default()
+        ListenerDecoder {
+            input: crate::codec::InputBuffer::with_capacity(Self::MAX_INPUT),
+            line: heapless::Vec::new(),
+            overflow: false,
+            cut: false,
+        }
     }
 }
 
@@ -369,26 +388,45 @@ impl crate::codec::Decoder for ListenerDecoder {
     type Error = UwbError;
 
     fn push(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            match b {
-                b'\n' => {
-                    if self.overflow {
-                        self.ready.push_back(Err(UwbError::LineTooLong));
-                    } else if !self.line.is_empty() {
-                        self.ready.push_back(parse_line(&String::from_utf8_lossy(&self.line)));
-                    }
-                    self.line.clear();
-                    self.overflow = false;
-                }
-                b'\r' => {}
-                _ if self.line.len() >= Self::MAX_LINE => self.overflow = true,
-                _ => self.line.push(b),
-            }
-        }
+        self.input.push(bytes);
     }
 
     fn next(&mut self) -> Option<Result<ShellLine, UwbError>> {
-        self.ready.pop_front()
+        let dropped = self.input.take_dropped();
+        if dropped > 0 {
+            // The bytes lost may have cut the line under way.
+            self.line.clear();
+            self.cut = true;
+            return Some(Err(UwbError::InputOverflow(dropped)));
+        }
+        while let Some(b) = self.input.bytes_mut().pop_front() {
+            match b {
+                b'\n' => {
+                    let event = if self.cut {
+                        None
+                    } else if self.overflow {
+                        Some(Err(UwbError::LineTooLong))
+                    } else if !self.line.is_empty() {
+                        Some(parse_line(&String::from_utf8_lossy(&self.line)))
+                    } else {
+                        None
+                    };
+                    self.line.clear();
+                    self.overflow = false;
+                    self.cut = false;
+                    if event.is_some() {
+                        return event;
+                    }
+                }
+                b'\r' => {}
+                _ => {
+                    if self.line.push(b).is_err() {
+                        self.overflow = true;
+                    }
+                }
+            }
+        }
+        None
     }
 }
 
@@ -526,5 +564,24 @@ mod tests {
             ]
         );
         assert!(got[0].is_ok() && got[2].is_ok());
+    }
+
+    #[test]
+    fn an_input_overflow_is_reported_and_the_cut_line_dropped() {
+        use crate::codec::Decoder;
+        let mut d = ListenerDecoder::new();
+        let line = b"POS,0,0001,1.00,2.00,0.00,90,1\r\n";
+        let mut bytes = Vec::new();
+        while bytes.len() < ListenerDecoder::MAX_INPUT + 10 {
+            bytes.extend_from_slice(line);
+        }
+        d.push(&bytes);
+        let dropped = bytes.len() - ListenerDecoder::MAX_INPUT;
+        assert_eq!(d.next(), Some(Err(UwbError::InputOverflow(dropped))));
+        let rest: Vec<_> = std::iter::from_fn(|| d.next()).collect();
+        assert!(!rest.is_empty() && rest.iter().all(|l| matches!(l, Ok(ShellLine::Tag { .. }))));
+        // The line the overflow cut is dropped, every later one is whole.
+        let whole = ListenerDecoder::MAX_INPUT / line.len();
+        assert!(rest.len() == whole || rest.len() == whole - 1, "{} lines", rest.len());
     }
 }

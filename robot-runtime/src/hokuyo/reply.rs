@@ -9,7 +9,7 @@
 #![allow(clippy::large_enum_variant, clippy::result_large_err)]
 
 use super::{checksum, decode, encode, Request};
-use crate::codec::Decoder;
+use crate::codec::{Decoder, InputBuffer};
 
 /// One line of a reply, without its LF.
 pub type Line = heapless::Vec<u8, { ReplyParser::MAX_LINE }>;
@@ -100,13 +100,18 @@ pub enum ScipError {
 
 /// Splits a byte stream into replies (a [`Decoder`]: `push` the bytes, then `next` until None). Bytes wait in
 /// a bounded input buffer until `next` reads them, so a reply is parsed only when asked for.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct ReplyParser {
-    input: std::collections::VecDeque<u8>,
-    dropped: usize,
+    input: InputBuffer,
     line: Line,
     lines: heapless::Vec<Line, { ReplyParser::MAX_LINES }>,
     damaged: Option<ScipError>,
+}
+
+impl Default for ReplyParser {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 impl ReplyParser {
@@ -120,8 +125,10 @@ impl ReplyParser {
 
     pub fn new() -> Self {
         ReplyParser {
-            input: std::collections::VecDeque::with_capacity(Self::MAX_INPUT),
-            ..Default::default()
+            input: InputBuffer::with_capacity(Self::MAX_INPUT),
+            line: Line::new(),
+            lines: heapless::Vec::new(),
+            damaged: None,
         }
     }
 
@@ -242,25 +249,20 @@ impl Decoder for ReplyParser {
     /// Holds the bytes for `next`; beyond [`ReplyParser::MAX_INPUT`] waiting bytes the oldest are dropped
     /// (reported by the next `next`).
     fn push(&mut self, bytes: &[u8]) {
-        self.input.extend(bytes);
-        if self.input.len() > Self::MAX_INPUT {
-            let excess = self.input.len() - Self::MAX_INPUT;
-            self.input.drain(..excess);
-            self.dropped += excess;
-        }
+        self.input.push(bytes);
     }
 
     /// The next complete reply (or error), if the held bytes complete one.
     fn next(&mut self) -> Option<Result<Reply, ScipError>> {
-        if self.dropped > 0 {
-            let n = core::mem::take(&mut self.dropped);
+        let n = self.input.take_dropped();
+        if n > 0 {
             // The bytes lost may have cut the reply under way.
             self.line.clear();
             self.lines.clear();
             self.damaged = None;
             return Some(Err(ScipError::InputOverflow(n)));
         }
-        while let Some(b) = self.input.pop_front() {
+        while let Some(b) = self.input.bytes_mut().pop_front() {
             if let Some(event) = self.byte(b) {
                 return Some(event);
             }

@@ -3,8 +3,7 @@
 //! A packet (`kobuki.md` §2): `AA 55`, the payload's length N, N payload bytes (sub-payloads `id len data`),
 //! and the XOR checksum of the length byte and the payload.
 
-use crate::codec::Decoder;
-use std::collections::VecDeque;
+use crate::codec::{Decoder, InputBuffer};
 
 pub const HEADER: [u8; 2] = [0xAA, 0x55];
 /// Smallest payload: one sub-payload with one data byte.
@@ -64,9 +63,15 @@ pub enum FrameError {
 /// frame is not lost. The XOR checksum passes one damaged candidate in 256, so a candidate must also be
 /// well-formed: its sub-payloads (`id len data`) must fill the payload exactly. (The driver checks the
 /// checksum only; a stream fragment that passes both is still possible, and is reported by the decoder.)
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct FrameFinder {
-    buf: VecDeque<u8>,
+    input: InputBuffer,
+}
+
+impl Default for FrameFinder {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 impl FrameFinder {
@@ -75,13 +80,13 @@ impl FrameFinder {
 
     pub fn new() -> Self {
         FrameFinder {
-            buf: VecDeque::with_capacity(Self::CAPACITY),
+            input: InputBuffer::with_capacity(Self::CAPACITY),
         }
     }
 
     /// Bytes held, waiting for the rest of a frame.
     pub fn pending(&self) -> usize {
-        self.buf.len()
+        self.input.bytes().len()
     }
 }
 
@@ -93,57 +98,56 @@ impl Decoder for FrameFinder {
     /// Adds received bytes. If the buffer would exceed its capacity, the oldest bytes are dropped (they are
     /// reported as skipped by the next call to `next`).
     fn push(&mut self, bytes: &[u8]) {
-        self.buf.extend(bytes);
+        self.input.push(bytes);
     }
 
     fn next(&mut self) -> Option<Result<Payload, FrameError>> {
-        if self.buf.len() > Self::CAPACITY {
-            let excess = self.buf.len() - Self::CAPACITY;
-            self.buf.drain(..excess);
+        let excess = self.input.take_dropped();
+        if excess > 0 {
             return Some(Err(FrameError::Skipped(excess)));
         }
+        let buf = self.input.bytes_mut();
         // Skip to the first possible header.
-        let start = (0..self.buf.len())
-            .find(|&i| self.buf[i] == HEADER[0] && (i + 1 >= self.buf.len() || self.buf[i + 1] == HEADER[1]));
+        let start = (0..buf.len()).find(|&i| buf[i] == HEADER[0] && (i + 1 >= buf.len() || buf[i + 1] == HEADER[1]));
         match start {
             None => {
-                let n = self.buf.len();
-                self.buf.clear();
+                let n = buf.len();
+                buf.clear();
                 return (n > 0).then_some(Err(FrameError::Skipped(n)));
             }
             Some(s) if s > 0 => {
-                self.buf.drain(..s);
+                buf.drain(..s);
                 return Some(Err(FrameError::Skipped(s)));
             }
             Some(_) => {}
         }
-        if self.buf.len() <= field::LENGTH {
+        if buf.len() <= field::LENGTH {
             return None;
         }
-        let len = self.buf[field::LENGTH];
+        let len = buf[field::LENGTH];
         if (len as usize) < MIN_PAYLOAD {
-            self.buf.drain(..1);
+            buf.drain(..1);
             return Some(Err(FrameError::BadLength(len)));
         }
-        if self.buf.len() <= field::checksum(len) {
+        if buf.len() <= field::checksum(len) {
             return None;
         }
         let mut payload = Payload::new();
-        for &b in self.buf.range(field::payload(len)) {
+        for &b in buf.range(field::payload(len)) {
             // Cannot fail: a length byte counts at most MAX_PAYLOAD bytes.
             let _ = payload.push(b);
         }
-        let stored = self.buf[field::checksum(len)];
+        let stored = buf[field::checksum(len)];
         let computed = checksum(&payload) ^ len;
         if stored != computed {
-            self.buf.drain(..1);
+            buf.drain(..1);
             return Some(Err(FrameError::Checksum { len, stored, computed }));
         }
         if !sub_payloads_fill(&payload) {
-            self.buf.drain(..1);
+            buf.drain(..1);
             return Some(Err(FrameError::Structure(len)));
         }
-        self.buf.drain(..=field::checksum(len));
+        buf.drain(..=field::checksum(len));
         Some(Ok(payload))
     }
 }
