@@ -15,7 +15,7 @@ use crate::math::{sigmoid_in_place, tanh_in_place};
 /// Forward. `a` comes in holding z and leaves holding the activations [i, f, g, o] (what backward and tangent
 /// read); writes the cell c, tc = tanh(c) and h = o·tc.
 pub fn forward(a: &mut [f32], c_prev: Option<&[f32]>, c: &mut [f32], tc: &mut [f32], h: &mut [f32]) {
-    const_width(a, c);
+    check_width(a, c);
     let n = c.len();
     sigmoid_in_place(&mut a[..2 * n]);
     tanh_in_place(&mut a[2 * n..3 * n]);
@@ -32,7 +32,7 @@ pub fn forward(a: &mut [f32], c_prev: Option<&[f32]>, c: &mut [f32], tc: &mut [f
 }
 
 /// The gates are four times the cell's width (a mismatch is a bug of the caller, not of its input).
-fn const_width(a: &[f32], c: &[f32]) {
+fn check_width(a: &[f32], c: &[f32]) {
     debug_assert_eq!(a.len(), 4 * c.len(), "LSTM gates must be 4 × the cell width");
 }
 
@@ -48,7 +48,7 @@ pub fn backward(
     dz: &mut [f32],
     dc_to_prev: &mut [f32],
 ) {
-    const_width(a, tc);
+    check_width(a, tc);
     let n = tc.len();
     for u in 0..n {
         let (i, f, g, o) = (a[u], a[n + u], a[2 * n + u], a[3 * n + u]);
@@ -65,7 +65,7 @@ pub fn backward(
 /// Tangent. From the activations `a`, `tc` and the forward pass's c_prev with its tangent (`prev`: (c_prev,
 /// dc_prev), None at a first step), and the tangent `dz` of the pre-activations, writes the tangents of c and h.
 pub fn tangent(a: &[f32], tc: &[f32], prev: Option<(&[f32], &[f32])>, dz: &[f32], dc: &mut [f32], dh: &mut [f32]) {
-    const_width(a, tc);
+    check_width(a, tc);
     let n = tc.len();
     for u in 0..n {
         let (i, f, g, o) = (a[u], a[n + u], a[2 * n + u], a[3 * n + u]);

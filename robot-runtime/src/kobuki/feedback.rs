@@ -3,7 +3,7 @@
 //! Data, Inertial) have their byte positions named ([`basic`], [`inertial`]) and a `parse` and an `emit` side
 //! by side; [`FeedbackDecoder`] is the stream decoder of the base's port.
 
-use super::frame::{emit_packet, FrameError, FrameFinder, Payload};
+use super::frame::{emit_packet, FrameError, FrameFinder};
 use crate::codec::Decoder;
 
 /// The byte positions of Basic Sensor Data (id 1, 15 bytes).
@@ -225,7 +225,7 @@ impl Decoder for FeedbackDecoder {
     }
 }
 
-/// Emits a feedback packet holding `items` (Basic Sensor Data and, when given, the inertial heading): what the
+/// Emits a feedback packet holding `basic` and, when given, the inertial `heading` (0.01°): what the
 /// emulated base sends.
 pub fn emit_feedback(basic: &BasicSensorData, heading: Option<i16>, out: &mut Vec<u8>) {
     let mut payload = Vec::with_capacity(26);
@@ -234,11 +234,6 @@ pub fn emit_feedback(basic: &BasicSensorData, heading: Option<i16>, out: &mut Ve
         emit_inertial(h, 0, &mut payload);
     }
     emit_packet(&payload, out);
-}
-
-/// A frame's payload as the type the finder yields (for tests and tools holding a slice).
-pub fn payload_of(bytes: &[u8]) -> Option<Payload> {
-    Payload::from_slice(bytes).ok()
 }
 
 /// The most sub-payloads a packet can hold (each takes at least 3 of its 255 bytes).

@@ -18,7 +18,7 @@ mod frame;
 
 pub use convert::{base_control, limit_acceleration, velocities, ACCEL, ANG_ACCEL, WHEEL_BASE_M};
 pub use feedback::{
-    basic, emit_feedback, emit_inertial, inertial, payload_of, BaseError, BasicSensorData, Feedback, FeedbackDecoder,
+    basic, emit_feedback, emit_inertial, inertial, BaseError, BasicSensorData, Feedback, FeedbackDecoder,
     FeedbackError, GyroSamples, SubPayload, Version, MAX_SUB_PAYLOADS,
 };
 pub use frame::{
