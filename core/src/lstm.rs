@@ -14,21 +14,59 @@ use crate::math::{sigmoid_in_place, tanh_in_place};
 
 /// Forward. `a` comes in holding z and leaves holding the activations [i, f, g, o] (what backward and tangent
 /// read); writes the cell c, tc = tanh(c) and h = o·tc.
+#[inline(always)]
 pub fn forward(a: &mut [f32], c_prev: Option<&[f32]>, c: &mut [f32], tc: &mut [f32], h: &mut [f32]) {
     check_width(a, c);
     let n = c.len();
     sigmoid_in_place(&mut a[..2 * n]);
     tanh_in_place(&mut a[2 * n..3 * n]);
     sigmoid_in_place(&mut a[3 * n..]);
-    for u in 0..n {
-        let cp = c_prev.map_or(0.0, |p| p[u]);
-        c[u] = a[n + u] * cp + a[u] * a[2 * n + u];
+    let [i, f, g, o] = gates(a, n);
+    match c_prev {
+        Some(p) => cell(i, f, g, &p[..n], c),
+        None => cell(i, f, g, Zeros, c),
     }
     tc.copy_from_slice(c);
     tanh_in_place(tc);
-    for u in 0..n {
-        h[u] = a[3 * n + u] * tc[u];
+    for (h, (&o, &tc)) in h.iter_mut().zip(o.iter().zip(tc.iter())) {
+        *h = o * tc;
     }
+}
+
+/// c = f·c_prev + i·g.
+#[inline(always)]
+fn cell(i: &[f32], f: &[f32], g: &[f32], c_prev: impl Values, c: &mut [f32]) {
+    let n = c.len();
+    let (i, f, g) = (&i[..n], &f[..n], &g[..n]);
+    for u in 0..n {
+        c[u] = f[u] * c_prev.at(u) + i[u] * g[u];
+    }
+}
+
+/// The previous step's values, or zeros at a trajectory's first step: the loops below are written once and
+/// compiled for each, so neither reads an `Option` per unit (which would keep them out of vector lanes).
+trait Values: Copy {
+    fn at(self, u: usize) -> f32;
+}
+impl Values for &[f32] {
+    #[inline(always)]
+    fn at(self, u: usize) -> f32 {
+        self[u]
+    }
+}
+#[derive(Clone, Copy)]
+struct Zeros;
+impl Values for Zeros {
+    #[inline(always)]
+    fn at(self, _: usize) -> f32 {
+        0.0
+    }
+}
+
+/// The four gates' slices [i, f, g, o] of `a`, each `n` long.
+#[inline(always)]
+fn gates(a: &[f32], n: usize) -> [&[f32]; 4] {
+    [&a[..n], &a[n..2 * n], &a[2 * n..3 * n], &a[3 * n..4 * n]]
 }
 
 /// The gates are four times the cell's width (a mismatch is a bug of the caller, not of its input).
@@ -39,6 +77,7 @@ fn check_width(a: &[f32], c: &[f32]) {
 /// Backward. From the activations `a`, `tc` and `c_prev` of the forward pass, the gradient `dh` reaching h and
 /// `dc_next` reaching c from the next step (the next step's dc·f), writes the gradient `dz` of the
 /// pre-activations and `dc_to_prev` = dc·f, the part that reaches c_prev.
+#[inline(always)]
 pub fn backward(
     a: &[f32],
     tc: &[f32],
@@ -50,32 +89,75 @@ pub fn backward(
 ) {
     check_width(a, tc);
     let n = tc.len();
+    match c_prev {
+        Some(p) => backward_units(a, tc, &p[..n], dh, dc_next, dz, dc_to_prev),
+        None => backward_units(a, tc, Zeros, dh, dc_next, dz, dc_to_prev),
+    }
+}
+
+#[inline(always)]
+fn backward_units(
+    a: &[f32],
+    tc: &[f32],
+    c_prev: impl Values,
+    dh: &[f32],
+    dc_next: &[f32],
+    dz: &mut [f32],
+    dc_to_prev: &mut [f32],
+) {
+    let n = tc.len();
+    let [i, f, g, o] = gates(a, n);
+    let (dh, dc_next, dc_to_prev) = (&dh[..n], &dc_next[..n], &mut dc_to_prev[..n]);
+    let (dz_i, rest) = dz[..4 * n].split_at_mut(n);
+    let (dz_f, rest) = rest.split_at_mut(n);
+    let (dz_g, dz_o) = rest.split_at_mut(n);
     for u in 0..n {
-        let (i, f, g, o) = (a[u], a[n + u], a[2 * n + u], a[3 * n + u]);
+        let (i, f, g, o) = (i[u], f[u], g[u], o[u]);
         let dc = dh[u] * o * (1.0 - tc[u] * tc[u]) + dc_next[u];
-        let cp = c_prev.map_or(0.0, |p| p[u]);
-        dz[u] = dc * g * i * (1.0 - i);
-        dz[n + u] = dc * cp * f * (1.0 - f);
-        dz[2 * n + u] = dc * i * (1.0 - g * g);
-        dz[3 * n + u] = dh[u] * tc[u] * o * (1.0 - o);
+        let cp = c_prev.at(u);
+        dz_i[u] = dc * g * i * (1.0 - i);
+        dz_f[u] = dc * cp * f * (1.0 - f);
+        dz_g[u] = dc * i * (1.0 - g * g);
+        dz_o[u] = dh[u] * tc[u] * o * (1.0 - o);
         dc_to_prev[u] = dc * f;
     }
 }
 
 /// Tangent. From the activations `a`, `tc` and the forward pass's c_prev with its tangent (`prev`: (c_prev,
 /// dc_prev), None at a first step), and the tangent `dz` of the pre-activations, writes the tangents of c and h.
+#[inline(always)]
 pub fn tangent(a: &[f32], tc: &[f32], prev: Option<(&[f32], &[f32])>, dz: &[f32], dc: &mut [f32], dh: &mut [f32]) {
     check_width(a, tc);
     let n = tc.len();
+    match prev {
+        Some((c, d)) => tangent_units(a, tc, &c[..n], &d[..n], dz, dc, dh),
+        None => tangent_units(a, tc, Zeros, Zeros, dz, dc, dh),
+    }
+}
+
+#[inline(always)]
+fn tangent_units(
+    a: &[f32],
+    tc: &[f32],
+    c_prev: impl Values,
+    dc_prev: impl Values,
+    dz: &[f32],
+    dc: &mut [f32],
+    dh: &mut [f32],
+) {
+    let n = tc.len();
+    let [i, f, g, o] = gates(a, n);
+    let [dz_i, dz_f, dz_g, dz_o] = gates(dz, n);
+    let (dc, dh) = (&mut dc[..n], &mut dh[..n]);
     for u in 0..n {
-        let (i, f, g, o) = (a[u], a[n + u], a[2 * n + u], a[3 * n + u]);
+        let (i, f, g, o) = (i[u], f[u], g[u], o[u]);
         let (di, df, dg, d_o) = (
-            dz[u] * i * (1.0 - i),
-            dz[n + u] * f * (1.0 - f),
-            dz[2 * n + u] * (1.0 - g * g),
-            dz[3 * n + u] * o * (1.0 - o),
+            dz_i[u] * i * (1.0 - i),
+            dz_f[u] * f * (1.0 - f),
+            dz_g[u] * (1.0 - g * g),
+            dz_o[u] * o * (1.0 - o),
         );
-        let (cp, dcp) = prev.map_or((0.0, 0.0), |(c, d)| (c[u], d[u]));
+        let (cp, dcp) = (c_prev.at(u), dc_prev.at(u));
         let dck = df * cp + f * dcp + di * g + i * dg;
         dc[u] = dck;
         dh[u] = d_o * tc[u] + o * (1.0 - tc[u] * tc[u]) * dck;

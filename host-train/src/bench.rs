@@ -3,6 +3,7 @@
 use rpl_core::observation::OBS_DIM;
 use rpl_core::policy::N_PARAMS;
 use rpl_core::Params;
+use rpl_train::cluster::OneProcess;
 use rpl_train::nn::policy;
 use rpl_train::scene::{corridor, registry, EpisodeConfig, Scene};
 use rpl_train::sim::Simulator;
@@ -84,6 +85,7 @@ pub fn run(data: Option<&PathBuf>, threads: usize, json: bool) -> Result<(), Str
         observation: Default::default(),
         params: Params::PAPER,
         trpo: Default::default(),
+        shards: 1,
     };
     let mut ck = Checkpoint::new(config);
     let mut weights = Box::new(rpl_core::PolicyWeights::zeroed());
@@ -97,11 +99,13 @@ pub fn run(data: Option<&PathBuf>, threads: usize, json: bool) -> Result<(), Str
         [0.5; 2],
         99,
         50_000,
-    );
+        &OneProcess,
+    )
+    .map_err(|e| e.to_string())?;
     let rollout_s = t.elapsed().as_secs_f64();
     let rollout_steps: usize = trajs.iter().map(|t| t.len()).sum();
     let t = Instant::now();
-    let _ = iteration(&mut ck, &sims);
+    iteration(&mut ck, &sims, &OneProcess)?;
     let c = t.elapsed().as_secs_f64();
     let d = rollout_steps as f64 / rollout_s;
     let machine = rpl_train::machine::Machine::this();

@@ -1,6 +1,7 @@
 //! rpl-train: the host side of rpl. It links rpl-core with std for the simulator over real crowd data
 //! (Algorithm 1), training, baselines and evaluation. Module map:
 //!
+//! - [`cluster`]: training and evaluation over several processes (MPI) with the bits of one: sums over shards.
 //! - [`data`]: loaders of the original crowd files (EWAP obsmat, UCY vsp) and their maps.
 //! - [`world`]: obstacles as segments with a bucketed index; the simulated URG-04LX scan; the occupancy grid.
 //! - [`track`]: a person's trajectory on a scene's 0.1 s clock.
@@ -18,6 +19,7 @@
 //! - [`trpo`]: PO-TRPO (Algorithm 2): batches, GAE, the policy and value trust-region steps, training runs.
 //! - [`plot`]: episodes drawn like the paper's Fig. 4.
 
+pub mod cluster;
 pub mod data;
 pub mod eval;
 pub mod machine;

@@ -144,7 +144,14 @@ struct TrainArgs {
     /// rpl_train::trpo::TrpoConfig::max_kl). A new run's setting.
     #[arg(long, value_parser = finite_positive)]
     max_kl: Option<f32>,
+    /// Shards every sum over the batch is taken over (rpl_train::cluster): the run gives the same bits on any
+    /// number of MPI processes up to N (default 1: the trainer's arithmetic before shards). A new run's setting.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
+    shards: Option<u32>,
 }
+
+/// A new run's shard count unless --shards says otherwise.
+const DEFAULT_SHARDS: u32 = 1;
 
 fn finite_positive(s: &str) -> Result<f32, String> {
     match s.parse::<f32>() {
@@ -638,11 +645,122 @@ fn train(args: TrainArgs) -> Result<(), String> {
         observation,
         learn_sigma,
         max_kl,
+        shards,
     } = args;
-    use rpl_train::trpo::checkpoint::{Checkpoint, RunConfig};
+    use rpl_train::trpo::checkpoint::Checkpoint;
     use rpl_train::trpo::train::{self, RunDir};
+    let world = rpl_train::cluster::world()?;
+    let ranks = world.as_ref();
+    // Rank 0 opens or creates the run; the others receive its checkpoint (or its error).
+    let opened = if ranks.rank() == 0 {
+        Some(open_run(
+            data.as_deref(),
+            out,
+            resume,
+            scenes,
+            iterations,
+            batch_steps,
+            seed,
+            mode,
+            pace,
+            pedestrians,
+            value_steps,
+            fisher_every,
+            likelihood,
+            progress_shaping,
+            observation,
+            learn_sigma,
+            max_kl,
+            shards,
+        ))
+    } else {
+        None
+    };
+    let mut message = match &opened {
+        Some(Ok((_, ck))) => [vec![1u8], ck.to_bytes().map_err(|e| e.to_string())?].concat(),
+        Some(Err(e)) => [vec![0u8], e.as_bytes().to_vec()].concat(),
+        None => Vec::new(),
+    };
+    ranks.broadcast(&mut message);
+    let (run, mut ck) = match opened {
+        Some(result) => result?,
+        None => match message.split_first() {
+            Some((1, bytes)) => (
+                RunDir {
+                    dir: PathBuf::from("(rank 0's run)"),
+                },
+                Checkpoint::from_bytes(bytes, std::path::Path::new("rank 0's checkpoint"))?,
+            ),
+            _ => {
+                return Err(format!(
+                    "rank 0 could not open the run: {}",
+                    String::from_utf8_lossy(message.get(1..).unwrap_or(&[]))
+                ))
+            }
+        },
+    };
+    let bar = if ranks.rank() == 0 {
+        indicatif::ProgressBar::new(ck.config.iterations as u64)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} iterations, eta {eta} {msg}")
+            .map_err(|e| e.to_string())?,
+    );
+    bar.set_position(ck.iterations_done as u64);
+    train::train(&run, &mut ck, data.as_deref(), ranks, |log| {
+        bar.set_message(format!(
+            "return {:.0}, RG {:.1}% LC {:.1}% HC {:.1}% HP {:.1}% HO {:.1}%, {:.1} s/it",
+            log.avg_discounted_return,
+            log.rates[0],
+            log.rates[1],
+            log.rates[2],
+            log.rates[3],
+            log.rates[4],
+            log.seconds
+        ));
+        bar.inc(1);
+    })?;
+    bar.finish();
+    if ranks.rank() == 0 {
+        eprintln!(
+            "run in {}: {} iterations on {} process(es); policy {}",
+            run.dir.display(),
+            ck.iterations_done,
+            ranks.size(),
+            run.policy().display()
+        );
+    }
+    Ok(())
+}
+
+/// Opens the run to resume (checking that no new-run option differs) or creates a new one.
+#[allow(clippy::too_many_arguments)]
+fn open_run(
+    _data: Option<&std::path::Path>,
+    out: Option<PathBuf>,
+    resume: Option<PathBuf>,
+    scenes: Option<Vec<String>>,
+    iterations: Option<u32>,
+    batch_steps: usize,
+    seed: u64,
+    mode: Mode,
+    pace: CompanionPace,
+    pedestrians: Pedestrians,
+    value_steps: Option<u32>,
+    fisher_every: Option<u32>,
+    likelihood: Option<rpl_train::trpo::Likelihood>,
+    progress_shaping: Option<f32>,
+    observation: Option<Layout>,
+    learn_sigma: bool,
+    max_kl: Option<f32>,
+    shards: Option<u32>,
+) -> Result<(rpl_train::trpo::train::RunDir, rpl_train::trpo::checkpoint::Checkpoint), String> {
+    use rpl_train::trpo::checkpoint::{Checkpoint, RunConfig};
+    use rpl_train::trpo::train::RunDir;
     use rpl_train::trpo::TrpoConfig;
-    let (run, mut ck) = match resume {
+    match resume {
         Some(dir) => {
             let run = RunDir { dir };
             let mut ck = Checkpoint::load(&run.checkpoint())?;
@@ -664,6 +782,7 @@ fn train(args: TrainArgs) -> Result<(), String> {
                 ("--observation", observation.is_some_and(|v| v != ck.config.observation)),
                 ("--learn-sigma", learn_sigma && !t.learn_sigma),
                 ("--max-kl", max_kl.is_some_and(|v| Some(v) != t.max_kl)),
+                ("--shards", shards.is_some_and(|v| v != ck.config.shards)),
             ];
             if let Some((option, _)) = kept.iter().find(|(_, differs)| *differs) {
                 return Err(format!(
@@ -675,7 +794,7 @@ fn train(args: TrainArgs) -> Result<(), String> {
             if let Some(n) = iterations {
                 ck.config.iterations = n;
             }
-            (run, ck)
+            Ok((run, ck))
         }
         None => {
             let dir = out.ok_or("--out RUN is needed for a new run")?;
@@ -690,6 +809,7 @@ fn train(args: TrainArgs) -> Result<(), String> {
                 pedestrians,
                 observation: observation.unwrap_or_default(),
                 params: Params::PAPER,
+                shards: shards.unwrap_or(DEFAULT_SHARDS),
                 trpo: TrpoConfig {
                     value_steps: value_steps.unwrap_or(1) as usize,
                     fisher_every: fisher_every.map_or(TrpoConfig::default().fisher_every, |n| n as usize),
@@ -701,36 +821,9 @@ fn train(args: TrainArgs) -> Result<(), String> {
                 },
             };
             let run = RunDir::create(dir, &config)?;
-            (run, Checkpoint::new(config))
+            Ok((run, Checkpoint::new(config)))
         }
-    };
-    let bar = indicatif::ProgressBar::new(ck.config.iterations as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} iterations, eta {eta} {msg}")
-            .map_err(|e| e.to_string())?,
-    );
-    bar.set_position(ck.iterations_done as u64);
-    train::train(&run, &mut ck, data.as_deref(), |log| {
-        bar.set_message(format!(
-            "return {:.0}, RG {:.1}% LC {:.1}% HC {:.1}% HP {:.1}% HO {:.1}%, {:.1} s/it",
-            log.avg_discounted_return,
-            log.rates[0],
-            log.rates[1],
-            log.rates[2],
-            log.rates[3],
-            log.rates[4],
-            log.seconds
-        ));
-        bar.inc(1);
-    })?;
-    bar.finish();
-    eprintln!(
-        "run in {}: {} iterations; policy {}",
-        run.dir.display(),
-        ck.iterations_done,
-        run.policy().display()
-    );
-    Ok(())
+    }
 }
 
 fn finite(x: f32) -> Option<f32> {

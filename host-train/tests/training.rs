@@ -3,6 +3,7 @@
 use rpl_core::policy::PolicyWeights;
 use rpl_core::termination::Outcome;
 use rpl_core::Params;
+use rpl_train::cluster::OneProcess;
 use rpl_train::planner::PolicyPlanner;
 use rpl_train::rollout::run_batch;
 use rpl_train::scene::{corridor, EpisodeConfig, Mode};
@@ -24,6 +25,7 @@ fn config(batch_steps: usize, iterations: u32) -> RunConfig {
         observation: Default::default(),
         params: Params::PAPER,
         trpo: Default::default(),
+        shards: 1,
     }
 }
 
@@ -101,6 +103,52 @@ fn a_resumed_run_continues_bit_identically_on_any_thread_count() {
     let _ = std::fs::remove_dir_all(&base);
 }
 
+/// A run in shards (what several MPI processes split: rpl_train::cluster) is one run on any thread count,
+/// resumes bit-identically, and keeps its shard count.
+#[test]
+fn a_sharded_run_is_the_same_on_any_thread_count() {
+    let base = std::env::temp_dir().join(format!("rpl-train-shards-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let (one, two) = (base.join("one"), base.join("two"));
+    let common = [
+        "--scenes",
+        "corridor",
+        "--batch-steps",
+        "2000",
+        "--seed",
+        "5",
+        "--shards",
+        "3",
+    ];
+    let (a, b) = (one.to_str().unwrap(), two.to_str().unwrap());
+    run_cli(
+        &[
+            &["train", "--out", a, "--iterations", "2", "--threads", "1"][..],
+            &common,
+        ]
+        .concat(),
+    );
+    run_cli(
+        &[
+            &["train", "--out", b, "--iterations", "1", "--threads", "2"][..],
+            &common,
+        ]
+        .concat(),
+    );
+    run_cli(&["train", "--resume", b, "--iterations", "2", "--threads", "2"]);
+    assert_eq!(
+        std::fs::read(one.join("checkpoint.bin")).unwrap(),
+        std::fs::read(two.join("checkpoint.bin")).unwrap()
+    );
+    assert_eq!(log_without_time(&one), log_without_time(&two));
+    let out = train_bin()
+        .args(["train", "--resume", b, "--iterations", "3", "--shards", "2"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--shards"));
+    let _ = std::fs::remove_dir_all(&base);
+}
+
 fn success_rate(policy: &[f32], sim: &Simulator<'_>) -> f64 {
     let config = EpisodeConfig {
         mode: Mode::Mixed,
@@ -124,7 +172,7 @@ fn a_short_run_raises_the_success_rate_clearly() {
     let mut ck = Checkpoint::new(config(5000, 20));
     let before = success_rate(&ck.policy, &sims[0]);
     for _ in 0..20 {
-        iteration(&mut ck, &sims);
+        iteration(&mut ck, &sims, &OneProcess).unwrap();
     }
     let after = success_rate(&ck.policy, &sims[0]);
     eprintln!(

@@ -11,6 +11,19 @@ use rayon::prelude::*;
 
 /// Rows (or columns) per parallel block.
 const BLOCK: usize = 128;
+/// Rows per block of a whole batch's product (tens of thousands of rows). Every block packs all of B again,
+/// so larger blocks pack less; the blocks still number in the hundreds for the two cores. A block's size does
+/// not change its arithmetic (each element is the same dot product over the whole inner dimension).
+const BATCH_BLOCK: usize = 512;
+
+/// Rows per block of an m-row product: small ones (one time step's rows) still split across threads.
+fn row_block(m: usize) -> usize {
+    if m >= 16 * BATCH_BLOCK {
+        BATCH_BLOCK
+    } else {
+        BLOCK
+    }
+}
 
 /// A matrix view: pointer-free description of a row-major or transposed operand.
 #[derive(Clone, Copy)]
@@ -92,8 +105,9 @@ pub fn gemm(alpha: f32, a: Mat<'_>, b: Mat<'_>, beta: f32, c: &mut [f32], n_cols
         }
     };
     if m >= n || m > BLOCK {
-        c[..m * n].par_chunks_mut(BLOCK * n).enumerate().for_each(|(i, block)| {
-            let r0 = i * BLOCK;
+        let rows = row_block(m);
+        c[..m * n].par_chunks_mut(rows * n).enumerate().for_each(|(i, block)| {
+            let r0 = i * rows;
             run(block, r0, block.len() / n, 0, n);
         });
     } else {
@@ -154,6 +168,33 @@ mod tests {
             }
         }
         c
+    }
+
+    /// A batch's product (blocks of BATCH_BLOCK rows) gives the bits of the same rows computed 100 at a time
+    /// (blocks of BLOCK): the block size is free to choose for speed. k = 300 crosses matrixmultiply's inner
+    /// blocking, β = 1 accumulates.
+    #[test]
+    fn the_block_size_does_not_change_the_bits() {
+        let (m, k, n) = (16 * BATCH_BLOCK + 37, 300, 64);
+        let a: Vec<f32> = (0..m * k).map(|i| ((i * 37) % 19) as f32 / 9.0 - 1.0).collect();
+        let b: Vec<f32> = (0..k * n).map(|i| ((i * 11) % 23) as f32 / 11.0 - 1.0).collect();
+        let c0: Vec<f32> = (0..m * n).map(|i| ((i * 7) % 13) as f32 / 6.0 - 1.0).collect();
+        let mut whole = c0.clone();
+        gemm(1.0, Mat::new(&a, m, k), Mat::new(&b, k, n), 1.0, &mut whole, n);
+        let mut pieces = c0;
+        for r0 in (0..m).step_by(100) {
+            let rows = 100.min(m - r0);
+            let a_rows = &a[r0 * k..(r0 + rows) * k];
+            gemm(
+                1.0,
+                Mat::new(a_rows, rows, k),
+                Mat::new(&b, k, n),
+                1.0,
+                &mut pieces[r0 * n..(r0 + rows) * n],
+                n,
+            );
+        }
+        assert!(whole.iter().zip(&pieces).all(|(x, y)| x.to_bits() == y.to_bits()));
     }
 
     #[test]

@@ -10,6 +10,7 @@
 pub mod gemm;
 pub mod init;
 pub mod policy;
+pub mod simd;
 pub mod value;
 
 use gemm::{gemm, Mat};
@@ -78,11 +79,7 @@ pub fn column_sums(m: &[f32], rows: usize, cols: usize, out: &mut [f32]) {
         .par_chunks(ROWS * cols)
         .map(|blk| {
             let mut s = vec![0.0f64; cols];
-            for r in blk.chunks_exact(cols) {
-                for (a, &v) in s.iter_mut().zip(r) {
-                    *a += v as f64;
-                }
-            }
+            simd::add_rows(blk, &mut s);
             s
         })
         .collect();
@@ -93,18 +90,14 @@ pub fn column_sums(m: &[f32], rows: usize, cols: usize, out: &mut [f32]) {
 
 /// In place: v = tanh(v).
 pub fn tanh_rows(v: &mut [f32]) {
-    v.par_chunks_mut(ROWS * 64).for_each(rpl_core::math::tanh_in_place);
+    v.par_chunks_mut(ROWS * 64).for_each(simd::tanh);
 }
 
 /// In place: d = d ⊙ (1 - y²), the backward (and tangent) of y = tanh(z).
 pub fn tanh_grad(y: &[f32], d: &mut [f32]) {
     d.par_chunks_mut(ROWS * 64)
         .zip(y.par_chunks(ROWS * 64))
-        .for_each(|(d, y)| {
-            for (d, &y) in d.iter_mut().zip(y) {
-                *d *= 1.0 - y * y;
-            }
-        });
+        .for_each(|(d, y)| simd::tanh_grad(y, d));
 }
 
 /// Σ a_i b_i in f64, in a fixed order.

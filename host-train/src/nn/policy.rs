@@ -17,9 +17,8 @@
 //! tests bound the difference of the mean action at 1e-5 over 100 steps.
 
 use super::gemm::{gemm, Mat};
-use super::{column_sums, dense_backward, dense_forward, dense_tangent, tanh_grad, tanh_rows};
+use super::{column_sums, dense_backward, dense_forward, dense_tangent, simd, tanh_grad, tanh_rows};
 use rayon::prelude::*;
-use rpl_core::lstm;
 use rpl_core::observation::OBS_DIM;
 use rpl_core::policy::{layout, normalise, ACT, GATES, H1, H2, LSTM, N_PARAMS};
 use std::ops::Range;
@@ -173,7 +172,7 @@ pub fn forward(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache) {
             .with_min_len(16)
             .for_each(|(j, (((g, c), tc), h))| {
                 let c_prev = c_prev.map(|p| &p[j * LSTM..(j + 1) * LSTM]);
-                lstm::forward(g, c_prev, c, tc, h);
+                simd::lstm_forward(g, c_prev, c, tc, h);
             });
     }
     // mu = h W_head + b_head   [rows × 2]
@@ -234,7 +233,7 @@ pub fn backward(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut
             .with_min_len(16)
             .for_each(|(j, (((((z, out), g), tc), dhr), carry))| {
                 let c_prev = (t > 0).then(|| &c_prev[j * LSTM..(j + 1) * LSTM]);
-                lstm::backward(g, tc, c_prev, dhr, carry, z, out);
+                simd::lstm_backward(g, tc, c_prev, dhr, carry, z, out);
             });
         if t > 0 {
             dc_carry[prev * LSTM..(prev + b) * LSTM].copy_from_slice(&carry_out);
@@ -390,7 +389,7 @@ pub fn tangent(p: &[f32], pack: &Packed, cache: &Cache, v: &[f32]) -> Vec<f32> {
                     let at = j * LSTM..(j + 1) * LSTM;
                     (&c_prev[at.clone()], &dc_prev[at])
                 });
-                lstm::tangent(g, tc, prev, z, dcr, dhr);
+                simd::lstm_tangent(g, tc, prev, z, dcr, dhr);
             });
     }
     let mut dmu = vec![0.0f32; rows * ACT];

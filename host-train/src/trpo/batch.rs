@@ -5,6 +5,7 @@
 //! and are kept in index order until the batch holds at least the requested number of steps, so the batch
 //! is the same on any number of threads.
 
+use crate::cluster::Ranks;
 use crate::rollout::{derive, ACTIONS, NOISE, SETUP};
 use crate::scene::EpisodeConfig;
 use crate::sim::{Episode, Simulator};
@@ -98,6 +99,11 @@ pub fn run_episode(
 }
 
 /// Episodes of iteration seed `iter_seed` in index order until they hold at least `min_steps` steps.
+///
+/// Over several processes, each wave's episodes are dealt round-robin to the ranks and every rank receives
+/// every trajectory; the batch is still the index-order prefix, so it is the same for any number of ranks
+/// (a wave only sets how many episodes run past the prefix and are dropped).
+#[allow(clippy::too_many_arguments)]
 pub fn collect(
     sims: &[Simulator<'_>],
     config: &EpisodeConfig,
@@ -106,18 +112,38 @@ pub fn collect(
     sigma: [f32; 2],
     iter_seed: u64,
     min_steps: usize,
-) -> Vec<Trajectory> {
+    ranks: &dyn Ranks,
+) -> Result<Vec<Trajectory>, WireError> {
+    let (rank, size) = (ranks.rank() as u64, ranks.size() as u64);
+    let wave_len = WAVE * size;
     let mut out: Vec<Trajectory> = Vec::new();
     let mut steps = 0usize;
     let mut next = 0u64;
     // A scene with no eligible person returns None for every episode; give up after many empty waves.
     let mut empty_waves = 0;
     while steps < min_steps && empty_waves < 100 {
-        let wave: Vec<Option<Trajectory>> = (next..next + WAVE)
+        let mine: Vec<Option<Trajectory>> = (next + rank..next + wave_len)
+            .step_by(size as usize)
+            .collect::<Vec<u64>>()
             .into_par_iter()
             .map(|k| run_episode(sims, config, weights, layout, sigma, iter_seed, k))
             .collect();
-        next += WAVE;
+        let wave: Vec<Option<Trajectory>> = if size == 1 {
+            mine
+        } else {
+            // Rank r ran episodes next + r, next + r + size, ...: interleave the ranks' lists back.
+            let lists = ranks
+                .all_gather(&encode(&mine))
+                .iter()
+                .map(|b| decode(b))
+                .collect::<Result<Vec<_>, _>>()?;
+            let mut lists: Vec<std::vec::IntoIter<Option<Trajectory>>> =
+                lists.into_iter().map(Vec::into_iter).collect();
+            (0..wave_len as usize)
+                .map(|i| lists[i % size as usize].next().ok_or(WireError::Short))
+                .collect::<Result<_, _>>()?
+        };
+        next += wave_len;
         let before = out.len();
         for t in wave.into_iter().flatten() {
             if steps >= min_steps {
@@ -128,5 +154,121 @@ pub fn collect(
         }
         empty_waves = if out.len() == before { empty_waves + 1 } else { 0 };
     }
-    out
+    Ok(out)
+}
+
+/// A wave's trajectories as another rank sent them could not be read (a mismatched build, or a bug).
+#[derive(Debug, thiserror::Error, PartialEq, Eq)]
+pub enum WireError {
+    #[error("a rank's trajectories end early (mismatched builds?)")]
+    Short,
+    #[error("a rank's trajectory has an unknown outcome code {0} (mismatched builds?)")]
+    Outcome(u8),
+    #[error("a rank's trajectories are followed by more bytes (mismatched builds?)")]
+    Long,
+}
+
+/// Trajectories (or None for an episode that drew no setup) as bytes: their count, then per episode a flag,
+/// the length, the scene, the outcome and the f32 arrays, little-endian.
+pub fn encode(trajs: &[Option<Trajectory>]) -> Vec<u8> {
+    let mut b = (trajs.len() as u32).to_le_bytes().to_vec();
+    for t in trajs {
+        let Some(t) = t else {
+            b.push(0);
+            continue;
+        };
+        b.push(1);
+        b.extend_from_slice(&(t.len() as u32).to_le_bytes());
+        b.extend_from_slice(&(t.scene as u32).to_le_bytes());
+        b.push(Outcome::ALL.iter().position(|&o| o == t.outcome).unwrap_or(0) as u8);
+        let floats = t.obs.iter().flatten().chain(t.states.iter().flatten());
+        for v in floats.chain(t.actions.iter().flatten()).chain(t.rewards.iter()) {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    b
+}
+
+/// The inverse of [`encode`].
+pub fn decode(mut b: &[u8]) -> Result<Vec<Option<Trajectory>>, WireError> {
+    fn take<'a>(b: &mut &'a [u8], n: usize) -> Result<&'a [u8], WireError> {
+        if b.len() < n {
+            return Err(WireError::Short);
+        }
+        let (head, rest) = b.split_at(n);
+        *b = rest;
+        Ok(head)
+    }
+    fn u32_of(b: &mut &[u8]) -> Result<usize, WireError> {
+        let h = take(b, 4)?;
+        Ok(u32::from_le_bytes([h[0], h[1], h[2], h[3]]) as usize)
+    }
+    fn rows<const N: usize>(b: &mut &[u8], n: usize) -> Result<Vec<[f32; N]>, WireError> {
+        let h = take(b, n * N * 4)?;
+        Ok(h.chunks_exact(N * 4)
+            .map(|r| core::array::from_fn(|j| f32::from_le_bytes([r[4 * j], r[4 * j + 1], r[4 * j + 2], r[4 * j + 3]])))
+            .collect())
+    }
+    let count = u32_of(&mut b)?;
+    let mut out = Vec::with_capacity(count.min(1 << 16));
+    for _ in 0..count {
+        if take(&mut b, 1)?[0] == 0 {
+            out.push(None);
+            continue;
+        }
+        let n = u32_of(&mut b)?;
+        let scene = u32_of(&mut b)?;
+        let code = take(&mut b, 1)?[0];
+        let outcome = *Outcome::ALL.get(code as usize).ok_or(WireError::Outcome(code))?;
+        let obs = rows::<OBS_DIM>(&mut b, n)?;
+        let states = rows::<OBS_DIM>(&mut b, n + 1)?;
+        let actions = rows::<2>(&mut b, n)?;
+        let rewards = rows::<1>(&mut b, n)?.into_iter().map(|[r]| r).collect();
+        out.push(Some(Trajectory {
+            obs,
+            states,
+            actions,
+            rewards,
+            outcome,
+            scene,
+        }));
+    }
+    if !b.is_empty() {
+        return Err(WireError::Long);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn trajectories_survive_the_wire_and_bad_bytes_are_refused() {
+        let t = Trajectory {
+            obs: vec![[0.25; OBS_DIM], [-1.0; OBS_DIM]],
+            states: vec![[1.0; OBS_DIM], [2.0; OBS_DIM], [f32::MIN_POSITIVE; OBS_DIM]],
+            actions: vec![[0.1, -0.2], [0.3, 0.4]],
+            rewards: vec![-0.5, 10.0],
+            outcome: Outcome::LostCompanion,
+            scene: 3,
+        };
+        let wire = encode(&[Some(t.clone()), None]);
+        let back = decode(&wire).unwrap();
+        assert_eq!(back.len(), 2);
+        let u = back[0].as_ref().unwrap();
+        assert!(back[1].is_none());
+        assert_eq!(
+            (u.obs.clone(), u.states.clone(), u.actions.clone()),
+            (t.obs, t.states, t.actions)
+        );
+        assert_eq!((u.rewards.clone(), u.outcome, u.scene), (t.rewards, t.outcome, t.scene));
+        for cut in [0, 3, 5, 9, 13, 14, wire.len() - 1] {
+            assert_eq!(decode(&wire[..cut]).unwrap_err(), WireError::Short, "cut at {cut}");
+        }
+        let mut bad = wire.clone();
+        bad[13] = 200;
+        assert_eq!(decode(&bad).unwrap_err(), WireError::Outcome(200));
+        assert_eq!(decode(&[wire.clone(), vec![0]].concat()).unwrap_err(), WireError::Long);
+    }
 }

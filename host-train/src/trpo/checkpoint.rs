@@ -40,10 +40,18 @@ pub struct RunConfig {
     #[serde(default = "paper_params")]
     pub params: Params,
     pub trpo: TrpoConfig,
+    /// The shards every sum over the batch is taken over ([`crate::cluster`]): the run gives the same bits on
+    /// any number of processes up to this. Runs begun before it was stored had one (their logs reproduce).
+    #[serde(default = "one_shard")]
+    pub shards: u32,
 }
 
 fn paper_params() -> Params {
     Params::PAPER
+}
+
+fn one_shard() -> u32 {
+    1
 }
 
 /// The state of a run after `iterations_done` iterations.
@@ -211,6 +219,7 @@ pub mod legacy {
                     observation: Layout::Paper,
                     params: Params::PAPER,
                     trpo: c.trpo.into(),
+                    shards: 1,
                 },
                 iterations_done: c.iterations_done,
                 policy: c.policy,
@@ -256,6 +265,7 @@ pub mod legacy {
                     observation: Layout::Paper,
                     params: Params::PAPER,
                     trpo: r.trpo.into(),
+                    shards: 1,
                 },
                 iterations_done: c.iterations_done,
                 policy: c.policy,
@@ -284,8 +294,13 @@ impl Checkpoint {
         }
     }
 
-    /// The file: [`CHECKPOINT_MAGIC`], the postcard encoding, its CRC-32.
+    /// Writes [`Checkpoint::to_bytes`] atomically.
     pub fn save(&self, path: &Path) -> std::io::Result<()> {
+        write_atomically(path, &self.to_bytes()?)
+    }
+
+    /// The file: [`CHECKPOINT_MAGIC`], the postcard encoding, its CRC-32.
+    pub fn to_bytes(&self) -> std::io::Result<Vec<u8>> {
         let file = CheckpointFile {
             config_json: serde_json::to_string(&self.config).map_err(std::io::Error::other)?,
             iterations_done: self.iterations_done,
@@ -297,11 +312,16 @@ impl Checkpoint {
         bytes.extend(postcard::to_allocvec(&file).map_err(|e| std::io::Error::other(e.to_string()))?);
         let crc = rpl_core::rplw::crc32(&bytes);
         bytes.extend_from_slice(&crc.to_le_bytes());
-        write_atomically(path, &bytes)
+        Ok(bytes)
     }
 
     pub fn load(path: &Path) -> Result<Self, String> {
         let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        Self::from_bytes(&bytes, path)
+    }
+
+    /// The inverse of [`Checkpoint::to_bytes`] (and the older formats); `path` names the source in errors.
+    pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Self, String> {
         if bytes.len() < 4 {
             return Err(format!("{}: truncated checkpoint", path.display()));
         }
@@ -400,6 +420,7 @@ mod tests {
                 max_kl: Some(0.02),
                 ..Default::default()
             },
+            shards: 3,
         };
         let mut ck = Checkpoint::new(config);
         assert_eq!(ck.sigma(), [0.5, 0.5]);

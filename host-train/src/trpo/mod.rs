@@ -21,10 +21,13 @@ pub mod batch;
 pub mod checkpoint;
 pub mod train;
 
+use crate::cluster::{sum_shards_f32, Ranks};
 use crate::nn::{dot, policy, value};
 use batch::Trajectory;
+use rayon::prelude::*;
 use rpl_core::observation::OBS_DIM;
 use rpl_core::policy::N_PARAMS;
+use std::sync::Mutex;
 
 /// The algorithm's constants (defaults: the paper's, and rllab's where the paper is silent).
 #[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize, PartialEq)]
@@ -274,8 +277,123 @@ pub fn packed_rows<const N: usize>(
     out
 }
 
-/// Mean KL(old ‖ new) of the Gaussians and the surrogate mean(ratio · A) of new means against old ones
-/// (rows × 2), the ratio under `likelihood`.
+/// This process's part of an iteration's batch, shard by shard ([`crate::cluster`]), with the whole batch's
+/// sizes that the means divide by.
+pub struct Batch<'a> {
+    pub ranks: &'a dyn Ranks,
+    /// The run's shard count (every process's, not only this one's).
+    pub shards: usize,
+    /// Steps in the whole batch.
+    pub rows: usize,
+    /// Steps of the Fisher's share of the whole batch (every `fisher_every`-th trajectory).
+    pub fisher_rows: usize,
+    /// This process's shards, in order.
+    pub own: Vec<ShardPart<'a>>,
+}
+
+/// One shard: its trajectories, the batch index of the first, and their standardised advantages.
+pub struct ShardPart<'a> {
+    pub first: usize,
+    pub trajs: Vec<&'a Trajectory>,
+    pub advs: Vec<Vec<f32>>,
+}
+
+impl Batch<'_> {
+    /// Σ over every shard of `part(shard)` (each `len` long), in shard order, on every process.
+    fn sum<T: Sync>(&self, parts: &[T], len: usize, part: impl Fn(&T) -> Vec<f64> + Sync + Send) -> Vec<f64> {
+        let mine = parts.par_iter().map(part).collect();
+        self.ranks.sum_shards(mine, self.shards, len)
+    }
+
+    fn sum_f32<T: Sync>(&self, parts: &[T], len: usize, part: impl Fn(&T) -> Vec<f32> + Sync + Send) -> Vec<f32> {
+        let mine = parts.par_iter().map(part).collect();
+        sum_shards_f32(self.ranks, mine, self.shards, len)
+    }
+}
+
+/// A shard in the policy network's packed order, with its Fisher share and the forward pass at θ⁻.
+struct PolicyShard {
+    pack: policy::Packed,
+    obs: Vec<f32>,
+    actions: Vec<f32>,
+    adv: Vec<f32>,
+    mu_old: Vec<f32>,
+    /// The forward pass at θ⁻ (what the gradient needs), then at each trial of the line search.
+    cache: Mutex<policy::Cache>,
+    sub_pack: policy::Packed,
+    sub_cache: policy::Cache,
+}
+
+impl PolicyShard {
+    fn new(theta: &[f32], part: &ShardPart<'_>, fisher_every: usize) -> Self {
+        let trajs = &part.trajs;
+        let pack = policy::Packed::new(&trajs.iter().map(|t| t.len()).collect::<Vec<_>>());
+        let obs = packed_rows(&pack, trajs, |t, i| t.obs[i]);
+        let actions = packed_rows(&pack, trajs, |t, i| t.actions[i]);
+        let mut adv = vec![0.0f32; pack.rows()];
+        for (j, &orig) in pack.order.iter().enumerate() {
+            for t in 0..pack.lengths[j] {
+                adv[pack.row(j, t)] = part.advs[orig][t];
+            }
+        }
+        let mut cache = policy::Cache::default();
+        policy::forward(theta, &pack, &obs, &mut cache);
+        // The Fisher's share: every `fisher_every`-th trajectory of the whole batch.
+        let every = fisher_every.max(1);
+        let sub: Vec<&Trajectory> = (0..trajs.len())
+            .filter(|i| (part.first + i) % every == 0)
+            .map(|i| trajs[i])
+            .collect();
+        let sub_pack = policy::Packed::new(&sub.iter().map(|t| t.len()).collect::<Vec<_>>());
+        let sub_obs = packed_rows(&sub_pack, &sub, |t, i| t.obs[i]);
+        let mut sub_cache = policy::Cache::default();
+        policy::forward(theta, &sub_pack, &sub_obs, &mut sub_cache);
+        PolicyShard {
+            pack,
+            obs,
+            actions,
+            adv,
+            mu_old: cache.mu.clone(),
+            cache: Mutex::new(cache),
+            sub_pack,
+            sub_cache,
+        }
+    }
+
+    fn cache(&self) -> std::sync::MutexGuard<'_, policy::Cache> {
+        self.cache.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+
+    /// The means (rows × 2) at a trial `theta` (after [`PolicyShard::backward`]: the cache moves on).
+    fn mu(&self, theta: &[f32]) -> Vec<f32> {
+        let mut cache = self.cache();
+        policy::forward(theta, &self.pack, &self.obs, &mut cache);
+        cache.mu.clone()
+    }
+
+    /// The gradient of Σ_rows dmu · μ at θ⁻.
+    fn backward(&self, theta: &[f32], dmu: &[f32]) -> Vec<f32> {
+        let mut g = vec![0.0f32; N_PARAMS];
+        policy::backward(theta, &self.pack, &self.cache(), dmu, &mut g);
+        g
+    }
+
+    /// Jᵀ J v on the Fisher share (without damping), the tangent of mean component k divided by `div(k)`.
+    fn fisher(&self, theta: &[f32], v: &[f32], div: impl Fn(usize) -> f64) -> Vec<f32> {
+        let jv = policy::tangent(theta, &self.sub_pack, &self.sub_cache, v);
+        let seed: Vec<f32> = jv
+            .iter()
+            .enumerate()
+            .map(|(k, x)| (*x as f64 / div(k)) as f32)
+            .collect();
+        let mut out = vec![0.0f32; N_PARAMS];
+        policy::backward(theta, &self.sub_pack, &self.sub_cache, &seed, &mut out);
+        out
+    }
+}
+
+/// Σ over rows of the surrogate ratio · A and of KL(old ‖ new) of the Gaussians, for new means against old
+/// ones (rows × 2), the ratio under `likelihood`. (Sums: the caller divides by the whole batch's rows.)
 fn surrogate_and_kl(
     mu_new: &[f32],
     mu_old: &[f32],
@@ -310,7 +428,7 @@ fn surrogate_and_kl(
         sur += logratio.exp() * adv[i] as f64;
         kl += d2 / (2.0 * s * s);
     }
-    (sur / rows as f64, kl / rows as f64)
+    (sur, kl)
 }
 
 /// [`surrogate_and_kl`] when σ changes too (a learned log σ): the Gaussians' KL(old ‖ new) per component is
@@ -343,7 +461,7 @@ fn surrogate_and_kl_learned(
         }
         sur += logratio.exp() * adv[i] as f64;
     }
-    (sur / rows as f64, kl / rows as f64)
+    (sur, kl)
 }
 
 /// The policy's exploration noise in a step: σ of the paper's schedule (the same for both components, fixed
@@ -353,64 +471,74 @@ pub enum Exploration<'a> {
     Learned(&'a mut [f32; 2]),
 }
 
-/// The policy step of Algorithm 2 over the batch; updates `theta` in place. With a learned σ the step also
-/// moves log σ, in the same natural-gradient direction and trust region (its Fisher block is 2 per
-/// component, independent of the mean's).
+/// The policy step of Algorithm 2 over the batch; updates `theta` in place (on every process alike). With a
+/// learned σ the step also moves log σ, in the same natural-gradient direction and trust region (its Fisher
+/// block is 2 per component, independent of the mean's).
 pub fn policy_step(
     theta: &mut Vec<f32>,
     exploration: Exploration<'_>,
-    trajs: &[Trajectory],
-    adv_per_traj: &[Vec<f32>],
+    batch: &Batch<'_>,
     cfg: &TrpoConfig,
     bounds: &ActionBounds,
 ) -> PolicyStep {
+    let shards: Vec<PolicyShard> = batch
+        .own
+        .par_iter()
+        .map(|part| PolicyShard::new(theta, part, cfg.fisher_every))
+        .collect();
     let sigma = match exploration {
         Exploration::Schedule(sigma) => sigma,
         Exploration::Learned(log_sigma) => {
-            return policy_step_learned_sigma(theta, log_sigma, trajs, adv_per_traj, cfg, bounds)
+            return policy_step_learned_sigma(theta, log_sigma, batch, &shards, cfg, bounds)
         }
     };
-    let (pack, obs, actions, adv) = packed_batch(trajs, adv_per_traj);
-    let rows = pack.rows();
+    let rows = batch.rows;
     let s2 = sigma * sigma;
-    let mut cache = policy::Cache::default();
-    policy::forward(theta, &pack, &obs, &mut cache);
-    let mu_old = cache.mu.clone();
     // ∇ of mean(ratio · A) at θ⁻: A ∂ln p/∂μ / N per mean component (Gaussian: A (a - μ) / σ² / N).
-    let dmu: Vec<f32> = (0..rows * 2)
-        .map(|k| match cfg.likelihood {
-            Likelihood::Gaussian => adv[k / 2] * (actions[k] - mu_old[k]) / s2 / rows as f32,
-            Likelihood::Censored => {
-                let (lo, hi) = (bounds.lo[k % 2] as f64, bounds.hi[k % 2] as f64);
-                let d = cfg
-                    .likelihood
-                    .d_ln_p(actions[k] as f64, mu_old[k] as f64, sigma as f64, lo, hi);
-                adv[k / 2] * d as f32 / rows as f32
-            }
-        })
-        .collect();
-    let mut g = vec![0.0f32; N_PARAMS];
-    policy::backward(theta, &pack, &cache, &dmu, &mut g);
-
-    let (sub_pack, sub_cache) = fisher_share(theta, trajs, cfg.fisher_every);
-    let sub_rows = sub_pack.rows() as f32;
-    let mut grad_buf = vec![0.0f32; N_PARAMS];
+    let g = batch.sum_f32(&shards, N_PARAMS, |s| {
+        let dmu: Vec<f32> = (0..s.adv.len() * 2)
+            .map(|k| match cfg.likelihood {
+                Likelihood::Gaussian => s.adv[k / 2] * (s.actions[k] - s.mu_old[k]) / s2 / rows as f32,
+                Likelihood::Censored => {
+                    let (lo, hi) = (bounds.lo[k % 2] as f64, bounds.hi[k % 2] as f64);
+                    let d = cfg
+                        .likelihood
+                        .d_ln_p(s.actions[k] as f64, s.mu_old[k] as f64, sigma as f64, lo, hi);
+                    s.adv[k / 2] * d as f32 / rows as f32
+                }
+            })
+            .collect();
+        s.backward(theta, &dmu)
+    });
+    let sub_rows = batch.fisher_rows as f32;
     let theta_now = theta.clone();
     let mut fvp = |v: &[f32]| -> Vec<f32> {
-        let jv = policy::tangent(&theta_now, &sub_pack, &sub_cache, v);
-        let seed: Vec<f32> = jv.iter().map(|x| x / (s2 * sub_rows)).collect();
-        policy::backward(&theta_now, &sub_pack, &sub_cache, &seed, &mut grad_buf);
-        grad_buf.iter().zip(v).map(|(f, v)| f + cfg.cg_damping * v).collect()
+        let f = batch.sum_f32(&shards, N_PARAMS, |s| {
+            let jv = policy::tangent(&theta_now, &s.sub_pack, &s.sub_cache, v);
+            let seed: Vec<f32> = jv.iter().map(|x| x / (s2 * sub_rows)).collect();
+            let mut out = vec![0.0f32; N_PARAMS];
+            policy::backward(&theta_now, &s.sub_pack, &s.sub_cache, &seed, &mut out);
+            out
+        });
+        f.iter().zip(v).map(|(f, v)| f + cfg.cg_damping * v).collect()
     };
     let max_kl = cfg.capped_kl((cfg.kl_times_sigma / sigma) as f64);
-    let (sur_old, _) = surrogate_and_kl(&mu_old, &mu_old, &actions, &adv, sigma, cfg.likelihood, bounds);
+    let mean = |sums: Vec<f64>| (sums[0] / rows as f64, sums[1] / rows as f64);
+    let sur_old = mean(batch.sum(&shards, 2, |s| {
+        let (sur, kl) = surrogate_and_kl(&s.mu_old, &s.mu_old, &s.actions, &s.adv, sigma, cfg.likelihood, bounds);
+        vec![sur, kl]
+    }))
+    .0;
     let mut trial = theta.clone();
     let step = trust_region_step(&g, &mut fvp, max_kl, sur_old, cfg, |frac, x| {
         for i in 0..N_PARAMS {
             trial[i] = theta[i] + frac * x[i];
         }
-        policy::forward(&trial, &pack, &obs, &mut cache);
-        surrogate_and_kl(&cache.mu, &mu_old, &actions, &adv, sigma, cfg.likelihood, bounds)
+        mean(batch.sum(&shards, 2, |s| {
+            let mu = s.mu(&trial);
+            let (sur, kl) = surrogate_and_kl(&mu, &s.mu_old, &s.actions, &s.adv, sigma, cfg.likelihood, bounds);
+            vec![sur, kl]
+        }))
     });
     if step.accepted {
         *theta = trial;
@@ -458,90 +586,63 @@ fn trust_region_step(
     rejected
 }
 
-/// The batch in the policy network's packed order: the packing, observations, actions and advantages.
-fn packed_batch(trajs: &[Trajectory], adv_per_traj: &[Vec<f32>]) -> (policy::Packed, Vec<f32>, Vec<f32>, Vec<f32>) {
-    let all: Vec<&Trajectory> = trajs.iter().collect();
-    let pack = policy::Packed::new(&all.iter().map(|t| t.len()).collect::<Vec<_>>());
-    let obs = packed_rows(&pack, &all, |t, i| t.obs[i]);
-    let actions = packed_rows(&pack, &all, |t, i| t.actions[i]);
-    let mut adv = vec![0.0f32; pack.rows()];
-    for (j, &orig) in pack.order.iter().enumerate() {
-        for t in 0..pack.lengths[j] {
-            adv[pack.row(j, t)] = adv_per_traj[orig][t];
-        }
-    }
-    (pack, obs, actions, adv)
-}
-
-/// The trajectories the Fisher-vector products use (every `every`-th), packed, with a forward pass at `theta`.
-fn fisher_share(theta: &[f32], trajs: &[Trajectory], every: usize) -> (policy::Packed, policy::Cache) {
-    let sub: Vec<&Trajectory> = trajs.iter().step_by(every.max(1)).collect();
-    let sub_pack = policy::Packed::new(&sub.iter().map(|t| t.len()).collect::<Vec<_>>());
-    let sub_obs = packed_rows(&sub_pack, &sub, |t, i| t.obs[i]);
-    let mut sub_cache = policy::Cache::default();
-    policy::forward(theta, &sub_pack, &sub_obs, &mut sub_cache);
-    (sub_pack, sub_cache)
-}
-
 /// [`policy_step`] with a learned log σ: the search direction and the step over (θ, log σ) together.
 fn policy_step_learned_sigma(
     theta: &mut Vec<f32>,
     log_sigma: &mut [f32; 2],
-    trajs: &[Trajectory],
-    adv_per_traj: &[Vec<f32>],
+    batch: &Batch<'_>,
+    shards: &[PolicyShard],
     cfg: &TrpoConfig,
     bounds: &ActionBounds,
 ) -> PolicyStep {
-    let (pack, obs, actions, adv) = packed_batch(trajs, adv_per_traj);
-    let rows = pack.rows();
+    let rows = batch.rows;
     let s_old = [(log_sigma[0] as f64).exp(), (log_sigma[1] as f64).exp()];
-    let mut cache = policy::Cache::default();
-    policy::forward(theta, &pack, &obs, &mut cache);
-    let mu_old = cache.mu.clone();
-    let component = |k: usize| {
+    let lik = cfg.likelihood;
+    let component = |s: &PolicyShard, k: usize| {
         let j = k % 2;
         (
-            actions[k] as f64,
-            mu_old[k] as f64,
+            s.actions[k] as f64,
+            s.mu_old[k] as f64,
             s_old[j],
             bounds.lo[j] as f64,
             bounds.hi[j] as f64,
         )
     };
-    let lik = cfg.likelihood;
-    // ∇ of mean(ratio · A) at the old parameters, for the means and for log σ.
-    let dmu: Vec<f32> = (0..rows * 2)
-        .map(|k| {
-            let (a, mu, sg, lo, hi) = component(k);
-            (adv[k / 2] as f64 * lik.d_ln_p(a, mu, sg, lo, hi) / rows as f64) as f32
-        })
-        .collect();
     let n = N_PARAMS;
-    let mut g = vec![0.0f32; n + 2];
-    policy::backward(theta, &pack, &cache, &dmu, &mut g[..n]);
-    for k in 0..rows * 2 {
-        let (a, mu, sg, lo, hi) = component(k);
-        g[n + k % 2] += (adv[k / 2] as f64 * lik.d_ln_p_d_ln_sigma(a, mu, sg, lo, hi) / rows as f64) as f32;
-    }
+    // ∇ of mean(ratio · A) at the old parameters, for the means and for log σ.
+    let g = batch.sum_f32(shards, n + 2, |s| {
+        let dmu: Vec<f32> = (0..s.adv.len() * 2)
+            .map(|k| {
+                let (a, mu, sg, lo, hi) = component(s, k);
+                (s.adv[k / 2] as f64 * lik.d_ln_p(a, mu, sg, lo, hi) / rows as f64) as f32
+            })
+            .collect();
+        let mut g = s.backward(theta, &dmu);
+        g.extend([0.0f32; 2]);
+        for k in 0..s.adv.len() * 2 {
+            let (a, mu, sg, lo, hi) = component(s, k);
+            g[n + k % 2] += (s.adv[k / 2] as f64 * lik.d_ln_p_d_ln_sigma(a, mu, sg, lo, hi) / rows as f64) as f32;
+        }
+        g
+    });
     // The Fisher: Jᵀ diag(1/σ²) J for the means (on the Fisher's share), 2 per component for log σ.
-    let (sub_pack, sub_cache) = fisher_share(theta, trajs, cfg.fisher_every);
-    let sub_rows = sub_pack.rows() as f64;
-    let mut grad_buf = vec![0.0f32; n];
+    let sub_rows = batch.fisher_rows as f64;
     let theta_now = theta.clone();
     let mut fvp = |v: &[f32]| -> Vec<f32> {
-        let jv = policy::tangent(&theta_now, &sub_pack, &sub_cache, &v[..n]);
-        let seed: Vec<f32> = jv
-            .iter()
-            .enumerate()
-            .map(|(k, x)| (*x as f64 / (s_old[k % 2].powi(2) * sub_rows)) as f32)
-            .collect();
-        policy::backward(&theta_now, &sub_pack, &sub_cache, &seed, &mut grad_buf);
-        let mut out: Vec<f32> = grad_buf.iter().zip(v).map(|(f, v)| f + cfg.cg_damping * v).collect();
+        let f = batch.sum_f32(shards, n, |s| {
+            s.fisher(&theta_now, &v[..n], |k| s_old[k % 2].powi(2) * sub_rows)
+        });
+        let mut out: Vec<f32> = f.iter().zip(v).map(|(f, v)| f + cfg.cg_damping * v).collect();
         out.extend((0..2).map(|j| (2.0 + cfg.cg_damping) * v[n + j]));
         out
     };
     let max_kl = cfg.capped_kl(cfg.kl_times_sigma as f64 / (0.5 * (s_old[0] + s_old[1])));
-    let (sur_old, _) = surrogate_and_kl_learned(&mu_old, &mu_old, s_old, s_old, &actions, &adv, lik, bounds);
+    let mean = |sums: Vec<f64>| (sums[0] / rows as f64, sums[1] / rows as f64);
+    let sur_old = mean(batch.sum(shards, 2, |s| {
+        let (sur, kl) = surrogate_and_kl_learned(&s.mu_old, &s.mu_old, s_old, s_old, &s.actions, &s.adv, lik, bounds);
+        vec![sur, kl]
+    }))
+    .0;
     let mut trial = theta.clone();
     let mut trial_log_sigma = *log_sigma;
     let step = trust_region_step(&g, &mut fvp, max_kl, sur_old, cfg, |frac, x| {
@@ -550,8 +651,11 @@ fn policy_step_learned_sigma(
         }
         trial_log_sigma = [log_sigma[0] + frac * x[n], log_sigma[1] + frac * x[n + 1]];
         let s_new = trial_log_sigma.map(|l| (l as f64).exp());
-        policy::forward(&trial, &pack, &obs, &mut cache);
-        surrogate_and_kl_learned(&cache.mu, &mu_old, s_new, s_old, &actions, &adv, lik, bounds)
+        mean(batch.sum(shards, 2, |s| {
+            let mu = s.mu(&trial);
+            let (sur, kl) = surrogate_and_kl_learned(&mu, &s.mu_old, s_new, s_old, &s.actions, &s.adv, lik, bounds);
+            vec![sur, kl]
+        }))
     });
     if step.accepted {
         *theta = trial;
@@ -568,15 +672,74 @@ pub struct ValueStep {
     pub loss_after: f64,
 }
 
-/// The value step (Eqs. 33-34) on normalised states `x` (rows × 21) with targets `returns`.
-pub fn value_step(zeta: &mut Vec<f32>, x: &[f32], returns: &[f32], cfg: &TrpoConfig) -> ValueStep {
-    let rows = returns.len();
-    let y: Vec<f32> = returns.iter().map(|r| r / value::OUTPUT_SCALE).collect();
-    let mut cache = value::Cache::default();
-    value::forward(zeta, x, rows, &mut cache);
-    let v_old: Vec<f32> = cache.values().iter().map(|v| v / value::OUTPUT_SCALE).collect();
-    let mse = |v: &[f32]| v.iter().zip(&y).map(|(a, b)| ((a - b) as f64).powi(2)).sum::<f64>() / rows as f64;
-    let loss_old = mse(&v_old);
+/// One shard's regression rows for the value step: normalised states (rows × OBS_DIM), their targets, and the
+/// batch row index of the first (the Fisher takes every `fisher_every`-th row of the whole batch).
+pub struct ValueRows {
+    pub first_row: usize,
+    pub x: Vec<f32>,
+    pub returns: Vec<f32>,
+}
+
+/// A shard's rows with the forward pass at ζ⁻.
+struct ValueShard<'a> {
+    rows: &'a ValueRows,
+    y: Vec<f32>,
+    v_old: Vec<f32>,
+    /// The forward pass at ζ⁻ (for the gradient), then at each trial of the line search.
+    cache: Mutex<value::Cache>,
+    sub_cache: value::Cache,
+}
+
+impl ValueShard<'_> {
+    fn cache(&self) -> std::sync::MutexGuard<'_, value::Cache> {
+        self.cache.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+
+    /// The values (in units of OUTPUT_SCALE) at a trial ζ.
+    fn values(&self, zeta: &[f32]) -> Vec<f32> {
+        let mut cache = self.cache();
+        value::forward(zeta, &self.rows.x, self.y.len(), &mut cache);
+        cache.values().iter().map(|v| v / value::OUTPUT_SCALE).collect()
+    }
+}
+
+/// The value step (Eqs. 33-34) on this process's shards `parts` of a batch of `rows` rows in `shards` shards.
+pub fn value_step(
+    zeta: &mut Vec<f32>,
+    parts: &[ValueRows],
+    rows: usize,
+    ranks: &dyn Ranks,
+    shards: usize,
+    cfg: &TrpoConfig,
+) -> ValueStep {
+    let every = cfg.fisher_every.max(1);
+    let local: Vec<ValueShard<'_>> = parts
+        .par_iter()
+        .map(|p| {
+            let n = p.returns.len();
+            let sub: Vec<usize> = (0..n).filter(|l| (p.first_row + l) % every == 0).collect();
+            let sub_x: Vec<f32> = sub
+                .iter()
+                .flat_map(|&r| p.x[r * OBS_DIM..(r + 1) * OBS_DIM].iter().copied())
+                .collect();
+            let mut sub_cache = value::Cache::default();
+            value::forward(zeta, &sub_x, sub.len(), &mut sub_cache);
+            let mut cache = value::Cache::default();
+            value::forward(zeta, &p.x, n, &mut cache);
+            ValueShard {
+                rows: p,
+                y: p.returns.iter().map(|r| r / value::OUTPUT_SCALE).collect(),
+                v_old: cache.values().iter().map(|v| v / value::OUTPUT_SCALE).collect(),
+                cache: Mutex::new(cache),
+                sub_cache,
+            }
+        })
+        .collect();
+    let sum = |len: usize, part: &(dyn Fn(&ValueShard<'_>) -> Vec<f64> + Sync)| -> Vec<f64> {
+        ranks.sum_shards(local.par_iter().map(part).collect(), shards, len)
+    };
+    let sq = |a: &[f32], b: &[f32]| a.iter().zip(b).map(|(a, b)| ((a - b) as f64).powi(2)).sum::<f64>();
+    let loss_old = sum(1, &|s| vec![sq(&s.v_old, &s.y)])[0] / rows as f64;
     let scale2 = (value::OUTPUT_SCALE as f64).powi(2);
     let mut out = ValueStep {
         loss_before: loss_old * scale2,
@@ -587,30 +750,46 @@ pub fn value_step(zeta: &mut Vec<f32>, x: &[f32], returns: &[f32], cfg: &TrpoCon
     }
     let n_params = zeta.len();
     // Descent direction of the loss: -∇ mean((v - y)²).
-    let dv: Vec<f32> = v_old
-        .iter()
-        .zip(&y)
-        .map(|(v, y)| -2.0 * (v - y) / rows as f32)
-        .collect();
-    let mut g = vec![0.0f32; n_params];
-    value::backward(zeta, &cache, &dv, &mut g);
-    // The Fisher of N(v, σ²) with σ² the old mean squared error, on every fisher_every-th row.
-    let every = cfg.fisher_every.max(1);
-    let sub_rows: Vec<usize> = (0..rows).step_by(every).collect();
-    let sub_x: Vec<f32> = sub_rows
-        .iter()
-        .flat_map(|&r| x[r * OBS_DIM..(r + 1) * OBS_DIM].iter().copied())
-        .collect();
-    let mut sub_cache = value::Cache::default();
-    value::forward(zeta, &sub_x, sub_rows.len(), &mut sub_cache);
-    let denom = (loss_old * sub_rows.len() as f64) as f32;
     let zeta_now = zeta.clone();
-    let mut buf = vec![0.0f32; n_params];
+    let g = sum_shards_f32(
+        ranks,
+        local
+            .par_iter()
+            .map(|s| {
+                let dv: Vec<f32> = s
+                    .v_old
+                    .iter()
+                    .zip(&s.y)
+                    .map(|(v, y)| -2.0 * (v - y) / rows as f32)
+                    .collect();
+                let mut g = vec![0.0f32; n_params];
+                value::backward(&zeta_now, &s.cache(), &dv, &mut g);
+                g
+            })
+            .collect(),
+        shards,
+        n_params,
+    );
+    // The Fisher of N(v, σ²) with σ² the old mean squared error, on every fisher_every-th row.
+    let sub_rows = (0..rows).step_by(every).count();
+    let denom = (loss_old * sub_rows as f64) as f32;
     let mut fvp = |v: &[f32]| -> Vec<f32> {
-        let jv = value::tangent(&zeta_now, &sub_cache, v);
-        let seed: Vec<f32> = jv.iter().map(|j| j / denom).collect();
-        value::backward(&zeta_now, &sub_cache, &seed, &mut buf);
-        buf.iter().zip(v).map(|(f, v)| f + cfg.cg_damping * v).collect()
+        let f = sum_shards_f32(
+            ranks,
+            local
+                .par_iter()
+                .map(|s| {
+                    let jv = value::tangent(&zeta_now, &s.sub_cache, v);
+                    let seed: Vec<f32> = jv.iter().map(|j| j / denom).collect();
+                    let mut buf = vec![0.0f32; n_params];
+                    value::backward(&zeta_now, &s.sub_cache, &seed, &mut buf);
+                    buf
+                })
+                .collect(),
+            shards,
+            n_params,
+        );
+        f.iter().zip(v).map(|(f, v)| f + cfg.cg_damping * v).collect()
     };
     // The policy's trust-region step, maximising −loss under ε₁.
     let mut trial = zeta.clone();
@@ -619,11 +798,12 @@ pub fn value_step(zeta: &mut Vec<f32>, x: &[f32], returns: &[f32], cfg: &TrpoCon
         for i in 0..n_params {
             trial[i] = zeta[i] + frac * d[i];
         }
-        value::forward(&trial, x, rows, &mut cache);
-        let v: Vec<f32> = cache.values().iter().map(|v| v / value::OUTPUT_SCALE).collect();
-        loss = mse(&v);
-        let kl =
-            v.iter().zip(&v_old).map(|(a, b)| ((a - b) as f64).powi(2)).sum::<f64>() / rows as f64 / (2.0 * loss_old);
+        let sums = sum(2, &|s| {
+            let v = s.values(&trial);
+            vec![sq(&v, &s.y), sq(&v, &s.v_old)]
+        });
+        loss = sums[0] / rows as f64;
+        let kl = sums[1] / rows as f64 / (2.0 * loss_old);
         (-loss, kl)
     });
     if step.accepted {
@@ -717,6 +897,12 @@ mod tests {
         let actions = [0.8, 0.1, 0.25, -1.2, 0.71, 1.3, -0.05, 0.4];
         let adv = [1.0, -0.5, 2.0, 0.3];
         let s = [0.2f64, 0.3];
+        // The means over the four rows (the function returns sums).
+        let surrogate_and_kl_learned =
+            |mn: &[f32], mo: &[f32], sn, so, a: &[f32], adv: &[f32], lik, b: &ActionBounds| {
+                let (sur, kl) = super::surrogate_and_kl_learned(mn, mo, sn, so, a, adv, lik, b);
+                (sur / 4.0, kl / 4.0)
+            };
         for lik in [Likelihood::Gaussian, Likelihood::Censored] {
             let (sur0, kl0) = surrogate_and_kl_learned(&mu, &mu, s, s, &actions, &adv, lik, &bounds);
             assert!(kl0.abs() < 1e-12 && (sur0 - adv.iter().map(|&a| a as f64).sum::<f64>() / 4.0).abs() < 1e-12);

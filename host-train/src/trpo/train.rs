@@ -9,7 +9,8 @@
 
 use super::batch::{self, Trajectory};
 use super::checkpoint::{write_atomically, Checkpoint, RunConfig};
-use super::{gae, policy_step, value_step, ActionBounds, Exploration};
+use super::{gae, policy_step, value_step, ActionBounds, Batch, Exploration, ShardPart, ValueRows};
+use crate::cluster::{Ranks, Shards};
 use crate::nn::value;
 use crate::planner::save_policy;
 use crate::rollout::derive;
@@ -24,13 +25,17 @@ use std::path::{Path, PathBuf};
 /// Trains the run in `run` from its checkpoint's iteration up to `ck.config.iterations`, saving every file of
 /// the run after each iteration (so a stopped run loses at most the iteration under way), and calling
 /// `progress` with each iteration's log. The scenes are read from `data` (the crowd data directory; None for
-/// the embedded scenes only).
+/// the embedded scenes only). Over several processes every rank calls it with the same checkpoint; rank 0
+/// alone reads and writes the run's files.
 pub fn train(
     run: &RunDir,
     ck: &mut Checkpoint,
     data: Option<&Path>,
+    ranks: &dyn Ranks,
     mut progress: impl FnMut(&IterationLog),
 ) -> Result<(), String> {
+    crate::cluster::check_size(ranks, ck.config.shards.max(1) as usize)?;
+    let writer = ranks.rank() == 0;
     let params = ck.config.params;
     let scenes: Vec<Scene> = ck
         .config
@@ -39,12 +44,18 @@ pub fn train(
         .map(|n| registry::load_scene(n, &params, data))
         .collect::<Result<_, _>>()?;
     let sims: Vec<Simulator<'_>> = scenes.iter().map(|s| Simulator::new(s, params)).collect();
-    let mut rows = run.read_log(ck.iterations_done)?;
+    let mut rows = if writer {
+        run.read_log(ck.iterations_done)?
+    } else {
+        Vec::new()
+    };
     while ck.iterations_done < ck.config.iterations {
-        let log = iteration(ck, &sims);
-        rows.push(log.csv_row());
-        run.save(ck, &rows)
-            .map_err(|e| format!("cannot save the run in {}: {e}", run.dir.display()))?;
+        let log = iteration(ck, &sims, ranks)?;
+        if writer {
+            rows.push(log.csv_row());
+            run.save(ck, &rows)
+                .map_err(|e| format!("cannot save the run in {}: {e}", run.dir.display()))?;
+        }
         progress(&log);
     }
     Ok(())
@@ -111,8 +122,9 @@ impl IterationLog {
     }
 }
 
-/// One PO-TRPO iteration (Algorithm 1's batch, then Algorithm 2), advancing `ck`.
-pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>]) -> IterationLog {
+/// One PO-TRPO iteration (Algorithm 1's batch, then Algorithm 2), advancing `ck`, on the processes `ranks`
+/// (every rank advances its copy alike).
+pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>], ranks: &dyn Ranks) -> Result<IterationLog, String> {
     let started = std::time::Instant::now();
     let cfg = ck.config.trpo;
     let it = ck.iterations_done;
@@ -136,7 +148,9 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>]) -> IterationLog {
         sigma,
         iter_seed,
         ck.config.batch_steps,
-    );
+        ranks,
+    )
+    .map_err(|e| e.to_string())?;
     // Fig. 5's quantity, on the paper's reward whatever the shaping.
     let avg_discounted_return = average_discounted_return(&trajs, cfg.gamma);
     if cfg.progress_shaping != 0.0 {
@@ -145,55 +159,55 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>]) -> IterationLog {
         }
     }
 
+    // The batch in shards (crate::cluster); this process computes its own.
+    let lengths: Vec<usize> = trajs.iter().map(Trajectory::len).collect();
+    let n_shards = ck.config.shards.max(1) as usize;
+    let shards = Shards::split(&lengths, n_shards);
+    let rows: usize = lengths.iter().sum();
     // Values of every state s_0..s_T, then GAE per trajectory.
-    let state_rows: usize = trajs.iter().map(|t| t.states.len()).sum();
-    let mut xs = vec![0.0f32; state_rows * OBS_DIM];
-    let mut at = 0;
-    for t in &trajs {
-        for s in &t.states {
-            normalise(
-                &ck.policy[layout::OBS_SHIFT],
-                &ck.policy[layout::OBS_SCALE],
-                s,
-                &mut xs[at * OBS_DIM..(at + 1) * OBS_DIM],
-            );
-            at += 1;
-        }
-    }
-    let mut vcache = value::Cache::default();
-    value::forward(&ck.value, &xs, state_rows, &mut vcache);
-    let values = vcache.values();
-    let (mut advs, mut rets) = (Vec::with_capacity(trajs.len()), Vec::new());
-    let mut fit_x = Vec::with_capacity(state_rows * OBS_DIM);
-    let mut at = 0;
-    for t in &trajs {
-        let v = &values[at..at + t.states.len()];
-        let (a, r) = gae(t, v, cfg.gamma, cfg.lambda);
-        advs.push(a);
-        rets.extend(r);
-        fit_x.extend_from_slice(&xs[at * OBS_DIM..(at + t.len()) * OBS_DIM]);
-        at += t.states.len();
-    }
-    standardise(&mut advs);
+    let parts: Vec<(ShardPart<'_>, ValueRows)> = shards
+        .owned(ranks.rank(), ranks.size())
+        .map(|s| {
+            let range = shards.trajectories[s].clone();
+            advantages(ck, &trajs, range.clone(), lengths[..range.start].iter().sum())
+        })
+        .collect();
+    let (mut own, value_rows): (Vec<ShardPart<'_>>, Vec<ValueRows>) = parts.into_iter().unzip();
+    standardise(&mut own, rows, ranks, n_shards);
 
     let bounds = ActionBounds::of(&ck.config.params);
     let exploration = match ck.log_sigma.as_mut() {
         Some(log_sigma) => Exploration::Learned(log_sigma),
         None => Exploration::Schedule(sigma[0]),
     };
-    let step = policy_step(&mut ck.policy, exploration, &trajs, &advs, &cfg, &bounds);
+    let every = cfg.fisher_every.max(1);
+    let batch = Batch {
+        ranks,
+        shards: n_shards,
+        rows,
+        fisher_rows: lengths.iter().step_by(every).sum(),
+        own,
+    };
+    let step = policy_step(&mut ck.policy, exploration, &batch, &cfg, &bounds);
     // How much of the targets' variance the baseline that made these advantages explains.
-    let n = rets.len().max(1) as f64;
-    let mean = rets.iter().map(|&r| r as f64).sum::<f64>() / n;
-    let variance = rets.iter().map(|&r| (r as f64 - mean).powi(2)).sum::<f64>() / n;
-    let mut vstep = value_step(&mut ck.value, &fit_x, &rets, &cfg);
+    let n = rows.max(1) as f64;
+    let total = |f: &(dyn Fn(f64) -> f64 + Sync)| {
+        let mine = value_rows
+            .iter()
+            .map(|v| vec![v.returns.iter().map(|&r| f(r as f64)).sum::<f64>()])
+            .collect();
+        ranks.sum_shards(mine, n_shards, 1)[0]
+    };
+    let mean = total(&|r| r) / n;
+    let variance = total(&|r| (r - mean).powi(2)) / n;
+    let mut vstep = value_step(&mut ck.value, &value_rows, rows, ranks, n_shards, &cfg);
     for _ in 1..cfg.value_steps {
-        vstep.loss_after = value_step(&mut ck.value, &fit_x, &rets, &cfg).loss_after;
+        vstep.loss_after = value_step(&mut ck.value, &value_rows, rows, ranks, n_shards, &cfg).loss_after;
     }
     ck.iterations_done += 1;
 
     let steps: usize = trajs.iter().map(Trajectory::len).sum();
-    IterationLog {
+    Ok(IterationLog {
         iteration: it,
         avg_discounted_return,
         episodes: trajs.len(),
@@ -214,7 +228,59 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>]) -> IterationLog {
         },
         seconds: started.elapsed().as_secs_f64(),
         predicted_kl: step.predicted_kl,
+    })
+}
+
+/// One shard's trajectories `range` (whose first step is row `first_row` of the batch): the values of their
+/// states, their GAE advantages (not yet standardised), and the value step's rows.
+fn advantages<'a>(
+    ck: &Checkpoint,
+    trajs: &'a [Trajectory],
+    range: std::ops::Range<usize>,
+    first_row: usize,
+) -> (ShardPart<'a>, ValueRows) {
+    let cfg = &ck.config.trpo;
+    let shard = &trajs[range.clone()];
+    let state_rows: usize = shard.iter().map(|t| t.states.len()).sum();
+    let mut xs = vec![0.0f32; state_rows * OBS_DIM];
+    let mut at = 0;
+    for t in shard {
+        for s in &t.states {
+            normalise(
+                &ck.policy[layout::OBS_SHIFT],
+                &ck.policy[layout::OBS_SCALE],
+                s,
+                &mut xs[at * OBS_DIM..(at + 1) * OBS_DIM],
+            );
+            at += 1;
+        }
     }
+    let mut vcache = value::Cache::default();
+    value::forward(&ck.value, &xs, state_rows, &mut vcache);
+    let values = vcache.values();
+    let (mut advs, mut rets) = (Vec::with_capacity(shard.len()), Vec::new());
+    let mut fit_x = Vec::new();
+    let mut at = 0;
+    for t in shard {
+        let v = &values[at..at + t.states.len()];
+        let (a, r) = gae(t, v, cfg.gamma, cfg.lambda);
+        advs.push(a);
+        rets.extend(r);
+        fit_x.extend_from_slice(&xs[at * OBS_DIM..(at + t.len()) * OBS_DIM]);
+        at += t.states.len();
+    }
+    (
+        ShardPart {
+            first: range.start,
+            trajs: shard.iter().collect(),
+            advs,
+        },
+        ValueRows {
+            first_row,
+            x: fit_x,
+            returns: rets,
+        },
+    )
 }
 
 /// Adds the potential-based progress shaping γΦ(s_{t+1}) − Φ(s_t), Φ(s) = −w·d_g(s), to every reward (see
@@ -232,16 +298,22 @@ pub fn shape_progress(t: &mut Trajectory, w: f32, gamma: f32) {
     }
 }
 
-/// Advantages standardised over the whole batch (zero mean, unit standard deviation).
-fn standardise(advs: &mut [Vec<f32>]) {
-    let n: usize = advs.iter().map(Vec::len).sum();
+/// Advantages standardised over the whole batch (zero mean, unit standard deviation), from sums over shards.
+fn standardise(own: &mut [ShardPart<'_>], n: usize, ranks: &dyn Ranks, shards: usize) {
     if n == 0 {
         return;
     }
-    let mean = advs.iter().flatten().map(|&a| a as f64).sum::<f64>() / n as f64;
-    let var = advs.iter().flatten().map(|&a| (a as f64 - mean).powi(2)).sum::<f64>() / n as f64;
+    let total = |own: &[ShardPart<'_>], f: &dyn Fn(f64) -> f64| {
+        let mine = own
+            .iter()
+            .map(|p| vec![p.advs.iter().flatten().map(|&a| f(a as f64)).sum::<f64>()])
+            .collect();
+        ranks.sum_shards(mine, shards, 1)[0]
+    };
+    let mean = total(own, &|a| a) / n as f64;
+    let var = total(own, &|a| (a - mean).powi(2)) / n as f64;
     let sd = var.sqrt().max(1e-8);
-    for a in advs.iter_mut().flatten() {
+    for a in own.iter_mut().flat_map(|p| p.advs.iter_mut()).flatten() {
         *a = ((*a as f64 - mean) / sd) as f32;
     }
 }

@@ -1,0 +1,150 @@
+//! The trainer's element-wise kernels, compiled for AVX-512 and for AVX2 beside the baseline x86_64 build and
+//! chosen at run time by the CPU's features (the `multiversion` crate).
+//!
+//! Each kernel is rpl-core's own code (its tanh, sigmoid and LSTM cell, inlined into every version), so the
+//! wider versions only run more lanes of the same IEEE operations in the same order: no reassociation, and no
+//! fused multiply-add (Rust never contracts `a * b + c` on its own). Every version therefore gives the bits
+//! of the baseline, which are the robot's (tested below against rpl-core called directly).
+
+use multiversion::multiversion;
+
+/// v = tanh(v) element by element.
+#[multiversion(targets("x86_64+avx512f+avx512bw+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+pub fn tanh(v: &mut [f32]) {
+    rpl_core::math::tanh_in_place(v);
+}
+
+/// d = d ⊙ (1 − y²), the backward (and tangent) of y = tanh(z).
+#[multiversion(targets("x86_64+avx512f+avx512bw+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+pub fn tanh_grad(y: &[f32], d: &mut [f32]) {
+    for (d, &y) in d.iter_mut().zip(y) {
+        *d *= 1.0 - y * y;
+    }
+}
+
+/// s += each row of the row-major block `m` (rows of `s.len()` values), in f64, row by row.
+#[multiversion(targets("x86_64+avx512f+avx512bw+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+pub fn add_rows(m: &[f32], s: &mut [f64]) {
+    for r in m.chunks_exact(s.len()) {
+        for (a, &v) in s.iter_mut().zip(r) {
+            *a += v as f64;
+        }
+    }
+}
+
+/// [`rpl_core::lstm::forward`] of one row.
+#[multiversion(targets("x86_64+avx512f+avx512bw+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+pub fn lstm_forward(a: &mut [f32], c_prev: Option<&[f32]>, c: &mut [f32], tc: &mut [f32], h: &mut [f32]) {
+    rpl_core::lstm::forward(a, c_prev, c, tc, h);
+}
+
+/// [`rpl_core::lstm::backward`] of one row.
+#[multiversion(targets("x86_64+avx512f+avx512bw+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+pub fn lstm_backward(
+    a: &[f32],
+    tc: &[f32],
+    c_prev: Option<&[f32]>,
+    dh: &[f32],
+    dc_next: &[f32],
+    dz: &mut [f32],
+    dc_to_prev: &mut [f32],
+) {
+    rpl_core::lstm::backward(a, tc, c_prev, dh, dc_next, dz, dc_to_prev);
+}
+
+/// [`rpl_core::lstm::tangent`] of one row.
+#[multiversion(targets("x86_64+avx512f+avx512bw+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
+pub fn lstm_tangent(a: &[f32], tc: &[f32], prev: Option<(&[f32], &[f32])>, dz: &[f32], dc: &mut [f32], dh: &mut [f32]) {
+    rpl_core::lstm::tangent(a, tc, prev, dz, dc, dh);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rpl_core::policy::{GATES, LSTM};
+
+    /// Values over the ranges the networks see, and the edges: 0, ±1e-30, saturation, the clamp of exp.
+    fn inputs(n: usize, seed: u32) -> Vec<f32> {
+        let edges = [
+            0.0, -0.0, 1e-30, -1e-30, 9.5, -9.5, 10.0, -10.0, 44.0, -44.0, 90.0, -90.0,
+        ];
+        (0..n)
+            .map(|i| {
+                if i < edges.len() {
+                    edges[i]
+                } else {
+                    libm::sinf(0.731 * (i as f32 + seed as f32)) * 6.0
+                }
+            })
+            .collect()
+    }
+
+    type CellForward = dyn Fn(&mut [f32], Option<&[f32]>, &mut [f32], &mut [f32], &mut [f32]);
+
+    fn bits(v: &[f32]) -> Vec<u32> {
+        v.iter().map(|x| x.to_bits()).collect()
+    }
+
+    // On a machine with AVX-512 or AVX2 these compare the wide versions with rpl-core's code compiled for the
+    // baseline; on others both sides are the baseline.
+    #[test]
+    fn the_wide_kernels_give_the_bits_of_rpl_core() {
+        let x = inputs(4099, 1);
+        let mut ours = x.clone();
+        tanh(&mut ours);
+        let mut core = x.clone();
+        rpl_core::math::tanh_in_place(&mut core);
+        assert_eq!(bits(&ours), bits(&core));
+
+        let y = inputs(4099, 2);
+        let (mut d, mut want) = (x.clone(), x.clone());
+        tanh_grad(&y, &mut d);
+        for (w, &y) in want.iter_mut().zip(&y) {
+            *w *= 1.0 - y * y;
+        }
+        assert_eq!(bits(&d), bits(&want));
+
+        let m = inputs(64 * 33, 3);
+        let mut s = vec![0.5f64; 64];
+        add_rows(&m, &mut s);
+        let mut want = vec![0.5f64; 64];
+        for r in m.chunks_exact(64) {
+            for (a, &v) in want.iter_mut().zip(r) {
+                *a += v as f64;
+            }
+        }
+        assert_eq!(s, want);
+
+        for k in 0..8u32 {
+            let z = inputs(GATES, 10 + k);
+            let c_prev = inputs(LSTM, 20 + k);
+            let prev = (k > 0).then_some(&c_prev[..]);
+            let run = |f: &CellForward| {
+                let (mut a, mut c, mut tc, mut h) = (z.clone(), vec![0.0; LSTM], vec![0.0; LSTM], vec![0.0; LSTM]);
+                f(&mut a, prev, &mut c, &mut tc, &mut h);
+                (a, c, tc, h)
+            };
+            let (a, c, tc, h) = run(&|a, p, c, tc, h| lstm_forward(a, p, c, tc, h));
+            let want = run(&|a, p, c, tc, h| rpl_core::lstm::forward(a, p, c, tc, h));
+            assert_eq!(
+                (bits(&a), bits(&c), bits(&tc), bits(&h)),
+                (bits(&want.0), bits(&want.1), bits(&want.2), bits(&want.3))
+            );
+
+            let (dh, dc_next) = (inputs(LSTM, 30 + k), inputs(LSTM, 40 + k));
+            let (mut dz, mut out) = (vec![0.0; GATES], vec![0.0; LSTM]);
+            lstm_backward(&a, &tc, prev, &dh, &dc_next, &mut dz, &mut out);
+            let (mut dz_w, mut out_w) = (vec![0.0; GATES], vec![0.0; LSTM]);
+            rpl_core::lstm::backward(&a, &tc, prev, &dh, &dc_next, &mut dz_w, &mut out_w);
+            assert_eq!((bits(&dz), bits(&out)), (bits(&dz_w), bits(&out_w)));
+
+            let dc_prev = inputs(LSTM, 50 + k);
+            let tprev = prev.map(|p| (p, &dc_prev[..]));
+            let (mut dc, mut dhh) = (vec![0.0; LSTM], vec![0.0; LSTM]);
+            lstm_tangent(&a, &tc, tprev, &dz, &mut dc, &mut dhh);
+            let (mut dc_w, mut dh_w) = (vec![0.0; LSTM], vec![0.0; LSTM]);
+            rpl_core::lstm::tangent(&a, &tc, tprev, &dz, &mut dc_w, &mut dh_w);
+            assert_eq!((bits(&dc), bits(&dhh)), (bits(&dc_w), bits(&dh_w)));
+        }
+    }
+}
