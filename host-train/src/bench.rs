@@ -87,7 +87,7 @@ pub fn run(data: Option<&PathBuf>, threads: usize, json: bool) -> Result<(), Str
         trpo: Default::default(),
         shards: 1,
     };
-    let mut ck = Checkpoint::new(config);
+    let ck = Checkpoint::new(config);
     let mut weights = Box::new(rpl_core::PolicyWeights::zeroed());
     weights.flat.copy_from_slice(&ck.policy);
     let t = Instant::now();
@@ -104,10 +104,22 @@ pub fn run(data: Option<&PathBuf>, threads: usize, json: bool) -> Result<(), Str
     .map_err(|e| e.to_string())?;
     let rollout_s = t.elapsed().as_secs_f64();
     let rollout_steps: usize = trajs.iter().map(|t| t.len()).sum();
-    let t = Instant::now();
-    iteration(&mut ck, &sims, &OneProcess)?;
-    let c = t.elapsed().as_secs_f64();
+    // The same first iteration three times from the same checkpoint: the best of three.
+    let mut c = f64::INFINITY;
+    for _ in 0..3 {
+        let mut fresh = ck.clone();
+        let t = Instant::now();
+        iteration(&mut fresh, &sims, &OneProcess)?;
+        c = c.min(t.elapsed().as_secs_f64());
+    }
     let d = rollout_steps as f64 / rollout_s;
+    // (e) What one iteration would send over MPI: its shard sums (8 shards) and its batch's trajectories.
+    let counted = rpl_train::cluster::Counted::default();
+    let mut sharded = ck.clone();
+    sharded.config.shards = 8;
+    iteration(&mut sharded, &sims, &counted)?;
+    let wire_bytes = batch::encode(&trajs.iter().cloned().map(Some).collect::<Vec<_>>()).len();
+    let (sums, summed) = (counted.sums.get(), counted.summed_values.get());
     let machine = rpl_train::machine::Machine::this();
     let gflops = rpl_train::machine::gemm_gflops(1024);
     if json {
@@ -120,6 +132,9 @@ pub fn run(data: Option<&PathBuf>, threads: usize, json: bool) -> Result<(), Str
             "fisher_vector_product_5k_steps_s": b,
             "training_iteration_s": c,
             "rollout_steps_per_s": d,
+            "shard_sums_per_iteration": sums,
+            "summed_values_per_iteration": summed,
+            "trajectory_bytes_per_iteration": wire_bytes,
         });
         out!("{v}");
     } else {
@@ -128,8 +143,12 @@ pub fn run(data: Option<&PathBuf>, threads: usize, json: bool) -> Result<(), Str
         out!("threads: {threads}, scenes: {}", names.join(","));
         out!("(a) surrogate forward + backward through time, 50,000 steps (250 x 200): {a:.3} s");
         out!("(b) Fisher-vector product, 5,000 steps (10% of the batch): {b:.4} s");
-        out!("(c) one training iteration (50,000 steps, rollouts included): {c:.2} s");
+        out!("(c) one training iteration (50,000 steps, rollouts included; best of 3): {c:.2} s");
         out!("(d) rollouts: {d:.0} steps/s ({rollout_steps} steps in {rollout_s:.2} s)");
+        out!(
+            "(e) per iteration over MPI: {sums} shard sums of {summed} values in all, and {:.1} MB of trajectories",
+            wire_bytes as f64 / 1e6
+        );
     }
     Ok(())
 }

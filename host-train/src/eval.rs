@@ -60,7 +60,19 @@ pub fn run_trials<P: Planner, F: Fn() -> P + Sync>(
     make_planner: F,
     progress: &(dyn Fn() + Sync),
 ) -> Vec<EpisodeLog> {
-    (0..trials)
+    run_trial_range(sim, config, seed, 0..trials, make_planner, progress)
+}
+
+/// [`run_trials`] of the trials `range` only (one process's share of an evaluation over MPI).
+pub fn run_trial_range<P: Planner, F: Fn() -> P + Sync>(
+    sim: &Simulator<'_>,
+    config: &EpisodeConfig,
+    seed: u64,
+    range: std::ops::Range<u64>,
+    make_planner: F,
+    progress: &(dyn Fn() + Sync),
+) -> Vec<EpisodeLog> {
+    range
         .into_par_iter()
         .filter_map(|k| {
             let spec = episode_spec(sim.scene, sim, config, seed, k)?;
@@ -82,8 +94,60 @@ pub struct Labels<'a> {
     pub seed: u64,
 }
 
+/// What a report reads of one trial: [`EpisodeLog`] without its paths, small enough to send between processes.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TrialResult {
+    /// Index into [`Outcome::ALL`].
+    outcome: u8,
+    steps: u32,
+    min_pedestrian_distance: f32,
+    max_companion_distance: Option<f32>,
+    hit_from_outside_view: Option<bool>,
+    hit_from_behind: Option<bool>,
+    hit_by_newcomer: Option<bool>,
+    planner_seconds: f64,
+}
+
+impl TrialResult {
+    pub fn of(l: &EpisodeLog) -> Self {
+        TrialResult {
+            outcome: Outcome::ALL.iter().position(|&o| o == l.outcome).unwrap_or(0) as u8,
+            steps: l.steps,
+            min_pedestrian_distance: l.min_pedestrian_distance,
+            max_companion_distance: l.max_companion_distance,
+            hit_from_outside_view: l.hit_from_outside_view,
+            hit_from_behind: l.hit_from_behind,
+            hit_by_newcomer: l.hit_by_newcomer,
+            planner_seconds: l.planner_seconds,
+        }
+    }
+
+    fn outcome(&self) -> Outcome {
+        Outcome::ALL[self.outcome as usize % Outcome::ALL.len()]
+    }
+
+    /// Trials as bytes (postcard), and back; bytes from another build are a clear error.
+    pub fn encode(results: &[TrialResult]) -> Vec<u8> {
+        postcard::to_allocvec(results).unwrap_or_default()
+    }
+
+    pub fn decode(bytes: &[u8]) -> Result<Vec<TrialResult>, String> {
+        let results: Vec<TrialResult> =
+            postcard::from_bytes(bytes).map_err(|e| format!("a process's trial results do not read: {e}"))?;
+        match results.iter().find(|r| r.outcome as usize >= Outcome::ALL.len()) {
+            Some(r) => Err(format!("a process's trial has an unknown outcome code {}", r.outcome)),
+            None => Ok(results),
+        }
+    }
+}
+
 /// The report of a set of trials.
 pub fn report(logs: &[EpisodeLog], labels: &Labels<'_>, dt: f32) -> EvalReport {
+    report_of(&logs.iter().map(TrialResult::of).collect::<Vec<_>>(), labels, dt)
+}
+
+/// [`report`] from the trials' results (in trial order).
+pub fn report_of(logs: &[TrialResult], labels: &Labels<'_>, dt: f32) -> EvalReport {
     let Labels {
         scene,
         planner,
@@ -92,7 +156,7 @@ pub fn report(logs: &[EpisodeLog], labels: &Labels<'_>, dt: f32) -> EvalReport {
         pedestrians,
         seed,
     } = *labels;
-    let r = outcome_rates(logs.iter().map(|l| l.outcome));
+    let r = outcome_rates(logs.iter().map(TrialResult::outcome));
     let n = logs.len().max(1) as f64;
     EvalReport {
         scene: scene.into(),
@@ -113,7 +177,7 @@ pub fn report(logs: &[EpisodeLog], labels: &Labels<'_>, dt: f32) -> EvalReport {
         hp_by_newcomer: 100.0 * logs.iter().filter(|l| l.hit_by_newcomer == Some(true)).count() as f64 / n,
         mean_time_to_goal_s: mean(
             logs.iter()
-                .filter(|l| l.outcome == Outcome::ReachedGoal)
+                .filter(|l| l.outcome() == Outcome::ReachedGoal)
                 .map(|l| l.steps as f64 * dt as f64),
         ),
         d_ped_m: mean(
@@ -126,7 +190,7 @@ pub fn report(logs: &[EpisodeLog], labels: &Labels<'_>, dt: f32) -> EvalReport {
 }
 
 /// The planner's mean wall-clock decision time per step (ms) over `logs`.
-pub fn decision_ms(logs: &[EpisodeLog]) -> f64 {
+pub fn decision_ms(logs: &[TrialResult]) -> f64 {
     let steps: u64 = logs.iter().map(|l| l.steps as u64).sum();
     1e3 * logs.iter().map(|l| l.planner_seconds).sum::<f64>() / steps.max(1) as f64
 }

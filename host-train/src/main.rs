@@ -370,6 +370,7 @@ fn dataset_info(data: &std::path::Path, json: bool) -> Result<(), String> {
 }
 
 fn eval(args: EvalArgs) -> Result<(), String> {
+    use rpl_train::eval::TrialResult;
     let EvalArgs {
         data,
         scene,
@@ -396,11 +397,34 @@ fn eval(args: EvalArgs) -> Result<(), String> {
         .num_threads(threads)
         .build()
         .map_err(|e| e.to_string())?;
-    let bar = indicatif::ProgressBar::new(trials);
+    // Over MPI each process runs a contiguous share of the trials and rank 0 reports them all, in trial
+    // order: the same report as one process.
+    let processes = rpl_train::cluster::world()?;
+    let ranks = processes.as_ref();
+    let share = rpl_train::cluster::owned(trials as usize, ranks.rank(), ranks.size());
+    let share = share.start as u64..share.end as u64;
+    let bar = if ranks.rank() == 0 {
+        indicatif::ProgressBar::new(share.end - share.start)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
     let tick = || bar.inc(1);
     let make = || make_planner(planner, weights.as_ref(), &params, orca, search_margin);
-    let logs = pool.install(|| rpl_train::eval::run_trials(&sim, &config, seed, trials, make, &tick));
+    let logs = pool.install(|| rpl_train::eval::run_trial_range(&sim, &config, seed, share, make, &tick));
     bar.finish_and_clear();
+    let mine: Vec<TrialResult> = logs.iter().map(TrialResult::of).collect();
+    let results = if ranks.size() == 1 {
+        mine
+    } else {
+        let mut all = Vec::new();
+        for bytes in ranks.all_gather(&TrialResult::encode(&mine)) {
+            all.extend(TrialResult::decode(&bytes)?);
+        }
+        all
+    };
+    if ranks.rank() != 0 {
+        return Ok(());
+    }
     let mode_name = if mode == Mode::Scn { "scn" } else { "solo" };
     let name_of = |v: &dyn ValueEnumName| v.name();
     let planner_name = make_planner(planner, weights.as_ref(), &params, orca, search_margin).name();
@@ -412,8 +436,8 @@ fn eval(args: EvalArgs) -> Result<(), String> {
         pedestrians: &name_of(&world.pedestrians),
         seed,
     };
-    let r = rpl_train::eval::report(&logs, &labels, params.dt);
-    let decision_ms = rpl_train::eval::decision_ms(&logs);
+    let r = rpl_train::eval::report_of(&results, &labels, params.dt);
+    let decision_ms = rpl_train::eval::decision_ms(&results);
     if json {
         let mut v = serde_json::to_value(&r).map_err(|e| e.to_string())?;
         v["decision_ms_per_step"] = serde_json::json!(decision_ms);
@@ -654,7 +678,7 @@ fn train(args: TrainArgs) -> Result<(), String> {
     // Rank 0 opens or creates the run; the others receive its checkpoint (or its error).
     let opened = if ranks.rank() == 0 {
         Some(open_run(
-            data.as_deref(),
+            ranks.size(),
             out,
             resume,
             scenes,
@@ -738,7 +762,7 @@ fn train(args: TrainArgs) -> Result<(), String> {
 /// Opens the run to resume (checking that no new-run option differs) or creates a new one.
 #[allow(clippy::too_many_arguments)]
 fn open_run(
-    _data: Option<&std::path::Path>,
+    processes: usize,
     out: Option<PathBuf>,
     resume: Option<PathBuf>,
     scenes: Option<Vec<String>>,
@@ -798,6 +822,14 @@ fn open_run(
         }
         None => {
             let dir = out.ok_or("--out RUN is needed for a new run")?;
+            // Checked before the run's directory is made (a resumed run is checked by train::train).
+            let shards = shards.unwrap_or(DEFAULT_SHARDS);
+            if processes > shards as usize {
+                return Err(format!(
+                    "{processes} processes for a run of {shards} shards: each process needs at least one shard \
+                     (start the run with --shards {processes} or more, or use fewer processes)"
+                ));
+            }
             let scenes = scenes.unwrap_or_else(|| registry::training_scenes().map(|s| s.name.to_owned()).collect());
             let config = RunConfig {
                 seed,
@@ -809,7 +841,7 @@ fn open_run(
                 pedestrians,
                 observation: observation.unwrap_or_default(),
                 params: Params::PAPER,
-                shards: shards.unwrap_or(DEFAULT_SHARDS),
+                shards,
                 trpo: TrpoConfig {
                     value_steps: value_steps.unwrap_or(1) as usize,
                     fisher_every: fisher_every.map_or(TrpoConfig::default().fisher_every, |n| n as usize),

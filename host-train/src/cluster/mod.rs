@@ -52,6 +52,38 @@ impl Ranks for OneProcess {
     fn broadcast(&self, _bytes: &mut Vec<u8>) {}
 }
 
+/// One process that counts the collective operations a run asks for (what a cluster would send): for
+/// `rpl-train bench` and the scaling model of the README.
+#[derive(Debug, Default)]
+pub struct Counted {
+    /// Shard sums asked for, and their lengths added up.
+    pub sums: std::cell::Cell<usize>,
+    pub summed_values: std::cell::Cell<usize>,
+    /// All-gathers asked for, and the bytes this process contributed.
+    pub gathers: std::cell::Cell<usize>,
+    pub gathered_bytes: std::cell::Cell<usize>,
+}
+
+impl Ranks for Counted {
+    fn rank(&self) -> usize {
+        0
+    }
+    fn size(&self) -> usize {
+        1
+    }
+    fn sum_shards(&self, mine: Vec<Vec<f64>>, shards: usize, len: usize) -> Vec<f64> {
+        self.sums.set(self.sums.get() + 1);
+        self.summed_values.set(self.summed_values.get() + len);
+        OneProcess.sum_shards(mine, shards, len)
+    }
+    fn all_gather(&self, mine: &[u8]) -> Vec<Vec<u8>> {
+        self.gathers.set(self.gathers.get() + 1);
+        self.gathered_bytes.set(self.gathered_bytes.get() + mine.len());
+        vec![mine.to_vec()]
+    }
+    fn broadcast(&self, _bytes: &mut Vec<u8>) {}
+}
+
 /// Σ over `parts` (in their order) of each element: starting from the first part, so one part comes back
 /// unchanged (a run of one shard keeps the bits of the unsharded trainer, −0.0 included).
 pub fn ordered_sum(parts: &mut [&[f64]], len: usize) -> Vec<f64> {

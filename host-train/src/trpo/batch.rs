@@ -115,7 +115,8 @@ pub fn collect(
     ranks: &dyn Ranks,
 ) -> Result<Vec<Trajectory>, WireError> {
     let (rank, size) = (ranks.rank() as u64, ranks.size() as u64);
-    let wave_len = WAVE * size;
+    // As many episodes per wave as one process runs (so no more are run past the batch), at least one per rank.
+    let wave_len = WAVE.max(size);
     let mut out: Vec<Trajectory> = Vec::new();
     let mut steps = 0usize;
     let mut next = 0u64;
