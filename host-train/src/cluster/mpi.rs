@@ -16,6 +16,9 @@ use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 use mpi::{Count, Threading};
 
+/// Sums of at most this many values in all (shards × length) are all-gathered whole.
+const SMALL: usize = 4096;
+
 /// The job's processes (MPI_COMM_WORLD). MPI is finalised when it is dropped.
 pub struct World {
     world: SimpleCommunicator,
