@@ -1,6 +1,7 @@
 //! [`Ranks`] over MPI (rsmpi, Open MPI): `mpirun -np N rpl-train train ...` with the `mpi` feature.
 //!
-//! The shard sum is a reduce-scatter in shard order followed by an all-gather: the vector is cut into one
+//! A short shard sum (shards × length at most `SMALL` values) is one all-gather of every shard's partial,
+//! added up by every rank. A longer one is a reduce-scatter in shard order followed by an all-gather: the vector is cut into one
 //! slice per rank; every rank sends each slice of its shards' partials to the slice's owner (all-to-all), the
 //! owner adds its slice over all shards in shard order, and the summed slices are gathered by everyone. Each
 //! rank sends and receives about (shards / N + 1) · len values per sum, and the order of every addition is the
@@ -80,6 +81,21 @@ impl Ranks for World {
             owned(shards, rank, size).len(),
             "a rank sums its own shards"
         );
+        if shards * len <= SMALL {
+            // Short sums (the line search's surrogate and KL, losses, statistics): every rank gathers every
+            // shard's partial and adds them itself, one all-gather instead of an all-to-all's N − 1 rounds.
+            let flat: Vec<f64> = mine.iter().flat_map(|p| p[..len].iter().copied()).collect();
+            let (counts, displs) = expect_counts(counts_and_displacements(
+                (0..size).map(|i| owned(shards, i, size).len() * len),
+            ));
+            let mut all = vec![0.0f64; shards * len];
+            self.world.all_gather_varcount_into(
+                &flat[..],
+                &mut PartitionMut::new(&mut all[..], &counts[..], &displs[..]),
+            );
+            let mut parts: Vec<&[f64]> = all.chunks_exact(len.max(1)).collect();
+            return ordered_sum(&mut parts, len);
+        }
         // Slice j of every one of my shards goes to rank j.
         let slice = |j: usize| owned(len, j, size);
         let mut send = Vec::with_capacity(mine.len() * len);
