@@ -184,14 +184,9 @@ enum DatasetCommand {
     },
 }
 
+/// What the planners other than `straight` are made of (sim and eval alike).
 #[derive(clap::Args)]
-struct EvalArgs {
-    #[arg(long, env = "RPL_DATA_DIR")]
-    data: Option<PathBuf>,
-    #[arg(long, default_value = "eth")]
-    scene: String,
-    #[arg(long, value_enum)]
-    planner: PlannerKind,
+struct PlannerOptions {
     /// A .rplw policy file (for --planner policy and policy-q15; default: the built-in policy, the one
     /// rpl-robot runs).
     #[arg(long)]
@@ -202,6 +197,18 @@ struct EvalArgs {
     /// search-true-future).
     #[arg(long, default_value_t = 0.0)]
     search_margin: f32,
+}
+
+#[derive(clap::Args)]
+struct EvalArgs {
+    #[arg(long, env = "RPL_DATA_DIR")]
+    data: Option<PathBuf>,
+    #[arg(long, default_value = "eth")]
+    scene: String,
+    #[arg(long, value_enum)]
+    planner: PlannerKind,
+    #[command(flatten)]
+    planner_options: PlannerOptions,
     /// scn (a walking companion, Table II) or solo (the synthesized companion, Table III).
     #[arg(long, value_enum)]
     mode: Mode,
@@ -248,16 +255,8 @@ struct SimArgs {
     /// Default: the built-in policy (the shipped one, rpl-robot's).
     #[arg(long, value_enum, default_value = "policy")]
     planner: PlannerKind,
-    /// A .rplw policy file (for --planner policy and policy-q15; default: the built-in policy, the one
-    /// rpl-robot runs).
-    #[arg(long)]
-    policy: Option<PathBuf>,
     #[command(flatten)]
-    orca: OrcaConfig,
-    /// The search planners' margin beyond the collision distance from predicted people (m; not used by
-    /// search-true-future).
-    #[arg(long, default_value_t = 0.0)]
-    search_margin: f32,
+    planner_options: PlannerOptions,
     #[arg(long, value_enum, default_value = "mixed")]
     mode: Mode,
     #[command(flatten)]
@@ -375,9 +374,11 @@ fn eval(args: EvalArgs) -> Result<(), String> {
         data,
         scene,
         planner,
-        policy,
-        orca,
-        search_margin,
+        planner_options: PlannerOptions {
+            policy,
+            orca,
+            search_margin,
+        },
         mode,
         world,
         trials,
@@ -519,9 +520,11 @@ fn sim(args: SimArgs) -> Result<(), String> {
         scene,
         data,
         planner,
-        policy,
-        orca,
-        search_margin,
+        planner_options: PlannerOptions {
+            policy,
+            orca,
+            search_margin,
+        },
         mode,
         world,
         seed,
