@@ -86,6 +86,7 @@ pub fn run(data: Option<&PathBuf>, threads: usize, json: bool) -> Result<(), Str
         params: Params::PAPER,
         trpo: Default::default(),
         shards: 1,
+        crowd_speed: 1.0,
     };
     let ck = Checkpoint::new(config);
     let mut weights = Box::new(rpl_core::PolicyWeights::zeroed());

@@ -148,6 +148,17 @@ struct TrainArgs {
     /// number of MPI processes up to N (default 1: the trainer's arithmetic before shards). A new run's setting.
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
     shards: Option<u32>,
+    /// Replay the training scenes' people F times as fast along their recorded paths (default 1, as
+    /// recorded; a departure from the paper: rpl_train::scene::Scene::with_crowd_speed). A new run's setting.
+    #[arg(long, value_parser = crowd_speed_factor)]
+    crowd_speed: Option<f32>,
+}
+
+fn crowd_speed_factor(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(v) if (0.5..=2.0).contains(&v) => Ok(v),
+        _ => Err(format!("'{s}' is not a speed factor from 0.5 to 2")),
+    }
 }
 
 /// A new run's shard count unless --shards says otherwise.
@@ -673,6 +684,7 @@ fn train(args: TrainArgs) -> Result<(), String> {
         learn_sigma,
         max_kl,
         shards,
+        crowd_speed,
     } = args;
     use rpl_train::trpo::checkpoint::Checkpoint;
     use rpl_train::trpo::train::{self, RunDir};
@@ -699,6 +711,7 @@ fn train(args: TrainArgs) -> Result<(), String> {
             learn_sigma,
             max_kl,
             shards,
+            crowd_speed,
         ))
     } else {
         None
@@ -783,6 +796,7 @@ fn open_run(
     learn_sigma: bool,
     max_kl: Option<f32>,
     shards: Option<u32>,
+    crowd_speed: Option<f32>,
 ) -> Result<(rpl_train::trpo::train::RunDir, rpl_train::trpo::checkpoint::Checkpoint), String> {
     use rpl_train::trpo::checkpoint::{Checkpoint, RunConfig};
     use rpl_train::trpo::train::RunDir;
@@ -810,6 +824,7 @@ fn open_run(
                 ("--learn-sigma", learn_sigma && !t.learn_sigma),
                 ("--max-kl", max_kl.is_some_and(|v| Some(v) != t.max_kl)),
                 ("--shards", shards.is_some_and(|v| v != ck.config.shards)),
+                ("--crowd-speed", crowd_speed.is_some_and(|v| v != ck.config.crowd_speed)),
             ];
             if let Some((option, _)) = kept.iter().find(|(_, differs)| *differs) {
                 return Err(format!(
@@ -845,6 +860,7 @@ fn open_run(
                 observation: observation.unwrap_or_default(),
                 params: Params::PAPER,
                 shards,
+                crowd_speed: crowd_speed.unwrap_or(1.0),
                 trpo: TrpoConfig {
                     value_steps: value_steps.unwrap_or(1) as usize,
                     fisher_every: fisher_every.map_or(TrpoConfig::default().fisher_every, |n| n as usize),

@@ -41,6 +41,30 @@ impl Track {
         self.points.windows(2).map(|w| w[0].distance(w[1])).sum()
     }
 
+    /// The track replayed `factor` times as fast on the same clock (factor 1.3: a person walking 1.3 times their
+    /// recorded speed along the recorded path): scene step k shows where they were at recorded time k·factor,
+    /// linearly interpolated between the recorded steps. A training-data augmentation (`--crowd-speed`).
+    pub fn time_scaled(&self, factor: f32) -> Track {
+        let f = factor as f64;
+        let first = (self.start as f64 / f).ceil() as i64;
+        let last = (self.end() as f64 / f).floor() as i64;
+        let points = (first..=last)
+            .filter_map(|k| {
+                let t = k as f64 * f - self.start as f64;
+                let i = t.floor().max(0.0) as usize;
+                let a = *self.points.get(i)?;
+                let b = self.points.get(i + 1).copied().unwrap_or(a);
+                let w = (t - i as f64).clamp(0.0, 1.0) as f32;
+                Some(Point::new(a.x + (b.x - a.x) * w, a.y + (b.y - a.y) * w))
+            })
+            .collect();
+        Track {
+            id: self.id,
+            start: first,
+            points,
+        }
+    }
+
     /// The same track `offset` steps earlier on the clock (so scene step `offset` becomes step 0).
     pub fn shifted(&self, offset: i64) -> Track {
         Track {
@@ -54,6 +78,24 @@ impl Track {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_time_scaled_track_walks_the_same_path_faster() {
+        let t = Track {
+            id: 1,
+            start: 10,
+            points: (0..21).map(|i| Point::new(0.1 * i as f32, 0.0)).collect(),
+        };
+        let fast = t.time_scaled(2.0);
+        assert_eq!((fast.start, fast.points.len()), (5, 11));
+        assert!((fast.velocity_at(8, 0.1).unwrap().x - 2.0).abs() < 1e-4);
+        assert_eq!(fast.points.first(), t.points.first());
+        assert!(fast.points.last().unwrap().distance(*t.points.last().unwrap()) < 1e-5);
+        let slow = t.time_scaled(0.5);
+        assert_eq!((slow.start, slow.points.len()), (20, 41));
+        assert!((slow.points[1].x - 0.05).abs() < 1e-6);
+        assert_eq!(t.time_scaled(1.0), t);
+    }
 
     #[test]
     fn positions_and_velocities() {

@@ -26,6 +26,7 @@ fn config(batch_steps: usize, iterations: u32) -> RunConfig {
         params: Params::PAPER,
         trpo: Default::default(),
         shards: 1,
+        crowd_speed: 1.0,
     }
 }
 

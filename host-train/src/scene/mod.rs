@@ -34,6 +34,25 @@ pub enum SceneKind {
     Corridor,
 }
 
+impl Scene {
+    /// The scene with every recorded person walking `factor` times as fast along their path
+    /// ([`Track::time_scaled`]); the corridor's scripted people are unchanged. A training-data augmentation and a
+    /// departure from the paper (`--crowd-speed`): the training scenes' people walk slower than ETH's (median
+    /// 0.52-1.27 m/s against 1.47, `rpl-train dataset info`).
+    pub fn with_crowd_speed(mut self, factor: f32, dt: f32) -> Scene {
+        if let SceneKind::Recorded {
+            tracks,
+            companion_eligible: eligible,
+            ..
+        } = &mut self.kind
+        {
+            *tracks = tracks.iter().map(|t| t.time_scaled(factor)).collect();
+            *eligible = tracks.iter().map(|t| companion_eligible(t, dt)).collect();
+        }
+        self
+    }
+}
+
 /// How episodes choose the companion mode.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
 pub enum Mode {

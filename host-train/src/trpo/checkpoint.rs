@@ -44,6 +44,14 @@ pub struct RunConfig {
     /// any number of processes up to this. Runs begun before it was stored had one (their logs reproduce).
     #[serde(default = "one_shard")]
     pub shards: u32,
+    /// The training scenes' people replayed this many times as fast (1: as recorded, the paper's; a departure
+    /// otherwise: [`crate::scene::Scene::with_crowd_speed`]). Runs begun before it was stored used 1.
+    #[serde(default = "as_recorded")]
+    pub crowd_speed: f32,
+}
+
+fn as_recorded() -> f32 {
+    1.0
 }
 
 fn paper_params() -> Params {
@@ -220,6 +228,7 @@ pub mod legacy {
                     params: Params::PAPER,
                     trpo: c.trpo.into(),
                     shards: 1,
+                    crowd_speed: 1.0,
                 },
                 iterations_done: c.iterations_done,
                 policy: c.policy,
@@ -266,6 +275,7 @@ pub mod legacy {
                     params: Params::PAPER,
                     trpo: r.trpo.into(),
                     shards: 1,
+                    crowd_speed: 1.0,
                 },
                 iterations_done: c.iterations_done,
                 policy: c.policy,
@@ -421,6 +431,7 @@ mod tests {
                 ..Default::default()
             },
             shards: 3,
+            crowd_speed: 1.3,
         };
         let mut ck = Checkpoint::new(config);
         assert_eq!(ck.sigma(), [0.5, 0.5]);

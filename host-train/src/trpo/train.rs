@@ -42,6 +42,12 @@ pub fn train(
         .scenes
         .iter()
         .map(|n| registry::load_scene(n, &params, data))
+        .map(|s| {
+            s.map(|s| match ck.config.crowd_speed {
+                f if f == 1.0 => s,
+                f => s.with_crowd_speed(f, params.dt),
+            })
+        })
         .collect::<Result<_, _>>()?;
     let sims: Vec<Simulator<'_>> = scenes.iter().map(|s| Simulator::new(s, params)).collect();
     let mut rows = if writer {
