@@ -43,9 +43,14 @@ pub fn train(
         .iter()
         .map(|n| registry::load_scene(n, &params, data))
         .map(|s| {
-            s.map(|s| match ck.config.crowd_speed {
-                f if f == 1.0 => s,
-                f => s.with_crowd_speed(f, params.dt),
+            let speed = ck.config.crowd_speed;
+            // As recorded unless asked otherwise (and then exactly the scene as loaded).
+            s.map(|s| {
+                if speed == 1.0 {
+                    s
+                } else {
+                    s.with_crowd_speed(speed, params.dt)
+                }
             })
         })
         .collect::<Result<_, _>>()?;
