@@ -664,55 +664,14 @@ impl<T: ValueEnum> ValueEnumName for T {
 }
 
 fn train(args: TrainArgs) -> Result<(), String> {
-    let TrainArgs {
-        data,
-        out,
-        resume,
-        scenes,
-        iterations,
-        batch_steps,
-        seed,
-        threads: _,
-        mode,
-        pace,
-        pedestrians,
-        value_steps,
-        fisher_every,
-        likelihood,
-        progress_shaping,
-        observation,
-        learn_sigma,
-        max_kl,
-        shards,
-        crowd_speed,
-    } = args;
+    let data = args.data.clone();
     use rpl_train::trpo::checkpoint::Checkpoint;
     use rpl_train::trpo::train::{self, RunDir};
     let world = rpl_train::cluster::world()?;
     let ranks = world.as_ref();
     // Rank 0 opens or creates the run; the others receive its checkpoint (or its error).
     let opened = if ranks.rank() == 0 {
-        Some(open_run(
-            ranks.size(),
-            out,
-            resume,
-            scenes,
-            iterations,
-            batch_steps,
-            seed,
-            mode,
-            pace,
-            pedestrians,
-            value_steps,
-            fisher_every,
-            likelihood,
-            progress_shaping,
-            observation,
-            learn_sigma,
-            max_kl,
-            shards,
-            crowd_speed,
-        ))
+        Some(open_run(ranks.size(), args))
     } else {
         None
     };
@@ -776,28 +735,32 @@ fn train(args: TrainArgs) -> Result<(), String> {
 }
 
 /// Opens the run to resume (checking that no new-run option differs) or creates a new one.
-#[allow(clippy::too_many_arguments)]
 fn open_run(
     processes: usize,
-    out: Option<PathBuf>,
-    resume: Option<PathBuf>,
-    scenes: Option<Vec<String>>,
-    iterations: Option<u32>,
-    batch_steps: usize,
-    seed: u64,
-    mode: Mode,
-    pace: CompanionPace,
-    pedestrians: Pedestrians,
-    value_steps: Option<u32>,
-    fisher_every: Option<u32>,
-    likelihood: Option<rpl_train::trpo::Likelihood>,
-    progress_shaping: Option<f32>,
-    observation: Option<Layout>,
-    learn_sigma: bool,
-    max_kl: Option<f32>,
-    shards: Option<u32>,
-    crowd_speed: Option<f32>,
+    args: TrainArgs,
 ) -> Result<(rpl_train::trpo::train::RunDir, rpl_train::trpo::checkpoint::Checkpoint), String> {
+    let TrainArgs {
+        data: _,
+        out,
+        resume,
+        scenes,
+        iterations,
+        batch_steps,
+        seed,
+        threads: _,
+        mode,
+        pace,
+        pedestrians,
+        value_steps,
+        fisher_every,
+        likelihood,
+        progress_shaping,
+        observation,
+        learn_sigma,
+        max_kl,
+        shards,
+        crowd_speed,
+    } = args;
     use rpl_train::trpo::checkpoint::{Checkpoint, RunConfig};
     use rpl_train::trpo::train::RunDir;
     use rpl_train::trpo::TrpoConfig;
