@@ -515,6 +515,7 @@ pub fn policy_step(
     let mut fvp = |v: &[f32]| -> Vec<f32> {
         let f = batch.sum_f32(&shards, N_PARAMS, |s| {
             let jv = policy::tangent(&theta_now, &s.sub_pack, &s.sub_cache, v);
+            // In f32, as every earlier run computed it (PolicyShard::fisher divides in f64, as the learned-σ step did).
             let seed: Vec<f32> = jv.iter().map(|x| x / (s2 * sub_rows)).collect();
             let mut out = vec![0.0f32; N_PARAMS];
             policy::backward(&theta_now, &s.sub_pack, &s.sub_cache, &seed, &mut out);
