@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # Training and evaluation over MPI (README, "Training on a cluster"): the same bits on 1, 2 and 3 processes, a
 # run resumed on another number, and clear errors that keep the last checkpoint good.
-# Usage: tests/mpi/check.sh RPL_TRAIN   (a build with --features mpi; needs Open MPI's mpirun)
+# Usage: tests/mpi/check.sh RPL_TRAIN [PLAIN_RPL_TRAIN]   (RPL_TRAIN built with --features mpi; needs Open MPI's
+# mpirun; PLAIN_RPL_TRAIN, a build without the feature, is checked to refuse running under mpirun)
 # Runs on the embedded corridor scene (no data needed); about a minute on 2 cores. .ci/run calls it.
 set -euo pipefail
-bin=$(realpath "${1:?usage: check.sh RPL_TRAIN (built with --features mpi)}")
+bin=$(realpath "${1:?usage: check.sh RPL_TRAIN (built with --features mpi) [PLAIN_RPL_TRAIN]}")
+plain=${2:+$(realpath "$2")}
 root=()
 [ "$(id -u)" = 0 ] && root=(--allow-run-as-root)
 mpi() { local n=$1; shift; mpirun "${root[@]}" --oversubscribe -np "$n" "$@"; }
@@ -55,6 +57,15 @@ if out=$(mpirun "${root[@]}" --oversubscribe -np 1 "$bin" train --out "$work/mix
 fi
 grep -q "runs another build of rpl-train" <<<"$out" || fail "no clear error for a mismatched build: $out"
 
+if [ -n "$plain" ]; then
+  echo "-- a build without MPI under mpirun: refused"
+  if out=$(mpi 2 "$plain" train --out "$work/plain" --iterations 1 "${common[@]}" 2>&1); then
+    fail "a build without MPI ran under mpirun"
+  fi
+  grep -q "built without MPI" <<<"$out" || fail "no clear error for a build without MPI: $out"
+  [ ! -e "$work/plain" ] || fail "the refused run left a directory"
+fi
+
 echo "-- a rank killed mid-run: the job ends, the last checkpoint resumes bit-identically"
 long=(--scenes corridor --batch-steps 20000 --seed 4 --shards 2)
 mpi 2 "$bin" train --out "$work/killed" --iterations 40 --threads 1 "${long[@]}" >"$work/killed.out" 2>&1 &
@@ -74,4 +85,4 @@ done_rows=$(($(wc -l < "$work/killed/log.csv") - 1))
 "$bin" train --resume "$work/killed" --iterations $((done_rows + 1)) --threads 2 2>/dev/null
 "$bin" train --out "$work/straight" --iterations $((done_rows + 1)) --threads 2 "${long[@]}" 2>/dev/null
 same_run "$work/straight" "$work/killed"
-echo "MPI checks passed (run, resume, evaluation on 1-3 processes; too many processes; another build; a dead rank)"
+echo "MPI checks passed (run, resume, evaluation on 1-3 processes; too many processes; another build; a build without MPI; a dead rank)"
