@@ -87,6 +87,7 @@ pub fn run(data: Option<&PathBuf>, threads: usize, json: bool) -> Result<(), Str
         trpo: Default::default(),
         shards: 1,
         crowd_speed: 1.0,
+        select_every: 0,
     };
     let ck = Checkpoint::new(config);
     let mut weights = Box::new(rpl_core::PolicyWeights::zeroed());

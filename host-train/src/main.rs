@@ -152,6 +152,10 @@ struct TrainArgs {
     /// recorded; a departure from the paper: rpl_train::scene::Scene::with_crowd_speed). A new run's setting.
     #[arg(long, value_parser = crowd_speed_factor)]
     crowd_speed: Option<f32>,
+    /// Every K iterations, score the policy on the training scenes (rpl_train::trpo::select) and keep the best
+    /// so far as RUN/best-policy.rplw with RUN/best.json (default: never). It does not change the run.
+    #[arg(long)]
+    select_every: Option<u32>,
 }
 
 fn crowd_speed_factor(s: &str) -> Result<f32, String> {
@@ -760,6 +764,7 @@ fn open_run(
         max_kl,
         shards,
         crowd_speed,
+        select_every,
     } = args;
     use rpl_train::trpo::checkpoint::{Checkpoint, RunConfig};
     use rpl_train::trpo::train::RunDir;
@@ -799,6 +804,9 @@ fn open_run(
             if let Some(n) = iterations {
                 ck.config.iterations = n;
             }
+            if let Some(k) = select_every {
+                ck.config.select_every = k;
+            }
             Ok((run, ck))
         }
         None => {
@@ -824,6 +832,7 @@ fn open_run(
                 params: Params::PAPER,
                 shards,
                 crowd_speed: crowd_speed.unwrap_or(1.0),
+                select_every: select_every.unwrap_or(0),
                 trpo: TrpoConfig {
                     value_steps: value_steps.unwrap_or(1) as usize,
                     fisher_every: fisher_every.map_or(TrpoConfig::default().fisher_every, |n| n as usize),

@@ -27,6 +27,7 @@ fn config(batch_steps: usize, iterations: u32) -> RunConfig {
         trpo: Default::default(),
         shards: 1,
         crowd_speed: 1.0,
+        select_every: 0,
     }
 }
 
@@ -147,6 +148,45 @@ fn a_sharded_run_is_the_same_on_any_thread_count() {
         .output()
         .unwrap();
     assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--shards"));
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+/// `--select-every`: the best policy by its training-scene score is kept beside the run, and the run itself is
+/// the one without selection, bit for bit.
+#[test]
+fn model_selection_keeps_a_best_policy_and_changes_nothing() {
+    let base = std::env::temp_dir().join(format!("rpl-train-select-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let (plain, selected) = (base.join("plain"), base.join("selected"));
+    let common = [
+        "--scenes",
+        "corridor",
+        "--batch-steps",
+        "2000",
+        "--seed",
+        "6",
+        "--iterations",
+        "2",
+    ];
+    run_cli(&[&["train", "--out", plain.to_str().unwrap()][..], &common].concat());
+    run_cli(
+        &[
+            &["train", "--out", selected.to_str().unwrap(), "--select-every", "1"][..],
+            &common,
+        ]
+        .concat(),
+    );
+    assert_eq!(log_without_time(&plain), log_without_time(&selected));
+    assert_eq!(
+        std::fs::read(plain.join("policy.rplw")).unwrap(),
+        std::fs::read(selected.join("policy.rplw")).unwrap()
+    );
+    let best: serde_json::Value = serde_json::from_slice(&std::fs::read(selected.join("best.json")).unwrap()).unwrap();
+    let it = best["iteration"].as_u64().unwrap();
+    assert!((1..=2).contains(&it), "best iteration {it}");
+    assert!(best["score"].as_f64().unwrap().abs() <= 100.0);
+    assert!(std::fs::metadata(selected.join("best-policy.rplw")).unwrap().len() > 1000);
+    assert!(!plain.join("best.json").exists());
     let _ = std::fs::remove_dir_all(&base);
 }
 

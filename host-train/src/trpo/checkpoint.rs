@@ -48,6 +48,10 @@ pub struct RunConfig {
     /// otherwise: [`crate::scene::Scene::with_crowd_speed`]). Runs begun before it was stored used 1.
     #[serde(default = "as_recorded")]
     pub crowd_speed: f32,
+    /// Keep the best policy by its training-scene score every this many iterations (0: never;
+    /// [`super::select`]). It does not change the run; a resumed run may change it.
+    #[serde(default)]
+    pub select_every: u32,
 }
 
 fn as_recorded() -> f32 {
@@ -229,6 +233,7 @@ pub mod legacy {
                     trpo: c.trpo.into(),
                     shards: 1,
                     crowd_speed: 1.0,
+                    select_every: 0,
                 },
                 iterations_done: c.iterations_done,
                 policy: c.policy,
@@ -276,6 +281,7 @@ pub mod legacy {
                     trpo: r.trpo.into(),
                     shards: 1,
                     crowd_speed: 1.0,
+                    select_every: 0,
                 },
                 iterations_done: c.iterations_done,
                 policy: c.policy,
@@ -432,6 +438,7 @@ mod tests {
             },
             shards: 3,
             crowd_speed: 1.3,
+            select_every: 25,
         };
         let mut ck = Checkpoint::new(config);
         assert_eq!(ck.sigma(), [0.5, 0.5]);

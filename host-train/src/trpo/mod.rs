@@ -19,6 +19,7 @@
 
 pub mod batch;
 pub mod checkpoint;
+pub mod select;
 pub mod train;
 
 use crate::cluster::{sum_shards_f32, Ranks};

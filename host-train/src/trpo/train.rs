@@ -9,6 +9,7 @@
 
 use super::batch::{self, Trajectory};
 use super::checkpoint::{write_atomically, Checkpoint, RunConfig};
+use super::select::{self, Best};
 use super::{gae, policy_step, value_step, ActionBounds, Batch, Exploration, ShardPart, ValueRows};
 use crate::cluster::{Ranks, Shards};
 use crate::nn::value;
@@ -66,6 +67,11 @@ pub fn train(
             rows.push(log.csv_row());
             run.save(ck, &rows)
                 .map_err(|e| format!("cannot save the run in {}: {e}", run.dir.display()))?;
+            let every = ck.config.select_every;
+            if every > 0 && ck.iterations_done % every == 0 {
+                run.select(ck, &sims)
+                    .map_err(|e| format!("cannot keep the best policy in {}: {e}", run.dir.display()))?;
+            }
         }
         progress(&log);
     }
@@ -372,6 +378,31 @@ impl RunDir {
     pub fn log(&self) -> PathBuf {
         self.dir.join("log.csv")
     }
+    pub fn best_policy(&self) -> PathBuf {
+        self.dir.join("best-policy.rplw")
+    }
+
+    pub fn best(&self) -> PathBuf {
+        self.dir.join("best.json")
+    }
+
+    /// Scores the checkpoint's policy ([`super::select`]) and keeps it as the best if it beats `best.json`.
+    pub fn select(&self, ck: &Checkpoint, sims: &[Simulator<'_>]) -> std::io::Result<Option<Best>> {
+        let mut w = Box::new(PolicyWeights::zeroed());
+        w.flat.copy_from_slice(&ck.policy);
+        let now = select::score(&w, ck.config.observation, sims, ck.iterations_done);
+        let before: Option<Best> = std::fs::read(self.best())
+            .ok()
+            .and_then(|b| serde_json::from_slice(&b).ok());
+        if before.is_some_and(|b| b.score >= now.score) {
+            return Ok(None);
+        }
+        std::fs::copy(self.policy(), self.best_policy())?;
+        let json = serde_json::to_vec_pretty(&now).map_err(std::io::Error::other)?;
+        write_atomically(&self.best(), &json)?;
+        Ok(Some(now))
+    }
+
     pub fn policy(&self) -> PathBuf {
         self.dir.join("policy.rplw")
     }
