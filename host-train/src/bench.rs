@@ -88,6 +88,7 @@ pub fn run(data: Option<&PathBuf>, threads: usize, json: bool) -> Result<(), Str
         shards: 1,
         crowd_speed: 1.0,
         select_every: 0,
+        init_policy: None,
     };
     let ck = Checkpoint::new(config);
     let mut weights = Box::new(rpl_core::PolicyWeights::zeroed());

@@ -22,6 +22,7 @@
 pub mod cluster;
 pub mod data;
 pub mod eval;
+pub mod imitate;
 pub mod machine;
 pub mod nn;
 pub mod orca;

@@ -156,6 +156,64 @@ struct TrainArgs {
     /// so far as RUN/best-policy.rplw with RUN/best.json (default: never). It does not change the run.
     #[arg(long)]
     select_every: Option<u32>,
+    /// Start the policy from this .rplw file (e.g. `rpl-train imitate`'s) instead of random weights (a
+    /// departure from the paper); its observation layout and parameters must be the run's. A new run's setting.
+    #[arg(long)]
+    init_policy: Option<PathBuf>,
+    /// The exploration σ at iteration 0 (default 0.5, the paper's), falling linearly to 0.05 at iteration 100;
+    /// a warm-started policy may begin at 0.05. A new run's setting.
+    #[arg(long, value_parser = sigma_value)]
+    sigma_start: Option<f32>,
+}
+
+fn sigma_value(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(v) if (0.01..=2.0).contains(&v) => Ok(v),
+        _ => Err(format!("'{s}' is not a σ from 0.01 to 2")),
+    }
+}
+
+/// The options of `rpl-train imitate`.
+#[derive(clap::Args)]
+struct ImitateArgs {
+    /// The crowd data directory (not needed for --scenes corridor).
+    #[arg(long, env = "RPL_DATA_DIR")]
+    data: Option<PathBuf>,
+    /// The run directory to create (config.json, log.csv, policy.rplw).
+    #[arg(long)]
+    out: PathBuf,
+    /// Training scenes, comma-separated (default: the paper's public ones; `corridor` needs no data).
+    #[arg(long, value_delimiter = ',')]
+    scenes: Option<Vec<String>>,
+    /// The planner to imitate (--orca-sensing robot: ORCA given the robot's own tracker).
+    #[arg(long, value_enum, default_value = "orca")]
+    expert: PlannerKind,
+    #[command(flatten)]
+    planner_options: PlannerOptions,
+    #[arg(long, value_enum, default_value = "mixed")]
+    mode: Mode,
+    #[command(flatten)]
+    world: WorldArgs,
+    #[arg(long, value_parser = observation_layout, default_value = "paper")]
+    observation: Layout,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// DAgger rounds (round 0: the expert drives; later ones: the policy fitted so far).
+    #[arg(long, default_value_t = 6)]
+    rounds: u32,
+    #[arg(long, default_value_t = 50_000)]
+    steps_per_round: usize,
+    /// Passes over every step so far after each round.
+    #[arg(long, default_value_t = 10)]
+    epochs: u32,
+    /// Episodes per gradient step.
+    #[arg(long, default_value_t = 16)]
+    minibatch: usize,
+    #[arg(long, default_value_t = 1e-3)]
+    learning_rate: f32,
+    /// Worker threads (0: one per core). The run is the same for any number.
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
 }
 
 fn crowd_speed_factor(s: &str) -> Result<f32, String> {
@@ -320,6 +378,9 @@ enum Command {
     },
     /// Run and draw episodes of a scene (the embedded `corridor` needs no data).
     Sim(SimArgs),
+    /// Fit the policy to a planner by DAgger (a departure from the paper: a warm start for `train
+    /// --init-policy`; rpl_train::imitate).
+    Imitate(ImitateArgs),
 }
 
 fn run(cli: Cli) -> Result<(), String> {
@@ -345,6 +406,7 @@ fn run(cli: Cli) -> Result<(), String> {
         } => dataset_info(&data, json),
         Command::Eval(args) => eval(args),
         Command::Sim(args) => sim(args),
+        Command::Imitate(args) => imitate(args),
     }
 }
 
@@ -667,6 +729,114 @@ impl<T: ValueEnum> ValueEnumName for T {
     }
 }
 
+fn imitate(args: ImitateArgs) -> Result<(), String> {
+    use rpl_train::imitate::{self, ImitateConfig, CSV_HEADER};
+    let ImitateArgs {
+        data,
+        out,
+        scenes,
+        expert,
+        planner_options: PlannerOptions {
+            policy,
+            orca,
+            search_margin,
+        },
+        mode,
+        world,
+        observation,
+        seed,
+        rounds,
+        steps_per_round,
+        epochs,
+        minibatch,
+        learning_rate,
+        threads,
+    } = args;
+    if matches!(expert, PlannerKind::Policy | PlannerKind::PolicyQ15) && policy.is_none() {
+        return Err("--expert policy needs --policy FILE".into());
+    }
+    let params = Params::PAPER;
+    let expert_policy = match (expert, &policy) {
+        (PlannerKind::Policy | PlannerKind::PolicyQ15, Some(path)) => {
+            let p = planner::load_policy(path).map_err(|e| e.to_string())?;
+            Some((p.weights, p.layout))
+        }
+        _ => None,
+    };
+    let scenes = scenes.unwrap_or_else(|| registry::training_scenes().map(|s| s.name.to_owned()).collect());
+    let loaded: Vec<Scene> = scenes
+        .iter()
+        .map(|n| registry::load_scene(n, &params, data.as_deref()))
+        .collect::<Result<_, _>>()?;
+    let sims: Vec<Simulator<'_>> = loaded.iter().map(|s| Simulator::new(s, params)).collect();
+    let sensing = if expert == PlannerKind::Orca && orca.sensing == planner::OrcaSensing::Robot {
+        " --orca-sensing robot"
+    } else {
+        ""
+    };
+    let config = ImitateConfig {
+        seed,
+        rounds,
+        steps_per_round,
+        epochs,
+        minibatch,
+        learning_rate,
+        observation,
+        expert: format!("{}{sensing}", expert.name()),
+        scenes,
+    };
+    if out.join("log.csv").exists() {
+        return Err(format!("{} already holds an imitation run", out.display()));
+    }
+    std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let json = serde_json::to_string_pretty(&config).map_err(|e| e.to_string())?;
+    std::fs::write(out.join("config.json"), json).map_err(|e| format!("cannot write config.json: {e}"))?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| e.to_string())?;
+    let bar = indicatif::ProgressBar::new(rounds as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} rounds, eta {eta} {msg}")
+            .map_err(|e| e.to_string())?,
+    );
+    let make = || make_planner(expert, expert_policy.as_ref(), &params, orca, search_margin);
+    let mut p = rpl_train::nn::init::init_policy(&params, seed, observation);
+    let mut rows = vec![CSV_HEADER.to_owned()];
+    let datasets = config.scenes.join(",");
+    let note = format!("rpl-train imitate --expert {} (DAgger)", config.expert);
+    pool.install(|| {
+        imitate::imitate(&config, &world.config(mode), &sims, &mut p, &make, |log, weights| {
+            rows.push(log.csv_row());
+            let mut csv = rows.join("\n");
+            csv.push('\n');
+            std::fs::write(out.join("log.csv"), csv).map_err(|e| format!("cannot write log.csv: {e}"))?;
+            let meta = rpl_core::rplw::Metadata {
+                seed,
+                iteration: log.round,
+                sigma: 0.0,
+                datasets: &datasets,
+                note: &note,
+            };
+            planner::save_policy(&out.join("policy.rplw"), weights, observation, &params, &meta)
+                .map_err(|e| format!("cannot write policy.rplw: {e}"))?;
+            bar.set_message(format!(
+                "{} drove: RG {:.1}% HP {:.1}%; loss {:.4}; fitted policy's score {:.1} (RG {:.1} HP {:.1})",
+                log.driver, log.rates[0], log.rates[3], log.loss, log.score.score, log.score.rg, log.score.hp
+            ));
+            bar.inc(1);
+            Ok(())
+        })
+    })?;
+    bar.finish();
+    eprintln!(
+        "imitation run in {}: policy {}",
+        out.display(),
+        out.join("policy.rplw").display()
+    );
+    Ok(())
+}
+
 fn train(args: TrainArgs) -> Result<(), String> {
     let data = args.data.clone();
     use rpl_train::trpo::checkpoint::Checkpoint;
@@ -765,6 +935,8 @@ fn open_run(
         shards,
         crowd_speed,
         select_every,
+        init_policy,
+        sigma_start,
     } = args;
     use rpl_train::trpo::checkpoint::{Checkpoint, RunConfig};
     use rpl_train::trpo::train::RunDir;
@@ -793,6 +965,8 @@ fn open_run(
                 ("--max-kl", max_kl.is_some_and(|v| Some(v) != t.max_kl)),
                 ("--shards", shards.is_some_and(|v| v != ck.config.shards)),
                 ("--crowd-speed", crowd_speed.is_some_and(|v| v != ck.config.crowd_speed)),
+                ("--init-policy", init_policy.is_some()),
+                ("--sigma-start", sigma_start.is_some_and(|v| v != t.sigma_start)),
             ];
             if let Some((option, _)) = kept.iter().find(|(_, differs)| *differs) {
                 return Err(format!(
@@ -833,6 +1007,7 @@ fn open_run(
                 shards,
                 crowd_speed: crowd_speed.unwrap_or(1.0),
                 select_every: select_every.unwrap_or(0),
+                init_policy: None,
                 trpo: TrpoConfig {
                     value_steps: value_steps.unwrap_or(1) as usize,
                     fisher_every: fisher_every.map_or(TrpoConfig::default().fisher_every, |n| n as usize),
@@ -840,11 +1015,40 @@ fn open_run(
                     progress_shaping: progress_shaping.unwrap_or(0.0),
                     learn_sigma,
                     max_kl,
+                    sigma_start: sigma_start.unwrap_or(TrpoConfig::default().sigma_start),
                     ..Default::default()
                 },
             };
+            // A warm start: the file's weights replace the seed's random policy (the value network stays random).
+            let start = match &init_policy {
+                Some(path) => {
+                    let p = planner::load_policy(path).map_err(|e| e.to_string())?;
+                    if p.layout != config.observation || p.params != config.params {
+                        return Err(format!(
+                            "{} was trained with another observation or other parameters ({} observation) than this \
+                             run ({} observation, the paper's parameters)",
+                            path.display(),
+                            p.layout.name(),
+                            config.observation.name()
+                        ));
+                    }
+                    Some((format!("{} (checksum {:#010x})", path.display(), p.checksum), p.weights))
+                }
+                None => None,
+            };
+            let config = RunConfig {
+                init_policy: start.as_ref().map(|(what, _)| what.clone()),
+                ..config
+            };
             let run = RunDir::create(dir, &config)?;
-            Ok((run, Checkpoint::new(config)))
+            let mut ck = Checkpoint::new(config);
+            if let Some((_, weights)) = start {
+                ck.policy.copy_from_slice(&weights.flat);
+            }
+            // Iteration 0's checkpoint, so a run stopped in its first iteration resumes (and shows its start).
+            ck.save(&run.checkpoint())
+                .map_err(|e| format!("cannot write {}: {e}", run.checkpoint().display()))?;
+            Ok((run, ck))
         }
     }
 }

@@ -28,6 +28,7 @@ fn config(batch_steps: usize, iterations: u32) -> RunConfig {
         shards: 1,
         crowd_speed: 1.0,
         select_every: 0,
+        init_policy: None,
     }
 }
 
@@ -306,5 +307,111 @@ fn a_motion_layout_run_writes_a_motion_policy_that_sim_and_eval_run_and_a_resume
     ok(train_bin()
         .args(["train", "--iterations", "2", "--observation", "motion", "--resume"])
         .arg(&run));
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+/// `rpl-train imitate` writes a policy and its log; `train --init-policy` starts from that policy's weights (its
+/// checkpoint holds them before any step), refuses a file of another observation, a file that is no policy and
+/// the option on a resumed run, and `--sigma-start` sets the first iteration's σ.
+#[test]
+fn an_imitated_policy_warm_starts_a_run() {
+    let base = std::env::temp_dir().join(format!("rpl-imitate-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let (student, warm) = (base.join("student"), base.join("warm"));
+    run_cli(&[
+        "imitate",
+        "--scenes",
+        "corridor",
+        "--expert",
+        "orca",
+        "--orca-sensing",
+        "robot",
+        "--rounds",
+        "2",
+        "--steps-per-round",
+        "400",
+        "--epochs",
+        "2",
+        "--out",
+        student.to_str().unwrap(),
+    ]);
+    let log = std::fs::read_to_string(student.join("log.csv")).unwrap();
+    assert_eq!(log.lines().count(), 3, "{log}");
+    assert!(
+        log.lines().nth(1).unwrap().starts_with("0,expert,") && log.lines().nth(2).unwrap().starts_with("1,policy,")
+    );
+    let config: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(student.join("config.json")).unwrap()).unwrap();
+    assert_eq!(config["expert"], "orca --orca-sensing robot");
+    let file = student.join("policy.rplw");
+    let mut fitted = Box::new(PolicyWeights::zeroed());
+    rpl_core::rplw::decode(&std::fs::read(&file).unwrap(), &mut fitted).unwrap();
+    // Zero iterations: the checkpoint holds the initial policy, which must be the file's.
+    let common = ["--scenes", "corridor", "--batch-steps", "500", "--sigma-start", "0.05"];
+    run_cli(
+        &[
+            &[
+                "train",
+                "--iterations",
+                "0",
+                "--out",
+                warm.to_str().unwrap(),
+                "--init-policy",
+                file.to_str().unwrap(),
+            ][..],
+            &common,
+        ]
+        .concat(),
+    );
+    let ck = rpl_train::trpo::checkpoint::Checkpoint::load(&warm.join("checkpoint.bin")).unwrap();
+    assert_eq!(ck.policy, fitted.flat.to_vec());
+    assert_eq!(ck.sigma(), [0.05; 2]);
+    assert!(ck
+        .config
+        .init_policy
+        .as_deref()
+        .is_some_and(|s| s.contains("policy.rplw")));
+    // The option belongs to a new run.
+    let out = train_bin()
+        .args([
+            "train",
+            "--iterations",
+            "1",
+            "--init-policy",
+            file.to_str().unwrap(),
+            "--resume",
+        ])
+        .arg(&warm)
+        .output()
+        .unwrap();
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--init-policy"));
+    run_cli(&["train", "--iterations", "1", "--resume", warm.to_str().unwrap()]);
+    // Another observation layout, and a file that is not a policy, are refused before a run is made.
+    for (bad, words) in [
+        (
+            vec!["--observation", "motion", "--init-policy", file.to_str().unwrap()],
+            "observation",
+        ),
+        (
+            vec!["--init-policy", student.join("log.csv").to_str().unwrap()],
+            "log.csv",
+        ),
+    ] {
+        let dir = base.join("refused");
+        let out = train_bin()
+            .args(
+                [
+                    &["train", "--iterations", "1", "--out", dir.to_str().unwrap()][..],
+                    &common,
+                    &bad,
+                ]
+                .concat(),
+            )
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && err.contains(words), "{err}");
+        assert!(!dir.exists());
+    }
     let _ = std::fs::remove_dir_all(&base);
 }

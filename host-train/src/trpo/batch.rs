@@ -52,6 +52,21 @@ impl Trajectory {
     }
 }
 
+/// Episode `k` of iteration seed `iter_seed` at its start, with the index of its scene (None: its setup drew no
+/// eligible person). The scene, the setup and the sensor noise come from seeds derived from (iter_seed, k).
+pub fn start_episode<'s, 'a>(
+    sims: &'s [Simulator<'a>],
+    config: &EpisodeConfig,
+    iter_seed: u64,
+    k: u64,
+) -> Option<(usize, Episode<'s, 'a>)> {
+    let scene = (derive(iter_seed, k, SCENE) % sims.len() as u64) as usize;
+    let sim = &sims[scene];
+    let mut setup = ChaCha8Rng::seed_from_u64(derive(iter_seed, k, SETUP));
+    let spec = sim.scene.sample_episode(&sim.params, config, &mut setup)?;
+    Some((scene, Episode::new(sim, spec, derive(iter_seed, k, NOISE))))
+}
+
 /// Runs episode `k` of iteration seed `iter_seed` with the policy `weights` and exploration noise `sigma`
 /// (per action component: v_T, v_R).
 pub fn run_episode(
@@ -63,11 +78,7 @@ pub fn run_episode(
     iter_seed: u64,
     k: u64,
 ) -> Option<Trajectory> {
-    let scene = (derive(iter_seed, k, SCENE) % sims.len() as u64) as usize;
-    let sim = &sims[scene];
-    let mut setup = ChaCha8Rng::seed_from_u64(derive(iter_seed, k, SETUP));
-    let spec = sim.scene.sample_episode(&sim.params, config, &mut setup)?;
-    let mut ep = Episode::new(sim, spec, derive(iter_seed, k, NOISE));
+    let (scene, mut ep) = start_episode(sims, config, iter_seed, k)?;
     let mut act_rng = ChaCha8Rng::seed_from_u64(derive(iter_seed, k, ACTIONS));
     let mut lstm = LstmState::ZERO;
     let mut t = Trajectory {

@@ -52,6 +52,10 @@ pub struct RunConfig {
     /// [`super::select`]). It does not change the run; a resumed run may change it.
     #[serde(default)]
     pub select_every: u32,
+    /// The policy file a warm-started run began from, with its checksum (a departure: `--init-policy`); None:
+    /// the seed's random weights ([`init_policy`]).
+    #[serde(default)]
+    pub init_policy: Option<String>,
 }
 
 fn as_recorded() -> f32 {
@@ -234,6 +238,7 @@ pub mod legacy {
                     shards: 1,
                     crowd_speed: 1.0,
                     select_every: 0,
+                    init_policy: None,
                 },
                 iterations_done: c.iterations_done,
                 policy: c.policy,
@@ -282,6 +287,7 @@ pub mod legacy {
                     shards: 1,
                     crowd_speed: 1.0,
                     select_every: 0,
+                    init_policy: None,
                 },
                 iterations_done: c.iterations_done,
                 policy: c.policy,
@@ -439,6 +445,7 @@ mod tests {
             shards: 3,
             crowd_speed: 1.3,
             select_every: 25,
+            init_policy: None,
         };
         let mut ck = Checkpoint::new(config);
         assert_eq!(ck.sigma(), [0.5, 0.5]);

@@ -262,11 +262,11 @@ pub struct PolicyStep {
     pub accepted: bool,
 }
 
-/// Observations of `trajs` in the packed order of `pack`.
-pub fn packed_rows<const N: usize>(
+/// Rows of `trajs` (observations, actions, ...: whatever `get` reads of step t) in the packed order of `pack`.
+pub fn packed_rows<T, const N: usize>(
     pack: &policy::Packed,
-    trajs: &[&Trajectory],
-    get: impl Fn(&Trajectory, usize) -> [f32; N],
+    trajs: &[&T],
+    get: impl Fn(&T, usize) -> [f32; N],
 ) -> Vec<f32> {
     let mut out = vec![0.0f32; pack.rows() * N];
     for (j, &orig) in pack.order.iter().enumerate() {
