@@ -14,7 +14,9 @@
 use crate::nn::policy::{self as net, Packed};
 use crate::planner::{Planner, View};
 use crate::rollout::derive;
-use crate::scene::EpisodeConfig;
+use crate::scene::{EpisodeConfig, Mode};
+use crate::sim::companion::CompanionPace;
+use crate::sim::crowd::Pedestrians;
 use crate::sim::Simulator;
 use crate::trpo::batch::start_episode;
 use crate::trpo::select::{self, Best};
@@ -49,6 +51,10 @@ pub struct ImitateConfig {
     /// Adam's step size.
     pub learning_rate: f32,
     pub observation: Layout,
+    /// The episodes' companion mode, companion pace and pedestrians (as a training run's).
+    pub mode: Mode,
+    pub pace: CompanionPace,
+    pub pedestrians: Pedestrians,
     /// The expert planner's name (as `rpl-train eval --planner` and `--orca-sensing` spell it).
     pub expert: String,
     pub scenes: Vec<String>,
@@ -110,6 +116,34 @@ pub fn demonstrate(
         if let Some(o) = ep.step(Action::new(drive.v_t, drive.v_r)).outcome {
             d.outcome = o;
             return Some(d);
+        }
+    }
+}
+
+/// An expert that is a different planner in some scenes (several teachers for one student, as in policy
+/// distillation): `by_scene` by the scene's name, `default` elsewhere.
+pub struct SceneExperts {
+    pub default: Box<dyn Planner>,
+    pub by_scene: Vec<(String, Box<dyn Planner>)>,
+}
+
+impl Planner for SceneExperts {
+    fn name(&self) -> &'static str {
+        "scene-experts"
+    }
+
+    fn reset(&mut self) {
+        self.default.reset();
+        for (_, p) in &mut self.by_scene {
+            p.reset();
+        }
+    }
+
+    fn act(&mut self, view: &View<'_>) -> Action {
+        let scene = &view.episode.simulator().scene.name;
+        match self.by_scene.iter_mut().find(|(name, _)| name == scene) {
+            Some((_, p)) => p.act(view),
+            None => self.default.act(view),
         }
     }
 }
@@ -293,7 +327,6 @@ impl RoundLog {
 /// `after_round` with each round's log and the weights fitted so far (to save them).
 pub fn imitate<E>(
     config: &ImitateConfig,
-    episode: &EpisodeConfig,
     sims: &[Simulator<'_>],
     p: &mut [f32],
     make_expert: &E,
@@ -302,6 +335,12 @@ pub fn imitate<E>(
 where
     E: Fn() -> Box<dyn Planner> + Sync,
 {
+    let episode = &EpisodeConfig {
+        mode: config.mode,
+        pace: config.pace,
+        pedestrians: config.pedestrians,
+        ..Default::default()
+    };
     let mut adam = Adam::new(p.len(), config.learning_rate);
     let mut demos: Vec<Demonstration> = Vec::new();
     let mut weights = Box::new(PolicyWeights::zeroed());
@@ -397,6 +436,42 @@ mod tests {
         }
     }
 
+    /// A planner that always answers the same action.
+    struct Constant(f32);
+
+    impl Planner for Constant {
+        fn name(&self) -> &'static str {
+            "constant"
+        }
+        fn reset(&mut self) {}
+        fn act(&mut self, _: &View<'_>) -> Action {
+            Action::new(self.0, 0.0)
+        }
+    }
+
+    /// The per-scene expert answers with the corridor's planner in the corridor and the default elsewhere.
+    #[test]
+    fn scene_experts_dispatch_by_the_scene_name() {
+        let params = Params::PAPER;
+        let scene = corridor::scene(&params);
+        let sims = [Simulator::new(&scene, params)];
+        let config = EpisodeConfig::default();
+        let first_action = |expert: &mut dyn Planner| {
+            let d = demonstrate(&sims, &config, None, Layout::Paper, expert, 3, 0).unwrap();
+            d.actions[0][0]
+        };
+        let mut here = SceneExperts {
+            default: Box::new(Constant(0.1)),
+            by_scene: vec![("corridor".into(), Box::new(Constant(0.3)))],
+        };
+        let mut elsewhere = SceneExperts {
+            default: Box::new(Constant(0.1)),
+            by_scene: vec![("eth".into(), Box::new(Constant(0.3)))],
+        };
+        assert_eq!(first_action(&mut here), 0.3);
+        assert_eq!(first_action(&mut elsewhere), 0.1);
+    }
+
     /// Imitating the straight planner on the corridor: the fit drives the loss down, and DAgger's rounds
     /// give the same bits on one and two threads.
     #[test]
@@ -412,6 +487,9 @@ mod tests {
             minibatch: 4,
             learning_rate: 3e-3,
             observation: Layout::Paper,
+            mode: Mode::Mixed,
+            pace: CompanionPace::default(),
+            pedestrians: Pedestrians::Replay,
             expert: "straight".into(),
             scenes: vec!["corridor".into()],
         };
@@ -421,7 +499,7 @@ mod tests {
             pool.install(|| {
                 let mut p = init_policy(&params, 1, Layout::Paper);
                 let mut logs = Vec::new();
-                imitate(&config, &EpisodeConfig::default(), &sims, &mut p, &make, |log, _| {
+                imitate(&config, &sims, &mut p, &make, |log, _| {
                     logs.push(log.clone());
                     Ok(())
                 })

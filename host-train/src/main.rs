@@ -173,6 +173,12 @@ fn sigma_value(s: &str) -> Result<f32, String> {
     }
 }
 
+fn scene_expert(s: &str) -> Result<(String, PlannerKind), String> {
+    let (scene, planner) = s.split_once('=').ok_or_else(|| format!("'{s}' is not SCENE=PLANNER"))?;
+    let kind = PlannerKind::from_str(planner, false)?;
+    Ok((scene.to_owned(), kind))
+}
+
 /// The options of `rpl-train imitate`.
 #[derive(clap::Args)]
 struct ImitateArgs {
@@ -185,15 +191,21 @@ struct ImitateArgs {
     /// Training scenes, comma-separated (default: the paper's public ones; `corridor` needs no data).
     #[arg(long, value_delimiter = ',')]
     scenes: Option<Vec<String>>,
-    /// The planner to imitate (--orca-sensing robot: ORCA given the robot's own tracker).
+    /// The planner to imitate (--orca-sensing robot: ORCA given the robot's own tracker; policy: --policy F).
     #[arg(long, value_enum, default_value = "orca")]
     expert: PlannerKind,
+    /// Another expert in one scene, SCENE=PLANNER (repeatable; e.g. corridor=orca), with the same planner options.
+    #[arg(long, value_parser = scene_expert)]
+    expert_in: Vec<(String, PlannerKind)>,
     #[command(flatten)]
     planner_options: PlannerOptions,
     #[arg(long, value_enum, default_value = "mixed")]
     mode: Mode,
-    #[command(flatten)]
-    world: WorldArgs,
+    #[arg(long, value_enum, default_value = "capped-at-robot-limit")]
+    pace: CompanionPace,
+    /// Pedestrians replayed as recorded, reacting to the robot, or `mixed` (as `train --pedestrians`).
+    #[arg(long, value_enum, default_value = "replay")]
+    pedestrians: Pedestrians,
     #[arg(long, value_parser = observation_layout, default_value = "paper")]
     observation: Layout,
     #[arg(long, default_value_t = 0)]
@@ -736,13 +748,15 @@ fn imitate(args: ImitateArgs) -> Result<(), String> {
         out,
         scenes,
         expert,
+        expert_in,
         planner_options: PlannerOptions {
             policy,
             orca,
             search_margin,
         },
         mode,
-        world,
+        pace,
+        pedestrians,
         observation,
         seed,
         rounds,
@@ -752,12 +766,14 @@ fn imitate(args: ImitateArgs) -> Result<(), String> {
         learning_rate,
         threads,
     } = args;
-    if matches!(expert, PlannerKind::Policy | PlannerKind::PolicyQ15) && policy.is_none() {
-        return Err("--expert policy needs --policy FILE".into());
+    let kinds = || std::iter::once(expert).chain(expert_in.iter().map(|(_, k)| *k));
+    let wants_policy = kinds().any(|k| matches!(k, PlannerKind::Policy | PlannerKind::PolicyQ15));
+    if wants_policy && policy.is_none() {
+        return Err("a policy expert needs --policy FILE".into());
     }
     let params = Params::PAPER;
-    let expert_policy = match (expert, &policy) {
-        (PlannerKind::Policy | PlannerKind::PolicyQ15, Some(path)) => {
+    let expert_policy = match &policy {
+        Some(path) if wants_policy => {
             let p = planner::load_policy(path).map_err(|e| e.to_string())?;
             Some((p.weights, p.layout))
         }
@@ -769,11 +785,19 @@ fn imitate(args: ImitateArgs) -> Result<(), String> {
         .map(|n| registry::load_scene(n, &params, data.as_deref()))
         .collect::<Result<_, _>>()?;
     let sims: Vec<Simulator<'_>> = loaded.iter().map(|s| Simulator::new(s, params)).collect();
-    let sensing = if expert == PlannerKind::Orca && orca.sensing == planner::OrcaSensing::Robot {
+    let sensing = if kinds().any(|k| k == PlannerKind::Orca) && orca.sensing == planner::OrcaSensing::Robot {
         " --orca-sensing robot"
     } else {
         ""
     };
+    let policy_file = match (&policy, wants_policy) {
+        (Some(path), true) => format!(" --policy {}", path.display()),
+        _ => String::new(),
+    };
+    let elsewhere: String = expert_in
+        .iter()
+        .map(|(s, k)| format!(" --expert-in {s}={}", k.name()))
+        .collect();
     let config = ImitateConfig {
         seed,
         rounds,
@@ -782,7 +806,10 @@ fn imitate(args: ImitateArgs) -> Result<(), String> {
         minibatch,
         learning_rate,
         observation,
-        expert: format!("{}{sensing}", expert.name()),
+        mode,
+        pace,
+        pedestrians,
+        expert: format!("{}{elsewhere}{sensing}{policy_file}", expert.name()),
         scenes,
     };
     if out.join("log.csv").exists() {
@@ -800,13 +827,23 @@ fn imitate(args: ImitateArgs) -> Result<(), String> {
         indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} rounds, eta {eta} {msg}")
             .map_err(|e| e.to_string())?,
     );
-    let make = || make_planner(expert, expert_policy.as_ref(), &params, orca, search_margin);
+    let one = |kind| make_planner(kind, expert_policy.as_ref(), &params, orca, search_margin);
+    let make = || -> Box<dyn Planner> {
+        if expert_in.is_empty() {
+            one(expert)
+        } else {
+            Box::new(imitate::SceneExperts {
+                default: one(expert),
+                by_scene: expert_in.iter().map(|(s, k)| (s.clone(), one(*k))).collect(),
+            })
+        }
+    };
     let mut p = rpl_train::nn::init::init_policy(&params, seed, observation);
     let mut rows = vec![CSV_HEADER.to_owned()];
     let datasets = config.scenes.join(",");
     let note = format!("rpl-train imitate --expert {} (DAgger)", config.expert);
     pool.install(|| {
-        imitate::imitate(&config, &world.config(mode), &sims, &mut p, &make, |log, weights| {
+        imitate::imitate(&config, &sims, &mut p, &make, |log, weights| {
             rows.push(log.csv_row());
             let mut csv = rows.join("\n");
             csv.push('\n');

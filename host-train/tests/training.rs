@@ -343,6 +343,35 @@ fn an_imitated_policy_warm_starts_a_run() {
     let config: serde_json::Value =
         serde_json::from_slice(&std::fs::read(student.join("config.json")).unwrap()).unwrap();
     assert_eq!(config["expert"], "orca --orca-sensing robot");
+    // A policy expert needs its file; a per-scene expert is SCENE=PLANNER.
+    for (bad, words) in [
+        (vec!["--expert", "policy"], "--policy"),
+        (vec!["--expert-in", "corridor"], "SCENE=PLANNER"),
+        (vec!["--expert-in", "corridor=nobody"], "nobody"),
+    ] {
+        let dir = base.join("refused-student");
+        let out = train_bin()
+            .args(
+                [
+                    &[
+                        "imitate",
+                        "--scenes",
+                        "corridor",
+                        "--rounds",
+                        "1",
+                        "--out",
+                        dir.to_str().unwrap(),
+                    ][..],
+                    &bad,
+                ]
+                .concat(),
+            )
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && err.contains(words), "{err}");
+        assert!(!dir.exists());
+    }
     let file = student.join("policy.rplw");
     let mut fitted = Box::new(PolicyWeights::zeroed());
     rpl_core::rplw::decode(&std::fs::read(&file).unwrap(), &mut fitted).unwrap();
