@@ -72,9 +72,10 @@ pub use policy::{LstmState, PolicyWeights, N_PARAMS};
 pub use termination::{Outcome, TrueDistances};
 
 /// The shipped policy, the one every part of rpl runs unless told otherwise: `rpl-robot run`, `rpl-train sim` and
-/// `eval`, and the firmware build. Trained by `rpl-train train --seed 0 --iterations 150 --pedestrians mixed` on
-/// the paper's public training scenes (`policies/mixed-seed0.rplw`: the paper's observation and PO-TRPO, with
-/// episodes half replayed, half with people who react; README, "The shipped policy"). It lives here, beside the
-/// `.rplw` format, because the trainer and the robot share rpl-core and nothing else. The paper's own run stays in
-/// `policies/paper-seed0.rplw`. An unused `static` costs the firmware no flash (the linker drops it).
-pub const SHIPPED_POLICY: &[u8] = include_bytes!("../policies/mixed-seed0.rplw");
+/// `eval`, and the firmware build (`policies/distil-seed0.rplw`, the paper's observation and network). Made by
+/// `rpl-train imitate` (DAgger, a departure from the paper) from two teachers: the earlier shipped PO-TRPO policy
+/// (`policies/mixed-seed0.rplw`) on the paper's public training scenes and ORCA with the robot's own sensor in the
+/// corridor (README, "The shipped policy"). It lives here, beside the `.rplw` format, because the trainer and the
+/// robot share rpl-core and nothing else. The paper's own run stays in `policies/paper-seed0.rplw`. An unused
+/// `static` costs the firmware no flash (the linker drops it).
+pub const SHIPPED_POLICY: &[u8] = include_bytes!("../policies/distil-seed0.rplw");

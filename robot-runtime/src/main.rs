@@ -40,8 +40,8 @@ enum Command {
         /// The DWM1001 listener's port.
         #[arg(long)]
         uwb: String,
-        /// The policy (.rplw); default: the shipped policy, built in (core/policies/mixed-seed0.rplw:
-        /// `rpl-train train --seed 0 --iterations 150 --pedestrians mixed` on the paper's public training scenes).
+        /// The policy (.rplw); default: the shipped policy, built in (core/policies/distil-seed0.rplw: the
+        /// PO-TRPO policy mixed-seed0 on the paper's public training scenes and ORCA in the corridor, imitated).
         #[arg(long)]
         policy: Option<PathBuf>,
         /// The robot's own UWB tag (4 hex digits).
