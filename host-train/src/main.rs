@@ -768,16 +768,12 @@ fn imitate(args: ImitateArgs) -> Result<(), String> {
     } = args;
     let kinds = || std::iter::once(expert).chain(expert_in.iter().map(|(_, k)| *k));
     let wants_policy = kinds().any(|k| matches!(k, PlannerKind::Policy | PlannerKind::PolicyQ15));
-    if wants_policy && policy.is_none() {
-        return Err("a policy expert needs --policy FILE".into());
-    }
     let params = Params::PAPER;
-    let expert_policy = match &policy {
-        Some(path) if wants_policy => {
-            let p = planner::load_policy(path).map_err(|e| e.to_string())?;
-            Some((p.weights, p.layout))
-        }
-        _ => None,
+    // A policy expert: --policy's file, or the built-in policy (as for sim and eval).
+    let expert_policy = if wants_policy {
+        planner_setup(PlannerKind::Policy, policy.as_ref())?.0
+    } else {
+        None
     };
     let scenes = scenes.unwrap_or_else(|| registry::training_scenes().map(|s| s.name.to_owned()).collect());
     let loaded: Vec<Scene> = scenes
@@ -792,6 +788,7 @@ fn imitate(args: ImitateArgs) -> Result<(), String> {
     };
     let policy_file = match (&policy, wants_policy) {
         (Some(path), true) => format!(" --policy {}", path.display()),
+        (None, true) => " (the built-in policy)".to_owned(),
         _ => String::new(),
     };
     let elsewhere: String = expert_in

@@ -343,9 +343,13 @@ fn an_imitated_policy_warm_starts_a_run() {
     let config: serde_json::Value =
         serde_json::from_slice(&std::fs::read(student.join("config.json")).unwrap()).unwrap();
     assert_eq!(config["expert"], "orca --orca-sensing robot");
-    // A policy expert needs its file; a per-scene expert is SCENE=PLANNER.
+    // A policy expert's file must be a policy; a per-scene expert is SCENE=PLANNER.
+    let not_a_policy = student.join("log.csv");
     for (bad, words) in [
-        (vec!["--expert", "policy"], "--policy"),
+        (
+            vec!["--expert", "policy", "--policy", not_a_policy.to_str().unwrap()],
+            "log.csv",
+        ),
         (vec!["--expert-in", "corridor"], "SCENE=PLANNER"),
         (vec!["--expert-in", "corridor=nobody"], "nobody"),
     ] {
