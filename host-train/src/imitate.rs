@@ -13,7 +13,7 @@
 
 use crate::nn::policy::{self as net, Packed};
 use crate::planner::{Planner, View};
-use crate::rollout::derive;
+use crate::rollout::{derive, index_prefix};
 use crate::scene::{EpisodeConfig, Mode};
 use crate::sim::companion::CompanionPace;
 use crate::sim::crowd::Pedestrians;
@@ -162,24 +162,16 @@ pub fn collect<E>(
 where
     E: Fn() -> Box<dyn Planner> + Sync,
 {
-    let (mut out, mut steps, mut next, mut empty_waves) = (Vec::new(), 0usize, 0u64, 0);
-    while steps < min_steps && empty_waves < 100 {
-        let wave: Vec<Option<Demonstration>> = (next..next + WAVE)
-            .into_par_iter()
-            .map(|k| demonstrate(sims, config, learner, layout, &mut *make_expert(), round_seed, k))
-            .collect();
-        next += WAVE;
-        let before = out.len();
-        for d in wave.into_iter().flatten() {
-            if steps >= min_steps {
-                break;
-            }
-            steps += d.len();
-            out.push(d);
-        }
-        empty_waves = if out.len() == before { empty_waves + 1 } else { 0 };
-    }
-    out
+    let wave = |next: u64| {
+        Ok::<_, std::convert::Infallible>(
+            (next..next + WAVE)
+                .into_par_iter()
+                .map(|k| demonstrate(sims, config, learner, layout, &mut *make_expert(), round_seed, k))
+                .collect(),
+        )
+    };
+    let Ok(demos) = index_prefix(min_steps, WAVE, Demonstration::len, wave);
+    demos
 }
 
 /// Adam (Kingma and Ba, 2015) over the flat parameter vector, with its usual constants.
@@ -218,8 +210,8 @@ impl Adam {
 }
 
 /// The mean squared error of the mean action against the demonstrations' actions, per step and component
-/// summed over the two, and (when `grad` is given) its gradient.
-pub fn loss(p: &[f32], demos: &[&Demonstration], grad: Option<&mut [f32]>) -> f64 {
+/// summed over the two, and (when `grad` is given) its gradient. `cache` holds the passes' buffers between calls.
+pub fn loss(p: &[f32], demos: &[&Demonstration], cache: &mut net::Cache, grad: Option<&mut [f32]>) -> f64 {
     let pack = Packed::new(&demos.iter().map(|d| d.len()).collect::<Vec<_>>());
     let rows = pack.rows();
     if rows == 0 {
@@ -227,15 +219,14 @@ pub fn loss(p: &[f32], demos: &[&Demonstration], grad: Option<&mut [f32]>) -> f6
     }
     let obs = packed_rows(&pack, demos, |d, t| d.obs[t]);
     let target = packed_rows(&pack, demos, |d, t| d.actions[t]);
-    let mut cache = net::Cache::default();
-    net::forward(p, &pack, &obs, &mut cache);
+    net::forward(p, &pack, &obs, cache);
     let err: Vec<f32> = cache.mu.iter().zip(&target).map(|(m, a)| m - a).collect();
     let total = err.iter().map(|&e| e as f64 * e as f64).sum::<f64>() / rows as f64;
     if let Some(grad) = grad {
         let scale = 2.0 / rows as f32;
         let dmu: Vec<f32> = err.iter().map(|&e| scale * e).collect();
         debug_assert_eq!(dmu.len(), rows * ACT);
-        net::backward(p, &pack, &cache, &dmu, grad);
+        net::backward(p, &pack, cache, &dmu, grad);
     }
     total
 }
@@ -244,6 +235,7 @@ pub fn loss(p: &[f32], demos: &[&Demonstration], grad: Option<&mut [f32]>) -> f6
 /// Adam step each; returns the mean minibatch loss of the last pass.
 pub fn fit(p: &mut [f32], adam: &mut Adam, demos: &[Demonstration], epochs: u32, minibatch: usize, seed: u64) -> f64 {
     let mut grad = vec![0.0f32; N_PARAMS];
+    let mut cache = net::Cache::default();
     let mut last = 0.0;
     for epoch in 0..epochs {
         let mut order: Vec<usize> = (0..demos.len()).collect();
@@ -251,7 +243,7 @@ pub fn fit(p: &mut [f32], adam: &mut Adam, demos: &[Demonstration], epochs: u32,
         let (mut sum, mut batches) = (0.0, 0usize);
         for chunk in order.chunks(minibatch.max(1)) {
             let batch: Vec<&Demonstration> = chunk.iter().map(|&i| &demos[i]).collect();
-            sum += loss(p, &batch, Some(&mut grad));
+            sum += loss(p, &batch, &mut cache, Some(&mut grad));
             adam.step(p, &grad);
             batches += 1;
         }
@@ -411,7 +403,7 @@ mod tests {
             p[i] *= 50.0;
         }
         let mut g = vec![0.0f32; N_PARAMS];
-        loss(&p, &refs, Some(&mut g));
+        loss(&p, &refs, &mut Default::default(), Some(&mut g));
         let checks = [
             rpl_core::policy::layout::W1.start + 5,
             rpl_core::policy::layout::W2.start + 100,
@@ -424,9 +416,9 @@ mod tests {
             let h = 1e-2 * p[i].abs().max(0.05);
             let mut q = p.clone();
             q[i] = p[i] + h;
-            let up = loss(&q, &refs, None);
+            let up = loss(&q, &refs, &mut Default::default(), None);
             q[i] = p[i] - h;
-            let down = loss(&q, &refs, None);
+            let down = loss(&q, &refs, &mut Default::default(), None);
             let fd = (up - down) / (2.0 * h as f64);
             assert!(
                 (fd - g[i] as f64).abs() <= 0.05 * fd.abs().max(1e-3),
@@ -521,8 +513,13 @@ mod tests {
         // full speed at the goal.
         let demos = collect(&sims, &EpisodeConfig::default(), None, Layout::Paper, &make, 99, 600);
         let refs: Vec<&Demonstration> = demos.iter().collect();
-        let before = loss(&init_policy(&params, 1, Layout::Paper), &refs, None);
-        let after = loss(&p1, &refs, None);
+        let before = loss(
+            &init_policy(&params, 1, Layout::Paper),
+            &refs,
+            &mut Default::default(),
+            None,
+        );
+        let after = loss(&p1, &refs, &mut Default::default(), None);
         assert!(after < 0.2 * before, "loss {before} before the fit, {after} after");
     }
 }

@@ -6,7 +6,7 @@ use rpl_core::q15::Q15Weights;
 use rpl_core::Params;
 use rpl_train::planner::{self, OrcaConfig, OrcaPlanner, Planner, PolicyPlanner, Straight};
 use rpl_train::rollout::{self, derive, NOISE};
-use rpl_train::scene::{registry, EpisodeConfig, GroupMates, Mode, Scene};
+use rpl_train::scene::{registry, EpisodeConfig, GroupMates, Mode};
 use rpl_train::search::{Foresight, SearchPlanner};
 use rpl_train::sim::companion::CompanionPace;
 use rpl_train::sim::crowd::Pedestrians;
@@ -566,10 +566,7 @@ fn sweep_orca(args: SweepOrcaArgs) -> Result<(), String> {
     } = args;
     let params = Params::PAPER;
     let names: Vec<String> = registry::training_scenes().map(|s| s.name.to_owned()).collect();
-    let scenes: Vec<Scene> = names
-        .iter()
-        .map(|n| registry::load_scene(n, &params, Some(&data)))
-        .collect::<Result<_, _>>()?;
+    let scenes = registry::load_scenes(&names, &params, Some(&data))?;
     let sims: Vec<Simulator<'_>> = scenes.iter().map(|s| Simulator::new(s, params)).collect();
     let configs = rpl_train::sweep::grid(sensing);
     let pool = rayon::ThreadPoolBuilder::new()
@@ -776,10 +773,7 @@ fn imitate(args: ImitateArgs) -> Result<(), String> {
         None
     };
     let scenes = scenes.unwrap_or_else(|| registry::training_scenes().map(|s| s.name.to_owned()).collect());
-    let loaded: Vec<Scene> = scenes
-        .iter()
-        .map(|n| registry::load_scene(n, &params, data.as_deref()))
-        .collect::<Result<_, _>>()?;
+    let loaded = registry::load_scenes(&scenes, &params, data.as_deref())?;
     let sims: Vec<Simulator<'_>> = loaded.iter().map(|s| Simulator::new(s, params)).collect();
     let sensing = if kinds().any(|k| k == PlannerKind::Orca) && orca.sensing == planner::OrcaSensing::Robot {
         " --orca-sensing robot"
@@ -844,7 +838,8 @@ fn imitate(args: ImitateArgs) -> Result<(), String> {
             rows.push(log.csv_row());
             let mut csv = rows.join("\n");
             csv.push('\n');
-            std::fs::write(out.join("log.csv"), csv).map_err(|e| format!("cannot write log.csv: {e}"))?;
+            rpl_train::trpo::checkpoint::write_atomically(&out.join("log.csv"), csv.as_bytes())
+                .map_err(|e| format!("cannot write log.csv: {e}"))?;
             let meta = rpl_core::rplw::Metadata {
                 seed,
                 iteration: log.round,

@@ -183,6 +183,34 @@ pub fn run_episode_observed(
     }
 }
 
+/// The index-order prefix of episodes 0, 1, 2, ... that first holds at least `min_steps` steps, run in waves of
+/// `wave_len` episodes: `wave(first)` runs episodes `first..first + wave_len` in index order (None for one whose
+/// setup drew no eligible person). However a wave is run (threads, processes), the prefix is the same; episodes
+/// past it are dropped. A scene with no eligible person gives None for every episode, so it gives up after 100
+/// waves in a row without one.
+pub fn index_prefix<T, E>(
+    min_steps: usize,
+    wave_len: u64,
+    steps_of: impl Fn(&T) -> usize,
+    mut wave: impl FnMut(u64) -> Result<Vec<Option<T>>, E>,
+) -> Result<Vec<T>, E> {
+    let (mut out, mut steps, mut next, mut empty_waves) = (Vec::new(), 0usize, 0u64, 0);
+    while steps < min_steps && empty_waves < 100 {
+        let episodes = wave(next)?;
+        next += wave_len;
+        let before = out.len();
+        for t in episodes.into_iter().flatten() {
+            if steps >= min_steps {
+                break;
+            }
+            steps += steps_of(&t);
+            out.push(t);
+        }
+        empty_waves = if out.len() == before { empty_waves + 1 } else { 0 };
+    }
+    Ok(out)
+}
+
 /// Runs episodes `0..count` of a run with seed `seed` on `threads` threads (0: rayon's default), one fresh
 /// planner per episode from `make_planner`, and returns their logs in episode order. The result does not
 /// depend on the number of threads: every episode is a pure function of (scene, seed, k, planner).

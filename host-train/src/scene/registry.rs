@@ -171,6 +171,11 @@ pub fn load_scene(name: &str, params: &Params, data: Option<&Path>) -> Result<Sc
     def.load(data, params).map(|(s, _)| s).map_err(|e| e.to_string())
 }
 
+/// The scenes called `names`, in order ([`load_scene`] each; the first that cannot be loaded is the error).
+pub fn load_scenes(names: &[String], params: &Params, data: Option<&Path>) -> Result<Vec<Scene>, String> {
+    names.iter().map(|n| load_scene(n, params, data)).collect()
+}
+
 pub fn find(name: &str) -> Option<&'static SceneDef> {
     SCENES.iter().find(|s| s.name == name)
 }

@@ -6,7 +6,7 @@
 //! is the same on any number of threads.
 
 use crate::cluster::Ranks;
-use crate::rollout::{derive, ACTIONS, NOISE, SETUP};
+use crate::rollout::{derive, index_prefix, ACTIONS, NOISE, SETUP};
 use crate::scene::EpisodeConfig;
 use crate::sim::{Episode, Simulator};
 use rand::SeedableRng;
@@ -128,45 +128,27 @@ pub fn collect(
     let (rank, size) = (ranks.rank() as u64, ranks.size() as u64);
     // As many episodes per wave as one process runs (so no more are run past the batch), at least one per rank.
     let wave_len = WAVE.max(size);
-    let mut out: Vec<Trajectory> = Vec::new();
-    let mut steps = 0usize;
-    let mut next = 0u64;
-    // A scene with no eligible person returns None for every episode; give up after many empty waves.
-    let mut empty_waves = 0;
-    while steps < min_steps && empty_waves < 100 {
+    index_prefix(min_steps, wave_len, Trajectory::len, |next| {
         let mine: Vec<Option<Trajectory>> = (next + rank..next + wave_len)
             .step_by(size as usize)
             .collect::<Vec<u64>>()
             .into_par_iter()
             .map(|k| run_episode(sims, config, weights, layout, sigma, iter_seed, k))
             .collect();
-        let wave: Vec<Option<Trajectory>> = if size == 1 {
-            mine
-        } else {
-            // Rank r ran episodes next + r, next + r + size, ...: interleave the ranks' lists back.
-            let lists = ranks
-                .all_gather(&encode(&mine))
-                .iter()
-                .map(|b| decode(b))
-                .collect::<Result<Vec<_>, _>>()?;
-            let mut lists: Vec<std::vec::IntoIter<Option<Trajectory>>> =
-                lists.into_iter().map(Vec::into_iter).collect();
-            (0..wave_len as usize)
-                .map(|i| lists[i % size as usize].next().ok_or(WireError::Short))
-                .collect::<Result<_, _>>()?
-        };
-        next += wave_len;
-        let before = out.len();
-        for t in wave.into_iter().flatten() {
-            if steps >= min_steps {
-                break;
-            }
-            steps += t.len();
-            out.push(t);
+        if size == 1 {
+            return Ok(mine);
         }
-        empty_waves = if out.len() == before { empty_waves + 1 } else { 0 };
-    }
-    Ok(out)
+        // Rank r ran episodes next + r, next + r + size, ...: interleave the ranks' lists back.
+        let lists = ranks
+            .all_gather(&encode(&mine))
+            .iter()
+            .map(|b| decode(b))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut lists: Vec<std::vec::IntoIter<Option<Trajectory>>> = lists.into_iter().map(Vec::into_iter).collect();
+        (0..wave_len as usize)
+            .map(|i| lists[i % size as usize].next().ok_or(WireError::Short))
+            .collect()
+    })
 }
 
 /// A wave's trajectories as another rank sent them could not be read (a mismatched build, or a bug).

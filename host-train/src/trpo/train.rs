@@ -38,23 +38,18 @@ pub fn train(
     crate::cluster::check_size(ranks, ck.config.shards.max(1) as usize)?;
     let writer = ranks.rank() == 0;
     let params = ck.config.params;
-    let scenes: Vec<Scene> = ck
-        .config
-        .scenes
-        .iter()
-        .map(|n| registry::load_scene(n, &params, data))
+    let speed = ck.config.crowd_speed;
+    let scenes: Vec<Scene> = registry::load_scenes(&ck.config.scenes, &params, data)?
+        .into_iter()
+        // As recorded unless asked otherwise (and then exactly the scene as loaded).
         .map(|s| {
-            let speed = ck.config.crowd_speed;
-            // As recorded unless asked otherwise (and then exactly the scene as loaded).
-            s.map(|s| {
-                if speed == 1.0 {
-                    s
-                } else {
-                    s.with_crowd_speed(speed, params.dt)
-                }
-            })
+            if speed == 1.0 {
+                s
+            } else {
+                s.with_crowd_speed(speed, params.dt)
+            }
         })
-        .collect::<Result<_, _>>()?;
+        .collect();
     let sims: Vec<Simulator<'_>> = scenes.iter().map(|s| Simulator::new(s, params)).collect();
     let mut rows = if writer {
         run.read_log(ck.iterations_done)?
