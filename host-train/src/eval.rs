@@ -297,6 +297,42 @@ mod tests {
     }
 
     #[test]
+    fn the_shield_keeps_the_policys_command_until_orca_forbids_it_and_takes_hits_off_it() {
+        use crate::planner::{builtin_policy, OrcaConfig, OrcaPlanner, OrcaSensing, PolicyPlanner, ShieldedPolicy};
+        let shipped = builtin_policy().unwrap();
+        let params = shipped.params;
+        let scene = corridor::scene(&params);
+        let sim = Simulator::new(&scene, params);
+        let config = EpisodeConfig {
+            mode: Mode::Solo,
+            ..Default::default()
+        };
+        let bare = || PolicyPlanner::new(shipped.weights.clone(), shipped.layout);
+        let orca = OrcaConfig {
+            sensing: OrcaSensing::Robot,
+            ..Default::default()
+        };
+        let shielded = || ShieldedPolicy {
+            policy: bare(),
+            shield: OrcaPlanner::new(&params, orca),
+        };
+        let (a, b) = (
+            run_trials(&sim, &config, 1, 40, bare, &|| ()),
+            run_trials(&sim, &config, 1, 40, shielded, &|| ()),
+        );
+        // At the start everyone is beyond ORCA's reach: the first step is the policy's own, bit for bit.
+        for (x, y) in a.iter().zip(&b) {
+            assert_eq!(x.poses[1], y.poses[1]);
+        }
+        assert_ne!(
+            a.iter().map(|l| l.outcome).collect::<Vec<_>>(),
+            b.iter().map(|l| l.outcome).collect::<Vec<_>>()
+        );
+        let hits = |logs: &[EpisodeLog]| logs.iter().filter(|l| l.outcome == Outcome::HitPedestrian).count();
+        assert!(hits(&b) < hits(&a), "shielded {} hits, bare {}", hits(&b), hits(&a));
+    }
+
+    #[test]
     fn search_and_orca_with_reactive_people_are_deterministic_across_threads() {
         use crate::planner::{OrcaConfig, OrcaPlanner, OrcaSensing};
         use crate::search::{Foresight, SearchPlanner};

@@ -4,7 +4,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use rpl_core::observation::Layout;
 use rpl_core::q15::Q15Weights;
 use rpl_core::Params;
-use rpl_train::planner::{self, OrcaConfig, OrcaPlanner, Planner, PolicyPlanner, Straight};
+use rpl_train::planner::{self, OrcaConfig, OrcaPlanner, Planner, PolicyPlanner, ShieldedPolicy, Straight};
 use rpl_train::rollout::{self, derive, NOISE};
 use rpl_train::scene::{registry, EpisodeConfig, GroupMates, Mode};
 use rpl_train::search::{Foresight, SearchPlanner};
@@ -57,6 +57,9 @@ enum PlannerKind {
     SearchCvView,
     /// The search, taking the people the robot's tracker reports to stand still.
     SearchStandingView,
+    /// The policy (--policy FILE) behind ORCA as a safety filter (--orca-* options; a departure from the
+    /// paper): the policy's command unless ORCA forbids it, then ORCA's nearest allowed velocity.
+    PolicyOrca,
 }
 
 /// How an episode's world behaves, beside its companion mode.
@@ -531,7 +534,7 @@ fn eval(args: EvalArgs) -> Result<(), String> {
     if json {
         let mut v = serde_json::to_value(&r).map_err(|e| e.to_string())?;
         v["decision_ms_per_step"] = serde_json::json!(decision_ms);
-        if planner == PlannerKind::Orca {
+        if matches!(planner, PlannerKind::Orca | PlannerKind::PolicyOrca) {
             v["orca"] = serde_json::to_value(orca).map_err(|e| e.to_string())?;
         }
         out!("{v}");
@@ -694,7 +697,7 @@ type PolicyOf = (Box<rpl_core::PolicyWeights>, Layout);
 /// parameters it was trained with, the other planners with the paper's.
 fn planner_setup(kind: PlannerKind, policy: Option<&PathBuf>) -> Result<(Option<PolicyOf>, Params), String> {
     match kind {
-        PlannerKind::Policy | PlannerKind::PolicyQ15 => {
+        PlannerKind::Policy | PlannerKind::PolicyQ15 | PlannerKind::PolicyOrca => {
             let p = match policy {
                 Some(path) => planner::load_policy(path).map_err(|e| e.to_string())?,
                 None => planner::builtin_policy().map_err(|e| format!("the built-in policy: {e}"))?,
@@ -718,6 +721,10 @@ fn make_planner(
             Box::new(PolicyPlanner::new(Box::new(Q15Weights::quantize(w)), *layout))
         }
         (PlannerKind::Orca, _) => Box::new(OrcaPlanner::new(params, orca)),
+        (PlannerKind::PolicyOrca, Some((w, layout))) => Box::new(ShieldedPolicy {
+            policy: PolicyPlanner::new(w.clone(), *layout),
+            shield: OrcaPlanner::new(params, orca),
+        }),
         (PlannerKind::SearchTrueFuture, _) => Box::new(SearchPlanner::new(Foresight::TrueFuture, search_margin)),
         (PlannerKind::SearchCvAll, _) => Box::new(SearchPlanner::new(Foresight::ConstantVelocityAll, search_margin)),
         (PlannerKind::SearchCvView, _) => Box::new(SearchPlanner::new(Foresight::ConstantVelocityView, search_margin)),
@@ -764,7 +771,12 @@ fn imitate(args: ImitateArgs) -> Result<(), String> {
         threads,
     } = args;
     let kinds = || std::iter::once(expert).chain(expert_in.iter().map(|(_, k)| *k));
-    let wants_policy = kinds().any(|k| matches!(k, PlannerKind::Policy | PlannerKind::PolicyQ15));
+    let wants_policy = kinds().any(|k| {
+        matches!(
+            k,
+            PlannerKind::Policy | PlannerKind::PolicyQ15 | PlannerKind::PolicyOrca
+        )
+    });
     let params = Params::PAPER;
     // A policy expert: --policy's file, or the built-in policy (as for sim and eval).
     let expert_policy = if wants_policy {
@@ -775,7 +787,9 @@ fn imitate(args: ImitateArgs) -> Result<(), String> {
     let scenes = scenes.unwrap_or_else(|| registry::training_scenes().map(|s| s.name.to_owned()).collect());
     let loaded = registry::load_scenes(&scenes, &params, data.as_deref())?;
     let sims: Vec<Simulator<'_>> = loaded.iter().map(|s| Simulator::new(s, params)).collect();
-    let sensing = if kinds().any(|k| k == PlannerKind::Orca) && orca.sensing == planner::OrcaSensing::Robot {
+    let sensing = if kinds().any(|k| matches!(k, PlannerKind::Orca | PlannerKind::PolicyOrca))
+        && orca.sensing == planner::OrcaSensing::Robot
+    {
         " --orca-sensing robot"
     } else {
         ""

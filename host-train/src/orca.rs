@@ -30,7 +30,7 @@ struct Line {
     direction: Point,
 }
 
-fn sub(a: Point, b: Point) -> Point {
+pub(crate) fn sub(a: Point, b: Point) -> Point {
     Point::new(a.x - b.x, a.y - b.y)
 }
 fn add(a: Point, b: Point) -> Point {
@@ -48,7 +48,7 @@ fn det(a: Point, b: Point) -> f32 {
 fn abs_sq(a: Point) -> f32 {
     dot(a, a)
 }
-fn norm(a: Point) -> f32 {
+pub(crate) fn norm(a: Point) -> f32 {
     abs_sq(a).sqrt()
 }
 fn normalize(a: Point) -> Point {
@@ -68,6 +68,37 @@ pub struct Neighbour {
     pub position: Point,
     pub velocity: Point,
     pub radius: f32,
+}
+
+/// A companion the robot must stay within `reach` of (not part of RVO2; the shielded policy's, see
+/// [`crate::planner::ShieldedPolicy`]): the half-plane of velocities whose approach to the companion,
+/// along the line between them, is at least the companion's own speed away along it minus what the
+/// remaining slack `reach - d` allows within `horizon`: v·n ≥ v_c·n − (reach − d)/horizon, n the unit vector
+/// from the robot to the companion at distance d.
+#[derive(Clone, Copy, Debug)]
+pub struct Tether {
+    pub companion: Point,
+    pub companion_velocity: Point,
+    pub reach: f32,
+    pub horizon: f32,
+}
+
+impl Tether {
+    fn line(&self, position: Point) -> Line {
+        let rel = sub(self.companion, position);
+        let d = norm(rel);
+        let n = if d > EPS {
+            mul(rel, 1.0 / d)
+        } else {
+            Point::new(1.0, 0.0)
+        };
+        let bound = dot(self.companion_velocity, n) - (self.reach - d) / self.horizon;
+        // v·n ≥ bound is (-n)·v ≤ -bound: the boundary through n·bound, allowed to the left of (n.y, -n.x).
+        Line {
+            point: mul(n, bound),
+            direction: Point::new(n.y, -n.x),
+        }
+    }
 }
 
 /// ORCA's parameters (documented defaults).
@@ -116,6 +147,20 @@ impl Orca {
         neighbours: &[Neighbour],
         walls: &[Point],
     ) -> Point {
+        self.new_velocity_tethered(position, velocity, preferred, neighbours, walls, None)
+    }
+
+    /// [`Orca::new_velocity`] with one more half-plane that keeps the robot within reach of its companion
+    /// (a soft constraint, as the agents'; see [`Tether`]).
+    pub fn new_velocity_tethered(
+        &self,
+        position: Point,
+        velocity: Point,
+        preferred: Point,
+        neighbours: &[Neighbour],
+        walls: &[Point],
+        tether: Option<Tether>,
+    ) -> Point {
         let mut lines: Vec<Line> = Vec::new();
         // Obstacles first: their lines are hard constraints in the 3-D fallback.
         for &w in walls {
@@ -140,6 +185,9 @@ impl Orca {
             .collect();
         near.sort_by(|a, b| abs_sq(sub(a.position, position)).total_cmp(&abs_sq(sub(b.position, position))));
         near.truncate(self.max_neighbours);
+        if let Some(t) = tether {
+            lines.push(t.line(position));
+        }
         let inv_tau = 1.0 / self.time_horizon;
         for o in near {
             let rel_pos = sub(o.position, position);
@@ -332,6 +380,33 @@ pub fn to_unicycle(pose: Pose, v: Point, dt: f32, v_r_max: f32) -> (f32, f32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_tether_turns_a_robot_back_only_when_its_companion_is_about_to_be_lost() {
+        let orca = Orca::new(0.7, 0.1);
+        let away = Point::new(-0.5, 0.0);
+        let tether = |x: f32| Tether {
+            companion: Point::new(x, 0.0),
+            companion_velocity: Point::new(0.5, 0.0),
+            reach: 1.8,
+            horizon: 1.0,
+        };
+        // Nobody near and the companion 1 m away: separating at 0.5 + 0.2 m/s leaves 0.1 m of the 0.8 m slack
+        // after the 1 s horizon, so the preferred velocity itself, bit for bit.
+        let slow = Point::new(-0.2, 0.0);
+        assert_eq!(
+            orca.new_velocity_tethered(Point::default(), slow, slow, &[], &[], Some(tether(1.0))),
+            slow
+        );
+        // Separating at 0.5 + 0.5 m/s would lose it within the horizon: held to 0.3 m/s away.
+        let held = orca.new_velocity_tethered(Point::default(), away, away, &[], &[], Some(tether(1.0)));
+        assert!((held.x + 0.3).abs() < 1e-5 && held.y.abs() < 1e-5, "{held:?}");
+        // At 1.9 m, beyond the reach, walking off at 0.5 m/s: the robot must close at 0.5 + 0.1 m/s.
+        let pulled = orca.new_velocity_tethered(Point::default(), away, away, &[], &[], Some(tether(1.9)));
+        assert!((pulled.x - 0.6).abs() < 1e-5 && pulled.y.abs() < 1e-5, "{pulled:?}");
+        // Without the tether, ORCA has nothing against walking away.
+        assert_eq!(orca.new_velocity(Point::default(), away, away, &[], &[]), away);
+    }
 
     /// Holonomic agents at 10 Hz, all running ORCA with the same parameters.
     fn simulate(starts: &[Point], goals: &[Point], walls: &[(Point, Point)], steps: usize) -> Vec<Vec<Point>> {

@@ -1,6 +1,6 @@
 //! What drives the robot in an episode.
 
-use crate::orca::{self, Neighbour, Orca};
+use crate::orca::{self, Neighbour, Orca, Tether};
 use crate::sim::{Episode, MeasuredPerson, Sensed};
 use crate::world::ObstacleMap;
 use rpl_core::observation::Layout;
@@ -184,6 +184,22 @@ impl Planner for OrcaPlanner {
     fn reset(&mut self) {}
 
     fn act(&mut self, view: &View<'_>) -> Action {
+        let preferred = orca::preferred_velocity(view.pose.position(), view.goal, self.orca.max_speed);
+        let v = self.velocity(view, preferred);
+        let (v_t, v_r) = orca::to_unicycle(view.pose, v, view.params.dt, self.v_r_max);
+        Action::new(v_t, v_r)
+    }
+}
+
+impl OrcaPlanner {
+    /// ORCA's new velocity (world frame) nearest to `preferred` among those free of collision, within the
+    /// horizons, with the people it is told of ([`OrcaSensing`]) and the walls within reach.
+    pub fn velocity(&self, view: &View<'_>, preferred: Point) -> Point {
+        self.velocity_tethered(view, preferred, None)
+    }
+
+    /// [`OrcaPlanner::velocity`] with a [`Tether`] to the companion.
+    pub fn velocity_tethered(&self, view: &View<'_>, preferred: Point, tether: Option<Tether>) -> Point {
         let here = view.pose.position();
         let people = match self.config.sensing {
             OrcaSensing::All => view.people,
@@ -213,14 +229,68 @@ impl Planner for OrcaPlanner {
                 Point::new(s.a.x + t * ex, s.a.y + t * ey)
             })
             .collect();
-        let preferred = orca::preferred_velocity(here, view.goal, self.orca.max_speed);
-        let v = self
-            .orca
-            .new_velocity(here, view.velocity, preferred, &neighbours, &walls);
-        let (v_t, v_r) = orca::to_unicycle(view.pose, v, view.params.dt, self.v_r_max);
-        Action::new(v_t, v_r)
+        self.orca
+            .new_velocity_tethered(here, view.velocity, preferred, &neighbours, &walls, tether)
     }
 }
+
+/// A learned policy behind ORCA as a safety filter (a departure from the paper, `docs/ablations.md` session 8):
+/// the policy's command, as a world-frame velocity, is ORCA's preferred velocity; where no person or wall
+/// within ORCA's horizons forbids it, the policy's own command goes to the motors unchanged, otherwise ORCA's
+/// nearest allowed velocity does. The policy keeps its memory and its choice of path (slow, out of people's
+/// way); ORCA adds its avoidance of the people it is told of (`--orca-sensing`).
+pub struct ShieldedPolicy {
+    pub policy: PolicyPlanner,
+    pub shield: OrcaPlanner,
+}
+
+impl Planner for ShieldedPolicy {
+    fn name(&self) -> &'static str {
+        match self.shield.config.sensing {
+            OrcaSensing::All => "policy-orca",
+            OrcaSensing::Robot => "policy-orca-robot-sensing",
+        }
+    }
+
+    fn reset(&mut self) {
+        self.policy.reset();
+    }
+
+    fn act(&mut self, view: &View<'_>) -> Action {
+        let wanted = self.policy.act(view).clamped(view.params);
+        // The velocity the command asks for: v_T along the heading it turns to within the step.
+        let preferred = wanted.velocity(view.pose.phi + wanted.v_r * view.params.dt);
+        // In SCN, the companion (located by UWB, always in the tracker's list) tethers the shield: without it,
+        // ORCA's detours lost the companion in 21% of ETH's SCN trials (docs/ablations.md, session 8).
+        let tether = view.tracked.iter().find(|p| p.is_companion).map(|c| Tether {
+            companion: c.position,
+            companion_velocity: c.velocity,
+            reach: view.params.stray_distance - TETHER_SLACK,
+            horizon: TETHER_HORIZON,
+        });
+        let allowed = self.shield.velocity_tethered(view, preferred, tether);
+        if orca::norm(orca::sub(allowed, preferred)) <= SHIELD_TOLERANCE {
+            wanted
+        } else {
+            let (v_t, v_r) = orca::to_unicycle(view.pose, allowed, view.params.dt, view.params.v_r_max);
+            Action::new(v_t, v_r)
+        }
+    }
+
+    fn observation(&self) -> Layout {
+        self.policy.observation()
+    }
+}
+
+/// The shield's tether keeps the companion this much (m) inside the distance at which it is lost (Eq. 23),
+/// reached within [`TETHER_HORIZON`] (s). Set from the rule, not tuned: on ETH's first 100 SCN trials reaches of
+/// 1.6 and 1.8 m and horizons of 0.5 and 1 s gave RG 48-50, all within the noise of each other.
+const TETHER_SLACK: f32 = 0.2;
+const TETHER_HORIZON: f32 = 1.0;
+
+/// How far (m/s) ORCA's velocity may lie from the policy's before the shield overrides the policy: ORCA
+/// returns the preferred velocity itself when no constraint binds, so this only absorbs rounding.
+const SHIELD_TOLERANCE: f32 = 1e-4;
 
 /// A trained policy run through rpl-core's inference, exactly as on the robot: the mean action.
 /// In either number format: `PolicyPlanner<PolicyWeights>` (f32, the default) or
