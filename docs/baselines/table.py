@@ -8,7 +8,8 @@ rows = [("straight", "straight (floor)"), ("orca", "ORCA, all around (the paper'
         ("orca-robot", "ORCA, robot's sensor"), ("search-true-future", "search, true future (ceiling)"),
         ("search-cv-all", "search, constant velocity, all around"),
         ("search-cv-view", "search, constant velocity, robot's view"),
-        ("search-standing-view", "search, people standing, robot's view"), ("policy", "policy paper-seed0")]
+        ("search-standing-view", "search, people standing, robot's view"), ("policy", "policy paper-seed0"),
+        ("policy-orca-robot", "shipped policy behind ORCA, robot's sensor")]
 for key, label in rows:
     try:
         e = json.load(open(f"{out}/{crowd}-{mode}-{key}.json"))

@@ -195,12 +195,17 @@ impl OrcaPlanner {
     /// ORCA's new velocity (world frame) nearest to `preferred` among those free of collision, within the
     /// horizons, with the people it is told of ([`OrcaSensing`]) and the walls within reach.
     pub fn velocity(&self, view: &View<'_>, preferred: Point) -> Point {
-        self.velocity_tethered(view, preferred, None)
+        self.velocity_tethered(view, preferred, None, &self.map_walls(view))
     }
 
-    /// [`OrcaPlanner::velocity`] with a [`Tether`] to the companion.
-    pub fn velocity_tethered(&self, view: &View<'_>, preferred: Point, tether: Option<Tether>) -> Point {
-        let here = view.pose.position();
+    /// [`OrcaPlanner::velocity`] with a [`Tether`] to the companion and the walls `walls` (nearest points).
+    pub fn velocity_tethered(
+        &self,
+        view: &View<'_>,
+        preferred: Point,
+        tether: Option<Tether>,
+        walls: &[Point],
+    ) -> Point {
         let people = match self.config.sensing {
             OrcaSensing::All => view.people,
             OrcaSensing::Robot => view.tracked,
@@ -213,9 +218,20 @@ impl OrcaPlanner {
                 radius: self.config.person_radius,
             })
             .collect();
-        // The nearest point of every wall segment within reach.
-        let walls: Vec<Point> = view
-            .map
+        self.orca.new_velocity_tethered(
+            view.pose.position(),
+            view.velocity,
+            preferred,
+            &neighbours,
+            walls,
+            tether,
+        )
+    }
+
+    /// The nearest point of every wall segment of the exact map within reach (the ORCA baseline's walls).
+    pub fn map_walls(&self, view: &View<'_>) -> Vec<Point> {
+        let here = view.pose.position();
+        view.map
             .candidates(here)
             .filter(|s| s.distance_to(here) <= self.orca.neighbour_distance)
             .map(|s| {
@@ -228,17 +244,30 @@ impl OrcaPlanner {
                 };
                 Point::new(s.a.x + t * ex, s.a.y + t * ey)
             })
-            .collect();
-        self.orca
-            .new_velocity_tethered(here, view.velocity, preferred, &neighbours, &walls, tether)
+            .collect()
     }
+}
+
+/// The obstacle points of the policy's own observation (Eq. 15: the nearest point ahead, the near and far
+/// points on either side, from the laser), in the world frame; a feature at the laser's range is no point.
+pub fn laser_walls(view: &View<'_>) -> Vec<Point> {
+    let o = view.sensed.obs.obstacles();
+    let range = view.params.obs_range;
+    let ahead = rpl_core::Polar::new(o.front, 0.0);
+    [ahead, o.left_near, o.right_near, o.left_far, o.right_far]
+        .into_iter()
+        .filter(|q| q.d < range)
+        .map(|q| view.pose.point_at(q))
+        .collect()
 }
 
 /// A learned policy behind ORCA as a safety filter (a departure from the paper, `docs/ablations.md` session 8):
 /// the policy's command, as a world-frame velocity, is ORCA's preferred velocity; where no person or wall
 /// within ORCA's horizons forbids it, the policy's own command goes to the motors unchanged, otherwise ORCA's
 /// nearest allowed velocity does. The policy keeps its memory and its choice of path (slow, out of people's
-/// way); ORCA adds its avoidance of the people it is told of (`--orca-sensing`).
+/// way); ORCA adds its avoidance of the people it is told of (`--orca-sensing`) and of the obstacle points of
+/// the policy's own observation ([`laser_walls`]; on ETH's first 100 trials per mode, the exact map's walls
+/// instead gave the same SCN outcomes and one more RG in solo, docs/ablations.md session 8).
 pub struct ShieldedPolicy {
     pub policy: PolicyPlanner,
     pub shield: OrcaPlanner,
@@ -268,7 +297,10 @@ impl Planner for ShieldedPolicy {
             reach: view.params.stray_distance - TETHER_SLACK,
             horizon: TETHER_HORIZON,
         });
-        let allowed = self.shield.velocity_tethered(view, preferred, tether);
+        // The walls as the policy sees them (its laser features), not the exact map: what the robot has.
+        let allowed = self
+            .shield
+            .velocity_tethered(view, preferred, tether, &laser_walls(view));
         if orca::norm(orca::sub(allowed, preferred)) <= SHIELD_TOLERANCE {
             wanted
         } else {
