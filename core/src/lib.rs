@@ -16,6 +16,9 @@
 //!   FPU; [`policy::Inference`] steps either.
 //! - [`rplw`]: the `.rplw` policy file (magic, version, sizes, Params, metadata, weights, CRC-32).
 //! - [`tracking`]: the constant-velocity Kalman filter of a tracked person (robot tracker and simulator).
+//! - [`orca`]: ORCA (RVO2), the paper's baseline, and the safety filter's solver.
+//! - [`shield`]: the learned policy's command behind ORCA as a safety filter (a departure from the paper), on
+//!   the robot and in the simulator alike.
 //! - [`math`]: exp, tanh, sigmoid with the same bits on every target.
 //!
 //! # The paper's symbols in code
@@ -57,10 +60,12 @@ pub mod link;
 pub mod lstm;
 pub mod math;
 pub mod observation;
+pub mod orca;
 pub mod params;
 pub mod policy;
 pub mod q15;
 pub mod rplw;
+pub mod shield;
 pub mod termination;
 pub mod tracking;
 

@@ -298,7 +298,7 @@ mod tests {
 
     #[test]
     fn the_shield_keeps_the_policys_command_until_orca_forbids_it_and_takes_hits_off_it() {
-        use crate::planner::{builtin_policy, OrcaConfig, OrcaPlanner, OrcaSensing, PolicyPlanner, ShieldedPolicy};
+        use crate::planner::{builtin_policy, OrcaConfig, OrcaSensing, PolicyPlanner, ShieldedPolicy};
         let shipped = builtin_policy().unwrap();
         let params = shipped.params;
         let scene = corridor::scene(&params);
@@ -312,10 +312,7 @@ mod tests {
             sensing: OrcaSensing::Robot,
             ..Default::default()
         };
-        let shielded = || ShieldedPolicy {
-            policy: bare(),
-            shield: OrcaPlanner::new(&params, orca),
-        };
+        let shielded = || ShieldedPolicy::new(bare(), &params, orca);
         let (a, b) = (
             run_trials(&sim, &config, 1, 40, bare, &|| ()),
             run_trials(&sim, &config, 1, 40, shielded, &|| ()),

@@ -25,7 +25,8 @@ pub mod eval;
 pub mod imitate;
 pub mod machine;
 pub mod nn;
-pub mod orca;
+/// ORCA lives in rpl-core (the robot runs it as the policy's safety filter, [`rpl_core::shield`]).
+pub use rpl_core::orca;
 pub mod planner;
 pub mod plot;
 pub mod record;

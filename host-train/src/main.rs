@@ -721,10 +721,11 @@ fn make_planner(
             Box::new(PolicyPlanner::new(Box::new(Q15Weights::quantize(w)), *layout))
         }
         (PlannerKind::Orca, _) => Box::new(OrcaPlanner::new(params, orca)),
-        (PlannerKind::PolicyOrca, Some((w, layout))) => Box::new(ShieldedPolicy {
-            policy: PolicyPlanner::new(w.clone(), *layout),
-            shield: OrcaPlanner::new(params, orca),
-        }),
+        (PlannerKind::PolicyOrca, Some((w, layout))) => Box::new(ShieldedPolicy::new(
+            PolicyPlanner::new(w.clone(), *layout),
+            params,
+            orca,
+        )),
         (PlannerKind::SearchTrueFuture, _) => Box::new(SearchPlanner::new(Foresight::TrueFuture, search_margin)),
         (PlannerKind::SearchCvAll, _) => Box::new(SearchPlanner::new(Foresight::ConstantVelocityAll, search_margin)),
         (PlannerKind::SearchCvView, _) => Box::new(SearchPlanner::new(Foresight::ConstantVelocityView, search_margin)),

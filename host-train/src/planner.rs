@@ -1,12 +1,13 @@
 //! What drives the robot in an episode.
 
-use crate::orca::{self, Neighbour, Orca, Tether};
+use crate::orca::{self, Line, LineStore, Neighbour, Orca};
 use crate::sim::{Episode, MeasuredPerson, Sensed};
 use crate::world::ObstacleMap;
 use rpl_core::observation::Layout;
 use rpl_core::policy::{Inference, PolicyWeights};
 use rpl_core::q15::Q15Weights;
 use rpl_core::rplw::{self, RplwError};
+use rpl_core::shield::{self, Shield};
 use rpl_core::{Action, Params, Point, Pose};
 use std::path::{Path, PathBuf};
 
@@ -90,6 +91,23 @@ impl Planner for Straight {
         let v_r = (2.0 * goal.phi).clamp(-view.params.v_r_max, view.params.v_r_max);
         let v_t = view.params.v_t_max * libm::cosf(goal.phi).max(0.0);
         Action::new(v_t, v_r)
+    }
+}
+
+/// ORCA's half-planes in a vector: the exact map may put any number of walls within reach.
+#[derive(Default)]
+pub struct VecLines(Vec<Line>);
+
+impl LineStore for VecLines {
+    fn clear(&mut self) {
+        self.0.clear();
+    }
+    fn push(&mut self, line: Line) -> bool {
+        self.0.push(line);
+        true
+    }
+    fn lines(&self) -> &[Line] {
+        &self.0
     }
 }
 
@@ -195,17 +213,6 @@ impl OrcaPlanner {
     /// ORCA's new velocity (world frame) nearest to `preferred` among those free of collision, within the
     /// horizons, with the people it is told of ([`OrcaSensing`]) and the walls within reach.
     pub fn velocity(&self, view: &View<'_>, preferred: Point) -> Point {
-        self.velocity_tethered(view, preferred, None, &self.map_walls(view))
-    }
-
-    /// [`OrcaPlanner::velocity`] with a [`Tether`] to the companion and the walls `walls` (nearest points).
-    pub fn velocity_tethered(
-        &self,
-        view: &View<'_>,
-        preferred: Point,
-        tether: Option<Tether>,
-        walls: &[Point],
-    ) -> Point {
         let people = match self.config.sensing {
             OrcaSensing::All => view.people,
             OrcaSensing::Robot => view.tracked,
@@ -218,13 +225,17 @@ impl OrcaPlanner {
                 radius: self.config.person_radius,
             })
             .collect();
-        self.orca.new_velocity_tethered(
+        // A vector store: the exact map may put any number of walls within reach.
+        let (mut lines, mut scratch) = (VecLines::default(), VecLines::default());
+        self.orca.new_velocity_in(
+            &mut lines,
+            &mut scratch,
             view.pose.position(),
             view.velocity,
             preferred,
             &neighbours,
-            walls,
-            tether,
+            &self.map_walls(view),
+            None,
         )
     }
 
@@ -248,34 +259,32 @@ impl OrcaPlanner {
     }
 }
 
-/// The obstacle points of the policy's own observation (Eq. 15: the nearest point ahead, the near and far
-/// points on either side, from the laser), in the world frame; a feature at the laser's range is no point.
-pub fn laser_walls(view: &View<'_>) -> Vec<Point> {
-    let o = view.sensed.obs.obstacles();
-    let range = view.params.obs_range;
-    let ahead = rpl_core::Polar::new(o.front, 0.0);
-    [ahead, o.left_near, o.right_near, o.left_far, o.right_far]
-        .into_iter()
-        .filter(|q| q.d < range)
-        .map(|q| view.pose.point_at(q))
-        .collect()
-}
-
-/// A learned policy behind ORCA as a safety filter (a departure from the paper, `docs/ablations.md` session 8):
-/// the policy's command, as a world-frame velocity, is ORCA's preferred velocity; where no person or wall
-/// within ORCA's horizons forbids it, the policy's own command goes to the motors unchanged, otherwise ORCA's
-/// nearest allowed velocity does. The policy keeps its memory and its choice of path (slow, out of people's
-/// way); ORCA adds its avoidance of the people it is told of (`--orca-sensing`) and of the obstacle points of
-/// the policy's own observation ([`laser_walls`]; on ETH's first 100 trials per mode, the exact map's walls
-/// instead gave the same SCN outcomes and one more RG in solo, docs/ablations.md session 8).
+/// A learned policy behind ORCA as a safety filter ([`rpl_core::shield`], a departure from the paper): the
+/// policy's command unless ORCA, told of the people `--orca-sensing` names, the companion and the obstacle points
+/// of the policy's own laser features, forbids it. The same filter rpl-robot runs.
 pub struct ShieldedPolicy {
     pub policy: PolicyPlanner,
-    pub shield: OrcaPlanner,
+    pub shield: Shield,
+    pub sensing: OrcaSensing,
+}
+
+impl ShieldedPolicy {
+    /// The policy behind a shield with the ORCA baseline's settings `config` (its `--orca-*` options).
+    pub fn new(policy: PolicyPlanner, params: &Params, config: OrcaConfig) -> Self {
+        ShieldedPolicy {
+            policy,
+            shield: Shield {
+                orca: OrcaPlanner::new(params, config).orca,
+                person_radius: config.person_radius,
+            },
+            sensing: config.sensing,
+        }
+    }
 }
 
 impl Planner for ShieldedPolicy {
     fn name(&self) -> &'static str {
-        match self.shield.config.sensing {
+        match self.sensing {
             OrcaSensing::All => "policy-orca",
             OrcaSensing::Robot => "policy-orca-robot-sensing",
         }
@@ -286,43 +295,32 @@ impl Planner for ShieldedPolicy {
     }
 
     fn act(&mut self, view: &View<'_>) -> Action {
-        let wanted = self.policy.act(view).clamped(view.params);
-        // The velocity the command asks for: v_T along the heading it turns to within the step.
-        let preferred = wanted.velocity(view.pose.phi + wanted.v_r * view.params.dt);
-        // In SCN, the companion (located by UWB, always in the tracker's list) tethers the shield: without it,
-        // ORCA's detours lost the companion in 21% of ETH's SCN trials (docs/ablations.md, session 8).
-        let tether = view.tracked.iter().find(|p| p.is_companion).map(|c| Tether {
-            companion: c.position,
-            companion_velocity: c.velocity,
-            reach: view.params.stray_distance - TETHER_SLACK,
-            horizon: TETHER_HORIZON,
-        });
-        // The walls as the policy sees them (its laser features), not the exact map: what the robot has.
-        let allowed = self
-            .shield
-            .velocity_tethered(view, preferred, tether, &laser_walls(view));
-        if orca::norm(orca::sub(allowed, preferred)) <= SHIELD_TOLERANCE {
-            wanted
-        } else {
-            let (v_t, v_r) = orca::to_unicycle(view.pose, allowed, view.params.dt, view.params.v_r_max);
-            Action::new(v_t, v_r)
-        }
+        let wanted = self.policy.act(view);
+        let told = match self.sensing {
+            OrcaSensing::All => view.people,
+            OrcaSensing::Robot => view.tracked,
+        };
+        let person = |p: &MeasuredPerson| shield::Person {
+            position: p.position,
+            velocity: p.velocity,
+        };
+        let people: Vec<shield::Person> = told.iter().filter(|p| !p.is_companion).map(person).collect();
+        let companion = told.iter().find(|p| p.is_companion).map(person);
+        let obstacles = view.sensed.obs.obstacles();
+        let around = shield::Surroundings {
+            pose: view.pose,
+            velocity: view.velocity,
+            people: &people,
+            companion,
+            obstacles: &obstacles,
+        };
+        self.shield.filter(view.params, wanted, &around)
     }
 
     fn observation(&self) -> Layout {
         self.policy.observation()
     }
 }
-
-/// The shield's tether keeps the companion this much (m) inside the distance at which it is lost (Eq. 23),
-/// reached within [`TETHER_HORIZON`] (s). Set from the rule, not tuned: on ETH's first 100 SCN trials reaches of
-/// 1.6 and 1.8 m and horizons of 0.5 and 1 s gave RG 48-50, all within the noise of each other.
-const TETHER_SLACK: f32 = 0.2;
-const TETHER_HORIZON: f32 = 1.0;
-
-/// How far (m/s) ORCA's velocity may lie from the policy's before the shield overrides the policy: ORCA
-/// returns the preferred velocity itself when no constraint binds, so this only absorbs rounding.
-const SHIELD_TOLERANCE: f32 = 1e-4;
 
 /// A trained policy run through rpl-core's inference, exactly as on the robot: the mean action.
 /// In either number format: `PolicyPlanner<PolicyWeights>` (f32, the default) or

@@ -1,5 +1,7 @@
 //! The paper's baseline (Sec. V): ORCA, the RVO2 algorithm (van den Berg et al. 2011), written for this
-//! project from the published algorithm.
+//! project from the published algorithm. It lives in rpl-core because the robot runs it too, as the safety
+//! filter of [`crate::shield`]; without alloc, its half-planes go to a [`LineStore`]: a fixed array
+//! ([`FixedLines`]) on the robot, a vector in the simulator (whose maps may put any number of walls in reach).
 //!
 //! The robot is an ORCA agent among the companion and the pedestrians, whose (noisy) positions and
 //! velocities it is given, with the map's segments as static obstacles. Each other agent adds the half-plane
@@ -21,16 +23,65 @@
 //! new velocity's projection on its heading, v_T = |v| cos(err), never backwards. (Until 2026-12 this turned
 //! at 2·err rad/s, a handicap measured in `docs/orca-sweep.md`.)
 
-use rpl_core::{Point, Pose};
+use crate::{Point, Pose};
 
 /// A line {p : (p - point) × direction ≤ 0 is allowed to its left}: RVO2's half-plane.
-#[derive(Clone, Copy, Debug)]
-struct Line {
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Line {
     point: Point,
     direction: Point,
 }
 
-pub(crate) fn sub(a: Point, b: Point) -> Point {
+/// Where ORCA keeps its half-planes while it solves.
+pub trait LineStore {
+    fn clear(&mut self);
+    /// Appends `line`; false (and the line dropped) when the store is full.
+    fn push(&mut self, line: Line) -> bool;
+    fn lines(&self) -> &[Line];
+}
+
+/// At most `N` half-planes, on the stack.
+#[derive(Clone, Copy, Debug)]
+pub struct FixedLines<const N: usize> {
+    buf: [Line; N],
+    len: usize,
+}
+
+impl<const N: usize> Default for FixedLines<N> {
+    fn default() -> Self {
+        FixedLines {
+            buf: [Line::default(); N],
+            len: 0,
+        }
+    }
+}
+
+impl<const N: usize> LineStore for FixedLines<N> {
+    fn clear(&mut self) {
+        self.len = 0;
+    }
+    fn push(&mut self, line: Line) -> bool {
+        match self.buf.get_mut(self.len) {
+            Some(slot) => {
+                *slot = line;
+                self.len += 1;
+                true
+            }
+            None => false,
+        }
+    }
+    fn lines(&self) -> &[Line] {
+        &self.buf[..self.len]
+    }
+}
+
+/// The capacity of [`Orca::new_velocity`]'s half-plane store: walls, neighbours and a tether.
+pub const FIXED_LINES: usize = 48;
+
+/// The most neighbours ORCA considers ([`Orca::max_neighbours`] is capped at it).
+pub const MAX_NEIGHBOURS: usize = 16;
+
+pub fn sub(a: Point, b: Point) -> Point {
     Point::new(a.x - b.x, a.y - b.y)
 }
 fn add(a: Point, b: Point) -> Point {
@@ -48,8 +99,8 @@ fn det(a: Point, b: Point) -> f32 {
 fn abs_sq(a: Point) -> f32 {
     dot(a, a)
 }
-pub(crate) fn norm(a: Point) -> f32 {
-    abs_sq(a).sqrt()
+pub fn norm(a: Point) -> f32 {
+    libm::sqrtf(abs_sq(a))
 }
 fn normalize(a: Point) -> Point {
     let n = norm(a);
@@ -71,7 +122,7 @@ pub struct Neighbour {
 }
 
 /// A companion the robot must stay within `reach` of (not part of RVO2; the shielded policy's, see
-/// [`crate::planner::ShieldedPolicy`]): the half-plane of velocities whose approach to the companion,
+/// [`crate::shield`]): the half-plane of velocities whose approach to the companion,
 /// along the line between them, is at least the companion's own speed away along it minus what the
 /// remaining slack `reach - d` allows within `horizon`: v·n ≥ v_c·n − (reach − d)/horizon, n the unit vector
 /// from the robot to the companion at distance d.
@@ -102,12 +153,13 @@ impl Tether {
 }
 
 /// ORCA's parameters (documented defaults).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Orca {
     /// The robot's radius for ORCA (m).
     pub radius: f32,
     pub max_speed: f32,
-    /// Agents considered: those within this distance (m), at most `max_neighbours` of them, nearest first.
+    /// Agents considered: those within this distance (m), at most `max_neighbours` of them (and at most
+    /// [`MAX_NEIGHBOURS`]), nearest first.
     pub neighbour_distance: f32,
     pub max_neighbours: usize,
     /// Time horizon for agents (s).
@@ -121,7 +173,7 @@ pub struct Orca {
 
 impl Orca {
     /// RVO2's example settings for the robot: radius 0.3 m, no margin, horizons 2 s and 1 s, 10 neighbours
-    /// within 4 m. The baseline planner's defaults are [`crate::planner::OrcaConfig`]'s.
+    /// within 4 m. The baseline planner's defaults are rpl-train's `planner::OrcaConfig`'s.
     pub fn new(max_speed: f32, dt: f32) -> Self {
         Orca {
             radius: 0.3,
@@ -138,7 +190,9 @@ impl Orca {
     /// The new velocity for an agent at `position` moving at `velocity` that prefers `preferred`, among
     /// `neighbours` and obstacle points (the nearest point of each nearby wall segment). Two agents at
     /// exactly the same place push apart along the line to the goal's perpendicular (RVO2 divides by zero
-    /// there; dodgy_2d draws a random direction).
+    /// there; dodgy_2d draws a random direction). Its half-planes go to a [`FixedLines`] of
+    /// [`FIXED_LINES`]: more walls than fit are left out (the robot's shield has at most 5);
+    /// [`Orca::new_velocity_in`] takes any store.
     pub fn new_velocity(
         &self,
         position: Point,
@@ -161,7 +215,36 @@ impl Orca {
         walls: &[Point],
         tether: Option<Tether>,
     ) -> Point {
-        let mut lines: Vec<Line> = Vec::new();
+        let (mut lines, mut scratch) = (
+            FixedLines::<FIXED_LINES>::default(),
+            FixedLines::<FIXED_LINES>::default(),
+        );
+        self.new_velocity_in(
+            &mut lines,
+            &mut scratch,
+            position,
+            velocity,
+            preferred,
+            neighbours,
+            walls,
+            tether,
+        )
+    }
+
+    /// [`Orca::new_velocity_tethered`] with its half-planes in `lines` and the 3-D program's in `scratch`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new_velocity_in<S: LineStore>(
+        &self,
+        lines: &mut S,
+        scratch: &mut S,
+        position: Point,
+        velocity: Point,
+        preferred: Point,
+        neighbours: &[Neighbour],
+        walls: &[Point],
+        tether: Option<Tether>,
+    ) -> Point {
+        lines.clear();
         // Obstacles first: their lines are hard constraints in the 3-D fallback.
         for &w in walls {
             let rel = sub(w, position);
@@ -178,18 +261,18 @@ impl Orca {
                 direction: Point::new(-n.y, n.x),
             });
         }
-        let n_obstacle_lines = lines.len();
-        let mut near: Vec<&Neighbour> = neighbours
-            .iter()
-            .filter(|o| norm(sub(o.position, position)) < self.neighbour_distance)
-            .collect();
-        near.sort_by(|a, b| abs_sq(sub(a.position, position)).total_cmp(&abs_sq(sub(b.position, position))));
-        near.truncate(self.max_neighbours);
+        let n_obstacle_lines = lines.lines().len();
+        let (near, n_near) = nearest(
+            neighbours.iter().map(|o| o.position),
+            position,
+            self.neighbour_distance,
+            self.max_neighbours,
+        );
         if let Some(t) = tether {
             lines.push(t.line(position));
         }
         let inv_tau = 1.0 / self.time_horizon;
-        for o in near {
+        for o in near[..n_near].iter().map(|&k| &neighbours[k]) {
             let rel_pos = sub(o.position, position);
             let rel_vel = sub(velocity, o.velocity);
             let dist_sq = abs_sq(rel_pos);
@@ -202,12 +285,12 @@ impl Orca {
                 let w_len_sq = abs_sq(w);
                 let dot1 = dot(w, rel_pos);
                 if dot1 < 0.0 && dot1 * dot1 > r_sq * w_len_sq {
-                    let w_len = w_len_sq.sqrt();
+                    let w_len = libm::sqrtf(w_len_sq);
                     let unit_w = mul(w, 1.0 / w_len);
                     direction = Point::new(unit_w.y, -unit_w.x);
                     u = mul(unit_w, r * inv_tau - w_len);
                 } else {
-                    let leg = (dist_sq - r_sq).sqrt();
+                    let leg = libm::sqrtf(dist_sq - r_sq);
                     direction = if det(rel_pos, w) > 0.0 {
                         mul(
                             Point::new(rel_pos.x * leg - rel_pos.y * r, rel_pos.x * r + rel_pos.y * leg),
@@ -244,12 +327,47 @@ impl Orca {
                 direction,
             });
         }
-        let (fail, mut result) = linear_program2(&lines, self.max_speed, preferred, false);
+        let lines = lines.lines();
+        let (fail, mut result) = linear_program2(lines, self.max_speed, preferred, false);
         if fail < lines.len() {
-            result = linear_program3(&lines, n_obstacle_lines, fail, self.max_speed, result);
+            result = linear_program3(lines, n_obstacle_lines, fail, self.max_speed, result, scratch);
         }
         result
     }
+}
+
+/// The indices of the `keep` (at most [`MAX_NEIGHBOURS`]) `positions` nearest `from` and closer than `reach`,
+/// nearest first, ties in the given order (what a stable sort and a truncation give), and their count.
+pub fn nearest(
+    positions: impl Iterator<Item = Point>,
+    from: Point,
+    reach: f32,
+    keep: usize,
+) -> ([usize; MAX_NEIGHBOURS], usize) {
+    let keep = keep.min(MAX_NEIGHBOURS);
+    let mut near = [(0.0f32, 0usize); MAX_NEIGHBOURS];
+    let mut n = 0;
+    for (k, p) in positions.enumerate() {
+        if norm(sub(p, from)) >= reach {
+            continue;
+        }
+        let key = abs_sq(sub(p, from));
+        let at = near[..n]
+            .iter()
+            .position(|&(d, _)| key.total_cmp(&d).is_lt())
+            .unwrap_or(n);
+        if at < keep {
+            let last = n.min(keep - 1);
+            near.copy_within(at..last, at + 1);
+            near[at] = (key, k);
+            n = (n + 1).min(keep);
+        }
+    }
+    let mut out = [0usize; MAX_NEIGHBOURS];
+    for (o, &(_, k)) in out.iter_mut().zip(&near[..n]) {
+        *o = k;
+    }
+    (out, n)
 }
 
 /// RVO2's linearProgram1: optimise along line `i` subject to lines 0..i. None when infeasible.
@@ -260,7 +378,7 @@ fn linear_program1(lines: &[Line], i: usize, radius: f32, opt: Point, direction_
     if disc < 0.0 {
         return None;
     }
-    let sq = disc.sqrt();
+    let sq = libm::sqrtf(disc);
     let (mut t_left, mut t_right) = (-dot_p - sq, -dot_p + sq);
     for j in 0..i {
         let lj = lines[j];
@@ -317,11 +435,21 @@ fn linear_program2(lines: &[Line], radius: f32, opt: Point, direction_opt: bool)
 }
 
 /// RVO2's linearProgram3: minimise the largest violation of the agent lines, keeping the obstacle lines.
-fn linear_program3(lines: &[Line], n_obstacle: usize, begin: usize, radius: f32, mut result: Point) -> Point {
+fn linear_program3<S: LineStore>(
+    lines: &[Line],
+    n_obstacle: usize,
+    begin: usize,
+    radius: f32,
+    mut result: Point,
+    proj: &mut S,
+) -> Point {
     let mut distance = 0.0f32;
     for i in begin..lines.len() {
         if det(lines[i].direction, sub(lines[i].point, result)) > distance {
-            let mut proj: Vec<Line> = lines[..n_obstacle].to_vec();
+            proj.clear();
+            for &l in &lines[..n_obstacle] {
+                proj.push(l);
+            }
             for j in n_obstacle..i {
                 let (li, lj) = (lines[i], lines[j]);
                 let d = det(li.direction, lj.direction);
@@ -342,8 +470,9 @@ fn linear_program3(lines: &[Line], n_obstacle: usize, begin: usize, radius: f32,
                 });
             }
             let temp = result;
+            let proj = proj.lines();
             let (fail, r) = linear_program2(
-                &proj,
+                proj,
                 radius,
                 Point::new(-lines[i].direction.y, lines[i].direction.x),
                 true,
@@ -373,13 +502,34 @@ pub fn to_unicycle(pose: Pose, v: Point, dt: f32, v_r_max: f32) -> (f32, f32) {
     if speed < EPS {
         return (0.0, 0.0);
     }
-    let err = rpl_core::wrap_angle(libm::atan2f(v.y, v.x) - pose.phi);
+    let err = crate::wrap_angle(libm::atan2f(v.y, v.x) - pose.phi);
     (speed * libm::cosf(err).max(0.0), (err / dt).clamp(-v_r_max, v_r_max))
 }
 
 #[cfg(test)]
 mod tests {
+    extern crate std;
     use super::*;
+    use std::vec;
+    use std::vec::Vec;
+
+    proptest::proptest! {
+        /// `nearest` picks what a stable sort by distance and a truncation pick (ties included: positions on a
+        /// coarse grid repeat distances often).
+        #[test]
+        fn nearest_is_a_stable_sort_and_a_truncation(
+            grid in proptest::collection::vec((-6i8..6, -6i8..6), 0..40),
+            keep in 0usize..20,
+        ) {
+            let points: Vec<Point> = grid.iter().map(|&(x, y)| Point::new(x as f32 * 0.5, y as f32 * 0.5)).collect();
+            let from = Point::new(0.25, 0.0);
+            let mut expected: Vec<usize> = (0..points.len()).filter(|&k| norm(sub(points[k], from)) < 2.5).collect();
+            expected.sort_by(|&a, &b| abs_sq(sub(points[a], from)).total_cmp(&abs_sq(sub(points[b], from))));
+            expected.truncate(keep.min(MAX_NEIGHBOURS));
+            let (got, n) = nearest(points.iter().copied(), from, 2.5, keep);
+            proptest::prop_assert_eq!(&got[..n], &expected[..]);
+        }
+    }
 
     #[test]
     fn a_tether_turns_a_robot_back_only_when_its_companion_is_about_to_be_lost() {
@@ -525,7 +675,16 @@ mod tests {
 
     #[test]
     fn obstacles_are_never_entered() {
-        let seg = |w: (Point, Point)| crate::world::Segment::new(w.0, w.1);
+        // The distance from a point to a segment.
+        struct Seg(Point, Point);
+        impl Seg {
+            fn distance_to(&self, p: Point) -> f32 {
+                let e = sub(self.1, self.0);
+                let s = (dot(sub(p, self.0), e) / abs_sq(e)).clamp(0.0, 1.0);
+                norm(sub(p, add(self.0, mul(e, s))))
+            }
+        }
+        let seg = |w: (Point, Point)| Seg(w.0, w.1);
         // A wall across the way: ORCA is local, so the agent stops in front of it, never within 0.2 m.
         let wall = (Point::new(2.0, -3.0), Point::new(2.0, 3.0));
         let h = simulate(&[Point::new(0.0, 0.0)], &[Point::new(4.0, 0.0)], &[wall], 100);

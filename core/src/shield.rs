@@ -1,0 +1,143 @@
+//! The safety filter around the learned policy (a departure from the paper; README, "The shipped policy"):
+//! the policy's command, as a velocity, is ORCA's preferred velocity ([`crate::orca`]); where no tracked person,
+//! no obstacle point of the policy's own observation and, in SCN, no tether to the companion forbids it within
+//! ORCA's horizons, the command goes to the motors unchanged, otherwise ORCA's nearest allowed velocity does, as
+//! unicycle commands. The policy keeps its memory and its choice of path (on replayed ETH crowds: slow, out of
+//! people's way); ORCA adds what the policy does not learn from the paper's observation, stepping aside for
+//! the people its tracker sees coming (`docs/ablations.md`, session 8).
+//!
+//! Everything it reads the robot has: the people of its laser tracker with their filtered velocities, the
+//! companion by UWB, the obstacle features of its laser (Eq. 15), its pose and last command. rpl-train's
+//! `planner::ShieldedPolicy` and rpl-robot's controller call the same [`filter`].
+
+use crate::orca::{self, Neighbour, Orca, Tether, MAX_NEIGHBOURS};
+use crate::{Action, ObstacleFeatures, Params, Point, Polar, Pose};
+
+/// The shield's ORCA: the baseline's defaults (rpl-train's `OrcaConfig::DEFAULT`, swept on the training scenes).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Shield {
+    pub orca: Orca,
+    /// Every person's radius (m).
+    pub person_radius: f32,
+}
+
+/// The tether keeps the companion this much (m) inside the distance at which it is lost (Eq. 23), reached within
+/// [`TETHER_HORIZON`] (s). Set from the rule, not tuned: on ETH's first 100 SCN trials reaches of 1.6 and 1.8 m and
+/// horizons of 0.5 and 1 s gave RG 48-50, within the noise of each other; without a tether ORCA's detours lost the
+/// companion in 21% of ETH's SCN trials.
+pub const TETHER_SLACK: f32 = 0.2;
+pub const TETHER_HORIZON: f32 = 1.0;
+
+/// How far (m/s) ORCA's velocity may lie from the policy's before the shield overrides it: ORCA returns the
+/// preferred velocity itself when no constraint binds, so this only absorbs rounding.
+const TOLERANCE: f32 = 1e-4;
+
+/// A person as the shield is told of them: world-frame position and velocity (m, m/s).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Person {
+    pub position: Point,
+    pub velocity: Point,
+}
+
+/// What the shield is told of the robot and around it.
+#[derive(Clone, Copy, Debug)]
+pub struct Surroundings<'a> {
+    /// The robot's pose and velocity (world frame).
+    pub pose: Pose,
+    pub velocity: Point,
+    /// The tracked pedestrians (the nearest [`MAX_NEIGHBOURS`] count).
+    pub people: &'a [Person],
+    /// The walking companion in SCN (avoided too, and the tether's anchor); `None` in solo.
+    pub companion: Option<Person>,
+    /// The observation's obstacle features (Eq. 15, robot frame).
+    pub obstacles: &'a ObstacleFeatures,
+}
+
+impl Shield {
+    /// The ORCA baseline's settings: robot radius 0.2 m, people 0.3 m, horizons 2 s (people) and 0.5 s (walls),
+    /// neighbours within 4 m, no margin.
+    pub fn new(params: &Params) -> Self {
+        Shield {
+            orca: Orca {
+                radius: 0.2,
+                time_horizon: 2.0,
+                time_horizon_obstacles: 0.5,
+                neighbour_distance: 4.0,
+                margin: 0.0,
+                ..Orca::new(params.v_t_max, params.dt)
+            },
+            person_radius: 0.3,
+        }
+    }
+
+    /// The command to drive: `wanted` (the policy's, clamped to the limits) unless ORCA forbids it among `around`.
+    pub fn filter(&self, params: &Params, wanted: Action, around: &Surroundings<'_>) -> Action {
+        let Surroundings {
+            pose,
+            velocity,
+            people,
+            companion,
+            obstacles,
+        } = *around;
+        let wanted = wanted.clamped(params);
+        // The velocity the command asks for: v_T along the heading it turns to within the step.
+        let preferred = wanted.velocity(pose.phi + wanted.v_r * params.dt);
+        // The nearest people ORCA could consider, in their given order (so ORCA picks among them as among all),
+        // then the companion.
+        let (near, n_near) = orca::nearest(
+            people.iter().map(|p| p.position),
+            pose.position(),
+            self.orca.neighbour_distance,
+            MAX_NEIGHBOURS,
+        );
+        let mut chosen = near;
+        chosen[..n_near].sort_unstable();
+        let mut neighbours = [Neighbour {
+            position: Point::default(),
+            velocity: Point::default(),
+            radius: self.person_radius,
+        }; MAX_NEIGHBOURS + 1];
+        let mut n = 0;
+        for p in chosen[..n_near].iter().map(|&k| &people[k]).chain(companion.iter()) {
+            neighbours[n].position = p.position;
+            neighbours[n].velocity = p.velocity;
+            n += 1;
+        }
+        let tether = companion.map(|c| Tether {
+            companion: c.position,
+            companion_velocity: c.velocity,
+            reach: params.stray_distance - TETHER_SLACK,
+            horizon: TETHER_HORIZON,
+        });
+        // The walls as the policy sees them: the obstacle points of Eq. 15 (a feature at the laser's range is none).
+        let mut walls = [Point::default(); 5];
+        let mut n_walls = 0;
+        let ahead = Polar::new(obstacles.front, 0.0);
+        for q in [
+            ahead,
+            obstacles.left_near,
+            obstacles.right_near,
+            obstacles.left_far,
+            obstacles.right_far,
+        ] {
+            if q.d < params.obs_range {
+                walls[n_walls] = pose.point_at(q);
+                n_walls += 1;
+            }
+        }
+        let allowed = self.orca.new_velocity_tethered(
+            pose.position(),
+            velocity,
+            preferred,
+            &neighbours[..n],
+            &walls[..n_walls],
+            tether,
+        );
+        if orca::norm(orca::sub(allowed, preferred)) <= TOLERANCE {
+            wanted
+        } else {
+            let (v_t, v_r) = orca::to_unicycle(pose, allowed, params.dt, params.v_r_max);
+            Action::new(v_t, v_r)
+        }
+    }
+}
