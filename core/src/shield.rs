@@ -19,6 +19,10 @@ pub struct Shield {
     pub orca: Orca,
     /// Every person's radius (m).
     pub person_radius: f32,
+    /// How much nearer (m) than measured the walls are taken to be: ORCA lets the robot come up to its radius
+    /// from a wall, which is where Eq. 22 already counts a hit, and a unicycle that turns to follow ORCA's
+    /// velocity, and a base that accelerates within its limits, overshoot that.
+    pub wall_margin: f32,
 }
 
 /// The tether keeps the companion this much (m) inside the distance at which it is lost (Eq. 23), reached within
@@ -26,6 +30,10 @@ pub struct Shield {
 /// horizons of 0.5 and 1 s gave RG 48-50, within the noise of each other; without a tether ORCA's detours lost the
 /// companion in 21% of ETH's SCN trials.
 pub const TETHER_SLACK: f32 = 0.2;
+/// [`Shield::wall_margin`]'s default: the robot keeps 0.4 m from walls, twice Eq. 22's hit distance. On the
+/// emulated rig in the corridor (solo, seed 7, 100 episodes) 0.2 m turned 34 obstacle hits into 2 and raised RG
+/// from 30 to 43; in the simulator (seed 7, 200 trials) RG stayed at 72.5-73.0 for 0, 0.1 and 0.2 m.
+pub const WALL_MARGIN: f32 = 0.2;
 pub const TETHER_HORIZON: f32 = 1.0;
 
 /// How far (m/s) ORCA's velocity may lie from the policy's before the shield overrides it: ORCA returns the
@@ -67,6 +75,7 @@ impl Shield {
                 ..Orca::new(params.v_t_max, params.dt)
             },
             person_radius: 0.3,
+            wall_margin: WALL_MARGIN,
         }
     }
 
@@ -121,7 +130,7 @@ impl Shield {
             obstacles.right_far,
         ] {
             if q.d < params.obs_range {
-                walls[n_walls] = pose.point_at(q);
+                walls[n_walls] = pose.point_at(Polar::new((q.d - self.wall_margin).max(0.0), q.phi));
                 n_walls += 1;
             }
         }

@@ -57,8 +57,9 @@ enum PlannerKind {
     SearchCvView,
     /// The search, taking the people the robot's tracker reports to stand still.
     SearchStandingView,
-    /// The policy (--policy FILE) behind ORCA as a safety filter (--orca-* options; a departure from the
-    /// paper): the policy's command unless ORCA forbids it, then ORCA's nearest allowed velocity.
+    /// What rpl-robot drives: the policy (--policy FILE) behind ORCA as a safety filter (rpl_core::shield, a
+    /// departure from the paper), told of what the robot's tracker and laser report: the policy's command
+    /// unless ORCA forbids it, then ORCA's nearest allowed velocity.
     PolicyOrca,
 }
 
@@ -340,8 +341,8 @@ struct SimArgs {
     /// The crowd data directory (for the recorded scenes).
     #[arg(long, env = "RPL_DATA_DIR")]
     data: Option<PathBuf>,
-    /// Default: the built-in policy (the shipped one, rpl-robot's).
-    #[arg(long, value_enum, default_value = "policy")]
+    /// Default: what rpl-robot drives, the built-in policy behind its safety filter.
+    #[arg(long, value_enum, default_value = "policy-orca")]
     planner: PlannerKind,
     #[command(flatten)]
     planner_options: PlannerOptions,

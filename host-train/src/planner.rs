@@ -260,34 +260,32 @@ impl OrcaPlanner {
 }
 
 /// A learned policy behind ORCA as a safety filter ([`rpl_core::shield`], a departure from the paper): the
-/// policy's command unless ORCA, told of the people `--orca-sensing` names, the companion and the obstacle points
-/// of the policy's own laser features, forbids it. The same filter rpl-robot runs.
+/// policy's command unless ORCA, told of what the robot's tracker reports (people in its field of view, the
+/// companion by UWB) and of the obstacle points of the policy's own laser features, forbids it. The same filter
+/// rpl-robot runs.
 pub struct ShieldedPolicy {
     pub policy: PolicyPlanner,
     pub shield: Shield,
-    pub sensing: OrcaSensing,
 }
 
 impl ShieldedPolicy {
-    /// The policy behind a shield with the ORCA baseline's settings `config` (its `--orca-*` options).
+    /// The policy behind a shield with the ORCA baseline's settings `config` (its `--orca-*` options but
+    /// `--orca-sensing`: the shield sees what the robot sees).
     pub fn new(policy: PolicyPlanner, params: &Params, config: OrcaConfig) -> Self {
         ShieldedPolicy {
             policy,
             shield: Shield {
                 orca: OrcaPlanner::new(params, config).orca,
                 person_radius: config.person_radius,
+                wall_margin: shield::WALL_MARGIN,
             },
-            sensing: config.sensing,
         }
     }
 }
 
 impl Planner for ShieldedPolicy {
     fn name(&self) -> &'static str {
-        match self.sensing {
-            OrcaSensing::All => "policy-orca",
-            OrcaSensing::Robot => "policy-orca-robot-sensing",
-        }
+        "policy-orca"
     }
 
     fn reset(&mut self) {
@@ -296,10 +294,7 @@ impl Planner for ShieldedPolicy {
 
     fn act(&mut self, view: &View<'_>) -> Action {
         let wanted = self.policy.act(view);
-        let told = match self.sensing {
-            OrcaSensing::All => view.people,
-            OrcaSensing::Robot => view.tracked,
-        };
+        let told = view.tracked;
         let person = |p: &MeasuredPerson| shield::Person {
             position: p.position,
             velocity: p.velocity,

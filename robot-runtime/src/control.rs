@@ -30,7 +30,8 @@ use crate::uwb::{ListenerDecoder, ShellLine};
 use rpl_core::observation::{nearest_pedestrians, Layout, Observation, ObstacleFeatures, PedestrianSlots};
 use rpl_core::policy::{self, LstmState, PolicyWeights};
 use rpl_core::rplw;
-use rpl_core::{Action, Params, Point, Polar};
+use rpl_core::shield::{self, Shield};
+use rpl_core::{Action, Params, Point, Polar, Pose};
 
 /// The three serial devices.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -94,10 +95,17 @@ pub struct Setup {
     /// the operator knows it: the UWB alignment starts from it, so the policy drives from the first period
     /// instead of after the 0.5 m creep; moving on refines it.
     pub initial_heading: Option<f32>,
+    /// Drive the policy's command behind the safety filter of [`rpl_core::shield`] (ORCA among the tracked people,
+    /// the companion and the laser's obstacle points; the default of `rpl-robot run`, `--no-shield` drives the
+    /// policy alone). Recordings made before it existed replay without it.
+    pub shield: bool,
     pub timeouts: Timeouts,
 }
 
 const PERIOD: f32 = 0.1;
+
+/// The laser track within this distance (m) of the companion's UWB position is the companion's own.
+const COMPANION_GATE: f32 = 0.6;
 
 /// A policy as its `.rplw` file gives it: the weights, the observation they take, and the Params the policy was
 /// trained with (the robot's only source of Params: ranges, fields of view, limits, goal radius).
@@ -161,6 +169,8 @@ pub struct Controller {
     tags: std::collections::HashMap<String, (f64, Point)>,
     action: Action,
     stopped: Option<StopReason>,
+    /// The safety filter (used when [`Setup::shield`]).
+    shield: Shield,
 }
 
 impl Controller {
@@ -188,6 +198,7 @@ impl Controller {
             tags: Default::default(),
             action: Action::STOP,
             stopped: None,
+            shield: Shield::new(&policy.params),
         }
     }
 
@@ -327,6 +338,36 @@ impl Controller {
         }
     }
 
+    /// `wanted` behind the shield, everything in the odometry frame: the tracked pedestrians with their filtered
+    /// velocities, the companion (UWB position, its laser track's velocity if it has one, else standing), the
+    /// laser's obstacle features, the robot moving at its last command.
+    fn shielded(&self, wanted: Action, odom: Pose, companion: Option<Point>, obstacles: &ObstacleFeatures) -> Action {
+        let gate = COMPANION_GATE;
+        let own = perception::companion_track(&self.tracker, companion, gate).map(|t| t.id);
+        let people: Vec<shield::Person> = self
+            .tracker
+            .confirmed()
+            .filter(|t| Some(t.id) != own)
+            .map(|t| shield::Person {
+                position: t.position(),
+                velocity: t.velocity(),
+            })
+            .collect();
+        let companion = companion.map(|position| shield::Person {
+            position,
+            velocity: perception::companion_track(&self.tracker, Some(position), gate)
+                .map_or(Point::default(), |t| t.velocity()),
+        });
+        let around = shield::Surroundings {
+            pose: odom,
+            velocity: self.action.velocity(odom.phi),
+            people: &people,
+            companion,
+            obstacles,
+        };
+        self.shield.filter(&self.params, wanted, &around)
+    }
+
     /// One control period at time `t` (s).
     pub fn tick(&mut self, t: f64) -> Tick {
         let params = self.params;
@@ -377,7 +418,7 @@ impl Controller {
                                     .as_ref()
                                     .and_then(|id| self.tags.get(id))
                                     .map(|x| odom.to_world(pose.to_local(x.1)));
-                                let peds = perception::pedestrians(&self.tracker, odom, companion_odom, 0.6);
+                                let peds = perception::pedestrians(&self.tracker, odom, companion_odom, COMPANION_GATE);
                                 let companion =
                                     companion.unwrap_or(Polar::new(params.stray_distance, core::f32::consts::PI));
                                 let o = match self.layout {
@@ -397,7 +438,12 @@ impl Controller {
                                     ),
                                 };
                                 observation = Some(o);
-                                policy::step(&self.weights, &mut self.lstm, &o).clamped(&params)
+                                let wanted = policy::step(&self.weights, &mut self.lstm, &o).clamped(&params);
+                                if self.setup.shield {
+                                    self.shielded(wanted, odom, companion_odom, &obstacles)
+                                } else {
+                                    wanted
+                                }
                             }
                         }
                     }
@@ -462,6 +508,7 @@ mod tests {
 
     fn setup() -> Setup {
         Setup {
+            shield: false,
             robot_tag: "0001".into(),
             companion_tag: None,
             goal: Goal::Fixed(Point::new(5.0, 0.0)),

@@ -61,6 +61,11 @@ enum Command {
         /// to align odometry with the UWB frame.
         #[arg(long, allow_hyphen_values = true)]
         initial_heading: Option<f32>,
+        /// Drive the policy alone, without the safety filter (rpl_core::shield: ORCA among the tracked people,
+        /// the companion and the laser's obstacle points, which overrides the policy's command only where that
+        /// would collide within ORCA's horizons).
+        #[arg(long)]
+        no_shield: bool,
         /// Record the run as MCAP.
         #[arg(long)]
         record: Option<PathBuf>,
@@ -117,6 +122,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             goal_tag,
             goal,
             initial_heading,
+            no_shield,
             record,
         } => {
             let goal = match (goal_tag, goal) {
@@ -144,6 +150,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                     Some(d) if !d.is_finite() => return Err("--initial-heading must be a number of degrees".into()),
                     d => d.map(|d| rpl_core::wrap_angle(d.to_radians())),
                 },
+                shield: !no_shield,
                 timeouts: Timeouts::default(),
             };
             // Every port first, so a missing or busy one is an error before anything moves.

@@ -182,6 +182,18 @@ pub fn obstacle_points(points: &[Polar], people_robot_frame: &[Point], radius: f
         .collect()
 }
 
+/// The companion's own laser track: the confirmed track nearest its position (odometry frame), if within
+/// `companion_gate` m.
+pub fn companion_track(tracker: &Tracker, companion: Option<Point>, companion_gate: f32) -> Option<&PersonTrack> {
+    let c = companion?;
+    tracker
+        .confirmed()
+        .map(|t| (t, t.position().distance(c)))
+        .filter(|&(_, d)| d <= companion_gate)
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(t, _)| t)
+}
+
 /// The confirmed tracks in the robot frame (position as polar point, velocity), without the companion: the
 /// track nearest the companion's position (odometry frame), if within `companion_gate` m, is the companion.
 pub fn pedestrians(
@@ -190,14 +202,7 @@ pub fn pedestrians(
     companion: Option<Point>,
     companion_gate: f32,
 ) -> Vec<TrackedPedestrian> {
-    let companion_track = companion.and_then(|c| {
-        tracker
-            .confirmed()
-            .map(|t| (t.id, t.position().distance(c)))
-            .filter(|&(_, d)| d <= companion_gate)
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|(id, _)| id)
-    });
+    let companion_track = companion_track(tracker, companion, companion_gate).map(|t| t.id);
     tracker
         .confirmed()
         .filter(|t| Some(t.id) != companion_track)

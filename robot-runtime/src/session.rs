@@ -72,6 +72,7 @@ fn setup_metadata(setup: &Setup, policy_checksum: u32) -> BTreeMap<String, Strin
     if let Some(h) = setup.initial_heading {
         m.insert("initial_heading".into(), format!("{:08x}", h.to_bits()));
     }
+    m.insert("shield".into(), if setup.shield { "on" } else { "off" }.into());
     m.insert("policy_checksum".into(), format!("{policy_checksum:08x}"));
     m
 }
@@ -109,7 +110,14 @@ fn setup_from_metadata(m: &BTreeMap<String, String>) -> Result<Setup, SessionErr
                 .map_err(|_| bad("initial_heading"))?,
         ),
     };
+    // Absent from recordings made before the shield existed: they drove the policy alone.
+    let shield = match m.get("shield").map(String::as_str) {
+        None | Some("off") => false,
+        Some("on") => true,
+        Some(_) => return Err(bad("shield")),
+    };
     Ok(Setup {
+        shield,
         robot_tag: get("robot_tag")?.clone(),
         companion_tag: (!companion.is_empty()).then(|| companion.clone()),
         goal,
@@ -361,4 +369,31 @@ pub fn replay(recording: &[u8]) -> Result<ReplayReport, SessionError> {
         }
     }
     Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shield_setting_round_trips_and_older_recordings_ran_without_it() {
+        let setup = |shield| Setup {
+            robot_tag: "0001".into(),
+            companion_tag: None,
+            goal: Goal::Fixed(Point::new(6.0, 0.5)),
+            initial_heading: None,
+            shield,
+            timeouts: Timeouts::default(),
+        };
+        for shield in [true, false] {
+            let m = setup_metadata(&setup(shield), 7);
+            assert_eq!(setup_from_metadata(&m).unwrap().shield, shield);
+        }
+        let mut m = setup_metadata(&setup(true), 7);
+        m.remove("shield");
+        assert!(!setup_from_metadata(&m).unwrap().shield);
+        m.insert("shield".into(), "maybe".into());
+        let e = setup_from_metadata(&m).err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(e.contains("'shield'"), "{e}");
+    }
 }

@@ -20,6 +20,7 @@ fn scenario<'a>(scene: &str, data: Option<&'a Path>, mode: Mode, seed: u64, epis
         episode,
         policy: rpl_core::SHIPPED_POLICY,
         uwb_sigma: 0.05,
+        shield: true,
     }
 }
 
@@ -68,6 +69,42 @@ fn the_same_scenario_twice_gives_identical_topics_and_replays_bit_for_bit() {
     let check = replay(&a).expect("a complete recording");
     assert_eq!(check.first_mismatch, None);
     assert_eq!(check.ticks, r1.ticks);
+}
+
+#[test]
+fn the_runtimes_shield_reaches_the_goal_more_often_in_the_corridor_and_its_setting_is_recorded() {
+    // The same 40 solo episodes (seed 7) with the runtime's safety filter and without it.
+    let outcomes = |shield: bool| -> Vec<String> {
+        (0..40)
+            .map(|k| {
+                let s = Scenario {
+                    shield,
+                    ..scenario("corridor", None, Mode::Solo, 7, k)
+                };
+                let (report, _) = run(&s, None::<Cursor<Vec<u8>>>).expect("the emulated run completes");
+                report.world_end.unwrap_or_default().chars().take(2).collect()
+            })
+            .collect()
+    };
+    let (on, off) = (outcomes(true), outcomes(false));
+    let reached = |o: &[String]| o.iter().filter(|x| *x == "RG").count();
+    assert!(
+        reached(&on) > reached(&off),
+        "RG with the shield {}, without {}",
+        reached(&on),
+        reached(&off)
+    );
+    // The setting goes into the recording, and the replay runs with it.
+    let (_, with) = recorded(&scenario("corridor", None, Mode::Solo, 7, 2));
+    let without = recorded(&Scenario {
+        shield: false,
+        ..scenario("corridor", None, Mode::Solo, 7, 2)
+    })
+    .1;
+    assert_ne!(messages(&with), messages(&without));
+    for bytes in [&with, &without] {
+        assert_eq!(replay(bytes).expect("a complete recording").first_mismatch, None);
+    }
 }
 
 #[test]

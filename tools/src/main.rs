@@ -92,6 +92,9 @@ enum Command {
         /// The DWM1001's position noise (m per axis).
         #[arg(long, default_value_t = 0.05)]
         uwb_sigma: f32,
+        /// The runtime drives the policy alone, without its safety filter (as `rpl-robot run --no-shield`).
+        #[arg(long)]
+        no_shield: bool,
         /// Record the run (MCAP: raw bytes of every port, decoded topics, the world's truth on /sim/truth).
         #[arg(long, conflicts_with = "serve")]
         record: Option<PathBuf>,
@@ -231,6 +234,7 @@ fn run(cli: Cli) -> Result<(), String> {
             seed,
             episode,
             uwb_sigma,
+            no_shield,
             record,
             plot,
             serve,
@@ -252,6 +256,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 episode,
                 policy: &policy_bytes,
                 uwb_sigma,
+                shield: !no_shield,
             };
             if serve {
                 let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));

@@ -32,6 +32,8 @@ pub struct Scenario<'p> {
     pub policy: &'p [u8],
     /// UWB position noise (m per axis).
     pub uwb_sigma: f32,
+    /// The runtime drives behind its safety filter (`rpl-robot run` without `--no-shield`).
+    pub shield: bool,
 }
 
 /// The scenario's episode in its simulator, handed to `f` with the scene and its time limit (s).
@@ -60,6 +62,7 @@ pub fn run<W: Write + Seek>(scenario: &Scenario<'_>, record: Option<W>) -> Resul
             seed: derive(scenario.seed, scenario.episode, DEVICES),
             max_seconds,
             uwb_sigma: scenario.uwb_sigma,
+            shield: scenario.shield,
         };
         let report = lockstep::run(world, &options, record).map_err(|e| e.to_string())?;
         let title = format!(
@@ -81,7 +84,7 @@ pub fn run<W: Write + Seek>(scenario: &Scenario<'_>, record: Option<W>) -> Resul
 /// Serves `scenario`'s devices in real time; `ready` gets the `rpl-robot run` command line that drives them.
 pub fn serve(scenario: &Scenario<'_>, stop: &AtomicBool, ready: impl FnOnce(&str)) -> Result<Served, String> {
     with_world(scenario, |world, _, max_seconds| {
-        let setup = lockstep::setup(world);
+        let setup = lockstep::setup(world, scenario.shield);
         realtime::serve(
             world,
             derive(scenario.seed, scenario.episode, DEVICES),
@@ -108,6 +111,9 @@ pub fn run_command(paths: &[String; 3], setup: &Setup) -> String {
     }
     if let Some(h) = setup.initial_heading {
         cmd += &format!(" --initial-heading {}", h.to_degrees());
+    }
+    if !setup.shield {
+        cmd += " --no-shield";
     }
     cmd + " --record run.mcap"
 }
