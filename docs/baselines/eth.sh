@@ -11,11 +11,11 @@ cargo build -q --release -p rpl-train
 bin=target/release/rpl-train
 for crowd in ${CROWDS:-replay reactive}; do
   for mode in scn solo; do
-    for row in straight orca orca-robot search-true-future search-cv-all search-cv-view search-standing-view policy policy-orca-robot; do
+    for row in straight orca orca-robot search-true-future search-cv-all search-cv-view search-standing-view policy policy-orca; do
       case $row in
         orca-robot) args=(--planner orca --orca-sensing robot) ;;
         policy) args=(--planner policy --policy core/policies/paper-seed0.rplw) ;;
-        policy-orca-robot) args=(--planner policy-orca --orca-sensing robot) ;;
+        policy-orca) args=(--planner policy-orca) ;;
         *) args=(--planner "$row") ;;
       esac
       "$bin" eval --data "$data" --scene eth "${args[@]}" --mode "$mode" --pedestrians "$crowd" \
