@@ -8,7 +8,7 @@
 //!
 //! Everything it reads the robot has: the people of its laser tracker with their filtered velocities, the
 //! companion by UWB, the obstacle features of its laser (Eq. 15), its pose and last command. rpl-train's
-//! `planner::ShieldedPolicy` and rpl-robot's controller call the same [`filter`].
+//! `planner::ShieldedPolicy` and rpl-robot's controller call the same [`Shield::filter`].
 
 use crate::orca::{self, Neighbour, Orca, Tether, MAX_NEIGHBOURS};
 use crate::{Action, ObstacleFeatures, Params, Point, Polar, Pose};
