@@ -260,7 +260,7 @@ pub fn markdown(r: &EvalReport) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::planner::Straight;
+    use crate::planner::{builtin_policy, OrcaConfig, OrcaSensing, PolicyPlanner, ShieldedPolicy, Straight};
     use crate::scene::{corridor, Mode};
     use rpl_core::Params;
 
@@ -296,9 +296,9 @@ mod tests {
         assert!(markdown(&ra).contains("paper: RVO (Table II)"));
     }
 
-    #[test]
-    fn the_shield_keeps_the_policys_command_until_orca_forbids_it_and_takes_hits_off_it() {
-        use crate::planner::{builtin_policy, OrcaConfig, OrcaSensing, PolicyPlanner, ShieldedPolicy};
+    /// The shipped policy alone and behind `filter` on 40 corridor solo trials: the first step is the policy's own
+    /// (nobody is near at the start), the outcomes differ, and the filtered robot is hit by fewer people.
+    fn check_filter<P: Planner, F: Fn(PolicyPlanner) -> P + Sync>(filter: F) {
         let shipped = builtin_policy().unwrap();
         let params = shipped.params;
         let scene = corridor::scene(&params);
@@ -308,16 +308,10 @@ mod tests {
             ..Default::default()
         };
         let bare = || PolicyPlanner::new(shipped.weights.clone(), shipped.layout);
-        let orca = OrcaConfig {
-            sensing: OrcaSensing::Robot,
-            ..Default::default()
-        };
-        let shielded = || ShieldedPolicy::new(bare(), &params, orca);
         let (a, b) = (
             run_trials(&sim, &config, 1, 40, bare, &|| ()),
-            run_trials(&sim, &config, 1, 40, shielded, &|| ()),
+            run_trials(&sim, &config, 1, 40, || filter(bare()), &|| ()),
         );
-        // At the start everyone is beyond ORCA's reach: the first step is the policy's own, bit for bit.
         for (x, y) in a.iter().zip(&b) {
             assert_eq!(x.poses[1], y.poses[1]);
         }
@@ -326,7 +320,21 @@ mod tests {
             b.iter().map(|l| l.outcome).collect::<Vec<_>>()
         );
         let hits = |logs: &[EpisodeLog]| logs.iter().filter(|l| l.outcome == Outcome::HitPedestrian).count();
-        assert!(hits(&b) < hits(&a), "shielded {} hits, bare {}", hits(&b), hits(&a));
+        assert!(hits(&b) < hits(&a), "filtered {} hits, bare {}", hits(&b), hits(&a));
+    }
+
+    #[test]
+    fn the_shield_keeps_the_policys_command_until_orca_forbids_it_and_takes_hits_off_it() {
+        let orca = OrcaConfig {
+            sensing: OrcaSensing::Robot,
+            ..Default::default()
+        };
+        check_filter(|policy| ShieldedPolicy::new(policy, &Params::PAPER, orca));
+    }
+
+    #[test]
+    fn the_search_guard_keeps_the_policys_command_until_it_predicts_a_collision() {
+        check_filter(|policy| crate::search::GuardedPolicy::new(policy, 0.0));
     }
 
     #[test]

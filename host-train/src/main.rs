@@ -7,7 +7,7 @@ use rpl_core::Params;
 use rpl_train::planner::{self, OrcaConfig, OrcaPlanner, Planner, PolicyPlanner, ShieldedPolicy, Straight};
 use rpl_train::rollout::{self, derive, NOISE};
 use rpl_train::scene::{registry, EpisodeConfig, GroupMates, Mode};
-use rpl_train::search::{Foresight, SearchPlanner};
+use rpl_train::search::{Foresight, GuardedPolicy, SearchPlanner};
 use rpl_train::sim::companion::CompanionPace;
 use rpl_train::sim::crowd::Pedestrians;
 use rpl_train::sim::Simulator;
@@ -61,6 +61,10 @@ enum PlannerKind {
     /// departure from the paper), told of what the robot's tracker and laser report: the policy's command
     /// unless ORCA forbids it, then ORCA's nearest allowed velocity.
     PolicyOrca,
+    /// A research planner (not on the robot): the policy (--policy FILE) behind the search as a predictive
+    /// safety filter (rpl_train::search::GuardedPolicy; constant-velocity prediction of what the robot's tracker
+    /// reports, --search-margin M).
+    PolicySearch,
 }
 
 /// How an episode's world behaves, beside its companion mode.
@@ -698,7 +702,7 @@ type PolicyOf = (Box<rpl_core::PolicyWeights>, Layout);
 /// parameters it was trained with, the other planners with the paper's.
 fn planner_setup(kind: PlannerKind, policy: Option<&PathBuf>) -> Result<(Option<PolicyOf>, Params), String> {
     match kind {
-        PlannerKind::Policy | PlannerKind::PolicyQ15 | PlannerKind::PolicyOrca => {
+        PlannerKind::Policy | PlannerKind::PolicyQ15 | PlannerKind::PolicyOrca | PlannerKind::PolicySearch => {
             let p = match policy {
                 Some(path) => planner::load_policy(path).map_err(|e| e.to_string())?,
                 None => planner::builtin_policy().map_err(|e| format!("the built-in policy: {e}"))?,
@@ -726,6 +730,10 @@ fn make_planner(
             PolicyPlanner::new(w.clone(), *layout),
             params,
             orca,
+        )),
+        (PlannerKind::PolicySearch, Some((w, layout))) => Box::new(GuardedPolicy::new(
+            PolicyPlanner::new(w.clone(), *layout),
+            search_margin,
         )),
         (PlannerKind::SearchTrueFuture, _) => Box::new(SearchPlanner::new(Foresight::TrueFuture, search_margin)),
         (PlannerKind::SearchCvAll, _) => Box::new(SearchPlanner::new(Foresight::ConstantVelocityAll, search_margin)),
@@ -776,7 +784,7 @@ fn imitate(args: ImitateArgs) -> Result<(), String> {
     let wants_policy = kinds().any(|k| {
         matches!(
             k,
-            PlannerKind::Policy | PlannerKind::PolicyQ15 | PlannerKind::PolicyOrca
+            PlannerKind::Policy | PlannerKind::PolicyQ15 | PlannerKind::PolicyOrca | PlannerKind::PolicySearch
         )
     });
     let params = Params::PAPER;

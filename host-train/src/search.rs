@@ -25,7 +25,7 @@
 //!
 //! The map is known exactly by every rung (a robot has its map); only people are sensed.
 
-use crate::planner::{Planner, View};
+use crate::planner::{Planner, PolicyPlanner, View};
 use crate::sim::crowd::Crowd;
 use crate::sim::MeasuredPerson;
 use crate::world::goal_field::GoalField;
@@ -275,6 +275,15 @@ impl Planner for SearchPlanner {
     }
 
     fn act(&mut self, view: &View<'_>) -> Action {
+        self.plan(view, None)
+    }
+}
+
+impl SearchPlanner {
+    /// The first action of the best sequence; with `wanted`, that action itself whenever some continuation
+    /// of it (the search's segments 2-3) is predicted to end in no collision or lost companion
+    /// ([`GuardedPolicy`]).
+    fn plan(&mut self, view: &View<'_>, wanted: Option<Action>) -> Action {
         self.predict(view);
         let p = view.params;
         let ep = view.episode;
@@ -332,6 +341,17 @@ impl Planner for SearchPlanner {
             discount: 1.0,
             crowd: simulate_crowd.then(|| ep.crowd().clone()),
         };
+        if let Some(w) = wanted {
+            let v = match search.rollout(root.clone(), w, SEGMENTS[0]) {
+                Ok(next) => search.best(next, 1),
+                Err(v) => v,
+            };
+            // A failure costs reward_failure (−10000) discounted by at most γ^HORIZON (0.86); anything else
+            // scores above −(turning penalties): half the failure's reward separates the two.
+            if v > 0.5 * p.reward_failure {
+                return w;
+            }
+        }
         let mut best = (f32::NEG_INFINITY, Action::STOP);
         for &a in &search.actions {
             let v = match search.rollout(root.clone(), a, SEGMENTS[0]) {
@@ -343,6 +363,45 @@ impl Planner for SearchPlanner {
             }
         }
         best.1
+    }
+}
+
+/// A learned policy behind the search as a predictive safety filter (a departure from the paper, a research
+/// planner of the simulator; the robot runs [`rpl_core::shield`]): the policy's command holds for the search's
+/// first segment (0.5 s) unless no continuation of it avoids a predicted collision or a lost companion within
+/// the 3 s horizon; then the search's own best action. The search predicts what the robot's tracker reports at
+/// constant velocity ([`Foresight::ConstantVelocityView`]) and knows the map.
+pub struct GuardedPolicy {
+    pub policy: PolicyPlanner,
+    pub search: SearchPlanner,
+}
+
+impl GuardedPolicy {
+    pub fn new(policy: PolicyPlanner, margin: f32) -> Self {
+        GuardedPolicy {
+            policy,
+            search: SearchPlanner::new(Foresight::ConstantVelocityView, margin),
+        }
+    }
+}
+
+impl Planner for GuardedPolicy {
+    fn name(&self) -> &'static str {
+        "policy-search"
+    }
+
+    fn reset(&mut self) {
+        self.policy.reset();
+        self.search.reset();
+    }
+
+    fn act(&mut self, view: &View<'_>) -> Action {
+        let wanted = self.policy.act(view).clamped(view.params);
+        self.search.plan(view, Some(wanted))
+    }
+
+    fn observation(&self) -> rpl_core::observation::Layout {
+        self.policy.observation()
     }
 }
 
