@@ -334,7 +334,10 @@ mod tests {
 
     #[test]
     fn the_search_guard_keeps_the_policys_command_until_it_predicts_a_collision() {
-        check_filter(|policy| crate::search::GuardedPolicy::new(policy, 0.0));
+        use crate::search::{GuardedPolicy, Knows};
+        check_filter(|policy| GuardedPolicy::new(policy, 0.0, Knows::Map));
+        // Knowing only what the robot has (the laser's walls, the straight line to the goal).
+        check_filter(|policy| GuardedPolicy::new(policy, 0.0, Knows::Robot));
     }
 
     #[test]

@@ -7,7 +7,7 @@ use rpl_core::Params;
 use rpl_train::planner::{self, OrcaConfig, OrcaPlanner, Planner, PolicyPlanner, ShieldedPolicy, Straight};
 use rpl_train::rollout::{self, derive, NOISE};
 use rpl_train::scene::{registry, EpisodeConfig, GroupMates, Mode};
-use rpl_train::search::{Foresight, GuardedPolicy, SearchPlanner};
+use rpl_train::search::{Foresight, GuardedPolicy, Knows, SearchPlanner};
 use rpl_train::sim::companion::CompanionPace;
 use rpl_train::sim::crowd::Pedestrians;
 use rpl_train::sim::Simulator;
@@ -286,10 +286,21 @@ struct PlannerOptions {
     policy: Option<PathBuf>,
     #[command(flatten)]
     orca: OrcaConfig,
+    #[command(flatten)]
+    search: SearchOptions,
+}
+
+/// The search planners' options.
+#[derive(clap::Args, Clone, Copy)]
+struct SearchOptions {
     /// The search planners' margin beyond the collision distance from predicted people (m; not used by
     /// search-true-future).
     #[arg(long, default_value_t = 0.0)]
     search_margin: f32,
+    /// What policy-search's search knows beside the people: the exact map (walls, the walking distance to the
+    /// goal) or only what the robot has (its laser's obstacle points, the straight-line distance).
+    #[arg(long, value_enum, default_value = "map")]
+    search_knows: Knows,
 }
 
 #[derive(clap::Args)]
@@ -471,11 +482,7 @@ fn eval(args: EvalArgs) -> Result<(), String> {
         data,
         scene,
         planner,
-        planner_options: PlannerOptions {
-            policy,
-            orca,
-            search_margin,
-        },
+        planner_options: PlannerOptions { policy, orca, search },
         mode,
         world,
         trials,
@@ -507,7 +514,7 @@ fn eval(args: EvalArgs) -> Result<(), String> {
         indicatif::ProgressBar::hidden()
     };
     let tick = || bar.inc(1);
-    let make = || make_planner(planner, weights.as_ref(), &params, orca, search_margin);
+    let make = || make_planner(planner, weights.as_ref(), &params, orca, search);
     let logs = pool.install(|| rpl_train::eval::run_trial_range(&sim, &config, seed, share, make, &tick));
     bar.finish_and_clear();
     let mine: Vec<TrialResult> = logs.iter().map(TrialResult::of).collect();
@@ -525,7 +532,7 @@ fn eval(args: EvalArgs) -> Result<(), String> {
     }
     let mode_name = if mode == Mode::Scn { "scn" } else { "solo" };
     let name_of = |v: &dyn ValueEnumName| v.name();
-    let planner_name = make_planner(planner, weights.as_ref(), &params, orca, search_margin).name();
+    let planner_name = make_planner(planner, weights.as_ref(), &params, orca, search).name();
     let labels = rpl_train::eval::Labels {
         scene: &scene.name,
         planner: planner_name,
@@ -614,11 +621,7 @@ fn sim(args: SimArgs) -> Result<(), String> {
         scene,
         data,
         planner,
-        planner_options: PlannerOptions {
-            policy,
-            orca,
-            search_margin,
-        },
+        planner_options: PlannerOptions { policy, orca, search },
         mode,
         world,
         seed,
@@ -628,7 +631,7 @@ fn sim(args: SimArgs) -> Result<(), String> {
         json,
     } = args;
     let (weights, params) = planner_setup(planner, policy.as_ref())?;
-    let mut planner = make_planner(planner, weights.as_ref(), &params, orca, search_margin);
+    let mut planner = make_planner(planner, weights.as_ref(), &params, orca, search);
     let scene = registry::load_scene(&scene, &params, data.as_deref())?;
     let sim = Simulator::new(&scene, params);
     let config = world.config(mode);
@@ -718,7 +721,7 @@ fn make_planner(
     policy: Option<&PolicyOf>,
     params: &Params,
     orca: OrcaConfig,
-    search_margin: f32,
+    search: SearchOptions,
 ) -> Box<dyn Planner> {
     match (kind, policy) {
         (PlannerKind::Policy, Some((w, layout))) => Box::new(PolicyPlanner::new(w.clone(), *layout)),
@@ -733,12 +736,20 @@ fn make_planner(
         )),
         (PlannerKind::PolicySearch, Some((w, layout))) => Box::new(GuardedPolicy::new(
             PolicyPlanner::new(w.clone(), *layout),
-            search_margin,
+            search.search_margin,
+            search.search_knows,
         )),
-        (PlannerKind::SearchTrueFuture, _) => Box::new(SearchPlanner::new(Foresight::TrueFuture, search_margin)),
-        (PlannerKind::SearchCvAll, _) => Box::new(SearchPlanner::new(Foresight::ConstantVelocityAll, search_margin)),
-        (PlannerKind::SearchCvView, _) => Box::new(SearchPlanner::new(Foresight::ConstantVelocityView, search_margin)),
-        (PlannerKind::SearchStandingView, _) => Box::new(SearchPlanner::new(Foresight::StandingView, search_margin)),
+        (PlannerKind::SearchTrueFuture, _) => Box::new(SearchPlanner::new(Foresight::TrueFuture, search.search_margin)),
+        (PlannerKind::SearchCvAll, _) => {
+            Box::new(SearchPlanner::new(Foresight::ConstantVelocityAll, search.search_margin))
+        }
+        (PlannerKind::SearchCvView, _) => Box::new(SearchPlanner::new(
+            Foresight::ConstantVelocityView,
+            search.search_margin,
+        )),
+        (PlannerKind::SearchStandingView, _) => {
+            Box::new(SearchPlanner::new(Foresight::StandingView, search.search_margin))
+        }
         _ => Box::new(Straight),
     }
 }
@@ -763,11 +774,7 @@ fn imitate(args: ImitateArgs) -> Result<(), String> {
         scenes,
         expert,
         expert_in,
-        planner_options: PlannerOptions {
-            policy,
-            orca,
-            search_margin,
-        },
+        planner_options: PlannerOptions { policy, orca, search },
         mode,
         pace,
         pedestrians,
@@ -842,7 +849,7 @@ fn imitate(args: ImitateArgs) -> Result<(), String> {
         indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} rounds, eta {eta} {msg}")
             .map_err(|e| e.to_string())?,
     );
-    let one = |kind| make_planner(kind, expert_policy.as_ref(), &params, orca, search_margin);
+    let one = |kind| make_planner(kind, expert_policy.as_ref(), &params, orca, search);
     let make = || -> Box<dyn Planner> {
         if expert_in.is_empty() {
             one(expert)

@@ -74,6 +74,18 @@ pub struct SearchPlanner {
     companion: Vec<Point>,
     /// The walking distance to this episode's goal.
     field: Option<GoalField>,
+    /// What the search knows of the walls and the way to the goal ([`Knows`]).
+    pub knows: Knows,
+}
+
+/// What the search knows of the world beside the people.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+pub enum Knows {
+    /// The exact map: every wall segment, and the walking distance to the goal around them (the ladder's rungs).
+    Map,
+    /// What the robot's runtime has: the obstacle points of the policy's own laser features (Eq. 15), each taken
+    /// as a straight wall across the line of sight to it, and the straight-line distance to the goal.
+    Robot,
 }
 
 impl SearchPlanner {
@@ -88,6 +100,7 @@ impl SearchPlanner {
             people: Vec::new(),
             companion: Vec::new(),
             field: None,
+            knows: Knows::Map,
         }
     }
 
@@ -156,7 +169,8 @@ struct Search<'v, 'e> {
     actions: [Action; 15],
     people: &'v [[Point; HORIZON]],
     companion: &'v [Point],
-    field: &'v GoalField,
+    /// None: the straight-line distance ([`Knows::Robot`]).
+    field: Option<&'v GoalField>,
     /// The wall segments the robot can reach within the horizon.
     walls: Vec<Segment>,
     /// The tracks of reactive people the robot can meet within the horizon (true future only).
@@ -171,17 +185,25 @@ impl Search<'_, '_> {
     fn value_to_go(&self, pose: Pose, h: usize) -> f32 {
         let p = self.view.params;
         let here = pose.position();
-        let d = self.field.distance(here, p.goal_radius);
-        // The way to go: towards the nearest of eight points 0.3 m around with the least distance left.
-        let way = (0..8)
-            .map(|k| {
-                let a = k as f32 * core::f32::consts::FRAC_PI_4;
-                let q = Point::new(here.x + 0.3 * libm::cosf(a), here.y + 0.3 * libm::sinf(a));
-                (self.field.distance(q, p.goal_radius), a)
-            })
-            .fold((f32::INFINITY, 0.0), |best, c| if c.0 < best.0 { c } else { best });
         let to = Point::new(self.view.goal.x - pose.x, self.view.goal.y - pose.y);
-        let heading = if d <= 0.3 { libm::atan2f(to.y, to.x) } else { way.1 };
+        let (d, heading) = match self.field {
+            Some(field) => {
+                let d = field.distance(here, p.goal_radius);
+                // The way to go: towards the nearest of eight points 0.3 m around with the least distance left.
+                let way = (0..8)
+                    .map(|k| {
+                        let a = k as f32 * core::f32::consts::FRAC_PI_4;
+                        let q = Point::new(here.x + 0.3 * libm::cosf(a), here.y + 0.3 * libm::sinf(a));
+                        (field.distance(q, p.goal_radius), a)
+                    })
+                    .fold((f32::INFINITY, 0.0), |best, c| if c.0 < best.0 { c } else { best });
+                (d, if d <= 0.3 { libm::atan2f(to.y, to.x) } else { way.1 })
+            }
+            None => (
+                (here.distance(self.view.goal) - p.goal_radius).max(0.0),
+                libm::atan2f(to.y, to.x),
+            ),
+        };
         let turn = wrap_angle(heading - pose.phi).abs();
         let steps = ((d / p.v_t_max + turn / p.v_r_max) / p.dt).ceil();
         if h as i64 + steps as i64 > self.steps_left {
@@ -287,7 +309,7 @@ impl SearchPlanner {
         self.predict(view);
         let p = view.params;
         let ep = view.episode;
-        if self.field.as_ref().is_none_or(|f| f.goal() != view.goal) {
+        if self.knows == Knows::Map && self.field.as_ref().is_none_or(|f| f.goal() != view.goal) {
             let grid = &ep.simulator().scene.grid;
             self.field = Some(GoalField::new(grid, view.goal, p.goal_radius, p.obs_collision));
         }
@@ -298,12 +320,15 @@ impl SearchPlanner {
         // distance) of where it stands. Dropping the rest changes no score and saves most of the work.
         let here = view.pose.position();
         let reach = |h: usize, limit: f32| p.v_t_max * (h + 1) as f32 * p.dt + limit + 1e-3;
-        let walls: Vec<Segment> = view
-            .map
-            .candidates(here)
-            .filter(|s| s.distance_to(here) <= reach(HORIZON, p.obs_collision))
-            .copied()
-            .collect();
+        let walls: Vec<Segment> = match self.knows {
+            Knows::Map => view
+                .map
+                .candidates(here)
+                .filter(|s| s.distance_to(here) <= reach(HORIZON, p.obs_collision))
+                .copied()
+                .collect(),
+            Knows::Robot => laser_walls(view),
+        };
         self.people
             .retain(|row| (0..HORIZON).any(|h| row[h].distance(here) <= reach(h, p.ped_collision + self.margin)));
         let tracks = &ep.spec.pedestrians;
@@ -320,8 +345,12 @@ impl SearchPlanner {
                 })
             })
             .collect();
-        let Some(field) = self.field.as_ref() else {
-            return Action::STOP;
+        let field = match self.knows {
+            Knows::Map => match self.field.as_ref() {
+                Some(f) => Some(f),
+                None => return Action::STOP,
+            },
+            Knows::Robot => None,
         };
         let search = Search {
             view,
@@ -366,6 +395,26 @@ impl SearchPlanner {
     }
 }
 
+/// [`Knows::Robot`]'s walls: each obstacle point of the policy's laser features (Eq. 15; none at the laser's range)
+/// as a wall 100 m long through it, square to the line of sight: a straight wall the robot sees the nearest point of.
+fn laser_walls(view: &View<'_>) -> Vec<Segment> {
+    let o = view.sensed.obs.obstacles();
+    let ahead = rpl_core::Polar::new(o.front, 0.0);
+    [ahead, o.left_near, o.right_near, o.left_far, o.right_far]
+        .into_iter()
+        .filter(|q| q.d < view.params.obs_range)
+        .map(|q| {
+            let at = view.pose.point_at(q);
+            let a = view.pose.phi + q.phi;
+            let along = Point::new(-50.0 * libm::sinf(a), 50.0 * libm::cosf(a));
+            Segment::new(
+                Point::new(at.x - along.x, at.y - along.y),
+                Point::new(at.x + along.x, at.y + along.y),
+            )
+        })
+        .collect()
+}
+
 /// A learned policy behind the search as a predictive safety filter (a departure from the paper, a research
 /// planner of the simulator; the robot runs [`rpl_core::shield`]): the policy's command holds for the search's
 /// first segment (0.5 s) unless no continuation of it avoids a predicted collision or a lost companion within
@@ -377,10 +426,13 @@ pub struct GuardedPolicy {
 }
 
 impl GuardedPolicy {
-    pub fn new(policy: PolicyPlanner, margin: f32) -> Self {
+    pub fn new(policy: PolicyPlanner, margin: f32, knows: Knows) -> Self {
         GuardedPolicy {
             policy,
-            search: SearchPlanner::new(Foresight::ConstantVelocityView, margin),
+            search: SearchPlanner {
+                knows,
+                ..SearchPlanner::new(Foresight::ConstantVelocityView, margin)
+            },
         }
     }
 }
