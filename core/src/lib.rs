@@ -17,6 +17,7 @@
 //! - [`rplw`]: the `.rplw` policy file (magic, version, sizes, Params, metadata, weights, CRC-32).
 //! - [`tracking`]: the constant-velocity Kalman filter of a tracked person (robot tracker and simulator).
 //! - [`orca`]: ORCA (RVO2), the paper's baseline, and the safety filter's solver.
+//! - [`search`]: the receding-horizon search (the ceiling ladder's, and the policy's predictive filter).
 //! - [`shield`]: the learned policy's command behind ORCA as a safety filter (a departure from the paper), on
 //!   the robot and in the simulator alike.
 //! - [`math`]: exp, tanh, sigmoid with the same bits on every target.
@@ -65,6 +66,7 @@ pub mod params;
 pub mod policy;
 pub mod q15;
 pub mod rplw;
+pub mod search;
 pub mod shield;
 pub mod termination;
 pub mod tracking;

@@ -30,8 +30,8 @@ use crate::sim::crowd::Crowd;
 use crate::sim::MeasuredPerson;
 use crate::world::goal_field::GoalField;
 use crate::world::Segment;
-use rpl_core::termination::{self, Outcome, TrueDistances};
-use rpl_core::{kinematics, wrap_angle, Action, Params, Point, Pose};
+use rpl_core::search::{self, Node, RobotWorld, Tracked, World};
+use rpl_core::{Action, Params, Point, Pose};
 
 /// What the search knows of the people.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
@@ -42,23 +42,7 @@ pub enum Foresight {
     StandingView,
 }
 
-/// Steps of the three segments.
-pub const SEGMENTS: [u32; 3] = [5, 10, 15];
-/// The horizon (steps): the segments' sum.
-pub const HORIZON: usize = (SEGMENTS[0] + SEGMENTS[1] + SEGMENTS[2]) as usize;
-/// The discount of the score (the trainer's γ).
-pub const GAMMA: f32 = 0.995;
-
-/// The 15 actions of a segment, in the order ties are broken.
-fn actions(params: &Params) -> [Action; 15] {
-    let mut a = [Action::STOP; 15];
-    for (i, vt) in [1.0f32, 0.5, 0.0].iter().enumerate() {
-        for (j, vr) in [0.0f32, -0.5, 0.5, -1.0, 1.0].iter().enumerate() {
-            a[5 * i + j] = Action::new(vt * params.v_t_max, vr * params.v_r_max);
-        }
-    }
-    a
-}
+pub use rpl_core::search::{actions, GAMMA, HORIZON, SEGMENTS};
 
 /// A receding-horizon search planner (see the module docs).
 pub struct SearchPlanner {
@@ -74,18 +58,6 @@ pub struct SearchPlanner {
     companion: Vec<Point>,
     /// The walking distance to this episode's goal.
     field: Option<GoalField>,
-    /// What the search knows of the walls and the way to the goal ([`Knows`]).
-    pub knows: Knows,
-}
-
-/// What the search knows of the world beside the people.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
-pub enum Knows {
-    /// The exact map: every wall segment, and the walking distance to the goal around them (the ladder's rungs).
-    Map,
-    /// What the robot's runtime has: the obstacle points of the policy's own laser features (Eq. 15), each taken
-    /// as a straight wall across the line of sight to it, and the straight-line distance to the goal.
-    Robot,
 }
 
 impl SearchPlanner {
@@ -100,7 +72,6 @@ impl SearchPlanner {
             people: Vec::new(),
             companion: Vec::new(),
             field: None,
-            knows: Knows::Map,
         }
     }
 
@@ -151,26 +122,12 @@ impl SearchPlanner {
     }
 }
 
-/// What a rollout carries from node to node.
-#[derive(Clone)]
-struct Node {
-    pose: Pose,
-    /// Steps into the horizon.
-    h: usize,
-    /// Discounted reward so far, and the discount of the next step.
-    value: f32,
-    discount: f32,
-    /// The simulated reactive crowd (true future with reactive people only).
-    crowd: Option<Crowd>,
-}
-
+/// The search's knowledge in one step (a [`World`] of rpl-core's search).
 struct Search<'v, 'e> {
     view: &'v View<'e>,
-    actions: [Action; 15],
     people: &'v [[Point; HORIZON]],
     companion: &'v [Point],
-    /// None: the straight-line distance ([`Knows::Robot`]).
-    field: Option<&'v GoalField>,
+    field: &'v GoalField,
     /// The wall segments the robot can reach within the horizon.
     walls: Vec<Segment>,
     /// The tracks of reactive people the robot can meet within the horizon (true future only).
@@ -180,105 +137,80 @@ struct Search<'v, 'e> {
     margin: f32,
 }
 
-impl Search<'_, '_> {
-    /// The optimistic value of a pose at the end of the horizon (see the module docs).
-    fn value_to_go(&self, pose: Pose, h: usize) -> f32 {
-        let p = self.view.params;
-        let here = pose.position();
-        let to = Point::new(self.view.goal.x - pose.x, self.view.goal.y - pose.y);
-        let (d, heading) = match self.field {
-            Some(field) => {
-                let d = field.distance(here, p.goal_radius);
-                // The way to go: towards the nearest of eight points 0.3 m around with the least distance left.
-                let way = (0..8)
-                    .map(|k| {
-                        let a = k as f32 * core::f32::consts::FRAC_PI_4;
-                        let q = Point::new(here.x + 0.3 * libm::cosf(a), here.y + 0.3 * libm::sinf(a));
-                        (field.distance(q, p.goal_radius), a)
-                    })
-                    .fold((f32::INFINITY, 0.0), |best, c| if c.0 < best.0 { c } else { best });
-                (d, if d <= 0.3 { libm::atan2f(to.y, to.x) } else { way.1 })
-            }
-            None => (
-                (here.distance(self.view.goal) - p.goal_radius).max(0.0),
-                libm::atan2f(to.y, to.x),
-            ),
-        };
-        let turn = wrap_angle(heading - pose.phi).abs();
-        let steps = ((d / p.v_t_max + turn / p.v_r_max) / p.dt).ceil();
-        if h as i64 + steps as i64 > self.steps_left {
-            return 0.0;
-        }
-        p.reward_goal * libm::powf(GAMMA, steps)
+impl World for Search<'_, '_> {
+    /// The simulated reactive crowd (true future with reactive people only).
+    type State = Option<Crowd>;
+
+    fn params(&self) -> &Params {
+        self.view.params
     }
 
-    /// Runs `steps` steps of `action` from `node`: the node after them, or the final value if the episode
-    /// ended on the way.
-    fn rollout(&self, mut node: Node, action: Action, steps: u32) -> Result<Node, f32> {
+    fn goal(&self) -> Point {
+        self.view.goal
+    }
+
+    fn steps_left(&self) -> i64 {
+        self.steps_left
+    }
+
+    fn nearest_pedestrian(
+        &self,
+        crowd: &mut Option<Crowd>,
+        h: usize,
+        before: Point,
+        here: Point,
+        velocity: Point,
+    ) -> f32 {
         let p = self.view.params;
         let ep = self.view.episode;
         let tracks = &ep.spec.pedestrians;
-        let now = ep.step_index() as i64;
-        for _ in 0..steps {
-            let before = node.pose.position();
-            let velocity = action.velocity(node.pose.phi);
-            node.pose = kinematics::step(node.pose, action, p.dt);
-            let here = node.pose.position();
-            let nearest_pedestrian = match node.crowd.as_mut() {
-                Some(crowd) => {
-                    let k = now + node.h as i64;
-                    self.reactive
-                        .iter()
-                        .filter_map(|&i| {
-                            crowd.advance_person(tracks, i, k, before, velocity, p.dt);
-                            crowd.position(tracks, i, k + 1)
-                        })
-                        .map(|q| here.distance(q))
-                        .fold(f32::INFINITY, f32::min)
-                }
-                None => {
-                    self.people
-                        .iter()
-                        .map(|row| here.distance(row[node.h]))
-                        .fold(f32::INFINITY, f32::min)
-                        - self.margin
-                }
-            };
-            let distances = TrueDistances {
-                goal: here.distance(self.view.goal),
-                nearest_pedestrian,
-                companion: self.companion.get(node.h).map(|&c| here.distance(c)),
-                nearest_obstacle: self
-                    .walls
+        match crowd.as_mut() {
+            Some(crowd) => {
+                let k = ep.step_index() as i64 + h as i64;
+                self.reactive
                     .iter()
-                    .map(|s| s.distance_to(here))
-                    .fold(f32::INFINITY, f32::min),
-            };
-            node.h += 1;
-            let outcome = termination::check(p, &distances, false);
-            node.value += node.discount * termination::reward(p, outcome, action);
-            node.discount *= GAMMA;
-            if outcome.is_some_and(Outcome::is_terminal) {
-                return Err(node.value);
+                    .filter_map(|&i| {
+                        crowd.advance_person(tracks, i, k, before, velocity, p.dt);
+                        crowd.position(tracks, i, k + 1)
+                    })
+                    .map(|q| here.distance(q))
+                    .fold(f32::INFINITY, f32::min)
+            }
+            None => {
+                self.people
+                    .iter()
+                    .map(|row| here.distance(row[h]))
+                    .fold(f32::INFINITY, f32::min)
+                    - self.margin
             }
         }
-        Ok(node)
     }
 
-    /// The best value reachable from `node` with segments `depth..`.
-    fn best(&self, node: Node, depth: usize) -> f32 {
-        if depth == SEGMENTS.len() {
-            return node.value + node.discount * self.value_to_go(node.pose, node.h);
-        }
-        let mut best = f32::NEG_INFINITY;
-        for &a in &self.actions {
-            let v = match self.rollout(node.clone(), a, SEGMENTS[depth]) {
-                Ok(next) => self.best(next, depth + 1),
-                Err(v) => v,
-            };
-            best = best.max(v);
-        }
-        best
+    fn companion(&self, h: usize) -> Option<Point> {
+        self.companion.get(h).copied()
+    }
+
+    fn nearest_obstacle(&self, here: Point) -> f32 {
+        self.walls
+            .iter()
+            .map(|s| s.distance_to(here))
+            .fold(f32::INFINITY, f32::min)
+    }
+
+    fn way_to_goal(&self, pose: Pose) -> (f32, f32) {
+        let p = self.view.params;
+        let here = pose.position();
+        let to = Point::new(self.view.goal.x - pose.x, self.view.goal.y - pose.y);
+        let d = self.field.distance(here, p.goal_radius);
+        // The way to go: towards the nearest of eight points 0.3 m around with the least distance left.
+        let way = (0..8)
+            .map(|k| {
+                let a = k as f32 * core::f32::consts::FRAC_PI_4;
+                let q = Point::new(here.x + 0.3 * libm::cosf(a), here.y + 0.3 * libm::sinf(a));
+                (self.field.distance(q, p.goal_radius), a)
+            })
+            .fold((f32::INFINITY, 0.0), |best, c| if c.0 < best.0 { c } else { best });
+        (d, if d <= 0.3 { libm::atan2f(to.y, to.x) } else { way.1 })
     }
 }
 
@@ -309,7 +241,7 @@ impl SearchPlanner {
         self.predict(view);
         let p = view.params;
         let ep = view.episode;
-        if self.knows == Knows::Map && self.field.as_ref().is_none_or(|f| f.goal() != view.goal) {
+        if self.field.as_ref().is_none_or(|f| f.goal() != view.goal) {
             let grid = &ep.simulator().scene.grid;
             self.field = Some(GoalField::new(grid, view.goal, p.goal_radius, p.obs_collision));
         }
@@ -320,15 +252,12 @@ impl SearchPlanner {
         // distance) of where it stands. Dropping the rest changes no score and saves most of the work.
         let here = view.pose.position();
         let reach = |h: usize, limit: f32| p.v_t_max * (h + 1) as f32 * p.dt + limit + 1e-3;
-        let walls: Vec<Segment> = match self.knows {
-            Knows::Map => view
-                .map
-                .candidates(here)
-                .filter(|s| s.distance_to(here) <= reach(HORIZON, p.obs_collision))
-                .copied()
-                .collect(),
-            Knows::Robot => laser_walls(view),
-        };
+        let walls: Vec<Segment> = view
+            .map
+            .candidates(here)
+            .filter(|s| s.distance_to(here) <= reach(HORIZON, p.obs_collision))
+            .copied()
+            .collect();
         self.people
             .retain(|row| (0..HORIZON).any(|h| row[h].distance(here) <= reach(h, p.ped_collision + self.margin)));
         let tracks = &ep.spec.pedestrians;
@@ -345,16 +274,11 @@ impl SearchPlanner {
                 })
             })
             .collect();
-        let field = match self.knows {
-            Knows::Map => match self.field.as_ref() {
-                Some(f) => Some(f),
-                None => return Action::STOP,
-            },
-            Knows::Robot => None,
+        let Some(field) = self.field.as_ref() else {
+            return Action::STOP;
         };
         let search = Search {
             view,
-            actions: actions(p),
             people: &self.people,
             companion: &self.companion,
             field,
@@ -363,76 +287,39 @@ impl SearchPlanner {
             steps_left: ep.spec.max_steps as i64 - ep.step_index() as i64,
             margin: self.margin,
         };
-        let root = Node {
-            pose: view.pose,
-            h: 0,
-            value: 0.0,
-            discount: 1.0,
-            crowd: simulate_crowd.then(|| ep.crowd().clone()),
-        };
-        if let Some(w) = wanted {
-            let v = match search.rollout(root.clone(), w, SEGMENTS[0]) {
-                Ok(next) => search.best(next, 1),
-                Err(v) => v,
-            };
-            // A failure costs reward_failure (−10000) discounted by at most γ^HORIZON (0.86); anything else
-            // scores above −(turning penalties): half the failure's reward separates the two.
-            if v > 0.5 * p.reward_failure {
-                return w;
-            }
-        }
-        let mut best = (f32::NEG_INFINITY, Action::STOP);
-        for &a in &search.actions {
-            let v = match search.rollout(root.clone(), a, SEGMENTS[0]) {
-                Ok(next) => search.best(next, 1),
-                Err(v) => v,
-            };
-            if v > best.0 {
-                best = (v, a);
-            }
-        }
-        best.1
+        let root = Node::root(view.pose, simulate_crowd.then(|| ep.crowd().clone()));
+        search::plan(&search, root, wanted)
     }
 }
 
-/// [`Knows::Robot`]'s walls: each obstacle point of the policy's laser features (Eq. 15; none at the laser's range)
-/// as a wall 100 m long through it, square to the line of sight: a straight wall the robot sees the nearest point of.
-fn laser_walls(view: &View<'_>) -> Vec<Segment> {
-    let o = view.sensed.obs.obstacles();
-    let ahead = rpl_core::Polar::new(o.front, 0.0);
-    [ahead, o.left_near, o.right_near, o.left_far, o.right_far]
-        .into_iter()
-        .filter(|q| q.d < view.params.obs_range)
-        .map(|q| {
-            let at = view.pose.point_at(q);
-            let a = view.pose.phi + q.phi;
-            let along = Point::new(-50.0 * libm::sinf(a), 50.0 * libm::cosf(a));
-            Segment::new(
-                Point::new(at.x - along.x, at.y - along.y),
-                Point::new(at.x + along.x, at.y + along.y),
-            )
-        })
-        .collect()
-}
-
-/// A learned policy behind the search as a predictive safety filter (a departure from the paper, a research
-/// planner of the simulator; the robot runs [`rpl_core::shield`]): the policy's command holds for the search's
-/// first segment (0.5 s) unless no continuation of it avoids a predicted collision or a lost companion within
-/// the 3 s horizon; then the search's own best action. The search predicts what the robot's tracker reports at
-/// constant velocity ([`Foresight::ConstantVelocityView`]) and knows the map.
+/// A learned policy behind the search as a predictive safety filter (a departure from the paper; a research
+/// planner, [`rpl_core::search::plan`] with the policy's command): the command holds for the search's first
+/// segment (0.5 s) unless no continuation of it avoids a predicted collision or a lost companion within the 3 s
+/// horizon; then the search's own best action. People are what the robot's tracker reports, predicted at constant
+/// velocity; the walls and the way to the goal are the exact map's ([`Knows::Map`], as the ladder's
+/// [`Foresight::ConstantVelocityView`] rung) or what the robot has ([`Knows::Robot`]: rpl-core's [`RobotWorld`]).
 pub struct GuardedPolicy {
     pub policy: PolicyPlanner,
     pub search: SearchPlanner,
+    pub knows: Knows,
+}
+
+/// What the search knows of the world beside the people.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+pub enum Knows {
+    /// The exact map: every wall segment, the walking distance to the goal around them, the episode's cap.
+    Map,
+    /// What the robot's runtime has ([`RobotWorld`]): the obstacle points of the policy's own laser features
+    /// (Eq. 15), each taken as a straight wall square to the line of sight, the straight line to the goal, no cap.
+    Robot,
 }
 
 impl GuardedPolicy {
     pub fn new(policy: PolicyPlanner, margin: f32, knows: Knows) -> Self {
         GuardedPolicy {
             policy,
-            search: SearchPlanner {
-                knows,
-                ..SearchPlanner::new(Foresight::ConstantVelocityView, margin)
-            },
+            search: SearchPlanner::new(Foresight::ConstantVelocityView, margin),
+            knows,
         }
     }
 }
@@ -449,7 +336,27 @@ impl Planner for GuardedPolicy {
 
     fn act(&mut self, view: &View<'_>) -> Action {
         let wanted = self.policy.act(view).clamped(view.params);
-        self.search.plan(view, Some(wanted))
+        match self.knows {
+            Knows::Map => self.search.plan(view, Some(wanted)),
+            Knows::Robot => {
+                let tracked = |p: &MeasuredPerson| Tracked {
+                    position: p.position,
+                    velocity: p.velocity,
+                };
+                let people: Vec<Tracked> = view.tracked.iter().filter(|p| !p.is_companion).map(tracked).collect();
+                let companion = view.tracked.iter().find(|p| p.is_companion).map(tracked);
+                let world = RobotWorld::new(
+                    view.params,
+                    view.pose,
+                    view.goal,
+                    &people,
+                    companion,
+                    &view.sensed.obs.obstacles(),
+                    self.search.margin,
+                );
+                search::plan(&world, Node::root(view.pose, ()), Some(wanted))
+            }
+        }
     }
 
     fn observation(&self) -> rpl_core::observation::Layout {
@@ -460,6 +367,7 @@ impl Planner for GuardedPolicy {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rpl_core::Outcome;
     use crate::planner::Straight;
     use crate::rollout::run_episode;
     use crate::scene::{EpisodeSpec, Scene, SceneKind};

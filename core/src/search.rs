@@ -1,0 +1,299 @@
+//! The receding-horizon search of rpl-train's ceiling ladder (`rpl_train::search`, whose docs describe it), and
+//! the same search as the policy's predictive safety filter ([`plan`] with a wanted action; a departure from the
+//! paper). What the search knows of the people, the companion, the walls and the way to the goal is a [`World`]:
+//! rpl-train's rungs give it the exact map, the true future or constant-velocity predictions; [`RobotWorld`] gives
+//! it only what the robot has, on the robot and in the simulator alike.
+
+use crate::termination::{self, Outcome, TrueDistances};
+use crate::{kinematics, wrap_angle, Action, ObstacleFeatures, Params, Point, Polar, Pose};
+
+/// Steps of the three segments.
+pub const SEGMENTS: [u32; 3] = [5, 10, 15];
+/// The horizon (steps): the segments' sum.
+pub const HORIZON: usize = (SEGMENTS[0] + SEGMENTS[1] + SEGMENTS[2]) as usize;
+/// The discount of the score (the trainer's γ).
+pub const GAMMA: f32 = 0.995;
+
+/// The 15 actions of a segment, in the order ties are broken.
+pub fn actions(params: &Params) -> [Action; 15] {
+    let mut a = [Action::STOP; 15];
+    for (i, vt) in [1.0f32, 0.5, 0.0].iter().enumerate() {
+        for (j, vr) in [0.0f32, -0.5, 0.5, -1.0, 1.0].iter().enumerate() {
+            a[5 * i + j] = Action::new(vt * params.v_t_max, vr * params.v_r_max);
+        }
+    }
+    a
+}
+
+/// What the search knows beside the robot's own kinematics.
+pub trait World {
+    /// What a rollout carries from node to node besides the pose (rpl-train's simulated reacting crowd).
+    type State: Clone;
+    fn params(&self) -> &Params;
+    fn goal(&self) -> Point;
+    /// Steps left before the episode's cap.
+    fn steps_left(&self) -> i64;
+    /// The distance from `here` to the nearest pedestrian after the horizon's step `h` (0: the first step), the
+    /// robot having moved there from `before` at `velocity`.
+    fn nearest_pedestrian(&self, state: &mut Self::State, h: usize, before: Point, here: Point, velocity: Point)
+        -> f32;
+    /// The companion's position after step `h`; None in solo.
+    fn companion(&self, h: usize) -> Option<Point>;
+    fn nearest_obstacle(&self, here: Point) -> f32;
+    /// The distance left to the goal's edge from `pose`, and the heading of the way there.
+    fn way_to_goal(&self, pose: Pose) -> (f32, f32);
+}
+
+/// A node of the search tree.
+#[derive(Clone)]
+pub struct Node<S> {
+    pub pose: Pose,
+    /// Steps into the horizon.
+    pub h: usize,
+    /// Discounted reward so far, and the discount of the next step.
+    pub value: f32,
+    pub discount: f32,
+    pub state: S,
+}
+
+impl<S> Node<S> {
+    pub fn root(pose: Pose, state: S) -> Self {
+        Node {
+            pose,
+            h: 0,
+            value: 0.0,
+            discount: 1.0,
+            state,
+        }
+    }
+}
+
+/// The optimistic value of a pose at the end of the horizon: reaching the goal after turning towards the way and
+/// walking it at full speed, 0 when that is past the episode cap.
+pub fn value_to_go<W: World>(world: &W, pose: Pose, h: usize) -> f32 {
+    let p = world.params();
+    let (d, heading) = world.way_to_goal(pose);
+    let turn = wrap_angle(heading - pose.phi).abs();
+    let steps = libm::ceilf((d / p.v_t_max + turn / p.v_r_max) / p.dt);
+    if h as i64 + steps as i64 > world.steps_left() {
+        return 0.0;
+    }
+    p.reward_goal * libm::powf(GAMMA, steps)
+}
+
+/// Runs `steps` steps of `action` from `node`: the node after them, or the final value if the episode ended on
+/// the way (judged by the paper's termination on what `world` predicts).
+pub fn rollout<W: World>(
+    world: &W,
+    mut node: Node<W::State>,
+    action: Action,
+    steps: u32,
+) -> Result<Node<W::State>, f32> {
+    let p = world.params();
+    for _ in 0..steps {
+        let before = node.pose.position();
+        let velocity = action.velocity(node.pose.phi);
+        node.pose = kinematics::step(node.pose, action, p.dt);
+        let here = node.pose.position();
+        let nearest_pedestrian = world.nearest_pedestrian(&mut node.state, node.h, before, here, velocity);
+        let distances = TrueDistances {
+            goal: here.distance(world.goal()),
+            nearest_pedestrian,
+            companion: world.companion(node.h).map(|c| here.distance(c)),
+            nearest_obstacle: world.nearest_obstacle(here),
+        };
+        node.h += 1;
+        let outcome = termination::check(p, &distances, false);
+        node.value += node.discount * termination::reward(p, outcome, action);
+        node.discount *= GAMMA;
+        if outcome.is_some_and(Outcome::is_terminal) {
+            return Err(node.value);
+        }
+    }
+    Ok(node)
+}
+
+/// The best value reachable from `node` with segments `depth..`.
+pub fn best<W: World>(world: &W, actions: &[Action; 15], node: Node<W::State>, depth: usize) -> f32 {
+    if depth == SEGMENTS.len() {
+        return node.value + node.discount * value_to_go(world, node.pose, node.h);
+    }
+    let mut best_value = f32::NEG_INFINITY;
+    for &a in actions {
+        let v = match rollout(world, node.clone(), a, SEGMENTS[depth]) {
+            Ok(next) => best(world, actions, next, depth + 1),
+            Err(v) => v,
+        };
+        best_value = best_value.max(v);
+    }
+    best_value
+}
+
+/// The first action of the best sequence from `root`; with `wanted`, that action itself whenever some
+/// continuation of it (segments 2-3) is predicted to end in no collision or lost companion.
+pub fn plan<W: World>(world: &W, root: Node<W::State>, wanted: Option<Action>) -> Action {
+    let p = world.params();
+    let actions = actions(p);
+    if let Some(w) = wanted {
+        let v = match rollout(world, root.clone(), w, SEGMENTS[0]) {
+            Ok(next) => best(world, &actions, next, 1),
+            Err(v) => v,
+        };
+        // A failure costs reward_failure (−10000) discounted by at most γ^HORIZON (0.86); anything else scores
+        // above −(turning penalties): half the failure's reward separates the two.
+        if v > 0.5 * p.reward_failure {
+            return w;
+        }
+    }
+    let mut best_action = (f32::NEG_INFINITY, Action::STOP);
+    for &a in &actions {
+        let v = match rollout(world, root.clone(), a, SEGMENTS[0]) {
+            Ok(next) => best(world, &actions, next, 1),
+            Err(v) => v,
+        };
+        if v > best_action.0 {
+            best_action = (v, a);
+        }
+    }
+    best_action.1
+}
+
+/// The most people [`RobotWorld`] predicts (the nearest).
+pub const MAX_PEOPLE: usize = 16;
+
+/// What the robot has: its tracked people and companion predicted at constant velocity, the obstacle points of its
+/// laser features (Eq. 15) each taken as a straight wall square to the line of sight, the straight line to the goal
+/// and no episode cap.
+#[derive(Clone, Debug)]
+pub struct RobotWorld {
+    pub params: Params,
+    pub goal: Point,
+    /// Room (m) kept beyond the collision distance from predicted people.
+    pub margin: f32,
+    people: [[Point; HORIZON]; MAX_PEOPLE],
+    n_people: usize,
+    companion: Option<[Point; HORIZON]>,
+    walls: [(Point, Point); 5],
+    n_walls: usize,
+}
+
+/// A person as the robot's tracker reports them: position and velocity (world frame).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tracked {
+    pub position: Point,
+    pub velocity: Point,
+}
+
+fn predicted(t: &Tracked, dt: f32) -> [Point; HORIZON] {
+    core::array::from_fn(|h| {
+        let s = (h + 1) as f32 * dt;
+        Point::new(t.position.x + t.velocity.x * s, t.position.y + t.velocity.y * s)
+    })
+}
+
+impl RobotWorld {
+    /// The world of one step at `pose`: the people who could come within reach of the robot in the horizon (the
+    /// first [`MAX_PEOPLE`] of them), the companion in SCN, the walls of `obstacles` (robot frame).
+    pub fn new(
+        params: &Params,
+        pose: Pose,
+        goal: Point,
+        people: &[Tracked],
+        companion: Option<Tracked>,
+        obstacles: &ObstacleFeatures,
+        margin: f32,
+    ) -> Self {
+        let p = params;
+        let here = pose.position();
+        let reach = |h: usize, limit: f32| p.v_t_max * (h + 1) as f32 * p.dt + limit + 1e-3;
+        let mut world = RobotWorld {
+            params: *params,
+            goal,
+            margin,
+            people: [[Point::default(); HORIZON]; MAX_PEOPLE],
+            n_people: 0,
+            companion: companion.map(|c| predicted(&c, p.dt)),
+            walls: [(Point::default(), Point::default()); 5],
+            n_walls: 0,
+        };
+        for t in people {
+            let row = predicted(t, p.dt);
+            if world.n_people < MAX_PEOPLE
+                && (0..HORIZON).any(|h| row[h].distance(here) <= reach(h, p.ped_collision + margin))
+            {
+                world.people[world.n_people] = row;
+                world.n_people += 1;
+            }
+        }
+        let ahead = Polar::new(obstacles.front, 0.0);
+        for q in [
+            ahead,
+            obstacles.left_near,
+            obstacles.right_near,
+            obstacles.left_far,
+            obstacles.right_far,
+        ] {
+            if q.d < p.obs_range {
+                let at = pose.point_at(q);
+                let a = pose.phi + q.phi;
+                let along = Point::new(-50.0 * libm::sinf(a), 50.0 * libm::cosf(a));
+                world.walls[world.n_walls] = (
+                    Point::new(at.x - along.x, at.y - along.y),
+                    Point::new(at.x + along.x, at.y + along.y),
+                );
+                world.n_walls += 1;
+            }
+        }
+        world
+    }
+}
+
+/// The distance from `p` to the segment `a`-`b`.
+pub fn segment_distance(a: Point, b: Point, p: Point) -> f32 {
+    let (ex, ey) = (b.x - a.x, b.y - a.y);
+    let (px, py) = (p.x - a.x, p.y - a.y);
+    let len2 = ex * ex + ey * ey;
+    let s = if len2 > 0.0 {
+        ((px * ex + py * ey) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    libm::hypotf(px - s * ex, py - s * ey)
+}
+
+impl World for RobotWorld {
+    type State = ();
+    fn params(&self) -> &Params {
+        &self.params
+    }
+    fn goal(&self) -> Point {
+        self.goal
+    }
+    fn steps_left(&self) -> i64 {
+        i64::MAX / 2
+    }
+    fn nearest_pedestrian(&self, _: &mut (), h: usize, _: Point, here: Point, _: Point) -> f32 {
+        self.people[..self.n_people]
+            .iter()
+            .map(|row| here.distance(row[h]))
+            .fold(f32::INFINITY, f32::min)
+            - self.margin
+    }
+    fn companion(&self, h: usize) -> Option<Point> {
+        self.companion.as_ref().map(|c| c[h])
+    }
+    fn nearest_obstacle(&self, here: Point) -> f32 {
+        self.walls[..self.n_walls]
+            .iter()
+            .map(|&(a, b)| segment_distance(a, b, here))
+            .fold(f32::INFINITY, f32::min)
+    }
+    fn way_to_goal(&self, pose: Pose) -> (f32, f32) {
+        let here = pose.position();
+        let to = Point::new(self.goal.x - pose.x, self.goal.y - pose.y);
+        (
+            (here.distance(self.goal) - self.params.goal_radius).max(0.0),
+            libm::atan2f(to.y, to.x),
+        )
+    }
+}
