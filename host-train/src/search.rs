@@ -367,7 +367,6 @@ impl Planner for GuardedPolicy {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rpl_core::Outcome;
     use crate::planner::Straight;
     use crate::rollout::run_episode;
     use crate::scene::{EpisodeSpec, Scene, SceneKind};
@@ -377,6 +376,7 @@ mod tests {
     use crate::track::Track;
     use crate::world::grid::OccupancyGrid;
     use crate::world::ObstacleMap;
+    use rpl_core::Outcome;
 
     /// An open square, the robot driving +x to a goal 8 m ahead, and one person overtaking it from behind
     /// along its line at 1.5 m/s, twice its top speed.

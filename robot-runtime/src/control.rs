@@ -30,6 +30,7 @@ use crate::uwb::{ListenerDecoder, ShellLine};
 use rpl_core::observation::{nearest_pedestrians, Layout, Observation, ObstacleFeatures, PedestrianSlots};
 use rpl_core::policy::{self, LstmState, PolicyWeights};
 use rpl_core::rplw;
+use rpl_core::search;
 use rpl_core::shield::{self, Shield};
 use rpl_core::{Action, Params, Point, Polar, Pose};
 
@@ -95,11 +96,36 @@ pub struct Setup {
     /// the operator knows it: the UWB alignment starts from it, so the policy drives from the first period
     /// instead of after the 0.5 m creep; moving on refines it.
     pub initial_heading: Option<f32>,
-    /// Drive the policy's command behind the safety filter of [`rpl_core::shield`] (ORCA among the tracked people,
-    /// the companion and the laser's obstacle points; the default of `rpl-robot run`, `--no-shield` drives the
-    /// policy alone). Recordings made before it existed replay without it.
-    pub shield: bool,
+    /// What stands between the policy's command and the motors ([`Filter`]). Recordings made before it existed
+    /// replay with [`Filter::None`].
+    pub filter: Filter,
     pub timeouts: Timeouts,
+}
+
+/// What stands between the policy's command and the motors (a departure from the paper; README, "The shipped
+/// policy").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Filter {
+    /// The policy alone (the paper's).
+    None,
+    /// ORCA as a safety filter ([`rpl_core::shield`]): among the tracked people, the companion and the laser's
+    /// obstacle points.
+    Orca,
+    /// The receding-horizon search as a predictive filter ([`rpl_core::search::plan`] over a
+    /// [`rpl_core::search::RobotWorld`]): the policy's command unless no continuation of it within 3 s avoids
+    /// a predicted collision or a lost companion.
+    Search,
+}
+
+impl Filter {
+    /// The name recordings use (`rpl.setup`'s `filter`) and the command line takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            Filter::None => "none",
+            Filter::Orca => "orca",
+            Filter::Search => "search",
+        }
+    }
 }
 
 const PERIOD: f32 = 0.1;
@@ -169,7 +195,7 @@ pub struct Controller {
     tags: std::collections::HashMap<String, (f64, Point)>,
     action: Action,
     stopped: Option<StopReason>,
-    /// The safety filter (used when [`Setup::shield`]).
+    /// The ORCA filter (used with [`Filter::Orca`]).
     shield: Shield,
 }
 
@@ -342,9 +368,50 @@ impl Controller {
     /// velocities, the companion (UWB position, its laser track's velocity if it has one, else standing), the
     /// laser's obstacle features, the robot moving at its last command.
     fn shielded(&self, wanted: Action, odom: Pose, companion: Option<Point>, obstacles: &ObstacleFeatures) -> Action {
+        let (people, companion) = self.people_and_companion(companion);
+        let around = shield::Surroundings {
+            pose: odom,
+            velocity: self.action.velocity(odom.phi),
+            people: &people,
+            companion,
+            obstacles,
+        };
+        self.shield.filter(&self.params, wanted, &around)
+    }
+
+    /// `wanted` behind the search filter, in the odometry frame as [`Controller::shielded`].
+    fn searched(
+        &self,
+        wanted: Action,
+        odom: Pose,
+        goal: Point,
+        companion: Option<Point>,
+        obstacles: &ObstacleFeatures,
+    ) -> Action {
+        let (people, companion) = self.people_and_companion(companion);
+        let tracked = |p: shield::Person| search::Tracked {
+            position: p.position,
+            velocity: p.velocity,
+        };
+        let people: Vec<search::Tracked> = people.into_iter().map(tracked).collect();
+        let world = search::RobotWorld::new(
+            &self.params,
+            odom,
+            goal,
+            &people,
+            companion.map(tracked),
+            obstacles,
+            0.0,
+        );
+        search::plan(&world, search::Node::root(odom, ()), Some(wanted))
+    }
+
+    /// The tracked pedestrians (the companion's own laser track left out) and the companion (its UWB position in
+    /// the odometry frame, its laser track's velocity if it has one, else standing).
+    fn people_and_companion(&self, companion: Option<Point>) -> (Vec<shield::Person>, Option<shield::Person>) {
         let gate = COMPANION_GATE;
         let own = perception::companion_track(&self.tracker, companion, gate).map(|t| t.id);
-        let people: Vec<shield::Person> = self
+        let people = self
             .tracker
             .confirmed()
             .filter(|t| Some(t.id) != own)
@@ -358,14 +425,7 @@ impl Controller {
             velocity: perception::companion_track(&self.tracker, Some(position), gate)
                 .map_or(Point::default(), |t| t.velocity()),
         });
-        let around = shield::Surroundings {
-            pose: odom,
-            velocity: self.action.velocity(odom.phi),
-            people: &people,
-            companion,
-            obstacles,
-        };
-        self.shield.filter(&self.params, wanted, &around)
+        (people, companion)
     }
 
     /// One control period at time `t` (s).
@@ -439,10 +499,13 @@ impl Controller {
                                 };
                                 observation = Some(o);
                                 let wanted = policy::step(&self.weights, &mut self.lstm, &o).clamped(&params);
-                                if self.setup.shield {
-                                    self.shielded(wanted, odom, companion_odom, &obstacles)
-                                } else {
-                                    wanted
+                                match self.setup.filter {
+                                    Filter::None => wanted,
+                                    Filter::Orca => self.shielded(wanted, odom, companion_odom, &obstacles),
+                                    Filter::Search => {
+                                        let goal_odom = odom.to_world(pose.to_local(g));
+                                        self.searched(wanted, odom, goal_odom, companion_odom, &obstacles)
+                                    }
                                 }
                             }
                         }
@@ -508,7 +571,7 @@ mod tests {
 
     fn setup() -> Setup {
         Setup {
-            shield: false,
+            filter: Filter::None,
             robot_tag: "0001".into(),
             companion_tag: None,
             goal: Goal::Fixed(Point::new(5.0, 0.0)),

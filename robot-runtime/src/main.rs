@@ -3,7 +3,7 @@
 
 use clap::{Parser, Subcommand};
 use rpl_core::Point;
-use rpl_runtime::control::{Controller, Goal, Port, Setup, Timeouts};
+use rpl_runtime::control::{Controller, Filter, Goal, Port, Setup, Timeouts};
 use rpl_runtime::serial::{self, Event};
 use rpl_runtime::session::{self, Session};
 use std::io::Write;
@@ -61,11 +61,12 @@ enum Command {
         /// to align odometry with the UWB frame.
         #[arg(long, allow_hyphen_values = true)]
         initial_heading: Option<f32>,
-        /// Drive the policy alone, without the safety filter (rpl_core::shield: ORCA among the tracked people,
-        /// the companion and the laser's obstacle points, which overrides the policy's command only where that
-        /// would collide within ORCA's horizons).
-        #[arg(long)]
-        no_shield: bool,
+        /// What stands between the policy's command and the motors: `orca` (rpl_core::shield: ORCA among the
+        /// tracked people, the companion and the laser's obstacle points, overriding the policy only where its
+        /// command would collide within ORCA's horizons), `search` (the receding-horizon search as a predictive
+        /// filter, rpl_core::search) or `none` (the policy alone, the paper's).
+        #[arg(long, value_enum, default_value = "orca")]
+        filter: Filter,
         /// Record the run as MCAP.
         #[arg(long)]
         record: Option<PathBuf>,
@@ -122,7 +123,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             goal_tag,
             goal,
             initial_heading,
-            no_shield,
+            filter,
             record,
         } => {
             let goal = match (goal_tag, goal) {
@@ -150,7 +151,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                     Some(d) if !d.is_finite() => return Err("--initial-heading must be a number of degrees".into()),
                     d => d.map(|d| rpl_core::wrap_angle(d.to_radians())),
                 },
-                shield: !no_shield,
+                filter,
                 timeouts: Timeouts::default(),
             };
             // Every port first, so a missing or busy one is an error before anything moves.

@@ -6,7 +6,7 @@
 //! directions, and per control period the tick, the observation, the action and the Kobuki command: a replay
 //! needs nothing else.
 
-use crate::control::{Controller, Goal, Policy, Port, Setup, Tick, Timeouts};
+use crate::control::{Controller, Filter, Goal, Policy, Port, Setup, Tick, Timeouts};
 use crate::kobuki::Command;
 use rpl_core::{rplw, Point};
 use rpl_record::{self as topics, Recorder};
@@ -72,7 +72,7 @@ fn setup_metadata(setup: &Setup, policy_checksum: u32) -> BTreeMap<String, Strin
     if let Some(h) = setup.initial_heading {
         m.insert("initial_heading".into(), format!("{:08x}", h.to_bits()));
     }
-    m.insert("shield".into(), if setup.shield { "on" } else { "off" }.into());
+    m.insert("filter".into(), setup.filter.name().into());
     m.insert("policy_checksum".into(), format!("{policy_checksum:08x}"));
     m
 }
@@ -110,14 +110,16 @@ fn setup_from_metadata(m: &BTreeMap<String, String>) -> Result<Setup, SessionErr
                 .map_err(|_| bad("initial_heading"))?,
         ),
     };
-    // Absent from recordings made before the shield existed: they drove the policy alone.
-    let shield = match m.get("shield").map(String::as_str) {
-        None | Some("off") => false,
-        Some("on") => true,
-        Some(_) => return Err(bad("shield")),
+    // Absent from recordings made before the filters existed: they drove the policy alone.
+    let filter = match m.get("filter").map(String::as_str) {
+        None => Filter::None,
+        Some(name) => [Filter::None, Filter::Orca, Filter::Search]
+            .into_iter()
+            .find(|f| f.name() == name)
+            .ok_or_else(|| bad("filter"))?,
     };
     Ok(Setup {
-        shield,
+        filter,
         robot_tag: get("robot_tag")?.clone(),
         companion_tag: (!companion.is_empty()).then(|| companion.clone()),
         goal,
@@ -376,24 +378,24 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_shield_setting_round_trips_and_older_recordings_ran_without_it() {
-        let setup = |shield| Setup {
+    fn the_filter_round_trips_and_older_recordings_ran_without_one() {
+        let setup = |filter| Setup {
             robot_tag: "0001".into(),
             companion_tag: None,
             goal: Goal::Fixed(Point::new(6.0, 0.5)),
             initial_heading: None,
-            shield,
+            filter,
             timeouts: Timeouts::default(),
         };
-        for shield in [true, false] {
-            let m = setup_metadata(&setup(shield), 7);
-            assert_eq!(setup_from_metadata(&m).unwrap().shield, shield);
+        for filter in [Filter::None, Filter::Orca, Filter::Search] {
+            let m = setup_metadata(&setup(filter), 7);
+            assert_eq!(setup_from_metadata(&m).unwrap().filter, filter);
         }
-        let mut m = setup_metadata(&setup(true), 7);
-        m.remove("shield");
-        assert!(!setup_from_metadata(&m).unwrap().shield);
-        m.insert("shield".into(), "maybe".into());
+        let mut m = setup_metadata(&setup(Filter::Orca), 7);
+        m.remove("filter");
+        assert_eq!(setup_from_metadata(&m).unwrap().filter, Filter::None);
+        m.insert("filter".into(), "maybe".into());
         let e = setup_from_metadata(&m).err().map(|e| e.to_string()).unwrap_or_default();
-        assert!(e.contains("'shield'"), "{e}");
+        assert!(e.contains("'filter'"), "{e}");
     }
 }

@@ -1,7 +1,7 @@
 //! A recorded session replays bit for bit; a changed recording is caught; a damaged one is a clear error.
 mod common;
 use rpl_core::Point;
-use rpl_runtime::control::{Controller, Goal, Port, Setup, Timeouts};
+use rpl_runtime::control::{Controller, Filter, Goal, Port, Setup, Timeouts};
 use rpl_runtime::emulate;
 use rpl_runtime::hokuyo::Request;
 use rpl_runtime::session::{replay, Session};
@@ -20,7 +20,7 @@ fn record_with(policy: &[u8]) -> Vec<u8> {
         companion_tag: Some("0002".into()),
         goal: Goal::Fixed(Point::new(6.0, 0.0)),
         initial_heading: None,
-        shield: true,
+        filter: Filter::Orca,
         timeouts: Timeouts::default(),
     };
     let mut buf = Cursor::new(Vec::new());

@@ -1,6 +1,7 @@
 //! The robot's runtime against emulated devices over pseudo-terminals in the simulator's world
 //! (`rpl-tools sim`): a scenario is deterministic, its recording replays bit for bit, and the committed
 //! recordings made this way still replay.
+use rpl_runtime::control::Filter;
 use rpl_runtime::emulate::lockstep::Report;
 use rpl_runtime::session::replay;
 use rpl_tools::robot_sim::{run, Scenario};
@@ -20,7 +21,7 @@ fn scenario<'a>(scene: &str, data: Option<&'a Path>, mode: Mode, seed: u64, epis
         episode,
         policy: rpl_core::SHIPPED_POLICY,
         uwb_sigma: 0.05,
-        shield: true,
+        filter: Filter::Orca,
     }
 }
 
@@ -72,37 +73,39 @@ fn the_same_scenario_twice_gives_identical_topics_and_replays_bit_for_bit() {
 }
 
 #[test]
-fn the_runtimes_shield_reaches_the_goal_more_often_in_the_corridor_and_its_setting_is_recorded() {
-    // The same 40 solo episodes (seed 7) with the runtime's safety filter and without it.
-    let outcomes = |shield: bool| -> Vec<String> {
+fn the_runtimes_filters_reach_the_goal_more_often_in_the_corridor_and_are_recorded() {
+    // The same 40 solo episodes (seed 7) behind each filter and without one.
+    let reached = |filter: Filter| -> usize {
         (0..40)
-            .map(|k| {
+            .filter(|&k| {
                 let s = Scenario {
-                    shield,
+                    filter,
                     ..scenario("corridor", None, Mode::Solo, 7, k)
                 };
                 let (report, _) = run(&s, None::<Cursor<Vec<u8>>>).expect("the emulated run completes");
-                report.world_end.unwrap_or_default().chars().take(2).collect()
+                report.world_end.unwrap_or_default().starts_with("RG")
             })
-            .collect()
+            .count()
     };
-    let (on, off) = (outcomes(true), outcomes(false));
-    let reached = |o: &[String]| o.iter().filter(|x| *x == "RG").count();
+    let (none, orca, search) = (reached(Filter::None), reached(Filter::Orca), reached(Filter::Search));
     assert!(
-        reached(&on) > reached(&off),
-        "RG with the shield {}, without {}",
-        reached(&on),
-        reached(&off)
+        orca > none && search > none,
+        "RG: none {none}, orca {orca}, search {search}"
     );
-    // The setting goes into the recording, and the replay runs with it.
-    let (_, with) = recorded(&scenario("corridor", None, Mode::Solo, 7, 2));
-    let without = recorded(&Scenario {
-        shield: false,
-        ..scenario("corridor", None, Mode::Solo, 7, 2)
-    })
-    .1;
-    assert_ne!(messages(&with), messages(&without));
-    for bytes in [&with, &without] {
+    // The filter goes into the recording, and the replay runs with it.
+    let runs: Vec<Vec<u8>> = [Filter::None, Filter::Orca, Filter::Search]
+        .into_iter()
+        .map(|filter| {
+            recorded(&Scenario {
+                filter,
+                ..scenario("corridor", None, Mode::Solo, 7, 2)
+            })
+            .1
+        })
+        .collect();
+    assert_ne!(messages(&runs[0]), messages(&runs[1]));
+    assert_ne!(messages(&runs[1]), messages(&runs[2]));
+    for bytes in &runs {
         assert_eq!(replay(bytes).expect("a complete recording").first_mismatch, None);
     }
 }

@@ -92,9 +92,9 @@ enum Command {
         /// The DWM1001's position noise (m per axis).
         #[arg(long, default_value_t = 0.05)]
         uwb_sigma: f32,
-        /// The runtime drives the policy alone, without its safety filter (as `rpl-robot run --no-shield`).
-        #[arg(long)]
-        no_shield: bool,
+        /// What stands between the policy and the motors, as `rpl-robot run --filter`.
+        #[arg(long, value_enum, default_value = "orca")]
+        filter: rpl_runtime::control::Filter,
         /// Record the run (MCAP: raw bytes of every port, decoded topics, the world's truth on /sim/truth).
         #[arg(long, conflicts_with = "serve")]
         record: Option<PathBuf>,
@@ -234,7 +234,7 @@ fn run(cli: Cli) -> Result<(), String> {
             seed,
             episode,
             uwb_sigma,
-            no_shield,
+            filter,
             record,
             plot,
             serve,
@@ -256,7 +256,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 episode,
                 policy: &policy_bytes,
                 uwb_sigma,
-                shield: !no_shield,
+                filter,
             };
             if serve {
                 let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));

@@ -7,7 +7,7 @@
 
 use crate::emulated::EmulatedWorld;
 use rpl_core::Params;
-use rpl_runtime::control::{Goal, Setup};
+use rpl_runtime::control::{Filter, Goal, Setup};
 use rpl_runtime::emulate::lockstep::{self, Options, Report};
 use rpl_runtime::emulate::realtime::{self, Served};
 use rpl_train::rollout::{self, derive, NOISE};
@@ -32,8 +32,8 @@ pub struct Scenario<'p> {
     pub policy: &'p [u8],
     /// UWB position noise (m per axis).
     pub uwb_sigma: f32,
-    /// The runtime drives behind its safety filter (`rpl-robot run` without `--no-shield`).
-    pub shield: bool,
+    /// What stands between the policy and the motors (`rpl-robot run --filter`).
+    pub filter: Filter,
 }
 
 /// The scenario's episode in its simulator, handed to `f` with the scene and its time limit (s).
@@ -62,7 +62,7 @@ pub fn run<W: Write + Seek>(scenario: &Scenario<'_>, record: Option<W>) -> Resul
             seed: derive(scenario.seed, scenario.episode, DEVICES),
             max_seconds,
             uwb_sigma: scenario.uwb_sigma,
-            shield: scenario.shield,
+            filter: scenario.filter,
         };
         let report = lockstep::run(world, &options, record).map_err(|e| e.to_string())?;
         let title = format!(
@@ -84,7 +84,7 @@ pub fn run<W: Write + Seek>(scenario: &Scenario<'_>, record: Option<W>) -> Resul
 /// Serves `scenario`'s devices in real time; `ready` gets the `rpl-robot run` command line that drives them.
 pub fn serve(scenario: &Scenario<'_>, stop: &AtomicBool, ready: impl FnOnce(&str)) -> Result<Served, String> {
     with_world(scenario, |world, _, max_seconds| {
-        let setup = lockstep::setup(world, scenario.shield);
+        let setup = lockstep::setup(world, scenario.filter);
         realtime::serve(
             world,
             derive(scenario.seed, scenario.episode, DEVICES),
@@ -112,8 +112,6 @@ pub fn run_command(paths: &[String; 3], setup: &Setup) -> String {
     if let Some(h) = setup.initial_heading {
         cmd += &format!(" --initial-heading {}", h.to_degrees());
     }
-    if !setup.shield {
-        cmd += " --no-shield";
-    }
+    cmd += &format!(" --filter {}", setup.filter.name());
     cmd + " --record run.mcap"
 }

@@ -15,7 +15,7 @@
 
 use super::rig::{Devices, Pty, RigError, COMPANION_TAG, GOAL_TAG, ROBOT_TAG};
 use super::World;
-use crate::control::{Controller, Goal, Port, Setup, StopReason, Timeouts};
+use crate::control::{Controller, Filter, Goal, Port, Setup, StopReason, Timeouts};
 use crate::session::Session;
 use rpl_record as topics;
 use serde_json::json;
@@ -34,8 +34,8 @@ pub struct Options {
     pub max_seconds: f64,
     /// The UWB position noise (m, per axis).
     pub uwb_sigma: f32,
-    /// The runtime drives behind its safety filter ([`crate::control::Setup::shield`]).
-    pub shield: bool,
+    /// What stands between the policy and the motors ([`crate::control::Setup::filter`]).
+    pub filter: Filter,
 }
 
 /// How an emulated run went.
@@ -145,14 +145,14 @@ impl<W: Write + Seek> Bench<W> {
 }
 
 /// The runtime's set-up for an emulated world: the rig's tags, and the robot's true initial heading.
-pub fn setup<W: World>(world: &W, shield: bool) -> Setup {
+pub fn setup<W: World>(world: &W, filter: Filter) -> Setup {
     Setup {
         robot_tag: ROBOT_TAG.into(),
         companion_tag: world.companion().map(|_| COMPANION_TAG.into()),
         goal: Goal::Tag(GOAL_TAG.into()),
         // The operator places the robot and tells the runtime which way it faces.
         initial_heading: Some(world.start().phi),
-        shield,
+        filter,
         timeouts: Timeouts::default(),
     }
 }
@@ -171,7 +171,7 @@ pub fn run<W: World, R: Write + Seek>(world: &mut W, options: &Options, record: 
     let mut bench = Bench {
         links,
         devices: Devices::new(world, options.seed, options.uwb_sigma),
-        session: Session::new(setup(world, options.shield), &options.policy, record)?,
+        session: Session::new(setup(world, options.filter), &options.policy, record)?,
     };
     // Foxglove relates the world (truth) and odometry (the robot's belief) frames through the start pose.
     bench.session.annotate(
