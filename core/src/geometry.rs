@@ -19,6 +19,19 @@ impl Point {
     }
 }
 
+/// The distance from `p` to the closest point of the segment `a`-`b` (a point when `a` = `b`).
+pub fn segment_distance(a: Point, b: Point, p: Point) -> f32 {
+    let (ex, ey) = (b.x - a.x, b.y - a.y);
+    let (px, py) = (p.x - a.x, p.y - a.y);
+    let len2 = ex * ex + ey * ey;
+    let s = if len2 > 0.0 {
+        ((px * ex + py * ey) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    libm::hypotf(px - s * ex, py - s * ey)
+}
+
 /// The robot's pose: position ρ_r = (x_r, y_r) and heading φ_r, in the world frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Pose {

@@ -675,25 +675,15 @@ mod tests {
 
     #[test]
     fn obstacles_are_never_entered() {
-        // The distance from a point to a segment.
-        struct Seg(Point, Point);
-        impl Seg {
-            fn distance_to(&self, p: Point) -> f32 {
-                let e = sub(self.1, self.0);
-                let s = (dot(sub(p, self.0), e) / abs_sq(e)).clamp(0.0, 1.0);
-                norm(sub(p, add(self.0, mul(e, s))))
-            }
-        }
-        let seg = |w: (Point, Point)| Seg(w.0, w.1);
         // A wall across the way: ORCA is local, so the agent stops in front of it, never within 0.2 m.
         let wall = (Point::new(2.0, -3.0), Point::new(2.0, 3.0));
         let h = simulate(&[Point::new(0.0, 0.0)], &[Point::new(4.0, 0.0)], &[wall], 100);
         for p in &h {
             assert!(
-                seg(wall).distance_to(p[0]) >= 0.2,
+                crate::geometry::segment_distance(wall.0, wall.1, p[0]) >= 0.2,
                 "{:?} at {}",
                 p[0],
-                seg(wall).distance_to(p[0])
+                crate::geometry::segment_distance(wall.0, wall.1, p[0])
             );
         }
         assert!(
@@ -705,7 +695,11 @@ mod tests {
         let wall = (Point::new(2.0, -3.0), Point::new(2.0, 0.1));
         let h = simulate(&[Point::new(0.0, 0.5)], &[Point::new(4.0, 0.5)], &[wall], 60);
         for p in &h {
-            assert!(seg(wall).distance_to(p[0]) >= 0.2, "{:?}", p[0]);
+            assert!(
+                crate::geometry::segment_distance(wall.0, wall.1, p[0]) >= 0.2,
+                "{:?}",
+                p[0]
+            );
         }
         assert!(h[h.len() - 1][0].x > 3.9, "{:?}", h[h.len() - 1][0]);
     }

@@ -4,6 +4,7 @@
 //! rpl-train's rungs give it the exact map, the true future or constant-velocity predictions; [`RobotWorld`] gives
 //! it only what the robot has, on the robot and in the simulator alike.
 
+use crate::geometry::segment_distance;
 use crate::termination::{self, Outcome, TrueDistances};
 use crate::{kinematics, wrap_angle, Action, ObstacleFeatures, Params, Point, Polar, Pose};
 
@@ -246,19 +247,6 @@ impl RobotWorld {
         }
         world
     }
-}
-
-/// The distance from `p` to the segment `a`-`b`.
-pub fn segment_distance(a: Point, b: Point, p: Point) -> f32 {
-    let (ex, ey) = (b.x - a.x, b.y - a.y);
-    let (px, py) = (p.x - a.x, p.y - a.y);
-    let len2 = ex * ex + ey * ey;
-    let s = if len2 > 0.0 {
-        ((px * ex + py * ey) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    libm::hypotf(px - s * ex, py - s * ey)
 }
 
 impl World for RobotWorld {

@@ -26,15 +26,7 @@ impl Segment {
 
     /// Distance from `p` to the closest point of the segment.
     pub fn distance_to(&self, p: Point) -> f32 {
-        let (ex, ey) = (self.b.x - self.a.x, self.b.y - self.a.y);
-        let (px, py) = (p.x - self.a.x, p.y - self.a.y);
-        let len2 = ex * ex + ey * ey;
-        let s = if len2 > 0.0 {
-            ((px * ex + py * ey) / len2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        libm::hypotf(px - s * ex, py - s * ey)
+        rpl_core::geometry::segment_distance(self.a, self.b, p)
     }
 }
 
