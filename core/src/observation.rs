@@ -111,6 +111,21 @@ pub struct ObstacleFeatures {
 }
 
 impl ObstacleFeatures {
+    /// The obstacle points the features name (robot frame): the nearest straight ahead, at angle 0, then the
+    /// near and far points on the left and on the right; a feature at the laser's range `d⁺_obs` is no point.
+    pub fn points(&self, params: &Params) -> impl Iterator<Item = Polar> {
+        let range = params.obs_range;
+        [
+            Polar::new(self.front, 0.0),
+            self.left_near,
+            self.right_near,
+            self.left_far,
+            self.right_far,
+        ]
+        .into_iter()
+        .filter(move |q| q.d < range)
+    }
+
     /// The features when no point qualifies (see the module docs).
     pub fn empty(params: &Params) -> Self {
         let left = Polar::new(params.obs_range, params.obs_fov_max);

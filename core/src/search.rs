@@ -6,7 +6,7 @@
 
 use crate::geometry::segment_distance;
 use crate::termination::{self, Outcome, TrueDistances};
-use crate::{kinematics, wrap_angle, Action, ObstacleFeatures, Params, Point, Polar, Pose};
+use crate::{kinematics, wrap_angle, Action, ObstacleFeatures, Params, Point, Pose};
 
 /// Steps of the three segments.
 pub const SEGMENTS: [u32; 3] = [5, 10, 15];
@@ -226,24 +226,15 @@ impl RobotWorld {
                 world.n_people += 1;
             }
         }
-        let ahead = Polar::new(obstacles.front, 0.0);
-        for q in [
-            ahead,
-            obstacles.left_near,
-            obstacles.right_near,
-            obstacles.left_far,
-            obstacles.right_far,
-        ] {
-            if q.d < p.obs_range {
-                let at = pose.point_at(q);
-                let a = pose.phi + q.phi;
-                let along = Point::new(-50.0 * libm::sinf(a), 50.0 * libm::cosf(a));
-                world.walls[world.n_walls] = (
-                    Point::new(at.x - along.x, at.y - along.y),
-                    Point::new(at.x + along.x, at.y + along.y),
-                );
-                world.n_walls += 1;
-            }
+        for q in obstacles.points(p) {
+            let at = pose.point_at(q);
+            let a = pose.phi + q.phi;
+            let along = Point::new(-50.0 * libm::sinf(a), 50.0 * libm::cosf(a));
+            world.walls[world.n_walls] = (
+                Point::new(at.x - along.x, at.y - along.y),
+                Point::new(at.x + along.x, at.y + along.y),
+            );
+            world.n_walls += 1;
         }
         world
     }

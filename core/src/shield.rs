@@ -121,18 +121,9 @@ impl Shield {
         // The walls as the policy sees them: the obstacle points of Eq. 15 (a feature at the laser's range is none).
         let mut walls = [Point::default(); 5];
         let mut n_walls = 0;
-        let ahead = Polar::new(obstacles.front, 0.0);
-        for q in [
-            ahead,
-            obstacles.left_near,
-            obstacles.right_near,
-            obstacles.left_far,
-            obstacles.right_far,
-        ] {
-            if q.d < params.obs_range {
-                walls[n_walls] = pose.point_at(Polar::new((q.d - self.wall_margin).max(0.0), q.phi));
-                n_walls += 1;
-            }
+        for q in obstacles.points(params) {
+            walls[n_walls] = pose.point_at(Polar::new((q.d - self.wall_margin).max(0.0), q.phi));
+            n_walls += 1;
         }
         let allowed = self.orca.new_velocity_tethered(
             pose.position(),
