@@ -75,6 +75,22 @@ impl<const N: usize> LineStore for FixedLines<N> {
     }
 }
 
+/// The ORCA baseline's settings, chosen by the sweep on the training scenes (`docs/orca-sweep.md`): rpl-train's
+/// `planner::OrcaConfig::DEFAULT` and the policy's shield ([`crate::shield::Shield::new`]) both take them.
+pub mod baseline {
+    /// The robot's radius (m).
+    pub const RADIUS: f32 = 0.2;
+    /// Every person's radius (m).
+    pub const PERSON_RADIUS: f32 = 0.3;
+    /// Margin added to the radii (m).
+    pub const MARGIN: f32 = 0.0;
+    /// Time horizons for people and for walls (s).
+    pub const TIME_HORIZON: f32 = 2.0;
+    pub const TIME_HORIZON_OBSTACLES: f32 = 0.5;
+    /// People farther than this are ignored (m).
+    pub const NEIGHBOUR_DISTANCE: f32 = 4.0;
+}
+
 /// The capacity of [`Orca::new_velocity`]'s half-plane store: walls, neighbours and a tether.
 pub const FIXED_LINES: usize = 48;
 

@@ -10,10 +10,10 @@
 //! companion by UWB, the obstacle features of its laser (Eq. 15), its pose and last command. rpl-train's
 //! `planner::ShieldedPolicy` and rpl-robot's controller call the same [`Shield::filter`].
 
-use crate::orca::{self, Neighbour, Orca, Tether, MAX_NEIGHBOURS};
+use crate::orca::{self, baseline, Neighbour, Orca, Tether, MAX_NEIGHBOURS};
 use crate::{Action, ObstacleFeatures, Params, Point, Polar, Pose};
 
-/// The shield's ORCA: the baseline's defaults (rpl-train's `OrcaConfig::DEFAULT`, swept on the training scenes).
+/// The shield's ORCA: by default the baseline's settings ([`orca::baseline`], swept on the training scenes).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Shield {
     pub orca: Orca,
@@ -62,19 +62,18 @@ pub struct Surroundings<'a> {
 }
 
 impl Shield {
-    /// The ORCA baseline's settings: robot radius 0.2 m, people 0.3 m, horizons 2 s (people) and 0.5 s (walls),
-    /// neighbours within 4 m, no margin.
+    /// The ORCA baseline's settings ([`orca::baseline`]) and the default wall margin.
     pub fn new(params: &Params) -> Self {
         Shield {
             orca: Orca {
-                radius: 0.2,
-                time_horizon: 2.0,
-                time_horizon_obstacles: 0.5,
-                neighbour_distance: 4.0,
-                margin: 0.0,
+                radius: baseline::RADIUS,
+                time_horizon: baseline::TIME_HORIZON,
+                time_horizon_obstacles: baseline::TIME_HORIZON_OBSTACLES,
+                neighbour_distance: baseline::NEIGHBOUR_DISTANCE,
+                margin: baseline::MARGIN,
                 ..Orca::new(params.v_t_max, params.dt)
             },
-            person_radius: 0.3,
+            person_radius: baseline::PERSON_RADIUS,
             wall_margin: WALL_MARGIN,
         }
     }

@@ -152,12 +152,12 @@ impl OrcaConfig {
     /// The defaults: the first row of the sweep on the training scenes (never ETH), `docs/orca-sweep.md`.
     pub const DEFAULT: OrcaConfig = OrcaConfig {
         sensing: OrcaSensing::All,
-        radius: 0.2,
-        person_radius: 0.3,
-        margin: 0.0,
-        time_horizon: 2.0,
-        time_horizon_obstacles: 0.5,
-        neighbour_distance: 4.0,
+        radius: orca::baseline::RADIUS,
+        person_radius: orca::baseline::PERSON_RADIUS,
+        margin: orca::baseline::MARGIN,
+        time_horizon: orca::baseline::TIME_HORIZON,
+        time_horizon_obstacles: orca::baseline::TIME_HORIZON_OBSTACLES,
+        neighbour_distance: orca::baseline::NEIGHBOUR_DISTANCE,
     };
 }
 
