@@ -185,11 +185,18 @@ pub struct Tracked {
     pub velocity: Point,
 }
 
-fn predicted(t: &Tracked, dt: f32) -> [Point; HORIZON] {
+/// A person's positions over the horizon (index 0: one step ahead) at constant velocity.
+pub fn constant_velocity(position: Point, velocity: Point, dt: f32) -> [Point; HORIZON] {
     core::array::from_fn(|h| {
         let s = (h + 1) as f32 * dt;
-        Point::new(t.position.x + t.velocity.x * s, t.position.y + t.velocity.y * s)
+        Point::new(position.x + velocity.x * s, position.y + velocity.y * s)
     })
+}
+
+/// How far (m) from where it stands the robot can come to anything within `limit` of it by the horizon's step
+/// `h` (0: the first): what the search need not look beyond.
+pub fn reach(params: &Params, h: usize, limit: f32) -> f32 {
+    params.v_t_max * (h + 1) as f32 * params.dt + limit + 1e-3
 }
 
 impl RobotWorld {
@@ -206,21 +213,20 @@ impl RobotWorld {
     ) -> Self {
         let p = params;
         let here = pose.position();
-        let reach = |h: usize, limit: f32| p.v_t_max * (h + 1) as f32 * p.dt + limit + 1e-3;
         let mut world = RobotWorld {
             params: *params,
             goal,
             margin,
             people: [[Point::default(); HORIZON]; MAX_PEOPLE],
             n_people: 0,
-            companion: companion.map(|c| predicted(&c, p.dt)),
+            companion: companion.map(|c| constant_velocity(c.position, c.velocity, p.dt)),
             walls: [(Point::default(), Point::default()); 5],
             n_walls: 0,
         };
         for t in people {
-            let row = predicted(t, p.dt);
+            let row = constant_velocity(t.position, t.velocity, p.dt);
             if world.n_people < MAX_PEOPLE
-                && (0..HORIZON).any(|h| row[h].distance(here) <= reach(h, p.ped_collision + margin))
+                && (0..HORIZON).any(|h| row[h].distance(here) <= reach(p, h, p.ped_collision + margin))
             {
                 world.people[world.n_people] = row;
                 world.n_people += 1;

@@ -82,10 +82,11 @@ impl SearchPlanner {
         self.companion.clear();
         let extrapolate = |people: &[MeasuredPerson], moving: bool, tables: &mut Self| {
             for m in people {
-                let row: [Point; HORIZON] = core::array::from_fn(|h| {
-                    let t = if moving { (h + 1) as f32 * dt } else { 0.0 };
-                    Point::new(m.position.x + m.velocity.x * t, m.position.y + m.velocity.y * t)
-                });
+                let row = if moving {
+                    search::constant_velocity(m.position, m.velocity, dt)
+                } else {
+                    [m.position; HORIZON]
+                };
                 if m.is_companion {
                     tables.companion.extend(row);
                 } else {
@@ -251,15 +252,15 @@ impl SearchPlanner {
         // Only what the robot can reach in the horizon matters: within v̄_T per step (plus the collision
         // distance) of where it stands. Dropping the rest changes no score and saves most of the work.
         let here = view.pose.position();
-        let reach = |h: usize, limit: f32| p.v_t_max * (h + 1) as f32 * p.dt + limit + 1e-3;
         let walls: Vec<Segment> = view
             .map
             .candidates(here)
-            .filter(|s| s.distance_to(here) <= reach(HORIZON, p.obs_collision))
+            .filter(|s| s.distance_to(here) <= search::reach(p, HORIZON, p.obs_collision))
             .copied()
             .collect();
-        self.people
-            .retain(|row| (0..HORIZON).any(|h| row[h].distance(here) <= reach(h, p.ped_collision + self.margin)));
+        self.people.retain(|row| {
+            (0..HORIZON).any(|h| row[h].distance(here) <= search::reach(p, h, p.ped_collision + self.margin))
+        });
         let tracks = &ep.spec.pedestrians;
         let now = ep.step_index() as i64;
         // Reactive people are pushed at most about a metre off their recording; 2 m of slack keeps every one
@@ -270,7 +271,7 @@ impl SearchPlanner {
                 (0..HORIZON).any(|h| {
                     ep.crowd()
                         .position(tracks, i, now + 1 + h as i64)
-                        .is_some_and(|q| q.distance(here) <= reach(h, p.ped_collision) + 2.0)
+                        .is_some_and(|q| q.distance(here) <= search::reach(p, h, p.ped_collision) + 2.0)
                 })
             })
             .collect();
