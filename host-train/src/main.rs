@@ -546,8 +546,17 @@ fn eval(args: EvalArgs) -> Result<(), String> {
     if json {
         let mut v = serde_json::to_value(&r).map_err(|e| e.to_string())?;
         v["decision_ms_per_step"] = serde_json::json!(decision_ms);
-        if matches!(planner, PlannerKind::Orca | PlannerKind::PolicyOrca) {
-            v["orca"] = serde_json::to_value(orca).map_err(|e| e.to_string())?;
+        // The shield always sees what the robot's tracker reports, whatever --orca-sensing says.
+        let used = match planner {
+            PlannerKind::Orca => Some(orca),
+            PlannerKind::PolicyOrca => Some(OrcaConfig {
+                sensing: planner::OrcaSensing::Robot,
+                ..orca
+            }),
+            _ => None,
+        };
+        if let Some(config) = used {
+            v["orca"] = serde_json::to_value(config).map_err(|e| e.to_string())?;
         }
         out!("{v}");
     } else {
