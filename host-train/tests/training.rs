@@ -36,6 +36,14 @@ fn train_bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_rpl-train"))
 }
 
+/// `rpl-train ARGS` fails, saying `words`, before it makes the run directory `dir`.
+fn assert_refused(args: &[&str], words: &str, dir: &std::path::Path) {
+    let out = train_bin().args(args).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains(words), "{err}");
+    assert!(!dir.exists());
+}
+
 fn run_cli(args: &[&str]) {
     let out = train_bin().args(args).output().expect("runs");
     assert!(
@@ -354,27 +362,16 @@ fn an_imitated_policy_warm_starts_a_run() {
         (vec!["--expert-in", "corridor=nobody"], "nobody"),
     ] {
         let dir = base.join("refused-student");
-        let out = train_bin()
-            .args(
-                [
-                    &[
-                        "imitate",
-                        "--scenes",
-                        "corridor",
-                        "--rounds",
-                        "1",
-                        "--out",
-                        dir.to_str().unwrap(),
-                    ][..],
-                    &bad,
-                ]
-                .concat(),
-            )
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success() && err.contains(words), "{err}");
-        assert!(!dir.exists());
+        let start = [
+            "imitate",
+            "--scenes",
+            "corridor",
+            "--rounds",
+            "1",
+            "--out",
+            dir.to_str().unwrap(),
+        ];
+        assert_refused(&[&start[..], &bad].concat(), words, &dir);
     }
     let file = student.join("policy.rplw");
     let mut fitted = Box::new(PolicyWeights::zeroed());
@@ -431,20 +428,8 @@ fn an_imitated_policy_warm_starts_a_run() {
         ),
     ] {
         let dir = base.join("refused");
-        let out = train_bin()
-            .args(
-                [
-                    &["train", "--iterations", "1", "--out", dir.to_str().unwrap()][..],
-                    &common,
-                    &bad,
-                ]
-                .concat(),
-            )
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success() && err.contains(words), "{err}");
-        assert!(!dir.exists());
+        let start = ["train", "--iterations", "1", "--out", dir.to_str().unwrap()];
+        assert_refused(&[&start[..], &common, &bad].concat(), words, &dir);
     }
     let _ = std::fs::remove_dir_all(&base);
 }
