@@ -42,7 +42,7 @@ pub enum Foresight {
     StandingView,
 }
 
-pub use rpl_core::search::{actions, GAMMA, HORIZON, SEGMENTS};
+use rpl_core::search::HORIZON;
 
 /// A receding-horizon search planner (see the module docs).
 pub struct SearchPlanner {
