@@ -6,6 +6,7 @@
 
 use crate::geometry::segment_distance;
 use crate::termination::{self, Outcome, TrueDistances};
+use crate::tracking::Tracked;
 use crate::{kinematics, wrap_angle, Action, ObstacleFeatures, Params, Point, Pose};
 
 /// Steps of the three segments.
@@ -176,13 +177,6 @@ pub struct RobotWorld {
     companion: Option<[Point; HORIZON]>,
     walls: [(Point, Point); 5],
     n_walls: usize,
-}
-
-/// A person as the robot's tracker reports them: position and velocity (world frame).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Tracked {
-    pub position: Point,
-    pub velocity: Point,
 }
 
 /// A person's positions over the horizon (index 0: one step ahead) at constant velocity.

@@ -11,6 +11,7 @@
 //! `planner::ShieldedPolicy` and rpl-robot's controller call the same [`Shield::filter`].
 
 use crate::orca::{self, baseline, Neighbour, Orca, Tether, MAX_NEIGHBOURS};
+use crate::tracking::Tracked;
 use crate::{Action, ObstacleFeatures, Params, Point, Polar, Pose};
 
 /// The shield's ORCA: by default the baseline's settings ([`orca::baseline`], swept on the training scenes).
@@ -40,13 +41,6 @@ pub const TETHER_HORIZON: f32 = 1.0;
 /// preferred velocity itself when no constraint binds, so this only absorbs rounding.
 const TOLERANCE: f32 = 1e-4;
 
-/// A person as the shield is told of them: world-frame position and velocity (m, m/s).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Person {
-    pub position: Point,
-    pub velocity: Point,
-}
-
 /// What the shield is told of the robot and around it.
 #[derive(Clone, Copy, Debug)]
 pub struct Surroundings<'a> {
@@ -54,9 +48,9 @@ pub struct Surroundings<'a> {
     pub pose: Pose,
     pub velocity: Point,
     /// The tracked pedestrians (the nearest [`MAX_NEIGHBOURS`] count).
-    pub people: &'a [Person],
+    pub people: &'a [Tracked],
     /// The walking companion in SCN (avoided too, and the tether's anchor); `None` in solo.
-    pub companion: Option<Person>,
+    pub companion: Option<Tracked>,
     /// The observation's obstacle features (Eq. 15, robot frame).
     pub obstacles: &'a ObstacleFeatures,
 }

@@ -57,6 +57,14 @@ impl Axis {
     }
 }
 
+/// A person as a tracker reports them: position and filtered velocity (world frame; m, m/s). What the policy's
+/// filters ([`crate::shield`], [`crate::search::RobotWorld`]) are told of the people and the companion.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tracked {
+    pub position: Point,
+    pub velocity: Point,
+}
+
 /// A person's position and velocity in the plane, filtered at constant velocity.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ConstantVelocity {

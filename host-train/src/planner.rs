@@ -8,6 +8,7 @@ use rpl_core::policy::{Inference, PolicyWeights};
 use rpl_core::q15::Q15Weights;
 use rpl_core::rplw::{self, RplwError};
 use rpl_core::shield::{self, Shield};
+use rpl_core::tracking::Tracked;
 use rpl_core::{Action, Params, Point, Pose};
 use std::path::{Path, PathBuf};
 
@@ -31,6 +32,16 @@ pub struct View<'e> {
 }
 
 impl<'e> View<'e> {
+    /// What the robot's tracker reports, as its filters take it: the pedestrians, and the companion (in SCN).
+    pub fn tracker_report(&self) -> (Vec<Tracked>, Option<Tracked>) {
+        let tracked = |p: &MeasuredPerson| Tracked {
+            position: p.position,
+            velocity: p.velocity,
+        };
+        let people = self.tracked.iter().filter(|p| !p.is_companion).map(tracked).collect();
+        (people, self.tracked.iter().find(|p| p.is_companion).map(tracked))
+    }
+
     /// What a planner sees this step of `episode`, around the `sensed` of [`Episode::sense`].
     pub fn new(episode: &'e Episode<'e, 'e>, sensed: &'e Sensed) -> Self {
         let sim = episode.simulator();
@@ -294,13 +305,7 @@ impl Planner for ShieldedPolicy {
 
     fn act(&mut self, view: &View<'_>) -> Action {
         let wanted = self.policy.act(view);
-        let told = view.tracked;
-        let person = |p: &MeasuredPerson| shield::Person {
-            position: p.position,
-            velocity: p.velocity,
-        };
-        let people: Vec<shield::Person> = told.iter().filter(|p| !p.is_companion).map(person).collect();
-        let companion = told.iter().find(|p| p.is_companion).map(person);
+        let (people, companion) = view.tracker_report();
         let obstacles = view.sensed.obs.obstacles();
         let around = shield::Surroundings {
             pose: view.pose,

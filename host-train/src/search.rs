@@ -30,7 +30,7 @@ use crate::sim::crowd::Crowd;
 use crate::sim::MeasuredPerson;
 use crate::world::goal_field::GoalField;
 use crate::world::Segment;
-use rpl_core::search::{self, Node, RobotWorld, Tracked, World};
+use rpl_core::search::{self, Node, RobotWorld, World};
 use rpl_core::{Action, Params, Point, Pose};
 
 /// What the search knows of the people.
@@ -340,12 +340,7 @@ impl Planner for GuardedPolicy {
         match self.knows {
             Knows::Map => self.search.plan(view, Some(wanted)),
             Knows::Robot => {
-                let tracked = |p: &MeasuredPerson| Tracked {
-                    position: p.position,
-                    velocity: p.velocity,
-                };
-                let people: Vec<Tracked> = view.tracked.iter().filter(|p| !p.is_companion).map(tracked).collect();
-                let companion = view.tracked.iter().find(|p| p.is_companion).map(tracked);
+                let (people, companion) = view.tracker_report();
                 let world = RobotWorld::new(
                     view.params,
                     view.pose,

@@ -32,6 +32,7 @@ use rpl_core::policy::{self, LstmState, PolicyWeights};
 use rpl_core::rplw;
 use rpl_core::search;
 use rpl_core::shield::{self, Shield};
+use rpl_core::tracking::Tracked;
 use rpl_core::{Action, Params, Point, Polar, Pose};
 
 /// The three serial devices.
@@ -389,38 +390,25 @@ impl Controller {
         obstacles: &ObstacleFeatures,
     ) -> Action {
         let (people, companion) = self.people_and_companion(companion);
-        let tracked = |p: shield::Person| search::Tracked {
-            position: p.position,
-            velocity: p.velocity,
-        };
-        let people: Vec<search::Tracked> = people.into_iter().map(tracked).collect();
-        let world = search::RobotWorld::new(
-            &self.params,
-            odom,
-            goal,
-            &people,
-            companion.map(tracked),
-            obstacles,
-            0.0,
-        );
+        let world = search::RobotWorld::new(&self.params, odom, goal, &people, companion, obstacles, 0.0);
         search::plan(&world, search::Node::root(odom, ()), Some(wanted))
     }
 
     /// The tracked pedestrians (the companion's own laser track left out) and the companion (its UWB position in
     /// the odometry frame, its laser track's velocity if it has one, else standing).
-    fn people_and_companion(&self, companion: Option<Point>) -> (Vec<shield::Person>, Option<shield::Person>) {
+    fn people_and_companion(&self, companion: Option<Point>) -> (Vec<Tracked>, Option<Tracked>) {
         let gate = COMPANION_GATE;
         let own = perception::companion_track(&self.tracker, companion, gate).map(|t| t.id);
         let people = self
             .tracker
             .confirmed()
             .filter(|t| Some(t.id) != own)
-            .map(|t| shield::Person {
+            .map(|t| Tracked {
                 position: t.position(),
                 velocity: t.velocity(),
             })
             .collect();
-        let companion = companion.map(|position| shield::Person {
+        let companion = companion.map(|position| Tracked {
             position,
             velocity: perception::companion_track(&self.tracker, Some(position), gate)
                 .map_or(Point::default(), |t| t.velocity()),
