@@ -65,6 +65,12 @@ enum PlannerKind {
     /// safety filter (rpl_train::search::GuardedPolicy; constant-velocity prediction of what the robot's tracker
     /// reports, --search-margin M).
     PolicySearch,
+    /// A research planner: the policy behind the search filter (as policy-search), then behind ORCA's
+    /// (as policy-orca).
+    PolicySearchOrca,
+    /// A research planner: the policy behind ORCA's filter (as policy-orca), then behind the search's (as
+    /// policy-search).
+    PolicyOrcaSearch,
 }
 
 /// How an episode's world behaves, beside its companion mode.
@@ -549,10 +555,12 @@ fn eval(args: EvalArgs) -> Result<(), String> {
         // The shield always sees what the robot's tracker reports, whatever --orca-sensing says.
         let used = match planner {
             PlannerKind::Orca => Some(orca),
-            PlannerKind::PolicyOrca => Some(OrcaConfig {
-                sensing: planner::OrcaSensing::Robot,
-                ..orca
-            }),
+            PlannerKind::PolicyOrca | PlannerKind::PolicySearchOrca | PlannerKind::PolicyOrcaSearch => {
+                Some(OrcaConfig {
+                    sensing: planner::OrcaSensing::Robot,
+                    ..orca
+                })
+            }
             _ => None,
         };
         if let Some(config) = used {
@@ -714,7 +722,12 @@ type PolicyOf = (Box<rpl_core::PolicyWeights>, Layout);
 /// parameters it was trained with, the other planners with the paper's.
 fn planner_setup(kind: PlannerKind, policy: Option<&PathBuf>) -> Result<(Option<PolicyOf>, Params), String> {
     match kind {
-        PlannerKind::Policy | PlannerKind::PolicyQ15 | PlannerKind::PolicyOrca | PlannerKind::PolicySearch => {
+        PlannerKind::Policy
+        | PlannerKind::PolicyQ15
+        | PlannerKind::PolicyOrca
+        | PlannerKind::PolicySearch
+        | PlannerKind::PolicySearchOrca
+        | PlannerKind::PolicyOrcaSearch => {
             let p = match policy {
                 Some(path) => planner::load_policy(path).map_err(|e| e.to_string())?,
                 None => planner::builtin_policy().map_err(|e| format!("the built-in policy: {e}"))?,
@@ -745,6 +758,20 @@ fn make_planner(
         )),
         (PlannerKind::PolicySearch, Some((w, layout))) => Box::new(GuardedPolicy::new(
             PolicyPlanner::new(w.clone(), *layout),
+            search.search_margin,
+            search.search_knows,
+        )),
+        (PlannerKind::PolicySearchOrca, Some((w, layout))) => Box::new(ShieldedPolicy::new(
+            GuardedPolicy::new(
+                PolicyPlanner::new(w.clone(), *layout),
+                search.search_margin,
+                search.search_knows,
+            ),
+            params,
+            orca,
+        )),
+        (PlannerKind::PolicyOrcaSearch, Some((w, layout))) => Box::new(GuardedPolicy::new(
+            ShieldedPolicy::new(PolicyPlanner::new(w.clone(), *layout), params, orca),
             search.search_margin,
             search.search_knows,
         )),
@@ -800,7 +827,12 @@ fn imitate(args: ImitateArgs) -> Result<(), String> {
     let wants_policy = kinds().any(|k| {
         matches!(
             k,
-            PlannerKind::Policy | PlannerKind::PolicyQ15 | PlannerKind::PolicyOrca | PlannerKind::PolicySearch
+            PlannerKind::Policy
+                | PlannerKind::PolicyQ15
+                | PlannerKind::PolicyOrca
+                | PlannerKind::PolicySearch
+                | PlannerKind::PolicySearchOrca
+                | PlannerKind::PolicyOrcaSearch
         )
     });
     let params = Params::PAPER;
@@ -813,8 +845,12 @@ fn imitate(args: ImitateArgs) -> Result<(), String> {
     let scenes = scenes.unwrap_or_else(|| registry::training_scenes().map(|s| s.name.to_owned()).collect());
     let loaded = registry::load_scenes(&scenes, &params, data.as_deref())?;
     let sims: Vec<Simulator<'_>> = loaded.iter().map(|s| Simulator::new(s, params)).collect();
-    let sensing = if kinds().any(|k| matches!(k, PlannerKind::Orca | PlannerKind::PolicyOrca))
-        && orca.sensing == planner::OrcaSensing::Robot
+    let sensing = if kinds().any(|k| {
+        matches!(
+            k,
+            PlannerKind::Orca | PlannerKind::PolicyOrca | PlannerKind::PolicySearchOrca | PlannerKind::PolicyOrcaSearch
+        )
+    }) && orca.sensing == planner::OrcaSensing::Robot
     {
         " --orca-sensing robot"
     } else {

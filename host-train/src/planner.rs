@@ -273,16 +273,18 @@ impl OrcaPlanner {
 /// A learned policy behind ORCA as a safety filter ([`rpl_core::shield`], a departure from the paper): the
 /// policy's command unless ORCA, told of what the robot's tracker reports (people in its field of view, the
 /// companion by UWB) and of the obstacle points of the policy's own laser features, forbids it. The same filter
-/// rpl-robot runs.
-pub struct ShieldedPolicy {
-    pub policy: PolicyPlanner,
+/// rpl-robot runs. The planner behind the shield is the policy (`--planner policy-orca`) or, as a research
+/// planner, the policy behind the search filter (`--planner policy-search-orca`: the search's command
+/// through the shield).
+pub struct ShieldedPolicy<P: Planner = PolicyPlanner> {
+    pub policy: P,
     pub shield: Shield,
 }
 
-impl ShieldedPolicy {
+impl<P: Planner> ShieldedPolicy<P> {
     /// The policy behind a shield with the ORCA baseline's settings `config` (its `--orca-*` options but
     /// `--orca-sensing`: the shield sees what the robot sees).
-    pub fn new(policy: PolicyPlanner, params: &Params, config: OrcaConfig) -> Self {
+    pub fn new(policy: P, params: &Params, config: OrcaConfig) -> Self {
         ShieldedPolicy {
             policy,
             shield: Shield {
@@ -294,9 +296,12 @@ impl ShieldedPolicy {
     }
 }
 
-impl Planner for ShieldedPolicy {
+impl<P: Planner> Planner for ShieldedPolicy<P> {
     fn name(&self) -> &'static str {
-        "policy-orca"
+        match self.policy.name() {
+            "policy-search" => "policy-search-orca",
+            _ => "policy-orca",
+        }
     }
 
     fn reset(&mut self) {

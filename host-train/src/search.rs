@@ -299,8 +299,10 @@ impl SearchPlanner {
 /// horizon; then the search's own best action. People are what the robot's tracker reports, predicted at constant
 /// velocity; the walls and the way to the goal are the exact map's ([`Knows::Map`], as the ladder's
 /// [`Foresight::ConstantVelocityView`] rung) or what the robot has ([`Knows::Robot`]: rpl-core's [`RobotWorld`]).
-pub struct GuardedPolicy {
-    pub policy: PolicyPlanner,
+/// The planner behind it is the policy (`--planner policy-search`) or, as a research planner, the policy behind
+/// ORCA's filter (`--planner policy-orca-search`: the shield's command through the search).
+pub struct GuardedPolicy<P: Planner = PolicyPlanner> {
+    pub policy: P,
     pub search: SearchPlanner,
     pub knows: Knows,
 }
@@ -315,8 +317,8 @@ pub enum Knows {
     Robot,
 }
 
-impl GuardedPolicy {
-    pub fn new(policy: PolicyPlanner, margin: f32, knows: Knows) -> Self {
+impl<P: Planner> GuardedPolicy<P> {
+    pub fn new(policy: P, margin: f32, knows: Knows) -> Self {
         GuardedPolicy {
             policy,
             search: SearchPlanner::new(Foresight::ConstantVelocityView, margin),
@@ -325,9 +327,12 @@ impl GuardedPolicy {
     }
 }
 
-impl Planner for GuardedPolicy {
+impl<P: Planner> Planner for GuardedPolicy<P> {
     fn name(&self) -> &'static str {
-        "policy-search"
+        match self.policy.name() {
+            "policy-orca" => "policy-orca-search",
+            _ => "policy-search",
+        }
     }
 
     fn reset(&mut self) {

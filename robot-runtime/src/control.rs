@@ -116,15 +116,22 @@ pub enum Filter {
     /// [`rpl_core::search::RobotWorld`]): the policy's command unless no continuation of it within 3 s avoids
     /// a predicted collision or a lost companion.
     Search,
+    /// Both, ORCA's first: the policy's command through the shield, the shield's command through the search
+    /// (in the simulator, `rpl-train eval --planner policy-orca-search`, the best or level with the best of the
+    /// two alone in every cell but replayed ETH SCN; `docs/ablations.md`, session 9).
+    OrcaSearch,
 }
 
 impl Filter {
+    pub const ALL: [Filter; 4] = [Filter::None, Filter::Orca, Filter::Search, Filter::OrcaSearch];
+
     /// The name recordings use (`rpl.setup`'s `filter`) and the command line takes.
     pub fn name(self) -> &'static str {
         match self {
             Filter::None => "none",
             Filter::Orca => "orca",
             Filter::Search => "search",
+            Filter::OrcaSearch => "orca-search",
         }
     }
 }
@@ -366,8 +373,7 @@ impl Controller {
     }
 
     /// `wanted` behind the shield, everything in the odometry frame: the tracked pedestrians with their filtered
-    /// velocities, the companion (UWB position, its laser track's velocity if it has one, else standing), the
-    /// laser's obstacle features, the robot moving at its last command.
+    /// velocities, the companion ([`Controller::people_and_companion`]), the laser's obstacle features, the robot moving at its last command.
     fn shielded(&self, wanted: Action, odom: Pose, companion: Option<Point>, obstacles: &ObstacleFeatures) -> Action {
         let (people, companion) = self.people_and_companion(companion);
         let around = shield::Surroundings {
@@ -394,25 +400,33 @@ impl Controller {
         search::plan(&world, search::Node::root(odom, ()), Some(wanted))
     }
 
-    /// The tracked pedestrians (the companion's own laser track left out) and the companion (its UWB position in
-    /// the odometry frame, its laser track's velocity if it has one, else standing).
+    /// The tracked pedestrians (the companion's own laser track left out) and the companion: its laser track
+    /// (position and velocity) when the tracker has one within [`COMPANION_GATE`] of its UWB position, else
+    /// the UWB position, standing. UWB names the companion; the laser places it: the DWM1001's fixes scatter
+    /// by 0.1-0.2 m between periods (two tags' noise and the frame alignment) where the leg tracker's
+    /// filtered position is within a few cm, and behind its companion the search filter took the UWB
+    /// scatter for room and ran into them (`docs/ablations.md`, session 9).
     fn people_and_companion(&self, companion: Option<Point>) -> (Vec<Tracked>, Option<Tracked>) {
-        let gate = COMPANION_GATE;
-        let own = perception::companion_track(&self.tracker, companion, gate).map(|t| t.id);
+        let own = perception::companion_track(&self.tracker, companion, COMPANION_GATE);
         let people = self
             .tracker
             .confirmed()
-            .filter(|t| Some(t.id) != own)
+            .filter(|t| Some(t.id) != own.map(|o| o.id))
             .map(|t| Tracked {
                 position: t.position(),
                 velocity: t.velocity(),
             })
             .collect();
-        let companion = companion.map(|position| Tracked {
-            position,
-            velocity: perception::companion_track(&self.tracker, Some(position), gate)
-                .map_or(Point::default(), |t| t.velocity()),
-        });
+        let companion = match own {
+            Some(t) => Some(Tracked {
+                position: t.position(),
+                velocity: t.velocity(),
+            }),
+            None => companion.map(|position| Tracked {
+                position,
+                velocity: Point::default(),
+            }),
+        };
         (people, companion)
     }
 
@@ -490,7 +504,13 @@ impl Controller {
                                 match self.setup.filter {
                                     Filter::None => wanted,
                                     Filter::Orca => self.shielded(wanted, odom, companion_odom, &obstacles),
-                                    Filter::Search => {
+                                    Filter::Search | Filter::OrcaSearch => {
+                                        let wanted = match self.setup.filter {
+                                            Filter::OrcaSearch => {
+                                                self.shielded(wanted, odom, companion_odom, &obstacles).clamped(&params)
+                                            }
+                                            _ => wanted,
+                                        };
                                         let goal_odom = odom.to_world(pose.to_local(g));
                                         self.searched(wanted, odom, goal_odom, companion_odom, &obstacles)
                                     }
@@ -575,6 +595,37 @@ mod tests {
             params: Params::PAPER,
             checksum: 0,
         }
+    }
+
+    #[test]
+    fn the_filters_place_the_companion_by_its_laser_track_named_by_uwb() {
+        let mut c = Controller::new(setup(), pseudorandom_policy());
+        for k in 0..5 {
+            let x = 1.0 + 0.05 * k as f32;
+            c.tracker.update(&[Point::new(x, 0.5), Point::new(3.0, -1.0)], 0.1);
+        }
+        let track = c
+            .tracker
+            .confirmed()
+            .find(|t| t.position().y > 0.0)
+            .map(|t| (t.position(), t.velocity()));
+        let (at, velocity) = track.expect("a confirmed track");
+        // UWB 0.2 m off: the companion is its laser track, and the track is not also a pedestrian.
+        let (people, companion) = c.people_and_companion(Some(Point::new(at.x + 0.2, at.y)));
+        assert_eq!(companion, Some(Tracked { position: at, velocity }));
+        assert_eq!(people.len(), 1);
+        assert!(people[0].position.y < 0.0, "{people:?}");
+        // No track within the gate: the UWB position, standing; both tracks are pedestrians.
+        let uwb = Point::new(at.x, at.y + 1.5);
+        let (people, companion) = c.people_and_companion(Some(uwb));
+        assert_eq!(
+            companion,
+            Some(Tracked {
+                position: uwb,
+                velocity: Point::default()
+            })
+        );
+        assert_eq!(people.len(), 2);
     }
 
     #[test]

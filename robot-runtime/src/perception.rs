@@ -5,8 +5,8 @@
 //! - [`scan_points`]: raw URG-04LX values to polar points (error codes below 20 mm and maximum-range returns
 //!   dropped; the laser is taken to sit at the robot's centre).
 //! - [`detect_people`]: split the scan where neighbouring returns jump by more than 0.1 m or beams without a
-//!   return lie between them, keep segments 0.05-0.25 m wide of at least 3 returns within 4.5 m (leg-sized),
-//!   pair legs less than 0.55 m apart into people (an unpaired leg is a person whose other leg is hidden).
+//!   return lie between them, keep segments 0.05-0.25 m wide of at least 3 returns within 4.5 m (leg-sized)
+//!   that stand in front of their background on at least one side (not pieces of a wall), pair legs less than 0.55 m apart into people (an unpaired leg is a person whose other leg is hidden).
 //! - [`Tracker`]: constant-velocity Kalman filters in the odometry frame, greedy nearest-neighbour
 //!   association inside a 0.6 m gate, tracks confirmed after 3 detections and deleted after 5 missed scans.
 //! - [`obstacle_points`]: the returns that are not people (within 0.35 m of a tracked person's centre), so
@@ -32,36 +32,61 @@ const LEG_MIN: f32 = 0.05;
 const LEG_MAX: f32 = 0.25;
 const LEG_RANGE: f32 = 4.5;
 const PAIR: f32 = 0.55;
+/// How much farther than a leg the return beside it must be (or no return at all) on at least one side: a leg
+/// stands in front of its background. Without this test, a wall seen at a grazing angle, where neighbouring
+/// returns lie about [`JUMP`] apart, breaks into leg-sized pieces; on the emulated runtime 37-70% of the tracks
+/// were such ghosts (`docs/ablations.md`, session 9). A wall's pieces are at most a little over `JUMP` from
+/// their neighbours; a leg in front of a wall 0.3 m behind it is lost (a person with their back to a wall).
+const BACKGROUND: f32 = 0.3;
+
+/// Whether two returns, neighbours in beam order, belong to one surface (no jump, no empty beams between).
+fn same_surface(a: &Polar, b: &Polar) -> bool {
+    a.to_point().distance(b.to_point()) <= JUMP && (b.phi - a.phi).abs() <= 1.5 * STEP_ANGLE
+}
 
 /// People in the robot frame from polar points in beam order.
 pub fn detect_people(points: &[Polar]) -> Vec<Point> {
-    let mut legs: Vec<Point> = Vec::new();
-    let mut segment: Vec<Point> = Vec::new();
-    let mut flush = |segment: &mut Vec<Point>| {
-        if segment.len() >= 3 {
-            let width = segment[0].distance(segment[segment.len() - 1]);
-            let n = segment.len() as f32;
-            let c = Point::new(
-                segment.iter().map(|p| p.x).sum::<f32>() / n,
-                segment.iter().map(|p| p.y).sum::<f32>() / n,
-            );
-            if (LEG_MIN..=LEG_MAX).contains(&width) && libm::hypotf(c.x, c.y) <= LEG_RANGE {
-                legs.push(c);
-            }
+    // Segments as index ranges of `points`: split where the range jumps or beams without a return lie between.
+    let mut segments: Vec<(usize, usize)> = Vec::new();
+    let mut start = 0;
+    for i in 1..=points.len() {
+        if i == points.len() || !same_surface(&points[i - 1], &points[i]) {
+            segments.push((start, i));
+            start = i;
         }
-        segment.clear();
-    };
-    let mut last: Option<(Point, f32)> = None;
-    for q in points {
-        let p = q.to_point();
-        // A new segment where the range jumps, or where beams without a return lie between.
-        if last.is_some_and(|(l, phi)| l.distance(p) > JUMP || (q.phi - phi).abs() > 1.5 * STEP_ANGLE) {
-            flush(&mut segment);
-        }
-        segment.push(p);
-        last = Some((p, q.phi));
     }
-    flush(&mut segment);
+    // Whether the return beside a segment's end (at `beside`, next to `end`) is background: none in the
+    // neighbouring beam, or farther than the end's return by more than BACKGROUND. (Compared with the end,
+    // not the segment's nearest return: along a grazing wall the range falls by ~0.1 m a beam, so the wall
+    // beyond a 4-return piece lies 0.3 m behind the piece's nearest return.)
+    let background = |end: usize, beside: Option<usize>| match beside.and_then(|k| points.get(k)) {
+        Some(q) if (q.phi - points[end].phi).abs() <= 1.5 * STEP_ANGLE => q.d > points[end].d + BACKGROUND,
+        _ => true,
+    };
+    let mut legs: Vec<Point> = Vec::new();
+    for &(a, b) in &segments {
+        if b - a < 3 {
+            continue;
+        }
+        let seg = &points[a..b];
+        let (first, last) = (seg[0].to_point(), seg[seg.len() - 1].to_point());
+        let n = seg.len() as f32;
+        let surface = Point::new(
+            seg.iter().map(|q| q.to_point().x).sum::<f32>() / n,
+            seg.iter().map(|q| q.to_point().y).sum::<f32>() / n,
+        );
+        // The returns lie on the leg's near side: for a circle of radius r = width / 2 whose front half is
+        // seen, their mean lies r·π/4 nearer than its centre along the bearing (mean of r·cos θ over returns
+        // evenly spaced across it). Without this a person is placed ~5 cm too near and, seen from one side
+        // with one leg hidden, ~10 cm off (session 9's companion error, `docs/ablations.md`).
+        let range = libm::hypotf(surface.x, surface.y).max(1e-3);
+        let push = core::f32::consts::FRAC_PI_8 * first.distance(last) / range;
+        let c = Point::new(surface.x * (1.0 + push), surface.y * (1.0 + push));
+        let in_front = background(a, a.checked_sub(1)) || background(b - 1, Some(b));
+        if (LEG_MIN..=LEG_MAX).contains(&first.distance(last)) && libm::hypotf(c.x, c.y) <= LEG_RANGE && in_front {
+            legs.push(c);
+        }
+    }
     // Pair legs, closest pairs first.
     let mut pairs: Vec<(f32, usize, usize)> = Vec::new();
     for i in 0..legs.len() {
@@ -268,6 +293,57 @@ mod tests {
         );
         // Error codes and maximum-range returns are not points.
         assert_eq!(scan_points(&[6, 19, 5600, 1000], FIRST_STEP, 5600).len(), 1);
+    }
+
+    #[test]
+    fn a_wall_seen_at_a_grazing_angle_is_not_people_however_noisy() {
+        // A corridor's walls at y = ±0.78 m, as the emulated URG-04LX sees them (range noise σ = 0.5% of the
+        // range beyond 1 m): where neighbouring returns lie about 0.1 m apart the noise breaks the walls
+        // into leg-sized pieces (the emulated runtime tracked 1.6 such ghosts a period in the corridor).
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut pieces = 0;
+        for _ in 0..50 {
+            let raw: Vec<u32> = (0..N_BEAMS)
+                .map(|i| {
+                    let a = beam_angle(i);
+                    let r = if a.sin().abs() > 1e-3 {
+                        0.78 / a.sin().abs()
+                    } else {
+                        f32::INFINITY
+                    };
+                    let n: f32 = StandardNormal.sample(&mut rng);
+                    if r < 5.6 {
+                        ((r + 0.005 * r.max(1.0) * n) * 1000.0) as u32
+                    } else {
+                        5600
+                    }
+                })
+                .collect();
+            let pts = scan_points(&raw, FIRST_STEP, 5600);
+            pieces += detect_people(&pts).len();
+            // A person in the corridor is still seen beside the walls.
+            let mut with = raw.clone();
+            let legs = scan(&person(Point::new(3.0, 0.35)), f32::INFINITY);
+            for (w, l) in with.iter_mut().zip(&legs) {
+                *w = (*w).min(*l);
+            }
+            let people = detect_people(&scan_points(&with, FIRST_STEP, 5600));
+            assert_eq!(people.len(), 1, "{people:?}");
+            assert!(people[0].distance(Point::new(3.0, 0.35)) < 0.05, "{people:?}");
+        }
+        assert_eq!(pieces, 0, "wall pieces taken for people");
+    }
+
+    #[test]
+    fn a_person_is_placed_at_the_centre_of_their_legs_not_on_their_near_side() {
+        for at in [Point::new(1.0, 0.0), Point::new(2.5, -1.0), Point::new(3.5, 1.5)] {
+            let people = detect_people(&scan_points(&scan(&person(at), f32::INFINITY), FIRST_STEP, 5600));
+            assert_eq!(people.len(), 1, "{people:?}");
+            // The returns' mean alone lies ~4 cm nearer (r·π/4 for legs of radius 5.5 cm).
+            assert!(people[0].distance(at) < 0.015, "{at:?}: {:?}", people[0]);
+        }
     }
 
     #[test]

@@ -113,7 +113,7 @@ fn setup_from_metadata(m: &BTreeMap<String, String>) -> Result<Setup, SessionErr
     // Absent from recordings made before the filters existed: they drove the policy alone.
     let filter = match m.get("filter").map(String::as_str) {
         None => Filter::None,
-        Some(name) => [Filter::None, Filter::Orca, Filter::Search]
+        Some(name) => Filter::ALL
             .into_iter()
             .find(|f| f.name() == name)
             .ok_or_else(|| bad("filter"))?,
@@ -387,7 +387,7 @@ mod tests {
             filter,
             timeouts: Timeouts::default(),
         };
-        for filter in [Filter::None, Filter::Orca, Filter::Search] {
+        for filter in Filter::ALL {
             let m = setup_metadata(&setup(filter), 7);
             assert_eq!(setup_from_metadata(&m).unwrap().filter, filter);
         }

@@ -73,24 +73,25 @@ fn the_same_scenario_twice_gives_identical_topics_and_replays_bit_for_bit() {
 }
 
 #[test]
-fn the_runtimes_filters_reach_the_goal_more_often_in_the_corridor_and_are_recorded() {
-    // The same 40 solo episodes (seed 7) behind each filter and without one.
-    let reached = |filter: Filter| -> usize {
+fn the_runtimes_filters_collide_less_often_in_the_corridor_and_are_recorded() {
+    // The same 40 SCN episodes (seed 7) behind each filter and without one: the episodes that end in a hit
+    // (measured: none 10, orca 2, search 2; `docs/ablations/session8/rig.sh` with SEED=7 counts the same).
+    let hits = |filter: Filter| -> usize {
         (0..40)
             .filter(|&k| {
                 let s = Scenario {
                     filter,
-                    ..scenario("corridor", None, Mode::Solo, 7, k)
+                    ..scenario("corridor", None, Mode::Scn, 7, k)
                 };
                 let (report, _) = run(&s, None::<Cursor<Vec<u8>>>).expect("the emulated run completes");
-                report.world_end.unwrap_or_default().starts_with("RG")
+                report.world_end.unwrap_or_default().starts_with('H')
             })
             .count()
     };
-    let (none, orca, search) = (reached(Filter::None), reached(Filter::Orca), reached(Filter::Search));
+    let (none, orca, search) = (hits(Filter::None), hits(Filter::Orca), hits(Filter::Search));
     assert!(
-        orca > none && search > none,
-        "RG: none {none}, orca {orca}, search {search}"
+        orca < none && search < none,
+        "episodes ending in a hit: none {none}, orca {orca}, search {search}"
     );
     // The filter goes into the recording, and the replay runs with it.
     let runs: Vec<Vec<u8>> = [Filter::None, Filter::Orca, Filter::Search]
