@@ -34,6 +34,29 @@ impl Action {
     }
 }
 
+/// A base's acceleration limits: (growing, shrinking) translational speed (m/s²) and rotational speed (rad/s²),
+/// "growing" meaning a change that increases the value (as kobuki_core's AccelerationLimiter reads them).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Acceleration {
+    pub v_t: (f32, f32),
+    pub v_r: (f32, f32),
+}
+
+impl Acceleration {
+    /// The velocities `dt` seconds after `from`, moving towards `to` within the limits.
+    pub fn limit(self, from: Action, to: Action, dt: f32) -> Action {
+        let step = |a: f32, b: f32, (up, down): (f32, f32)| {
+            let d = b - a;
+            if d >= 0.0 {
+                a + d.min(up * dt)
+            } else {
+                a + d.max(-down * dt)
+            }
+        };
+        Action::new(step(from.v_t, to.v_t, self.v_t), step(from.v_r, to.v_r, self.v_r))
+    }
+}
+
 /// sin(u)/u, accurate near 0 (where the quotient loses all digits).
 fn sinc(u: f32) -> f32 {
     if u.abs() < 1e-3 {

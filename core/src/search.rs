@@ -5,9 +5,10 @@
 //! it only what the robot has, on the robot and in the simulator alike.
 
 use crate::geometry::segment_distance;
+use crate::kinematics::{self, Acceleration};
 use crate::termination::{self, Outcome, TrueDistances};
 use crate::tracking::Tracked;
-use crate::{kinematics, wrap_angle, Action, ObstacleFeatures, Params, Point, Pose};
+use crate::{wrap_angle, Action, ObstacleFeatures, Params, Point, Pose};
 
 /// Steps of the three segments.
 pub const SEGMENTS: [u32; 3] = [5, 10, 15];
@@ -41,15 +42,26 @@ pub trait World {
         -> f32;
     /// The companion's position after step `h`; None in solo.
     fn companion(&self, h: usize) -> Option<Point>;
+    /// The distance from `here` to the companion after step `h`, as the termination judges it.
+    fn companion_distance(&self, h: usize, here: Point) -> Option<f32> {
+        self.companion(h).map(|c| here.distance(c))
+    }
     fn nearest_obstacle(&self, here: Point) -> f32;
     /// The distance left to the goal's edge from `pose`, and the heading of the way there.
     fn way_to_goal(&self, pose: Pose) -> (f32, f32);
+    /// The base's acceleration limits, if the rollouts are to respect them (the robot: a Kobuki needs 1.2 s to
+    /// stop from 0.7 m/s); None: velocities change at once, as in the simulator's kinematics.
+    fn acceleration(&self) -> Option<Acceleration> {
+        None
+    }
 }
 
 /// A node of the search tree.
 #[derive(Clone)]
 pub struct Node<S> {
     pub pose: Pose,
+    /// The velocities the robot moves at (under [`World::acceleration`] they lag the commanded ones).
+    pub velocity: Action,
     /// Steps into the horizon.
     pub h: usize,
     /// Discounted reward so far, and the discount of the next step.
@@ -60,8 +72,14 @@ pub struct Node<S> {
 
 impl<S> Node<S> {
     pub fn root(pose: Pose, state: S) -> Self {
+        Node::moving(pose, Action::STOP, state)
+    }
+
+    /// A root at `pose` moving at `velocity` (what matters under [`World::acceleration`]).
+    pub fn moving(pose: Pose, velocity: Action, state: S) -> Self {
         Node {
             pose,
+            velocity,
             h: 0,
             value: 0.0,
             discount: 1.0,
@@ -92,16 +110,22 @@ pub fn rollout<W: World>(
     steps: u32,
 ) -> Result<Node<W::State>, f32> {
     let p = world.params();
+    let limits = world.acceleration();
     for _ in 0..steps {
         let before = node.pose.position();
-        let velocity = action.velocity(node.pose.phi);
-        node.pose = kinematics::step(node.pose, action, p.dt);
+        let moving = match limits {
+            Some(a) => a.limit(node.velocity, action, p.dt),
+            None => action,
+        };
+        node.velocity = moving;
+        let velocity = moving.velocity(node.pose.phi);
+        node.pose = kinematics::step(node.pose, moving, p.dt);
         let here = node.pose.position();
         let nearest_pedestrian = world.nearest_pedestrian(&mut node.state, node.h, before, here, velocity);
         let distances = TrueDistances {
             goal: here.distance(world.goal()),
             nearest_pedestrian,
-            companion: world.companion(node.h).map(|c| here.distance(c)),
+            companion: world.companion_distance(node.h, here),
             nearest_obstacle: world.nearest_obstacle(here),
         };
         node.h += 1;
@@ -160,6 +184,11 @@ pub fn plan<W: World>(world: &W, root: Node<W::State>, wanted: Option<Action>) -
     best_action.1
 }
 
+/// The room (m) the robot's search filter keeps beyond the collision distance from the companion: on the emulated
+/// runtime, behind a companion whose laser track lags and scatters by a few cm, the search without it drove into
+/// them in 6.7% of the corridor's SCN episodes, with it 0.7% (300 episodes; `docs/ablations.md`, session 9).
+pub const COMPANION_MARGIN: f32 = 0.1;
+
 /// The most people [`RobotWorld`] predicts (the nearest).
 pub const MAX_PEOPLE: usize = 16;
 
@@ -172,11 +201,14 @@ pub struct RobotWorld {
     pub goal: Point,
     /// Room (m) kept beyond the collision distance from predicted people.
     pub margin: f32,
+    /// Room (m) kept beyond the collision distance from the companion ([`RobotWorld::with_companion_margin`]).
+    pub companion_margin: f32,
     people: [[Point; HORIZON]; MAX_PEOPLE],
     n_people: usize,
     companion: Option<[Point; HORIZON]>,
     walls: [(Point, Point); 5],
     n_walls: usize,
+    acceleration: Option<Acceleration>,
 }
 
 /// A person's positions over the horizon (index 0: one step ahead) at constant velocity.
@@ -216,6 +248,8 @@ impl RobotWorld {
             companion: companion.map(|c| constant_velocity(c.position, c.velocity, p.dt)),
             walls: [(Point::default(), Point::default()); 5],
             n_walls: 0,
+            acceleration: None,
+            companion_margin: 0.0,
         };
         for t in people {
             let row = constant_velocity(t.position, t.velocity, p.dt);
@@ -238,9 +272,28 @@ impl RobotWorld {
         }
         world
     }
+
+    /// The same world, keeping `margin` (m) beyond the collision distance from the companion.
+    pub fn with_companion_margin(self, margin: f32) -> Self {
+        RobotWorld {
+            companion_margin: margin,
+            ..self
+        }
+    }
+
+    /// The same world, its rollouts within the base's acceleration limits (root them with [`Node::moving`]).
+    pub fn with_acceleration(self, acceleration: Acceleration) -> Self {
+        RobotWorld {
+            acceleration: Some(acceleration),
+            ..self
+        }
+    }
 }
 
 impl World for RobotWorld {
+    fn acceleration(&self) -> Option<Acceleration> {
+        self.acceleration
+    }
     type State = ();
     fn params(&self) -> &Params {
         &self.params
@@ -261,6 +314,10 @@ impl World for RobotWorld {
     fn companion(&self, h: usize) -> Option<Point> {
         self.companion.as_ref().map(|c| c[h])
     }
+    /// Less the companion's margin.
+    fn companion_distance(&self, h: usize, here: Point) -> Option<f32> {
+        self.companion(h).map(|c| here.distance(c) - self.companion_margin)
+    }
     fn nearest_obstacle(&self, here: Point) -> f32 {
         self.walls[..self.n_walls]
             .iter()
@@ -274,5 +331,43 @@ impl World for RobotWorld {
             (here.distance(self.goal) - self.params.goal_radius).max(0.0),
             libm::atan2f(to.y, to.x),
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn under_acceleration_limits_a_stop_takes_room_the_rollout_counts() {
+        // The robot drives at 0.7 m/s towards a person standing 0.7 m ahead. Stopping at once leaves 0.7 m;
+        // braking at a Kobuki's 0.6 m/s² takes 0.37 m and ends within the 0.4 m collision distance.
+        let p = Params::PAPER;
+        let person = Tracked {
+            position: Point::new(0.7, 0.0),
+            velocity: Point::default(),
+        };
+        let pose = Pose::new(0.0, 0.0, 0.0);
+        let world = RobotWorld::new(
+            &p,
+            pose,
+            Point::new(0.0, 10.0),
+            &[person],
+            None,
+            &ObstacleFeatures::empty(&p),
+            0.0,
+        );
+        let moving = Action::new(0.7, 0.0);
+        assert!(rollout(&world, Node::moving(pose, moving, ()), Action::STOP, 15).is_ok());
+        let kobuki = Acceleration {
+            v_t: (0.5, 0.6),
+            v_r: (3.5, 4.2),
+        };
+        let limited = world.clone().with_acceleration(kobuki);
+        assert!(rollout(&limited, Node::moving(pose, moving, ()), Action::STOP, 15).is_err());
+        // From rest, the node carries the velocity that lags the command: 2 steps at 0.5 m/s² make 0.1 m/s.
+        let after = rollout(&limited, Node::moving(pose, Action::STOP, ()), Action::new(0.7, 0.0), 2);
+        let v = after.map(|n| n.velocity.v_t).unwrap_or(f32::NAN);
+        assert!((v - 0.1).abs() < 1e-6, "{v}");
     }
 }

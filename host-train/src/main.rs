@@ -57,9 +57,9 @@ enum PlannerKind {
     SearchCvView,
     /// The search, taking the people the robot's tracker reports to stand still.
     SearchStandingView,
-    /// What rpl-robot drives: the policy (--policy FILE) behind ORCA as a safety filter (rpl_core::shield, a
-    /// departure from the paper), told of what the robot's tracker and laser report: the policy's command
-    /// unless ORCA forbids it, then ORCA's nearest allowed velocity.
+    /// The policy (--policy FILE) behind ORCA as a safety filter (rpl_core::shield, a departure from the
+    /// paper), told of what the robot's tracker and laser report: the policy's command unless ORCA forbids
+    /// it, then ORCA's nearest allowed velocity (rpl-robot --filter orca).
     PolicyOrca,
     /// A research planner (not on the robot): the policy (--policy FILE) behind the search as a predictive
     /// safety filter (rpl_train::search::GuardedPolicy; constant-velocity prediction of what the robot's tracker
@@ -68,8 +68,9 @@ enum PlannerKind {
     /// A research planner: the policy behind the search filter (as policy-search), then behind ORCA's
     /// (as policy-orca).
     PolicySearchOrca,
-    /// A research planner: the policy behind ORCA's filter (as policy-orca), then behind the search's (as
-    /// policy-search).
+    /// What rpl-robot drives: the policy behind ORCA's filter (as policy-orca), then behind the search's
+    /// (as policy-search, told what the robot knows whatever --search-knows and --search-margin say, keeping
+    /// rpl_core::search::COMPANION_MARGIN from the companion).
     PolicyOrcaSearch,
 }
 
@@ -362,8 +363,8 @@ struct SimArgs {
     /// The crowd data directory (for the recorded scenes).
     #[arg(long, env = "RPL_DATA_DIR")]
     data: Option<PathBuf>,
-    /// Default: what rpl-robot drives, the built-in policy behind its safety filter.
-    #[arg(long, value_enum, default_value = "policy-orca")]
+    /// Default: what rpl-robot drives, the built-in policy behind its safety filters.
+    #[arg(long, value_enum, default_value = "policy-orca-search")]
     planner: PlannerKind,
     #[command(flatten)]
     planner_options: PlannerOptions,
@@ -770,10 +771,8 @@ fn make_planner(
             params,
             orca,
         )),
-        (PlannerKind::PolicyOrcaSearch, Some((w, layout))) => Box::new(GuardedPolicy::new(
+        (PlannerKind::PolicyOrcaSearch, Some((w, layout))) => Box::new(GuardedPolicy::as_on_the_robot(
             ShieldedPolicy::new(PolicyPlanner::new(w.clone(), *layout), params, orca),
-            search.search_margin,
-            search.search_knows,
         )),
         (PlannerKind::SearchTrueFuture, _) => Box::new(SearchPlanner::new(Foresight::TrueFuture, search.search_margin)),
         (PlannerKind::SearchCvAll, _) => {

@@ -305,6 +305,8 @@ pub struct GuardedPolicy<P: Planner = PolicyPlanner> {
     pub policy: P,
     pub search: SearchPlanner,
     pub knows: Knows,
+    /// Room (m) kept from the companion with [`Knows::Robot`] ([`RobotWorld::with_companion_margin`]).
+    pub companion_margin: f32,
 }
 
 /// What the search knows of the world beside the people.
@@ -323,6 +325,17 @@ impl<P: Planner> GuardedPolicy<P> {
             policy,
             search: SearchPlanner::new(Foresight::ConstantVelocityView, margin),
             knows,
+            companion_margin: 0.0,
+        }
+    }
+
+    /// The filter as rpl-robot runs it: what the robot knows, no margin from pedestrians,
+    /// [`rpl_core::search::COMPANION_MARGIN`] from the companion. (The robot's also plans within the Kobuki's
+    /// acceleration limits, which the simulator's kinematics do not have.)
+    pub fn as_on_the_robot(policy: P) -> Self {
+        GuardedPolicy {
+            companion_margin: search::COMPANION_MARGIN,
+            ..GuardedPolicy::new(policy, 0.0, Knows::Robot)
         }
     }
 }
@@ -354,7 +367,8 @@ impl<P: Planner> Planner for GuardedPolicy<P> {
                     companion,
                     &view.sensed.obs.obstacles(),
                     self.search.margin,
-                );
+                )
+                .with_companion_margin(self.companion_margin);
                 search::plan(&world, Node::root(view.pose, ()), Some(wanted))
             }
         }

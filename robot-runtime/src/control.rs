@@ -199,11 +199,13 @@ pub struct Controller {
     /// The newest scan's raw values (mm; below 20: error codes) and its first step, for recordings.
     raw_scan: Option<(u16, Vec<u32>)>,
     scan_used: Option<f64>,
+    /// At this tick, how long ago (s) the scan behind the tracks arrived: the filters see people moved on by it.
+    track_age: f32,
     last_feedback: Option<f64>,
     tags: std::collections::HashMap<String, (f64, Point)>,
     action: Action,
     stopped: Option<StopReason>,
-    /// The ORCA filter (used with [`Filter::Orca`]).
+    /// The ORCA filter (used with [`Filter::Orca`] and [`Filter::OrcaSearch`]).
     shield: Shield,
 }
 
@@ -228,6 +230,7 @@ impl Controller {
             scan: None,
             raw_scan: None,
             scan_used: None,
+            track_age: 0.0,
             last_feedback: None,
             tags: Default::default(),
             action: Action::STOP,
@@ -396,32 +399,38 @@ impl Controller {
         obstacles: &ObstacleFeatures,
     ) -> Action {
         let (people, companion) = self.people_and_companion(companion);
-        let world = search::RobotWorld::new(&self.params, odom, goal, &people, companion, obstacles, 0.0);
-        search::plan(&world, search::Node::root(odom, ()), Some(wanted))
+        // The rollouts move within the Kobuki's acceleration limits from the velocity last commanded: without
+        // them the search counted on stopping or swerving at once (session 9, `docs/ablations.md`).
+        let world = search::RobotWorld::new(&self.params, odom, goal, &people, companion, obstacles, 0.0)
+            .with_companion_margin(search::COMPANION_MARGIN)
+            .with_acceleration(crate::kobuki::ACCELERATION);
+        search::plan(&world, search::Node::moving(odom, self.action, ()), Some(wanted))
     }
 
     /// The tracked pedestrians (the companion's own laser track left out) and the companion: its laser track
-    /// (position and velocity) when the tracker has one within [`COMPANION_GATE`] of its UWB position, else
+    /// (position, moved on by the scan's age, and velocity) when the tracker has one within [`COMPANION_GATE`] of its UWB position, else
     /// the UWB position, standing. UWB names the companion; the laser places it: the DWM1001's fixes scatter
     /// by 0.1-0.2 m between periods (two tags' noise and the frame alignment) where the leg tracker's
     /// filtered position is within a few cm, and behind its companion the search filter took the UWB
     /// scatter for room and ran into them (`docs/ablations.md`, session 9).
     fn people_and_companion(&self, companion: Option<Point>) -> (Vec<Tracked>, Option<Tracked>) {
         let own = perception::companion_track(&self.tracker, companion, COMPANION_GATE);
+        // Tracks are as of their scan; the filters decide now: each moved on at its velocity by the scan's age.
+        let now = |t: &perception::PersonTrack| {
+            let (p, v) = (t.position(), t.velocity());
+            Tracked {
+                position: Point::new(p.x + v.x * self.track_age, p.y + v.y * self.track_age),
+                velocity: v,
+            }
+        };
         let people = self
             .tracker
             .confirmed()
             .filter(|t| Some(t.id) != own.map(|o| o.id))
-            .map(|t| Tracked {
-                position: t.position(),
-                velocity: t.velocity(),
-            })
+            .map(now)
             .collect();
         let companion = match own {
-            Some(t) => Some(Tracked {
-                position: t.position(),
-                velocity: t.velocity(),
-            }),
+            Some(t) => Some(now(t)),
             None => companion.map(|position| Tracked {
                 position,
                 velocity: Point::default(),
@@ -444,6 +453,7 @@ impl Controller {
             Action::STOP
         } else {
             self.update_people();
+            self.track_age = self.scan_used.map_or(0.0, |s| (t - s) as f32).clamp(0.0, 0.2);
             let odom = self.odometry.pose();
             let scan = self.scan.as_ref().map(|s| s.1.clone()).unwrap_or_default();
             let people_robot: Vec<Point> = self

@@ -89,7 +89,7 @@ fn rpl_robot_drives_the_emulated_devices_to_the_goal_in_real_time() {
     std::fs::create_dir_all(&dir).unwrap();
     let recording = dir.join("run.mcap");
     let mut room = Room::new();
-    let s = setup(&room, rpl_runtime::control::Filter::Orca);
+    let s = setup(&room, rpl_runtime::control::Filter::OrcaSearch);
     let (tx, rx) = mpsc::channel();
     let stop = AtomicBool::new(false);
     let served = std::thread::scope(|scope| {

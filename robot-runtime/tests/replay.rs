@@ -20,7 +20,7 @@ fn record_with(policy: &[u8]) -> Vec<u8> {
         companion_tag: Some("0002".into()),
         goal: Goal::Fixed(Point::new(6.0, 0.0)),
         initial_heading: None,
-        filter: Filter::Orca,
+        filter: Filter::OrcaSearch,
         timeouts: Timeouts::default(),
     };
     let mut buf = Cursor::new(Vec::new());

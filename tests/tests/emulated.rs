@@ -21,7 +21,7 @@ fn scenario<'a>(scene: &str, data: Option<&'a Path>, mode: Mode, seed: u64, epis
         episode,
         policy: rpl_core::SHIPPED_POLICY,
         uwb_sigma: 0.05,
-        filter: Filter::Orca,
+        filter: Filter::OrcaSearch,
     }
 }
 
@@ -75,7 +75,8 @@ fn the_same_scenario_twice_gives_identical_topics_and_replays_bit_for_bit() {
 #[test]
 fn the_runtimes_filters_collide_less_often_in_the_corridor_and_are_recorded() {
     // The same 40 SCN episodes (seed 7) behind each filter and without one: the episodes that end in a hit
-    // (measured: none 10, orca 2, search 2; `docs/ablations/session8/rig.sh` with SEED=7 counts the same).
+    // (`FILTERS="none orca search orca-search" SEED=7 docs/ablations/session8/rig.sh corridor scn 40` counts
+    // the same: none 13, orca 1, search 1, orca-search 4).
     let hits = |filter: Filter| -> usize {
         (0..40)
             .filter(|&k| {
@@ -88,13 +89,13 @@ fn the_runtimes_filters_collide_less_often_in_the_corridor_and_are_recorded() {
             })
             .count()
     };
-    let (none, orca, search) = (hits(Filter::None), hits(Filter::Orca), hits(Filter::Search));
+    let [none, orca, search, both] = Filter::ALL.map(hits);
     assert!(
-        orca < none && search < none,
-        "episodes ending in a hit: none {none}, orca {orca}, search {search}"
+        orca < none && search < none && both < none,
+        "episodes ending in a hit: none {none}, orca {orca}, search {search}, orca-search {both}"
     );
     // The filter goes into the recording, and the replay runs with it.
-    let runs: Vec<Vec<u8>> = [Filter::None, Filter::Orca, Filter::Search]
+    let runs: Vec<Vec<u8>> = Filter::ALL
         .into_iter()
         .map(|filter| {
             recorded(&Scenario {

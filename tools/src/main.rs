@@ -93,7 +93,7 @@ enum Command {
         #[arg(long, default_value_t = 0.05)]
         uwb_sigma: f32,
         /// What stands between the policy and the motors, as `rpl-robot run --filter`.
-        #[arg(long, value_enum, default_value = "orca")]
+        #[arg(long, value_enum, default_value = "orca-search")]
         filter: rpl_runtime::control::Filter,
         /// Record the run (MCAP: raw bytes of every port, decoded topics, the world's truth on /sim/truth).
         #[arg(long, conflicts_with = "serve")]

@@ -13,12 +13,13 @@
 use super::base::Base;
 use super::dwm::Listener;
 use super::urg::Urg;
-use super::{cast_legs, World};
+use super::{cast_legs, Walker, World};
 use crate::control::Port;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use rpl_core::laser::N_BEAMS;
+use rpl_core::Point;
 use serialport::{SerialPort, TTYPort};
 use std::time::Duration;
 
@@ -169,10 +170,26 @@ impl Devices {
         if t % 20 == 10 {
             step.sends.push((Port::Base, self.base.feedback()));
         }
+        // The world moves in steps of 0.1 s, the devices measure in between: people are seen where they have
+        // walked to since the step (the robot's pose is the base's, every 10 ms). Without this the laser saw
+        // the world 50 ms late and the UWB tags 70 ms late, on top of the runtime's own latency.
+        let since_step = (t % 100) as f32 / 1000.0;
+        let started = self.started;
+        let now = |w: Walker| match started {
+            true => Walker {
+                position: Point::new(
+                    w.position.x + w.velocity.x * since_step,
+                    w.position.y + w.velocity.y * since_step,
+                ),
+                ..w
+            },
+            false => w,
+        };
         if t % 100 == 50 {
             world.wall_ranges(pose, &mut self.ranges);
             let mut people = world.people();
             people.extend(world.companion());
+            let people: Vec<Walker> = people.into_iter().map(now).collect();
             cast_legs(pose, &people, &mut self.ranges);
             for r in self.ranges.iter_mut().filter(|r| r.is_finite()) {
                 // The URG-04LX's accuracy: ±10 mm to 1 m, ±1% beyond, taken as two standard deviations.
@@ -186,7 +203,7 @@ impl Devices {
         if t % 100 == 70 {
             let mut tags = vec![(ROBOT_TAG, pose.position())];
             if let Some(c) = world.companion() {
-                tags.push((COMPANION_TAG, c.position));
+                tags.push((COMPANION_TAG, now(c).position));
             }
             tags.push((GOAL_TAG, world.goal()));
             step.sends.push((Port::Uwb, self.dwm.update(&tags)));

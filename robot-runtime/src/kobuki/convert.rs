@@ -1,5 +1,7 @@
 //! The official (v, ω) → (speed, radius) conversion of kobuki_core's `DiffDrive::velocityCommands`.
 
+use rpl_core::kinematics::{Acceleration, Action};
+
 /// The Kobuki's wheel base ("bias"), m.
 pub const WHEEL_BASE_M: f64 = 0.23;
 
@@ -32,19 +34,17 @@ pub fn base_control(vx: f64, wz: f64) -> (i16, i16) {
 /// and shrinking translational speed (m/s²), growing and shrinking rotational speed (rad/s²).
 pub const ACCEL: (f32, f32) = (0.5, 0.6);
 pub const ANG_ACCEL: (f32, f32) = (3.5, 4.2);
+/// The same as rpl-core's [`Acceleration`], which the search filter plans with.
+pub const ACCELERATION: Acceleration = Acceleration {
+    v_t: ACCEL,
+    v_r: ANG_ACCEL,
+};
 
 /// One step of `dt` seconds from (v, ω) `from` towards `to` within [`ACCEL`] and [`ANG_ACCEL`]: "up" limits a
 /// change that increases the value, "down" one that decreases it, per sign of the change as the limiter does.
 pub fn limit_acceleration(from: (f32, f32), to: (f32, f32), dt: f32) -> (f32, f32) {
-    let step = |a: f32, b: f32, (up, down): (f32, f32)| {
-        let d = b - a;
-        if d >= 0.0 {
-            a + d.min(up * dt)
-        } else {
-            a + d.max(-down * dt)
-        }
-    };
-    (step(from.0, to.0, ACCEL), step(from.1, to.1, ANG_ACCEL))
+    let a = ACCELERATION.limit(Action::new(from.0, from.1), Action::new(to.0, to.1), dt);
+    (a.v_t, a.v_r)
 }
 
 /// The inverse of [`base_control`], as the base executes a Base Control command: (v m/s, ω rad/s).

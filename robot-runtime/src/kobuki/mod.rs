@@ -16,7 +16,7 @@ mod convert;
 mod feedback;
 mod frame;
 
-pub use convert::{base_control, limit_acceleration, velocities, ACCEL, ANG_ACCEL, WHEEL_BASE_M};
+pub use convert::{base_control, limit_acceleration, velocities, ACCEL, ACCELERATION, ANG_ACCEL, WHEEL_BASE_M};
 pub use feedback::{
     basic, emit_feedback, emit_inertial, inertial, BaseError, BasicSensorData, Feedback, FeedbackDecoder,
     FeedbackError, GyroSamples, SubPayload, Version, MAX_SUB_PAYLOADS,
