@@ -376,7 +376,8 @@ impl Controller {
     }
 
     /// `wanted` behind the shield, everything in the odometry frame: the tracked pedestrians with their filtered
-    /// velocities, the companion ([`Controller::people_and_companion`]), the laser's obstacle features, the robot moving at its last command.
+    /// velocities, the companion ([`Controller::people_and_companion`]), the laser's obstacle features, the robot
+    /// moving at its last command.
     fn shielded(&self, wanted: Action, odom: Pose, companion: Option<Point>, obstacles: &ObstacleFeatures) -> Action {
         let (people, companion) = self.people_and_companion(companion);
         let around = shield::Surroundings {
@@ -408,11 +409,11 @@ impl Controller {
     }
 
     /// The tracked pedestrians (the companion's own laser track left out) and the companion: its laser track
-    /// (position, moved on by the scan's age, and velocity) when the tracker has one within [`COMPANION_GATE`] of its UWB position, else
-    /// the UWB position, standing. UWB names the companion; the laser places it: the DWM1001's fixes scatter
-    /// by 0.1-0.2 m between periods (two tags' noise and the frame alignment) where the leg tracker's
-    /// filtered position is within a few cm, and behind its companion the search filter took the UWB
-    /// scatter for room and ran into them (`docs/ablations.md`, session 9).
+    /// when the tracker has one within [`COMPANION_GATE`] of its UWB position, else the UWB position, standing;
+    /// every track moved on at its velocity by its scan's age. UWB names the companion; the laser places it:
+    /// the DWM1001's fixes scatter by 0.1-0.2 m between periods (two tags' noise and the frame alignment) where
+    /// the leg tracker's filtered position is within a few cm, and behind its companion the search filter took
+    /// the UWB scatter for room and ran into them (`docs/ablations.md`, session 9).
     fn people_and_companion(&self, companion: Option<Point>) -> (Vec<Tracked>, Option<Tracked>) {
         let own = perception::companion_track(&self.tracker, companion, COMPANION_GATE);
         // Tracks are as of their scan; the filters decide now: each moved on at its velocity by the scan's age.

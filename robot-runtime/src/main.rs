@@ -64,8 +64,8 @@ enum Command {
         /// What stands between the policy's command and the motors: `orca` (rpl_core::shield: ORCA among the
         /// tracked people, the companion and the laser's obstacle points, overriding the policy only where its
         /// command would collide within ORCA's horizons), `search` (the receding-horizon search as a predictive
-        /// filter, rpl_core::search), `orca-search` (both, ORCA's first; the default) or `none` (the policy alone, the
-        /// paper's).
+        /// filter, rpl_core::search), `orca-search` (both, ORCA's first; the default) or `none` (the policy
+        /// alone, the paper's).
         #[arg(long, value_enum, default_value = "orca-search")]
         filter: Filter,
         /// Record the run as MCAP.

@@ -6,7 +6,8 @@
 //!   dropped; the laser is taken to sit at the robot's centre).
 //! - [`detect_people`]: split the scan where neighbouring returns jump by more than 0.1 m or beams without a
 //!   return lie between them, keep segments 0.05-0.25 m wide of at least 3 returns within 4.5 m (leg-sized)
-//!   that stand in front of their background on at least one side (not pieces of a wall), pair legs less than 0.55 m apart into people (an unpaired leg is a person whose other leg is hidden).
+//!   that stand in front of their background on at least one side (not pieces of a wall), pair legs less than
+//!   0.55 m apart into people (an unpaired leg is a person whose other leg is hidden).
 //! - [`Tracker`]: constant-velocity Kalman filters in the odometry frame, greedy nearest-neighbour
 //!   association inside a 0.6 m gate, tracks confirmed after 3 detections and deleted after 5 missed scans.
 //! - [`obstacle_points`]: the returns that are not people (within 0.35 m of a tracked person's centre), so
