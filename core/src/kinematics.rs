@@ -42,6 +42,13 @@ pub struct Acceleration {
     pub v_r: (f32, f32),
 }
 
+/// The Kobuki's: kobuki_core's AccelerationLimiter defaults (`../shared/protocols/kobuki.md` §5), which the
+/// runtime obeys and the simulator can model (`rpl-train --base kobuki`).
+pub const KOBUKI_ACCELERATION: Acceleration = Acceleration {
+    v_t: (0.5, 0.6),
+    v_r: (3.5, 4.2),
+};
+
 impl Acceleration {
     /// The velocities `dt` seconds after `from`, moving towards `to` within the limits.
     pub fn limit(self, from: Action, to: Action, dt: f32) -> Action {

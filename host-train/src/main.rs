@@ -86,6 +86,14 @@ struct WorldArgs {
     /// `mixed`: each episode one of the two with equal odds.
     #[arg(long, value_enum, default_value = "replay")]
     pedestrians: Pedestrians,
+    /// The simulator's model of the robot's tracker: `ideal` sees everyone in the detector's view and range;
+    /// `occluding` also hides a pedestrian wholly behind a nearer person (research, session 9).
+    #[arg(long, value_enum, default_value = "ideal")]
+    tracker_model: rpl_train::sim::tracker::TrackerModel,
+    /// The simulator's robot base: `ideal` (velocities change at once, the paper's) or `kobuki` (within the
+    /// Kobuki's acceleration limits, as on the robot; research, session 9).
+    #[arg(long, value_enum, default_value = "ideal")]
+    base: rpl_train::sim::tracker::BaseModel,
 }
 
 impl WorldArgs {
@@ -95,6 +103,8 @@ impl WorldArgs {
             pace: self.pace,
             group_mates: self.group_mates,
             pedestrians: self.pedestrians,
+            tracker: self.tracker_model,
+            base: self.base,
         }
     }
 }

@@ -369,7 +369,17 @@ impl<P: Planner> Planner for GuardedPolicy<P> {
                     self.search.margin,
                 )
                 .with_companion_margin(self.companion_margin);
-                search::plan(&world, Node::root(view.pose, ()), Some(wanted))
+                match view.episode.spec.base {
+                    crate::sim::tracker::BaseModel::Ideal => {
+                        search::plan(&world, Node::root(view.pose, ()), Some(wanted))
+                    }
+                    // As on the robot: plan within the base's limits from the velocity it moves at.
+                    crate::sim::tracker::BaseModel::Kobuki => search::plan(
+                        &world.with_acceleration(rpl_core::kinematics::KOBUKI_ACCELERATION),
+                        Node::moving(view.pose, view.episode.last_action(), ()),
+                        Some(wanted),
+                    ),
+                }
             }
         }
     }
@@ -416,6 +426,8 @@ mod tests {
             max_steps: 300,
             person: None,
             crowd,
+            tracker: crate::sim::tracker::TrackerModel::Ideal,
+            base: crate::sim::tracker::BaseModel::Ideal,
         };
         (scene, spec)
     }

@@ -251,6 +251,7 @@ fn run(cli: Cli) -> Result<(), String> {
                     pace,
                     group_mates,
                     pedestrians,
+                    ..Default::default()
                 },
                 seed,
                 episode,

@@ -5,6 +5,7 @@ pub mod registry;
 
 use crate::sim::companion::CompanionPace;
 use crate::sim::crowd::{Motion, Pedestrians};
+use crate::sim::tracker::{BaseModel, TrackerModel};
 use crate::track::Track;
 use crate::world::grid::OccupancyGrid;
 use crate::world::ObstacleMap;
@@ -90,6 +91,10 @@ pub struct EpisodeConfig {
     pub pace: CompanionPace,
     pub group_mates: GroupMates,
     pub pedestrians: Pedestrians,
+    /// The simulator's model of the robot's tracker (`--tracker-model`).
+    pub tracker: TrackerModel,
+    /// The simulator's model of the robot's base (`--base`).
+    pub base: BaseModel,
 }
 
 /// Everything that defines one episode before the robot moves.
@@ -108,6 +113,10 @@ pub struct EpisodeSpec {
     pub person: Option<u32>,
     /// How the pedestrians move.
     pub crowd: Motion,
+    /// What the robot's tracker is taken to see.
+    pub tracker: TrackerModel,
+    /// How the robot's base follows its commands.
+    pub base: BaseModel,
 }
 
 /// The episode cap: twice the time the robot needs for the recorded path at full speed, and at least 10 s.
@@ -149,7 +158,12 @@ impl Scene {
             }
         };
         let crowd = config.pedestrians.draw(rng);
-        spec.map(|s| EpisodeSpec { crowd, ..s })
+        spec.map(|s| EpisodeSpec {
+            crowd,
+            tracker: config.tracker,
+            base: config.base,
+            ..s
+        })
     }
 }
 
@@ -231,5 +245,7 @@ fn recorded_episode<R: Rng>(
         max_steps,
         person: Some(me.id),
         crowd: Motion::Replay,
+        tracker: TrackerModel::Ideal,
+        base: BaseModel::Ideal,
     })
 }

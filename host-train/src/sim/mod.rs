@@ -133,6 +133,11 @@ impl<'s, 'a> Episode<'s, 'a> {
         self.pose
     }
 
+    /// The velocities the robot moved at in the last step.
+    pub fn last_action(&self) -> Action {
+        self.action
+    }
+
     pub fn step_index(&self) -> u32 {
         self.step
     }
@@ -255,10 +260,20 @@ impl<'s, 'a> Episode<'s, 'a> {
             }
         };
 
-        // The robot's tracker: people measured inside the detector's view and range, the companion by UWB.
+        // The robot's tracker: people measured inside the detector's view and range (and, modelling occlusion,
+        // not wholly hidden behind a nearer person), the companion by UWB.
+        let occluding = self.spec.tracker == tracker::TrackerModel::Occluding;
+        let bodies: Vec<Polar> = truth
+            .iter()
+            .map(|t| t.1)
+            .chain(Some(true_com).filter(|_| self.companion.is_some()))
+            .collect();
         let seen = noisy_peds
             .iter()
             .zip(&self.measured)
+            .zip(&truth)
+            .filter(|((_, _), t)| !occluding || !tracker::occluded(t.1, bodies.iter().copied()))
+            .map(|(pair, _)| pair)
             .filter(|(q, _)| params.sees_pedestrian(**q))
             .map(|(_, m)| (m.id, m.position, false))
             .chain(
@@ -348,7 +363,12 @@ impl<'s, 'a> Episode<'s, 'a> {
             };
         }
         let params = self.sim.params;
-        let action = action.clamped(&params);
+        let action = match self.spec.base {
+            tracker::BaseModel::Ideal => action.clamped(&params),
+            tracker::BaseModel::Kobuki => {
+                kinematics::KOBUKI_ACCELERATION.limit(self.action, action.clamped(&params), params.dt)
+            }
+        };
         let pose = kinematics::step(self.pose, action, params.dt);
         self.step_to(pose, action)
     }
@@ -423,6 +443,8 @@ mod tests {
             max_steps: 300,
             person: None,
             crowd: Motion::Replay,
+            tracker: crate::sim::tracker::TrackerModel::Ideal,
+            base: crate::sim::tracker::BaseModel::Ideal,
         };
         let sim = Simulator::new(&scene, Params::PAPER);
         let mut ep = Episode::new(&sim, spec, 3);

@@ -13,7 +13,41 @@
 
 use super::MeasuredPerson;
 use rpl_core::tracking::ConstantVelocity;
-use rpl_core::Point;
+use rpl_core::{wrap_angle, Point, Polar};
+
+/// What the model leaves out of the robot's view beside the field of view and range.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+pub enum TrackerModel {
+    /// Everyone in the field of view and range is measured (the model of sessions 1-9).
+    #[default]
+    Ideal,
+    /// As Ideal, but a pedestrian wholly hidden behind a nearer person (a pedestrian or the companion) is not
+    /// measured: the laser sees the legs nearest it, as the robot's leg detector does (a research option, session
+    /// 9; the companion, located by UWB, is always measured).
+    Occluding,
+}
+
+/// The robot's base in the simulator.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+pub enum BaseModel {
+    /// Velocities change at once (the paper's kinematics, Eqs. 1-4).
+    #[default]
+    Ideal,
+    /// Within the Kobuki's acceleration limits (`rpl_core::kinematics::KOBUKI_ACCELERATION`), as the emulated
+    /// and the real base (a research option, session 9).
+    Kobuki,
+}
+
+/// A person's half-width as the laser sees them (m): legs 0.2 m apart, 6 cm in radius (`rpl_runtime::emulate`).
+pub const BODY_HALF_WIDTH: f32 = 0.16;
+
+/// Whether a person at `target` (robot frame) is wholly hidden behind one of `others` nearer the robot.
+pub fn occluded(target: Polar, others: impl Iterator<Item = Polar>) -> bool {
+    let half = |d: f32| libm::asinf((BODY_HALF_WIDTH / d.max(BODY_HALF_WIDTH)).min(1.0));
+    others
+        .filter(|o| o.d < target.d)
+        .any(|o| wrap_angle(target.phi - o.phi).abs() + half(target.d) <= half(o.d))
+}
 
 /// Measurements before a track is reported (rpl-runtime's `Tracker::CONFIRM`).
 pub const CONFIRM: u32 = 3;
@@ -84,6 +118,19 @@ impl ViewTracker {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_person_wholly_behind_a_nearer_one_is_hidden() {
+        let front = Polar::new(1.0, 0.0);
+        // 1 m behind them on the same bearing: hidden; the nearer is not hidden by the farther.
+        assert!(occluded(Polar::new(2.0, 0.0), [front].into_iter()));
+        assert!(!occluded(front, [Polar::new(2.0, 0.0)].into_iter()));
+        // Beside the line of sight by more than the two half-widths allow: seen.
+        assert!(!occluded(Polar::new(2.0, 0.2), [front].into_iter()));
+        // Far behind, a small angular offset still hides them (the nearer person covers ±9°).
+        assert!(occluded(Polar::new(4.0, 0.1), [front].into_iter()));
+        assert!(!occluded(Polar::new(2.0, 0.0), std::iter::empty()));
+    }
 
     #[test]
     fn tracks_are_confirmed_follow_their_person_and_are_dropped() {

@@ -32,13 +32,10 @@ pub fn base_control(vx: f64, wz: f64) -> (i16, i16) {
 
 /// The acceleration limits of kobuki_core's AccelerationLimiter (its defaults: `kobuki.md` §5): growing
 /// and shrinking translational speed (m/s²), growing and shrinking rotational speed (rad/s²).
-pub const ACCEL: (f32, f32) = (0.5, 0.6);
-pub const ANG_ACCEL: (f32, f32) = (3.5, 4.2);
-/// The same as rpl-core's [`Acceleration`], which the search filter plans with.
-pub const ACCELERATION: Acceleration = Acceleration {
-    v_t: ACCEL,
-    v_r: ANG_ACCEL,
-};
+pub const ACCEL: (f32, f32) = ACCELERATION.v_t;
+pub const ANG_ACCEL: (f32, f32) = ACCELERATION.v_r;
+/// Both, as rpl-core's [`Acceleration`], which the search filter plans with.
+pub const ACCELERATION: Acceleration = rpl_core::kinematics::KOBUKI_ACCELERATION;
 
 /// One step of `dt` seconds from (v, ω) `from` towards `to` within [`ACCEL`] and [`ANG_ACCEL`]: "up" limits a
 /// change that increases the value, "down" one that decreases it, per sign of the change as the limiter does.
