@@ -33,6 +33,9 @@ const LEG_MIN: f32 = 0.05;
 const LEG_MAX: f32 = 0.25;
 const LEG_RANGE: f32 = 4.5;
 const PAIR: f32 = 0.55;
+/// How far (m) behind a lone leg, along the line of sight, its person's centre is taken to be: half the 0.2 m
+/// between a walker's legs.
+const HIDDEN_LEG: f32 = 0.1;
 /// How much farther than a leg the return beside it must be (or no return at all) on at least one side: a leg
 /// stands in front of its background. Without this test, a wall seen at a grazing angle, where neighbouring
 /// returns lie about [`JUMP`] apart, breaks into leg-sized pieces; on the emulated runtime 37-70% of the tracks
@@ -108,7 +111,14 @@ pub fn detect_people(points: &[Polar]) -> Vec<Point> {
             people.push(Point::new((legs[i].x + legs[j].x) / 2.0, (legs[i].y + legs[j].y) / 2.0));
         }
     }
-    people.extend(legs.iter().zip(&used).filter(|(_, &u)| !u).map(|(l, _)| *l));
+    // A leg without a partner: the other is hidden, most often behind it on the line of sight (a person seen
+    // from the side as they pass). Their centre lies between the two: half a stride's width farther along
+    // the bearing. Taken at the leg, a passing person seemed to step 0.1 m towards the robot and the
+    // tracker gave them a velocity towards it (`docs/ablations.md`, session 9).
+    people.extend(legs.iter().zip(&used).filter(|(_, &u)| !u).map(|(l, _)| {
+        let r = libm::hypotf(l.x, l.y).max(1e-3);
+        Point::new(l.x * (1.0 + HIDDEN_LEG / r), l.y * (1.0 + HIDDEN_LEG / r))
+    }));
     people
 }
 
@@ -354,9 +364,13 @@ mod tests {
         legs.push((Point::new(2.5, -2.0), 0.055));
         let people = detect_people(&scan_points(&scan(&legs, 4.5), FIRST_STEP, 5600));
         assert_eq!(people.len(), 3, "{people:?}");
-        for want in [Point::new(1.5, -0.8), Point::new(3.0, 0.9), Point::new(2.5, -2.0)] {
+        // The lone leg's person is taken to stand 0.1 m behind it on the line of sight (the other leg hidden).
+        let lone = Point::new(2.5, -2.0);
+        let behind = lone.distance(Point::default());
+        let lone_person = Point::new(lone.x * (1.0 + 0.1 / behind), lone.y * (1.0 + 0.1 / behind));
+        for want in [Point::new(1.5, -0.8), Point::new(3.0, 0.9), lone_person] {
             assert!(
-                people.iter().any(|p| p.distance(want) < 0.1),
+                people.iter().any(|p| p.distance(want) < 0.03),
                 "{want:?} not in {people:?}"
             );
         }

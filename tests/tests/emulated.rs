@@ -76,7 +76,7 @@ fn the_same_scenario_twice_gives_identical_topics_and_replays_bit_for_bit() {
 fn the_runtimes_filters_collide_less_often_in_the_corridor_and_are_recorded() {
     // The same 40 SCN episodes (seed 7) behind each filter and without one: the episodes that end in a hit
     // (`FILTERS="none orca search orca-search" SEED=7 docs/ablations/session8/rig.sh corridor scn 40` counts
-    // the same: none 13, orca 1, search 1, orca-search 4).
+    // the same: none 13, orca 1, search 2, orca-search 1).
     let hits = |filter: Filter| -> usize {
         (0..40)
             .filter(|&k| {
