@@ -359,11 +359,7 @@ mod tests {
         );
         let moving = Action::new(0.7, 0.0);
         assert!(rollout(&world, Node::moving(pose, moving, ()), Action::STOP, 15).is_ok());
-        let kobuki = Acceleration {
-            v_t: (0.5, 0.6),
-            v_r: (3.5, 4.2),
-        };
-        let limited = world.clone().with_acceleration(kobuki);
+        let limited = world.clone().with_acceleration(kinematics::KOBUKI_ACCELERATION);
         assert!(rollout(&limited, Node::moving(pose, moving, ()), Action::STOP, 15).is_err());
         // From rest, the node carries the velocity that lags the command: 2 steps at 0.5 m/s² make 0.1 m/s.
         let after = rollout(&limited, Node::moving(pose, Action::STOP, ()), Action::new(0.7, 0.0), 2);

@@ -93,7 +93,7 @@ struct WorldArgs {
     /// The simulator's robot base: `ideal` (velocities change at once, the paper's) or `kobuki` (within the
     /// Kobuki's acceleration limits, as on the robot; research, session 9).
     #[arg(long, value_enum, default_value = "ideal")]
-    base: rpl_train::sim::tracker::BaseModel,
+    base: rpl_train::sim::base::BaseModel,
 }
 
 impl WorldArgs {

@@ -369,17 +369,16 @@ impl<P: Planner> Planner for GuardedPolicy<P> {
                     self.search.margin,
                 )
                 .with_companion_margin(self.companion_margin);
-                match view.episode.spec.base {
-                    crate::sim::tracker::BaseModel::Ideal => {
-                        search::plan(&world, Node::root(view.pose, ()), Some(wanted))
-                    }
-                    // As on the robot: plan within the base's limits from the velocity it moves at.
-                    crate::sim::tracker::BaseModel::Kobuki => search::plan(
-                        &world.with_acceleration(rpl_core::kinematics::KOBUKI_ACCELERATION),
-                        Node::moving(view.pose, view.episode.last_action(), ()),
-                        Some(wanted),
-                    ),
-                }
+                // As on the robot: within the base's limits, if it has any, from the velocity it moves at.
+                let world = match view.episode.spec.base.acceleration() {
+                    Some(a) => world.with_acceleration(a),
+                    None => world,
+                };
+                search::plan(
+                    &world,
+                    Node::moving(view.pose, view.episode.last_action(), ()),
+                    Some(wanted),
+                )
             }
         }
     }
@@ -427,7 +426,7 @@ mod tests {
             person: None,
             crowd,
             tracker: crate::sim::tracker::TrackerModel::Ideal,
-            base: crate::sim::tracker::BaseModel::Ideal,
+            base: crate::sim::base::BaseModel::Ideal,
         };
         (scene, spec)
     }

@@ -512,19 +512,14 @@ impl Controller {
                                 };
                                 observation = Some(o);
                                 let wanted = policy::step(&self.weights, &mut self.lstm, &o).clamped(&params);
+                                let goal_odom = || odom.to_world(pose.to_local(g));
+                                let shielded = |a| self.shielded(a, odom, companion_odom, &obstacles);
+                                let searched = |a| self.searched(a, odom, goal_odom(), companion_odom, &obstacles);
                                 match self.setup.filter {
                                     Filter::None => wanted,
-                                    Filter::Orca => self.shielded(wanted, odom, companion_odom, &obstacles),
-                                    Filter::Search | Filter::OrcaSearch => {
-                                        let wanted = match self.setup.filter {
-                                            Filter::OrcaSearch => {
-                                                self.shielded(wanted, odom, companion_odom, &obstacles).clamped(&params)
-                                            }
-                                            _ => wanted,
-                                        };
-                                        let goal_odom = odom.to_world(pose.to_local(g));
-                                        self.searched(wanted, odom, goal_odom, companion_odom, &obstacles)
-                                    }
+                                    Filter::Orca => shielded(wanted),
+                                    Filter::Search => searched(wanted),
+                                    Filter::OrcaSearch => searched(shielded(wanted).clamped(&params)),
                                 }
                             }
                         }

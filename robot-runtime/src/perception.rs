@@ -48,6 +48,12 @@ fn same_surface(a: &Polar, b: &Polar) -> bool {
     a.to_point().distance(b.to_point()) <= JUMP && (b.phi - a.phi).abs() <= 1.5 * STEP_ANGLE
 }
 
+/// `p` (robot frame) moved `by` metres farther from the laser along its bearing.
+fn farther(p: Point, by: f32) -> Point {
+    let k = 1.0 + by / libm::hypotf(p.x, p.y).max(1e-3);
+    Point::new(p.x * k, p.y * k)
+}
+
 /// People in the robot frame from polar points in beam order.
 pub fn detect_people(points: &[Polar]) -> Vec<Point> {
     // Segments as index ranges of `points`: split where the range jumps or beams without a return lie between.
@@ -83,11 +89,10 @@ pub fn detect_people(points: &[Polar]) -> Vec<Point> {
         // seen, their mean lies r·π/4 nearer than its centre along the bearing (mean of r·cos θ over returns
         // evenly spaced across it). Without this a person is placed ~5 cm too near and, seen from one side
         // with one leg hidden, ~10 cm off (session 9's companion error, `docs/ablations.md`).
-        let range = libm::hypotf(surface.x, surface.y).max(1e-3);
-        let push = core::f32::consts::FRAC_PI_8 * first.distance(last) / range;
-        let c = Point::new(surface.x * (1.0 + push), surface.y * (1.0 + push));
+        let width = first.distance(last);
+        let c = farther(surface, core::f32::consts::FRAC_PI_8 * width);
         let in_front = background(a, a.checked_sub(1)) || background(b - 1, Some(b));
-        if (LEG_MIN..=LEG_MAX).contains(&first.distance(last)) && libm::hypotf(c.x, c.y) <= LEG_RANGE && in_front {
+        if (LEG_MIN..=LEG_MAX).contains(&width) && libm::hypotf(c.x, c.y) <= LEG_RANGE && in_front {
             legs.push(c);
         }
     }
@@ -115,10 +120,12 @@ pub fn detect_people(points: &[Polar]) -> Vec<Point> {
     // from the side as they pass). Their centre lies between the two: half a stride's width farther along
     // the bearing. Taken at the leg, a passing person seemed to step 0.1 m towards the robot and the
     // tracker gave them a velocity towards it (`docs/ablations.md`, session 9).
-    people.extend(legs.iter().zip(&used).filter(|(_, &u)| !u).map(|(l, _)| {
-        let r = libm::hypotf(l.x, l.y).max(1e-3);
-        Point::new(l.x * (1.0 + HIDDEN_LEG / r), l.y * (1.0 + HIDDEN_LEG / r))
-    }));
+    people.extend(
+        legs.iter()
+            .zip(&used)
+            .filter(|(_, &u)| !u)
+            .map(|(l, _)| farther(*l, HIDDEN_LEG)),
+    );
     people
 }
 

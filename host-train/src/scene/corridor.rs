@@ -96,7 +96,7 @@ pub(super) fn sample_episode<R: Rng>(params: &Params, scn: bool, pace: Companion
         person: None,
         crowd: crate::sim::crowd::Motion::Replay,
         tracker: crate::sim::tracker::TrackerModel::Ideal,
-        base: crate::sim::tracker::BaseModel::Ideal,
+        base: crate::sim::base::BaseModel::Ideal,
     }
 }
 

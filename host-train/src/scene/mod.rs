@@ -3,9 +3,10 @@
 pub mod corridor;
 pub mod registry;
 
+use crate::sim::base::BaseModel;
 use crate::sim::companion::CompanionPace;
 use crate::sim::crowd::{Motion, Pedestrians};
-use crate::sim::tracker::{BaseModel, TrackerModel};
+use crate::sim::tracker::TrackerModel;
 use crate::track::Track;
 use crate::world::grid::OccupancyGrid;
 use crate::world::ObstacleMap;

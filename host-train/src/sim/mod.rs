@@ -12,6 +12,7 @@
 //! companion, then the five obstacle distances), whatever the planner does, so the same seed gives every
 //! planner the same noise at the same step.
 
+pub mod base;
 pub mod companion;
 pub mod crowd;
 pub mod tracker;
@@ -363,11 +364,9 @@ impl<'s, 'a> Episode<'s, 'a> {
             };
         }
         let params = self.sim.params;
-        let action = match self.spec.base {
-            tracker::BaseModel::Ideal => action.clamped(&params),
-            tracker::BaseModel::Kobuki => {
-                kinematics::KOBUKI_ACCELERATION.limit(self.action, action.clamped(&params), params.dt)
-            }
+        let action = match self.spec.base.acceleration() {
+            None => action.clamped(&params),
+            Some(a) => a.limit(self.action, action.clamped(&params), params.dt),
         };
         let pose = kinematics::step(self.pose, action, params.dt);
         self.step_to(pose, action)
@@ -444,7 +443,7 @@ mod tests {
             person: None,
             crowd: Motion::Replay,
             tracker: crate::sim::tracker::TrackerModel::Ideal,
-            base: crate::sim::tracker::BaseModel::Ideal,
+            base: crate::sim::base::BaseModel::Ideal,
         };
         let sim = Simulator::new(&scene, Params::PAPER);
         let mut ep = Episode::new(&sim, spec, 3);

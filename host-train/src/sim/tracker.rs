@@ -27,17 +27,6 @@ pub enum TrackerModel {
     Occluding,
 }
 
-/// The robot's base in the simulator.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
-pub enum BaseModel {
-    /// Velocities change at once (the paper's kinematics, Eqs. 1-4).
-    #[default]
-    Ideal,
-    /// Within the Kobuki's acceleration limits (`rpl_core::kinematics::KOBUKI_ACCELERATION`), as the emulated
-    /// and the real base (a research option, session 9).
-    Kobuki,
-}
-
 /// A person's half-width as the laser sees them (m): legs 0.2 m apart, 6 cm in radius (`rpl_runtime::emulate`).
 pub const BODY_HALF_WIDTH: f32 = 0.16;
 
