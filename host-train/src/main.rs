@@ -696,6 +696,7 @@ fn sim(args: SimArgs) -> Result<(), String> {
                 "steps": log.steps, "time_s": time, "return": log.total_reward,
                 "min_pedestrian_distance_m": finite(log.min_pedestrian_distance),
                 "max_companion_distance_m": log.max_companion_distance,
+                "hit": log.hit,
             });
             out!("{v}");
         } else {

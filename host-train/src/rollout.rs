@@ -67,9 +67,30 @@ pub struct EpisodeLog {
     /// (a recording that begins next to the robot: a person who appears there, whom no planner can avoid
     /// unless it knows the future).
     pub hit_by_newcomer: Option<bool>,
+    /// For a pedestrian hit: how it happened (research diagnostics, `rpl-train sim --json`).
+    pub hit: Option<Hit>,
     /// Wall-clock seconds the planner spent deciding, over the whole episode (not deterministic: never part
     /// of a report that is compared across runs).
     pub planner_seconds: f64,
+}
+
+/// The geometry of a pedestrian hit, at the step it happened.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Hit {
+    /// Where the pedestrian was, in the robot's frame (m, rad).
+    pub distance: f32,
+    pub bearing: f32,
+    /// The pedestrian's speed (m/s) and the angle of its velocity against the robot's heading (rad; 0: walking
+    /// the robot's way).
+    pub pedestrian_speed: f32,
+    pub pedestrian_heading: f32,
+    /// The robot's commanded speed at the hit and its mean speed over the second before (m/s).
+    pub robot_speed: f32,
+    pub robot_speed_last_second: f32,
+    /// Steps since the pedestrian was last inside the detector's field of view; None: never seen.
+    pub steps_unseen: Option<u32>,
+    /// The companion in the robot's frame (m, rad), SCN only.
+    pub companion: Option<(f32, f32)>,
 }
 
 /// Steps a pedestrian must have been out of the robot's view before a hit for the hit to count as coming
@@ -167,7 +188,28 @@ pub fn run_episode_observed(
                 .any(|t| t.id == id && t.start > now as i64 - UNSEEN_STEPS as i64)
         })
     });
+    let hit = hitter.and_then(|(id, p)| {
+        let (_, _, v) = ep.pedestrian_velocities().find(|&(i, _, _)| i == id)?;
+        let q = here.polar_of(p);
+        let back = poses.len().saturating_sub(UNSEEN_STEPS as usize + 1);
+        let travelled: f32 = poses[back..].windows(2).map(|w| w[0].position().distance(w[1].position())).sum();
+        let seconds = (poses.len() - 1 - back).max(1) as f32 * params.dt;
+        Some(Hit {
+            distance: q.d,
+            bearing: q.phi,
+            pedestrian_speed: libm::hypotf(v.x, v.y),
+            pedestrian_heading: rpl_core::geometry::wrap_angle(libm::atan2f(v.y, v.x) - here.phi),
+            robot_speed: ep.last_action().v_t,
+            robot_speed_last_second: travelled / seconds,
+            steps_unseen: last_seen.get(&id).map(|&s| now - s),
+            companion: ep.companion_position().map(|c| {
+                let q = here.polar_of(c);
+                (q.d, q.phi)
+            }),
+        })
+    });
     EpisodeLog {
+        hit,
         steps: ep.step_index(),
         spec: ep.spec,
         poses,

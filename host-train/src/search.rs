@@ -439,10 +439,16 @@ mod tests {
         assert_eq!(straight.outcome, Outcome::HitPedestrian);
         assert_eq!(straight.hit_from_behind, Some(true));
         assert_eq!(straight.hit_from_outside_view, Some(true));
+        // The hit's geometry: from straight behind, walking the robot's way at 1.5 m/s, never seen, the robot at
+        // full speed.
+        let hit = straight.hit.expect("a hit has its geometry");
+        assert!(hit.bearing.abs() > 3.0 && hit.pedestrian_heading.abs() < 0.01, "{hit:?}");
+        assert!((hit.pedestrian_speed - 1.5).abs() < 1e-3 && (hit.robot_speed_last_second - 0.7).abs() < 1e-3);
+        assert_eq!((hit.steps_unseen, hit.companion), (None, None));
         let mut oracle = SearchPlanner::new(Foresight::TrueFuture, 0.0);
         let a = run_episode(&sim, spec.clone(), 1, &mut oracle);
         assert_eq!(a.outcome, Outcome::ReachedGoal, "{:?}", a.poses.last());
-        assert!(a.min_pedestrian_distance > 0.4);
+        assert!(a.min_pedestrian_distance > 0.4 && a.hit.is_none());
         // A search is a pure function of its inputs.
         let b = run_episode(&sim, spec, 1, &mut oracle);
         assert_eq!(a.poses, b.poses);

@@ -57,6 +57,7 @@ impl<'s, 'a> EmulatedWorld<'s, 'a> {
             hit_from_outside_view: None,
             hit_from_behind: None,
             hit_by_newcomer: None,
+            hit: None,
             planner_seconds: 0.0,
         }
     }
