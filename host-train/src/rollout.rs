@@ -192,7 +192,10 @@ pub fn run_episode_observed(
         let (_, _, v) = ep.pedestrian_velocities().find(|&(i, _, _)| i == id)?;
         let q = here.polar_of(p);
         let back = poses.len().saturating_sub(UNSEEN_STEPS as usize + 1);
-        let travelled: f32 = poses[back..].windows(2).map(|w| w[0].position().distance(w[1].position())).sum();
+        let travelled: f32 = poses[back..]
+            .windows(2)
+            .map(|w| w[0].position().distance(w[1].position()))
+            .sum();
         let seconds = (poses.len() - 1 - back).max(1) as f32 * params.dt;
         Some(Hit {
             distance: q.d,

@@ -442,7 +442,10 @@ mod tests {
         // The hit's geometry: from straight behind, walking the robot's way at 1.5 m/s, never seen, the robot at
         // full speed.
         let hit = straight.hit.expect("a hit has its geometry");
-        assert!(hit.bearing.abs() > 3.0 && hit.pedestrian_heading.abs() < 0.01, "{hit:?}");
+        assert!(
+            hit.bearing.abs() > 3.0 && hit.pedestrian_heading.abs() < 0.01,
+            "{hit:?}"
+        );
         assert!((hit.pedestrian_speed - 1.5).abs() < 1e-3 && (hit.robot_speed_last_second - 0.7).abs() < 1e-3);
         assert_eq!((hit.steps_unseen, hit.companion), (None, None));
         let mut oracle = SearchPlanner::new(Foresight::TrueFuture, 0.0);

@@ -178,6 +178,21 @@ pub struct Tick {
     pub stopped: Option<StopReason>,
 }
 
+/// What an emulated world tells the safety filters of the people ([`Controller::filters_see`]; research).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Truth {
+    /// These people and companion instead of the tracker's and the UWB's.
+    People(Vec<Tracked>, Option<Tracked>),
+    /// The tracker's people and companion, each with the velocity of the nearest of these within
+    /// [`Truth::MATCH`] (a ghost keeps its own).
+    Velocities(Vec<Tracked>),
+}
+
+impl Truth {
+    /// How near (m) a true person must be to a track to lend it their velocity.
+    pub const MATCH: f32 = 0.5;
+}
+
 /// The control loop's state.
 pub struct Controller {
     setup: Setup,
@@ -196,6 +211,9 @@ pub struct Controller {
     aligner: FrameAligner,
     tracker: Tracker,
     scan: Option<(f64, Vec<Polar>)>,
+    /// The odometry pose when the newest scan arrived: its points are seen from there, not from where the robot
+    /// is at the tick (50 ms on, up to 0.1 rad and 3.5 cm away, 0.4 m at 4 m's range).
+    scan_pose: Pose,
     /// The newest scan's raw values (mm; below 20: error codes) and its first step, for recordings.
     raw_scan: Option<(u16, Vec<u32>)>,
     scan_used: Option<f64>,
@@ -207,6 +225,8 @@ pub struct Controller {
     stopped: Option<StopReason>,
     /// The ORCA filter (used with [`Filter::Orca`] and [`Filter::OrcaSearch`]).
     shield: Shield,
+    /// Research on emulated devices only ([`Controller::filters_see`]).
+    truth: Option<Truth>,
 }
 
 impl Controller {
@@ -228,6 +248,7 @@ impl Controller {
             aligner,
             tracker: Tracker::default(),
             scan: None,
+            scan_pose: Pose::default(),
             raw_scan: None,
             scan_used: None,
             track_age: 0.0,
@@ -236,6 +257,7 @@ impl Controller {
             action: Action::STOP,
             stopped: None,
             shield: Shield::new(&policy.params),
+            truth: None,
         }
     }
 
@@ -261,6 +283,7 @@ impl Controller {
                     if let (Some(Request::Measure { start, .. }), ReplyBody::Scan { values, .. }) = (r.request, &r.body)
                     {
                         self.scan = Some((t, perception::scan_points(values, start, crate::hokuyo::MAX_RANGE_MM)));
+                        self.scan_pose = self.odometry.pose();
                         self.raw_scan = Some((start, values.to_vec()));
                     }
                 }
@@ -415,6 +438,27 @@ impl Controller {
     /// the leg tracker's filtered position is within a few cm, and behind its companion the search filter took
     /// the UWB scatter for room and ran into them (`docs/ablations.md`, session 9).
     fn people_and_companion(&self, companion: Option<Point>) -> (Vec<Tracked>, Option<Tracked>) {
+        if let Some(Truth::People(people, companion)) = &self.truth {
+            return (people.clone(), *companion);
+        }
+        let (mut people, mut companion) = self.tracked_people_and_companion(companion);
+        if let Some(Truth::Velocities(truth)) = &self.truth {
+            for t in people.iter_mut().chain(companion.as_mut()) {
+                let nearest = truth
+                    .iter()
+                    .map(|p| (p.position.distance(t.position), p.velocity))
+                    .min_by(|a, b| a.0.total_cmp(&b.0));
+                if let Some((d, v)) = nearest {
+                    if d <= Truth::MATCH {
+                        t.velocity = v;
+                    }
+                }
+            }
+        }
+        (people, companion)
+    }
+
+    fn tracked_people_and_companion(&self, companion: Option<Point>) -> (Vec<Tracked>, Option<Tracked>) {
         let own = perception::companion_track(&self.tracker, companion, COMPANION_GATE);
         // Tracks are as of their scan; the filters decide now: each moved on at its velocity by the scan's age.
         let now = |t: &perception::PersonTrack| {
@@ -440,6 +484,14 @@ impl Controller {
         (people, companion)
     }
 
+    /// Research on emulated devices, never on a robot: from now on the safety filters are told `truth` (odometry
+    /// frame, as of this tick) in place of, or on top of, what the leg tracker and the UWB report, until told
+    /// again. The policy's observation still comes from the tracker. `rpl-tools sim --filters-see` sets the
+    /// emulated world's truth here every period, to tell the filters' perception from the rest.
+    pub fn filters_see(&mut self, truth: Truth) {
+        self.truth = Some(truth);
+    }
+
     /// One control period at time `t` (s).
     pub fn tick(&mut self, t: f64) -> Tick {
         let params = self.params;
@@ -457,11 +509,12 @@ impl Controller {
             self.track_age = self.scan_used.map_or(0.0, |s| (t - s) as f32).clamp(0.0, 0.2);
             let odom = self.odometry.pose();
             let scan = self.scan.as_ref().map(|s| s.1.clone()).unwrap_or_default();
+            // The scan's frame: where the robot stood when it arrived.
             let people_robot: Vec<Point> = self
                 .tracker
                 .tracks()
                 .iter()
-                .map(|tr| odom.to_local(tr.position()))
+                .map(|tr| self.scan_pose.to_local(tr.position()))
                 .collect();
             let obstacles =
                 ObstacleFeatures::from_points(&params, perception::obstacle_points(&scan, &people_robot, 0.35));
@@ -555,10 +608,10 @@ impl Controller {
         }
         let dt = self.scan_used.map_or(0.1, |u| (*t - u) as f32).clamp(0.01, 1.0);
         self.scan_used = Some(*t);
-        let odom = self.odometry.pose();
+        let seen_from = self.scan_pose;
         let people: Vec<Point> = perception::detect_people(pts)
             .into_iter()
-            .map(|p| odom.to_world(p))
+            .map(|p| seen_from.to_world(p))
             .collect();
         self.tracker.update(&people, dt);
     }
@@ -574,9 +627,14 @@ fn accelerate(from: Action, to: Action) -> Action {
 mod tests {
     use super::*;
     use crate::emulate;
+    use rpl_core::laser::N_BEAMS;
 
     fn feedback(ts: u16, left: u16, right: u16, bumper: u8) -> Vec<u8> {
         emulate::kobuki_feedback(ts, left, right, bumper, None)
+    }
+
+    fn feedback_heading(ts: u16, centidegrees: i16) -> Vec<u8> {
+        emulate::kobuki_feedback(ts, 0, 0, 0, Some(centidegrees))
     }
 
     fn scan_reply(ranges_mm: u32) -> Vec<u8> {
@@ -632,6 +690,45 @@ mod tests {
             })
         );
         assert_eq!(people.len(), 2);
+    }
+
+    #[test]
+    fn people_are_placed_from_where_the_robot_stood_when_the_scan_came() {
+        // The robot turns in place at 1 rad/s (gyro headings); a person stands 3 m ahead. Each scan arrives
+        // 50 ms before the tick, the base's feedback 40 ms after the scan: taken from the tick's pose, the
+        // person was 0.12 m off to the side (3 m × 0.04 rad).
+        let mut c = Controller::new(setup(), pseudorandom_policy());
+        let centidegrees = |t: f64| (t.to_degrees() * 100.0).round() as i16;
+        c.receive(Port::Base, 0.0, &feedback_heading(0, 0));
+        let person = [emulate::Walker {
+            position: Point::new(3.0, 0.0),
+            velocity: Point::default(),
+        }];
+        for k in 0..8 {
+            let t = 0.05 + 0.1 * k as f64;
+            c.receive(Port::Base, t, &feedback_heading((1000.0 * t) as u16, centidegrees(t)));
+            let mut ranges = [f32::INFINITY; N_BEAMS];
+            emulate::cast_legs(Pose::new(0.0, 0.0, t as f32), &person, &mut ranges);
+            let mm: Vec<u32> = ranges
+                .iter()
+                .map(|r| if r.is_finite() { (r * 1000.0) as u32 } else { 0 })
+                .collect();
+            c.receive(Port::Laser, t, &emulate::hokuyo_scan(&Request::FULL_SCAN, 1000, &mm));
+            c.receive(
+                Port::Base,
+                t + 0.04,
+                &feedback_heading((1000.0 * (t + 0.04)) as u16, centidegrees(t + 0.04)),
+            );
+            c.receive(Port::Uwb, t + 0.04, b"POS,0,0001,0.00,0.00,0.00,90,1\r\n");
+            c.tick(t + 0.05);
+        }
+        let at = c
+            .tracker
+            .confirmed()
+            .map(|t| t.position())
+            .next()
+            .expect("a confirmed track");
+        assert!(at.distance(Point::new(3.0, 0.0)) < 0.03, "{at:?}");
     }
 
     #[test]

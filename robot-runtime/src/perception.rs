@@ -148,6 +148,10 @@ impl PersonTrack {
     pub fn confirmed(&self) -> bool {
         self.hits >= Tracker::CONFIRM
     }
+    /// Scans the track has been detected in.
+    pub fn hits(&self) -> u32 {
+        self.hits
+    }
 }
 
 /// Multi-person tracking in the odometry frame.

@@ -22,6 +22,7 @@ fn scenario<'a>(scene: &str, data: Option<&'a Path>, mode: Mode, seed: u64, epis
         policy: rpl_core::SHIPPED_POLICY,
         uwb_sigma: 0.05,
         filter: Filter::OrcaSearch,
+        filters_see: rpl_runtime::emulate::lockstep::FiltersSee::Tracker,
     }
 }
 

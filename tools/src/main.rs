@@ -95,6 +95,15 @@ enum Command {
         /// What stands between the policy and the motors, as `rpl-robot run --filter`.
         #[arg(long, value_enum, default_value = "orca-search")]
         filter: rpl_runtime::control::Filter,
+        /// What the runtime's safety filters see: what its leg tracker and UWB report (as on the robot), or
+        /// (research) the emulated world's true people in the detector's view or all around, and the true
+        /// companion; the policy always sees the tracker's.
+        #[arg(long, value_enum, default_value = "tracker")]
+        filters_see: rpl_runtime::emulate::lockstep::FiltersSee,
+        /// Append the runtime's track errors to this CSV file (research): per control period and confirmed
+        /// track near a true person, `hits,speed,velocity_error,position_error` (scans, m/s, m/s, m).
+        #[arg(long, conflicts_with = "serve")]
+        track_errors: Option<PathBuf>,
         /// Record the run (MCAP: raw bytes of every port, decoded topics, the world's truth on /sim/truth).
         #[arg(long, conflicts_with = "serve")]
         record: Option<PathBuf>,
@@ -235,6 +244,8 @@ fn run(cli: Cli) -> Result<(), String> {
             episode,
             uwb_sigma,
             filter,
+            filters_see,
+            track_errors,
             record,
             plot,
             serve,
@@ -258,6 +269,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 policy: &policy_bytes,
                 uwb_sigma,
                 filter,
+                filters_see,
             };
             if serve {
                 let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
@@ -287,6 +299,26 @@ fn run(cli: Cli) -> Result<(), String> {
             let (r, svg) = rpl_tools::robot_sim::run(&scenario, file)?;
             if let Some(p) = &plot {
                 std::fs::write(p, svg).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+            }
+            if let Some(path) = &track_errors {
+                use std::io::Write as _;
+                let mut f = std::fs::OpenOptions::new()
+                    .create(true)
+                    .append(true)
+                    .open(path)
+                    .map_err(|e| format!("cannot open {}: {e}", path.display()))?;
+                let lines: String = r
+                    .track_errors
+                    .iter()
+                    .map(|e| {
+                        format!(
+                            "{},{:.3},{:.3},{:.3}\n",
+                            e.hits, e.speed, e.velocity_error, e.position_error
+                        )
+                    })
+                    .collect();
+                f.write_all(lines.as_bytes())
+                    .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
             }
             emit(&format!(
                 "{} episode {episode} (seed {seed}): {:.1} s ({:.1} s device start-up), {} control periods; world: {}; runtime: {}; nearest pedestrian {:.2} m; goal {:.2} m away at the end",

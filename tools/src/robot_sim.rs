@@ -34,6 +34,8 @@ pub struct Scenario<'p> {
     pub uwb_sigma: f32,
     /// What stands between the policy and the motors (`rpl-robot run --filter`).
     pub filter: Filter,
+    /// What the runtime's safety filters see (`--filters-see`; research but for the default).
+    pub filters_see: lockstep::FiltersSee,
 }
 
 /// The scenario's episode in its simulator, handed to `f` with the scene and its time limit (s).
@@ -63,6 +65,7 @@ pub fn run<W: Write + Seek>(scenario: &Scenario<'_>, record: Option<W>) -> Resul
             max_seconds,
             uwb_sigma: scenario.uwb_sigma,
             filter: scenario.filter,
+            filters_see: scenario.filters_see,
         };
         let report = lockstep::run(world, &options, record).map_err(|e| e.to_string())?;
         let title = format!(

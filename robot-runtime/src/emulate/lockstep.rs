@@ -15,8 +15,9 @@
 
 use super::rig::{Devices, Pty, RigError, COMPANION_TAG, GOAL_TAG, ROBOT_TAG};
 use super::World;
-use crate::control::{Controller, Filter, Goal, Port, Setup, StopReason, Timeouts};
+use crate::control::{Controller, Filter, Goal, Port, Setup, StopReason, Timeouts, Truth};
 use crate::session::Session;
+use rpl_core::Point;
 use rpl_record as topics;
 use serde_json::json;
 use serialport::SerialPort;
@@ -36,6 +37,23 @@ pub struct Options {
     pub uwb_sigma: f32,
     /// What stands between the policy and the motors ([`crate::control::Setup::filter`]).
     pub filter: Filter,
+    /// What the safety filters see: the runtime's perception, or (research) the world's truth.
+    pub filters_see: FiltersSee,
+}
+
+/// What the runtime's safety filters are told of the people in an emulated run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum FiltersSee {
+    /// What the leg tracker and the UWB report (as on the robot).
+    #[default]
+    Tracker,
+    /// Research ([`Controller::filters_see`]): the true people within the pedestrian detector's field of view
+    /// and range (an ideal tracker), and the true companion.
+    TruthInView,
+    /// Research: every true person all around, and the true companion.
+    TruthAllAround,
+    /// Research: the tracker's people and companion, each with the true velocity of the person it follows.
+    TrueVelocities,
 }
 
 /// How an emulated run went.
@@ -54,6 +72,19 @@ pub struct Report {
     pub nearest_person: f32,
     /// The robot's final distance to the goal (m).
     pub goal_distance: f32,
+    /// At every control period, each confirmed track of the runtime's tracker with a true person (companion
+    /// included) within [`Truth::MATCH`]: the scans it has been detected in, the true person's speed and the
+    /// error of the track's velocity (m/s; research, `rpl-tools sim --track-errors`).
+    pub track_errors: Vec<TrackError>,
+}
+
+/// A confirmed track's velocity against its person's ([`Report::track_errors`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrackError {
+    pub hits: u32,
+    pub speed: f32,
+    pub velocity_error: f32,
+    pub position_error: f32,
 }
 
 /// One device's pseudo-terminal with the runtime's side opened as a serial port.
@@ -194,6 +225,7 @@ pub fn run<W: World, R: Write + Seek>(world: &mut W, options: &Options, record: 
         stop: None,
         nearest_person: f32::INFINITY,
         goal_distance: start.position().distance(world.goal()),
+        track_errors: Vec::new(),
     };
     let max_ms = (options.max_seconds.max(0.0) * 1000.0) as u64;
     loop {
@@ -219,7 +251,50 @@ pub fn run<W: World, R: Write + Seek>(world: &mut W, options: &Options, record: 
             for p in world.people() {
                 report.nearest_person = report.nearest_person.min(pose.position().distance(p.position));
             }
+            if options.filters_see != FiltersSee::Tracker {
+                // The odometry frame is the world's seen from the start pose (the emulated base's odometry
+                // is exact but for its encoders' resolution).
+                let local = |w: super::Walker| rpl_core::tracking::Tracked {
+                    position: start.to_local(w.position),
+                    velocity: rpl_core::Pose::new(0.0, 0.0, start.phi).to_local(w.velocity),
+                };
+                let params = rpl_core::Params::PAPER;
+                let people = world
+                    .people()
+                    .into_iter()
+                    .filter(|w| {
+                        options.filters_see != FiltersSee::TruthInView
+                            || params.sees_pedestrian(pose.polar_of(w.position))
+                    })
+                    .map(local);
+                let companion = world.companion().map(local);
+                bench.session.controller.filters_see(match options.filters_see {
+                    FiltersSee::TrueVelocities => Truth::Velocities(people.chain(companion).collect()),
+                    _ => Truth::People(people.collect(), companion),
+                });
+            }
             let tick = bench.session.tick(t_ns)?;
+            // The tracks as of their scan, 50 ms before the period: the truth walked back by that much.
+            let truth: Vec<super::Walker> = world.people().into_iter().chain(world.companion()).collect();
+            for t in bench.session.controller.people().iter().filter(|t| t.confirmed()) {
+                let at = start.to_world(t.position());
+                let nearest = truth
+                    .iter()
+                    .map(|w| {
+                        let then = Point::new(w.position.x - 0.05 * w.velocity.x, w.position.y - 0.05 * w.velocity.y);
+                        (then.distance(at), w.velocity)
+                    })
+                    .min_by(|a, b| a.0.total_cmp(&b.0));
+                if let Some((d, v)) = nearest.filter(|n| n.0 <= Truth::MATCH) {
+                    let tv = rpl_core::Pose::new(0.0, 0.0, start.phi).to_world(t.velocity());
+                    report.track_errors.push(TrackError {
+                        hits: t.hits(),
+                        speed: libm::hypotf(v.x, v.y),
+                        velocity_error: tv.distance(v),
+                        position_error: d,
+                    });
+                }
+            }
             report.ticks += 1;
             if !bench.devices.world_started() && tick.observation.is_some() {
                 bench.devices.start_world();
