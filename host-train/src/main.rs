@@ -87,7 +87,8 @@ struct WorldArgs {
     #[arg(long, value_enum, default_value = "replay")]
     pedestrians: Pedestrians,
     /// The simulator's model of the robot's tracker: `ideal` sees everyone in the detector's view and range;
-    /// `occluding` also hides a pedestrian wholly behind a nearer person (research, session 9).
+    /// `occluding` also hides a pedestrian wholly behind a nearer person (research, session 9); `all-around` sees
+    /// everyone within the detector's range all around, as a second laser facing back would (research, session 10).
     #[arg(long, value_enum, default_value = "ideal")]
     tracker_model: rpl_train::sim::tracker::TrackerModel,
     /// The simulator's robot base: `ideal` (velocities change at once, the paper's) or `kobuki` (within the

@@ -264,6 +264,7 @@ impl<'s, 'a> Episode<'s, 'a> {
         // The robot's tracker: people measured inside the detector's view and range (and, modelling occlusion,
         // not wholly hidden behind a nearer person), the companion by UWB.
         let occluding = self.spec.tracker == tracker::TrackerModel::Occluding;
+        let all_around = self.spec.tracker == tracker::TrackerModel::AllAround;
         let bodies: Vec<Polar> = truth
             .iter()
             .map(|t| t.1)
@@ -275,7 +276,7 @@ impl<'s, 'a> Episode<'s, 'a> {
             .zip(&truth)
             .filter(|((_, _), t)| !occluding || !tracker::occluded(t.1, bodies.iter().copied()))
             .map(|(pair, _)| pair)
-            .filter(|(q, _)| params.sees_pedestrian(**q))
+            .filter(|(q, _)| params.sees_pedestrian(**q) || (all_around && q.d <= params.ped_range))
             .map(|(_, m)| (m.id, m.position, false))
             .chain(
                 self.measured

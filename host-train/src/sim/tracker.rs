@@ -25,6 +25,9 @@ pub enum TrackerModel {
     /// measured: the laser sees the legs nearest it, as the robot's leg detector does (a research option, session
     /// 9; the companion, located by UWB, is always measured).
     Occluding,
+    /// Everyone within the detector's range all around, as a second laser facing back would add (a research
+    /// option, session 10: what the robot's blind 120° behind it costs).
+    AllAround,
 }
 
 /// A person's half-width as the laser sees them (m): legs 0.2 m apart, 6 cm in radius (`rpl_runtime::emulate`).
