@@ -160,3 +160,25 @@ fn the_committed_emulated_runs_replay_bit_for_bit() {
         }
     }
 }
+
+#[test]
+fn the_runtimes_tracks_follow_the_emulated_people_velocities() {
+    // Six corridor solo episodes (seed 3): every confirmed track near a true person, past its first 5 scans.
+    // Median velocity error 0.025 m/s (p75 0.066); 0.126 (p75 0.222) while the tracker placed a scan's people
+    // from the tick's pose instead of the pose at the scan (session 10).
+    let mut errors: Vec<f32> = (0..6)
+        .flat_map(|k| {
+            let s = scenario("corridor", None, Mode::Solo, 3, k);
+            let (report, _) = run(&s, None::<Cursor<Vec<u8>>>).expect("the emulated run completes");
+            report
+                .track_errors
+                .into_iter()
+                .filter(|e| e.hits >= 5)
+                .map(|e| e.velocity_error)
+        })
+        .collect();
+    assert!(errors.len() > 100, "{} track periods", errors.len());
+    errors.sort_by(f32::total_cmp);
+    let (median, p75) = (errors[errors.len() / 2], errors[errors.len() * 3 / 4]);
+    assert!(median < 0.06 && p75 < 0.12, "median {median}, p75 {p75} m/s");
+}
