@@ -183,6 +183,8 @@ pub struct Tick {
 pub enum Truth {
     /// These people and companion instead of the tracker's and the UWB's.
     People(Vec<Tracked>, Option<Tracked>),
+    /// As `People`, and the policy's observation takes these people too (in place of the tracker's).
+    Everything(Vec<Tracked>, Option<Tracked>),
     /// The tracker's people and companion, each with the velocity of the nearest of these within
     /// [`Truth::MATCH`] (a ghost keeps its own).
     Velocities(Vec<Tracked>),
@@ -438,7 +440,7 @@ impl Controller {
     /// the leg tracker's filtered position is within a few cm, and behind its companion the search filter took
     /// the UWB scatter for room and ran into them (`docs/ablations.md`, session 9).
     fn people_and_companion(&self, companion: Option<Point>) -> (Vec<Tracked>, Option<Tracked>) {
-        if let Some(Truth::People(people, companion)) = &self.truth {
+        if let Some(Truth::People(people, companion) | Truth::Everything(people, companion)) = &self.truth {
             return (people.clone(), *companion);
         }
         let (mut people, mut companion) = self.tracked_people_and_companion(companion);
@@ -544,7 +546,18 @@ impl Controller {
                                     .as_ref()
                                     .and_then(|id| self.tags.get(id))
                                     .map(|x| odom.to_world(pose.to_local(x.1)));
-                                let peds = perception::pedestrians(&self.tracker, odom, companion_odom, COMPANION_GATE);
+                                let peds = match &self.truth {
+                                    Some(Truth::Everything(people, _)) => people
+                                        .iter()
+                                        .enumerate()
+                                        .map(|(i, p)| rpl_core::observation::TrackedPedestrian {
+                                            id: i as u32,
+                                            at: odom.polar_of(p.position),
+                                            velocity: odom.to_own_frame(p.velocity),
+                                        })
+                                        .collect(),
+                                    _ => perception::pedestrians(&self.tracker, odom, companion_odom, COMPANION_GATE),
+                                };
                                 let companion =
                                     companion.unwrap_or(Polar::new(params.stray_distance, core::f32::consts::PI));
                                 let o = match self.layout {

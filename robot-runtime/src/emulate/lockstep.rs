@@ -54,6 +54,8 @@ pub enum FiltersSee {
     TruthAllAround,
     /// Research: the tracker's people and companion, each with the true velocity of the person it follows.
     TrueVelocities,
+    /// Research: as `TruthInView`, and the policy's observation takes the true people in view too.
+    TruthInViewForThePolicyToo,
 }
 
 /// How an emulated run went.
@@ -263,13 +265,16 @@ pub fn run<W: World, R: Write + Seek>(world: &mut W, options: &Options, record: 
                     .people()
                     .into_iter()
                     .filter(|w| {
-                        options.filters_see != FiltersSee::TruthInView
-                            || params.sees_pedestrian(pose.polar_of(w.position))
+                        !matches!(
+                            options.filters_see,
+                            FiltersSee::TruthInView | FiltersSee::TruthInViewForThePolicyToo
+                        ) || params.sees_pedestrian(pose.polar_of(w.position))
                     })
                     .map(local);
                 let companion = world.companion().map(local);
                 bench.session.controller.filters_see(match options.filters_see {
                     FiltersSee::TrueVelocities => Truth::Velocities(people.chain(companion).collect()),
+                    FiltersSee::TruthInViewForThePolicyToo => Truth::Everything(people.collect(), companion),
                     _ => Truth::People(people.collect(), companion),
                 });
             }
