@@ -214,7 +214,9 @@ pub struct Controller {
     tracker: Tracker,
     scan: Option<(f64, Vec<Polar>)>,
     /// The odometry pose when the newest scan arrived: its points are seen from there, not from where the robot
-    /// is at the tick (50 ms on, up to 0.1 rad and 3.5 cm away, 0.4 m at 4 m's range).
+    /// is at the tick (on the emulated devices 50 ms on: at the policy's π/3 rad/s and 0.7 m/s, 0.05 rad and 3.5
+    /// cm away, 0.2 m at 4 m's range). The URG sweeps for 100 ms before it sends, so a beam is still up to that
+    /// much older than its arrival; the scan is taken as one instant.
     scan_pose: Pose,
     /// The newest scan's raw values (mm; below 20: error codes) and its first step, for recordings.
     raw_scan: Option<(u16, Vec<u32>)>,
@@ -488,8 +490,9 @@ impl Controller {
 
     /// Research on emulated devices, never on a robot: from now on the safety filters are told `truth` (odometry
     /// frame, as of this tick) in place of, or on top of, what the leg tracker and the UWB report, until told
-    /// again. The policy's observation still comes from the tracker. `rpl-tools sim --filters-see` sets the
-    /// emulated world's truth here every period, to tell the filters' perception from the rest.
+    /// again. The policy's observation still comes from the tracker but for [`Truth::Everything`]. `rpl-tools sim
+    /// --filters-see` sets the emulated world's truth here every period, to tell the filters' perception from the
+    /// rest.
     pub fn filters_see(&mut self, truth: Truth) {
         self.truth = Some(truth);
     }

@@ -13,7 +13,7 @@
 //! waits the same way. The runtime is told the robot's initial heading (`--initial-heading`), so it needs no
 //! alignment creep.
 
-use super::rig::{Devices, Pty, RigError, COMPANION_TAG, GOAL_TAG, ROBOT_TAG};
+use super::rig::{Devices, Pty, RigError, COMPANION_TAG, GOAL_TAG, ROBOT_TAG, SCAN_AT_MS};
 use super::World;
 use crate::control::{Controller, Filter, Goal, Port, Setup, StopReason, Timeouts, Truth};
 use crate::session::Session;
@@ -260,6 +260,7 @@ pub fn run<W: World, R: Write + Seek>(world: &mut W, options: &Options, record: 
                     position: start.to_local(w.position),
                     velocity: rpl_core::Pose::new(0.0, 0.0, start.phi).to_local(w.velocity),
                 };
+                // The emulated episodes run with the paper's Params (`rpl-tools sim`), its detector's view.
                 let params = rpl_core::Params::PAPER;
                 let people = world
                     .people()
@@ -279,14 +280,16 @@ pub fn run<W: World, R: Write + Seek>(world: &mut W, options: &Options, record: 
                 });
             }
             let tick = bench.session.tick(t_ns)?;
-            // The tracks as of their scan, 50 ms before the period: the truth walked back by that much.
+            // The tracks are as of their scan, sent at SCAN_AT_MS of the period before: the truth walked back by
+            // the scan's age.
+            let age = (100 - SCAN_AT_MS) as f32 / 1000.0;
             let truth: Vec<super::Walker> = world.people().into_iter().chain(world.companion()).collect();
             for t in bench.session.controller.people().iter().filter(|t| t.confirmed()) {
                 let at = start.to_world(t.position());
                 let nearest = truth
                     .iter()
                     .map(|w| {
-                        let then = Point::new(w.position.x - 0.05 * w.velocity.x, w.position.y - 0.05 * w.velocity.y);
+                        let then = Point::new(w.position.x - age * w.velocity.x, w.position.y - age * w.velocity.y);
                         (then.distance(at), w.velocity)
                     })
                     .min_by(|a, b| a.0.total_cmp(&b.0));

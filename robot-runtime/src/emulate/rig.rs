@@ -30,6 +30,9 @@ pub const GOAL_TAG: &str = "3C03";
 
 /// The schedule's step (ms).
 pub const STEP_MS: u64 = 10;
+/// When in each 100 ms period the laser's scan is sent (ms): the control tick after it uses a scan this much
+/// younger than the period.
+pub const SCAN_AT_MS: u64 = 50;
 
 /// Why an emulated run could not go on.
 #[derive(Debug, thiserror::Error)]
@@ -185,7 +188,7 @@ impl Devices {
             },
             false => w,
         };
-        if t % 100 == 50 {
+        if t % 100 == SCAN_AT_MS {
             world.wall_ranges(pose, &mut self.ranges);
             let mut people = world.people();
             people.extend(world.companion());
