@@ -521,8 +521,15 @@ impl Controller {
                 .iter()
                 .map(|tr| self.scan_pose.to_local(tr.position()))
                 .collect();
-            let obstacles =
-                ObstacleFeatures::from_points(&params, perception::obstacle_points(&scan, &people_robot, 0.35));
+            // The scan's obstacle points as the robot sees them now (the policy's Eq. 15 features, and the filters'
+            // walls, are of the robot's pose at the tick).
+            let now_from_scan = |q: Polar| odom.polar_of(self.scan_pose.point_at(q));
+            let obstacles = ObstacleFeatures::from_points(
+                &params,
+                perception::obstacle_points(&scan, &people_robot, 0.35)
+                    .into_iter()
+                    .map(now_from_scan),
+            );
             let robot_tag = self.tags.get(&self.setup.robot_tag).map(|x| x.1);
             match (robot_tag.and_then(|p| self.aligner.pose_in_uwb(p, odom.phi)), robot_tag) {
                 (Some(pose), _) => {
@@ -745,6 +752,47 @@ mod tests {
             .next()
             .expect("a confirmed track");
         assert!(at.distance(Point::new(3.0, 0.0)) < 0.03, "{at:?}");
+    }
+
+    #[test]
+    fn the_obstacle_features_are_of_the_robots_pose_at_the_tick() {
+        // A straight wall 3 m ahead across x = 3; the robot turns in place at 1 rad/s. The scan comes 40 ms
+        // before the last feedback of the period: the feature straight ahead is the wall at the tick's heading.
+        let mut c = Controller::new(
+            Setup {
+                initial_heading: Some(0.0),
+                ..setup()
+            },
+            pseudorandom_policy(),
+        );
+        let centidegrees = |t: f64| (t.to_degrees() * 100.0).round() as i16;
+        c.receive(Port::Base, 0.0, &feedback_heading(0, 0));
+        let mut front = None;
+        for k in 0..6 {
+            let t = 0.05 + 0.1 * k as f64;
+            c.receive(Port::Base, t, &feedback_heading((1000.0 * t) as u16, centidegrees(t)));
+            let mm: Vec<u32> = (0..N_BEAMS)
+                .map(|i| {
+                    let a = t as f32 + rpl_core::laser::beam_angle(i);
+                    let r = 3.0 / libm::cosf(a);
+                    if libm::cosf(a) > 0.5 { (r * 1000.0) as u32 } else { 0 }
+                })
+                .collect();
+            c.receive(Port::Laser, t, &emulate::hokuyo_scan(&Request::FULL_SCAN, 1000, &mm));
+            c.receive(
+                Port::Base,
+                t + 0.04,
+                &feedback_heading((1000.0 * (t + 0.04)) as u16, centidegrees(t + 0.04)),
+            );
+            c.receive(Port::Uwb, t + 0.04, b"POS,0,0001,0.00,0.00,0.00,90,1\r\n");
+            let tick = c.tick(t + 0.05);
+            front = tick.observation.map(|o| (o.obstacles().front, c.odometry_pose().phi));
+        }
+        let (front, heading) = front.expect("an observation");
+        // The feature is the nearest return within ±ε_ρ of straight ahead: the wall at heading − ε_ρ. Seen from the
+        // scan's pose instead, 0.04 rad behind, it was 3 / cos(heading − 0.04 − ε_ρ), 0.08 m nearer here.
+        let wall = 3.0 / libm::cosf(heading - Params::PAPER.eps_rho);
+        assert!((front - wall).abs() < 0.02, "front {front}, the wall at {wall} m");
     }
 
     #[test]
