@@ -660,6 +660,23 @@ mod tests {
         emulate::kobuki_feedback(ts, 0, 0, 0, Some(centidegrees))
     }
 
+    /// One period of a robot turning in place at 1 rad/s (gyro headings from 0 at t = 0): the base's feedback at
+    /// `t`, the scan `mm` (taken at `t`'s heading) at `t`, the feedback 40 ms later with the UWB, the tick 50 ms
+    /// after the scan.
+    fn turning_period(c: &mut Controller, t: f64, mm: &[u32]) -> Tick {
+        let centidegrees = |t: f64| (t.to_degrees() * 100.0).round() as i16;
+        c.receive(Port::Base, t, &feedback_heading((1000.0 * t) as u16, centidegrees(t)));
+        c.receive(Port::Laser, t, &emulate::hokuyo_scan(&Request::FULL_SCAN, 1000, mm));
+        let later = t + 0.04;
+        c.receive(
+            Port::Base,
+            later,
+            &feedback_heading((1000.0 * later) as u16, centidegrees(later)),
+        );
+        c.receive(Port::Uwb, later, b"POS,0,0001,0.00,0.00,0.00,90,1\r\n");
+        c.tick(t + 0.05)
+    }
+
     fn scan_reply(ranges_mm: u32) -> Vec<u8> {
         emulate::hokuyo_scan(&Request::FULL_SCAN, 1000, &[ranges_mm; 682])
     }
@@ -721,7 +738,6 @@ mod tests {
         // 50 ms before the tick, the base's feedback 40 ms after the scan: taken from the tick's pose, the
         // person was 0.12 m off to the side (3 m × 0.04 rad).
         let mut c = Controller::new(setup(), pseudorandom_policy());
-        let centidegrees = |t: f64| (t.to_degrees() * 100.0).round() as i16;
         c.receive(Port::Base, 0.0, &feedback_heading(0, 0));
         let person = [emulate::Walker {
             position: Point::new(3.0, 0.0),
@@ -729,21 +745,13 @@ mod tests {
         }];
         for k in 0..8 {
             let t = 0.05 + 0.1 * k as f64;
-            c.receive(Port::Base, t, &feedback_heading((1000.0 * t) as u16, centidegrees(t)));
             let mut ranges = [f32::INFINITY; N_BEAMS];
             emulate::cast_legs(Pose::new(0.0, 0.0, t as f32), &person, &mut ranges);
             let mm: Vec<u32> = ranges
                 .iter()
                 .map(|r| if r.is_finite() { (r * 1000.0) as u32 } else { 0 })
                 .collect();
-            c.receive(Port::Laser, t, &emulate::hokuyo_scan(&Request::FULL_SCAN, 1000, &mm));
-            c.receive(
-                Port::Base,
-                t + 0.04,
-                &feedback_heading((1000.0 * (t + 0.04)) as u16, centidegrees(t + 0.04)),
-            );
-            c.receive(Port::Uwb, t + 0.04, b"POS,0,0001,0.00,0.00,0.00,90,1\r\n");
-            c.tick(t + 0.05);
+            turning_period(&mut c, t, &mm);
         }
         let at = c
             .tracker
@@ -765,27 +773,21 @@ mod tests {
             },
             pseudorandom_policy(),
         );
-        let centidegrees = |t: f64| (t.to_degrees() * 100.0).round() as i16;
         c.receive(Port::Base, 0.0, &feedback_heading(0, 0));
         let mut front = None;
         for k in 0..6 {
             let t = 0.05 + 0.1 * k as f64;
-            c.receive(Port::Base, t, &feedback_heading((1000.0 * t) as u16, centidegrees(t)));
             let mm: Vec<u32> = (0..N_BEAMS)
                 .map(|i| {
-                    let a = t as f32 + rpl_core::laser::beam_angle(i);
-                    let r = 3.0 / libm::cosf(a);
-                    if libm::cosf(a) > 0.5 { (r * 1000.0) as u32 } else { 0 }
+                    let a = libm::cosf(t as f32 + rpl_core::laser::beam_angle(i));
+                    if a > 0.5 {
+                        (3000.0 / a) as u32
+                    } else {
+                        0
+                    }
                 })
                 .collect();
-            c.receive(Port::Laser, t, &emulate::hokuyo_scan(&Request::FULL_SCAN, 1000, &mm));
-            c.receive(
-                Port::Base,
-                t + 0.04,
-                &feedback_heading((1000.0 * (t + 0.04)) as u16, centidegrees(t + 0.04)),
-            );
-            c.receive(Port::Uwb, t + 0.04, b"POS,0,0001,0.00,0.00,0.00,90,1\r\n");
-            let tick = c.tick(t + 0.05);
+            let tick = turning_period(&mut c, t, &mm);
             front = tick.observation.map(|o| (o.obstacles().front, c.odometry_pose().phi));
         }
         let (front, heading) = front.expect("an observation");
