@@ -74,6 +74,24 @@ enum PlannerKind {
     PolicyOrcaSearch,
 }
 
+impl PlannerKind {
+    /// Whether it runs a .rplw policy (--policy FILE, or the built-in one).
+    fn takes_policy(self) -> bool {
+        matches!(
+            self,
+            PlannerKind::Policy | PlannerKind::PolicyQ15 | PlannerKind::PolicySearch
+        ) || self.shields()
+    }
+
+    /// Whether the policy stands behind ORCA's shield (which always sees what the robot's tracker reports).
+    fn shields(self) -> bool {
+        matches!(
+            self,
+            PlannerKind::PolicyOrca | PlannerKind::PolicySearchOrca | PlannerKind::PolicyOrcaSearch
+        )
+    }
+}
+
 /// How an episode's world behaves, beside its companion mode.
 #[derive(clap::Args)]
 struct WorldArgs {
@@ -567,12 +585,10 @@ fn eval(args: EvalArgs) -> Result<(), String> {
         // The shield always sees what the robot's tracker reports, whatever --orca-sensing says.
         let used = match planner {
             PlannerKind::Orca => Some(orca),
-            PlannerKind::PolicyOrca | PlannerKind::PolicySearchOrca | PlannerKind::PolicyOrcaSearch => {
-                Some(OrcaConfig {
-                    sensing: planner::OrcaSensing::Robot,
-                    ..orca
-                })
-            }
+            p if p.shields() => Some(OrcaConfig {
+                sensing: planner::OrcaSensing::Robot,
+                ..orca
+            }),
             _ => None,
         };
         if let Some(config) = used {
@@ -734,21 +750,14 @@ type PolicyOf = (Box<rpl_core::PolicyWeights>, Layout);
 /// The policy (for --planner policy) and the parameters to simulate with: a policy runs with the
 /// parameters it was trained with, the other planners with the paper's.
 fn planner_setup(kind: PlannerKind, policy: Option<&PathBuf>) -> Result<(Option<PolicyOf>, Params), String> {
-    match kind {
-        PlannerKind::Policy
-        | PlannerKind::PolicyQ15
-        | PlannerKind::PolicyOrca
-        | PlannerKind::PolicySearch
-        | PlannerKind::PolicySearchOrca
-        | PlannerKind::PolicyOrcaSearch => {
-            let p = match policy {
-                Some(path) => planner::load_policy(path).map_err(|e| e.to_string())?,
-                None => planner::builtin_policy().map_err(|e| format!("the built-in policy: {e}"))?,
-            };
-            Ok((Some((p.weights, p.layout)), p.params))
-        }
-        _ => Ok((None, Params::PAPER)),
+    if !kind.takes_policy() {
+        return Ok((None, Params::PAPER));
     }
+    let p = match policy {
+        Some(path) => planner::load_policy(path).map_err(|e| e.to_string())?,
+        None => planner::builtin_policy().map_err(|e| format!("the built-in policy: {e}"))?,
+    };
+    Ok((Some((p.weights, p.layout)), p.params))
 }
 
 fn make_planner(
@@ -835,17 +844,7 @@ fn imitate(args: ImitateArgs) -> Result<(), String> {
         threads,
     } = args;
     let kinds = || std::iter::once(expert).chain(expert_in.iter().map(|(_, k)| *k));
-    let wants_policy = kinds().any(|k| {
-        matches!(
-            k,
-            PlannerKind::Policy
-                | PlannerKind::PolicyQ15
-                | PlannerKind::PolicyOrca
-                | PlannerKind::PolicySearch
-                | PlannerKind::PolicySearchOrca
-                | PlannerKind::PolicyOrcaSearch
-        )
-    });
+    let wants_policy = kinds().any(PlannerKind::takes_policy);
     let params = Params::PAPER;
     // A policy expert: --policy's file, or the built-in policy (as for sim and eval).
     let expert_policy = if wants_policy {
@@ -856,17 +855,12 @@ fn imitate(args: ImitateArgs) -> Result<(), String> {
     let scenes = scenes.unwrap_or_else(|| registry::training_scenes().map(|s| s.name.to_owned()).collect());
     let loaded = registry::load_scenes(&scenes, &params, data.as_deref())?;
     let sims: Vec<Simulator<'_>> = loaded.iter().map(|s| Simulator::new(s, params)).collect();
-    let sensing = if kinds().any(|k| {
-        matches!(
-            k,
-            PlannerKind::Orca | PlannerKind::PolicyOrca | PlannerKind::PolicySearchOrca | PlannerKind::PolicyOrcaSearch
-        )
-    }) && orca.sensing == planner::OrcaSensing::Robot
-    {
-        " --orca-sensing robot"
-    } else {
-        ""
-    };
+    let sensing =
+        if kinds().any(|k| k == PlannerKind::Orca || k.shields()) && orca.sensing == planner::OrcaSensing::Robot {
+            " --orca-sensing robot"
+        } else {
+            ""
+        };
     let policy_file = match (&policy, wants_policy) {
         (Some(path), true) => format!(" --policy {}", path.display()),
         (None, true) => " (the built-in policy)".to_owned(),
