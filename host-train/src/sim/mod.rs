@@ -265,11 +265,15 @@ impl<'s, 'a> Episode<'s, 'a> {
         // not wholly hidden behind a nearer person), the companion by UWB.
         let occluding = self.spec.tracker == tracker::TrackerModel::Occluding;
         let all_around = self.spec.tracker == tracker::TrackerModel::AllAround;
-        let bodies: Vec<Polar> = truth
-            .iter()
-            .map(|t| t.1)
-            .chain(Some(true_com).filter(|_| self.companion.is_some()))
-            .collect();
+        // Who could hide someone (only gathered when occlusion is modelled: this runs every step of training).
+        let bodies: Vec<Polar> = match occluding {
+            true => truth
+                .iter()
+                .map(|t| t.1)
+                .chain(Some(true_com).filter(|_| self.companion.is_some()))
+                .collect(),
+            false => Vec::new(),
+        };
         let seen = noisy_peds
             .iter()
             .zip(&self.measured)
