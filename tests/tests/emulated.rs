@@ -23,6 +23,7 @@ fn scenario<'a>(scene: &str, data: Option<&'a Path>, mode: Mode, seed: u64, epis
         uwb_sigma: 0.05,
         filter: Filter::OrcaSearch,
         filters_see: rpl_runtime::emulate::lockstep::FiltersSee::Tracker,
+        measure_tracks: false,
     }
 }
 
@@ -168,7 +169,10 @@ fn the_runtimes_tracks_follow_the_emulated_people_velocities() {
     // from the tick's pose instead of the pose at the scan (session 10).
     let mut errors: Vec<f32> = (0..6)
         .flat_map(|k| {
-            let s = scenario("corridor", None, Mode::Solo, 3, k);
+            let s = Scenario {
+                measure_tracks: true,
+                ..scenario("corridor", None, Mode::Solo, 3, k)
+            };
             let (report, _) = run(&s, None::<Cursor<Vec<u8>>>).expect("the emulated run completes");
             report
                 .track_errors

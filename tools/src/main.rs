@@ -96,8 +96,9 @@ enum Command {
         #[arg(long, value_enum, default_value = "orca-search")]
         filter: rpl_runtime::control::Filter,
         /// What the runtime's safety filters see: what its leg tracker and UWB report (as on the robot), or
-        /// (research) the emulated world's true people in the detector's view or all around, and the true
-        /// companion; the policy always sees the tracker's.
+        /// (research) the emulated world's true people in the detector's view or all around and the true
+        /// companion, or the tracker's tracks with true velocities; the policy sees the tracker's but for
+        /// `truth-in-view-for-the-policy-too`.
         #[arg(long, value_enum, default_value = "tracker")]
         filters_see: rpl_runtime::emulate::lockstep::FiltersSee,
         /// Append the runtime's track errors to this CSV file (research): per control period and confirmed
@@ -270,6 +271,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 uwb_sigma,
                 filter,
                 filters_see,
+                measure_tracks: track_errors.is_some(),
             };
             if serve {
                 let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));

@@ -36,6 +36,8 @@ pub struct Scenario<'p> {
     pub filter: Filter,
     /// What the runtime's safety filters see (`--filters-see`; research but for the default).
     pub filters_see: lockstep::FiltersSee,
+    /// Research: measure the runtime's tracks against the truth (`--track-errors`).
+    pub measure_tracks: bool,
 }
 
 /// The scenario's episode in its simulator, handed to `f` with the scene and its time limit (s).
@@ -66,6 +68,7 @@ pub fn run<W: Write + Seek>(scenario: &Scenario<'_>, record: Option<W>) -> Resul
             uwb_sigma: scenario.uwb_sigma,
             filter: scenario.filter,
             filters_see: scenario.filters_see,
+            measure_tracks: scenario.measure_tracks,
         };
         let report = lockstep::run(world, &options, record).map_err(|e| e.to_string())?;
         let title = format!(

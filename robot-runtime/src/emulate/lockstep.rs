@@ -39,6 +39,8 @@ pub struct Options {
     pub filter: Filter,
     /// What the safety filters see: the runtime's perception, or (research) the world's truth.
     pub filters_see: FiltersSee,
+    /// Research: measure the tracker against the truth every period ([`Report::track_errors`]).
+    pub measure_tracks: bool,
 }
 
 /// What the runtime's safety filters are told of the people in an emulated run.
@@ -76,7 +78,8 @@ pub struct Report {
     pub goal_distance: f32,
     /// At every control period, each confirmed track of the runtime's tracker with a true person (companion
     /// included) within [`Truth::MATCH`]: the scans it has been detected in, the true person's speed and the
-    /// error of the track's velocity (m/s; research, `rpl-tools sim --track-errors`).
+    /// error of the track's velocity (m/s; research, with [`Options::measure_tracks`], `rpl-tools sim
+    /// --track-errors`; empty otherwise).
     pub track_errors: Vec<TrackError>,
 }
 
@@ -258,7 +261,7 @@ pub fn run<W: World, R: Write + Seek>(world: &mut W, options: &Options, record: 
                 // is exact but for its encoders' resolution).
                 let local = |w: super::Walker| rpl_core::tracking::Tracked {
                     position: start.to_local(w.position),
-                    velocity: rpl_core::Pose::new(0.0, 0.0, start.phi).to_local(w.velocity),
+                    velocity: start.to_own_frame(w.velocity),
                 };
                 // The emulated episodes run with the paper's Params (`rpl-tools sim`), its detector's view.
                 let params = rpl_core::Params::PAPER;
@@ -280,28 +283,8 @@ pub fn run<W: World, R: Write + Seek>(world: &mut W, options: &Options, record: 
                 });
             }
             let tick = bench.session.tick(t_ns)?;
-            // The tracks are as of their scan, sent at SCAN_AT_MS of the period before: the truth walked back by
-            // the scan's age.
-            let age = (100 - SCAN_AT_MS) as f32 / 1000.0;
-            let truth: Vec<super::Walker> = world.people().into_iter().chain(world.companion()).collect();
-            for t in bench.session.controller.people().iter().filter(|t| t.confirmed()) {
-                let at = start.to_world(t.position());
-                let nearest = truth
-                    .iter()
-                    .map(|w| {
-                        let then = Point::new(w.position.x - age * w.velocity.x, w.position.y - age * w.velocity.y);
-                        (then.distance(at), w.velocity)
-                    })
-                    .min_by(|a, b| a.0.total_cmp(&b.0));
-                if let Some((d, v)) = nearest.filter(|n| n.0 <= Truth::MATCH) {
-                    let tv = rpl_core::Pose::new(0.0, 0.0, start.phi).to_world(t.velocity());
-                    report.track_errors.push(TrackError {
-                        hits: t.hits(),
-                        speed: libm::hypotf(v.x, v.y),
-                        velocity_error: tv.distance(v),
-                        position_error: d,
-                    });
-                }
+            if options.measure_tracks {
+                measure_tracks(&bench.session.controller, world, start, &mut report.track_errors);
             }
             report.ticks += 1;
             if !bench.devices.world_started() && tick.observation.is_some() {
@@ -324,6 +307,33 @@ pub fn run<W: World, R: Write + Seek>(world: &mut W, options: &Options, record: 
     }
     bench.session.finish()?;
     Ok(report)
+}
+
+/// Each confirmed track of `controller` with a true person within [`Truth::MATCH`] of it, against that person
+/// ([`Report::track_errors`]; odometry frame = the world seen from `start`).
+fn measure_tracks<W: World>(controller: &Controller, world: &W, start: rpl_core::Pose, out: &mut Vec<TrackError>) {
+    // The tracks are as of their scan, sent at SCAN_AT_MS of the period before: the truth walked back by the
+    // scan's age.
+    let age = (100 - SCAN_AT_MS) as f32 / 1000.0;
+    let truth: Vec<super::Walker> = world.people().into_iter().chain(world.companion()).collect();
+    for t in controller.people().iter().filter(|t| t.confirmed()) {
+        let at = start.to_world(t.position());
+        let nearest = truth
+            .iter()
+            .map(|w| {
+                let then = Point::new(w.position.x - age * w.velocity.x, w.position.y - age * w.velocity.y);
+                (then.distance(at), w.velocity)
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        if let Some((d, v)) = nearest.filter(|n| n.0 <= Truth::MATCH) {
+            out.push(TrackError {
+                hits: t.hits(),
+                speed: libm::hypotf(v.x, v.y),
+                velocity_error: t.velocity().distance(start.to_own_frame(v)),
+                position_error: d,
+            });
+        }
+    }
 }
 
 /// The world's truth at `t_ns`: people, companion, goal and the robot, in the world frame.
