@@ -10,6 +10,7 @@ use rpl_tests::{baked, baked_q15};
 use rpl_tools::firmware::{run_on_qemu, test_observation};
 use std::path::PathBuf;
 use std::process::Command;
+use std::sync::Mutex;
 
 const STEPS: usize = 40;
 
@@ -20,9 +21,15 @@ fn missing(what: &str) {
     eprintln!("skipped: {what}");
 }
 
+/// One firmware build at a time: on a clean checkout two builds at once race to create the nested target
+/// directories (cargo makes a target directory by renaming a fresh one into place, which replaces the empty
+/// `target` the other build has just made, and the other build's `target/q15…` vanishes under it).
+static BUILD: Mutex<()> = Mutex::new(());
+
 /// Builds the firmware (with `features`, into its own target directory) and returns its ELF, or None when
 /// the tools are missing (after saying so).
 fn firmware(features: &[&str], target_dir: &str) -> Option<PathBuf> {
+    let _one_build = BUILD.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
     if Command::new("qemu-system-arm").arg("--version").output().is_err() {
         missing("qemu-system-arm is not installed (apt-get install qemu-system-arm)");
         return None;
