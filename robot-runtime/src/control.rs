@@ -465,12 +465,9 @@ impl Controller {
     fn tracked_people_and_companion(&self, companion: Option<Point>) -> (Vec<Tracked>, Option<Tracked>) {
         let own = perception::companion_track(&self.tracker, companion, COMPANION_GATE);
         // Tracks are as of their scan; the filters decide now: each moved on at its velocity by the scan's age.
-        let now = |t: &perception::PersonTrack| {
-            let (p, v) = (t.position(), t.velocity());
-            Tracked {
-                position: Point::new(p.x + v.x * self.track_age, p.y + v.y * self.track_age),
-                velocity: v,
-            }
+        let now = |t: &perception::PersonTrack| Tracked {
+            position: t.position_after(self.track_age),
+            velocity: t.velocity(),
         };
         let people = self
             .tracker
@@ -566,7 +563,13 @@ impl Controller {
                                             velocity: odom.to_own_frame(p.velocity),
                                         })
                                         .collect(),
-                                    _ => perception::pedestrians(&self.tracker, odom, companion_odom, COMPANION_GATE),
+                                    _ => perception::pedestrians(
+                                        &self.tracker,
+                                        odom,
+                                        companion_odom,
+                                        COMPANION_GATE,
+                                        self.track_age,
+                                    ),
                                 };
                                 let companion =
                                     companion.unwrap_or(Polar::new(params.stray_distance, core::f32::consts::PI));
@@ -664,7 +667,13 @@ mod tests {
     /// `t`, the scan `mm` (taken at `t`'s heading) at `t`, the feedback 40 ms later with the UWB, the tick 50 ms
     /// after the scan.
     fn turning_period(c: &mut Controller, t: f64, mm: &[u32]) -> Tick {
-        let centidegrees = |t: f64| (t.to_degrees() * 100.0).round() as i16;
+        period(c, t, mm, 1.0)
+    }
+
+    /// One control period with the base turning in place at `rate` rad/s (gyro headings): a scan arrives at
+    /// `t`, the base's feedback 40 ms later, the tick at `t` + 50 ms.
+    fn period(c: &mut Controller, t: f64, mm: &[u32], rate: f64) -> Tick {
+        let centidegrees = |t: f64| ((rate * t).to_degrees() * 100.0).round() as i16;
         c.receive(Port::Base, t, &feedback_heading((1000.0 * t) as u16, centidegrees(t)));
         c.receive(Port::Laser, t, &emulate::hokuyo_scan(&Request::FULL_SCAN, 1000, mm));
         let later = t + 0.04;
@@ -760,6 +769,39 @@ mod tests {
             .next()
             .expect("a confirmed track");
         assert!(at.distance(Point::new(3.0, 0.0)) < 0.03, "{at:?}");
+    }
+
+    #[test]
+    fn the_policy_sees_people_where_they_are_at_the_tick() {
+        // The robot stands still; a person crosses 2 m ahead at 1.5 m/s. Each scan is 50 ms old at the tick:
+        // taken as of the scan, the person in the policy's observation was 0.075 m behind where they are.
+        let mut c = Controller::new(
+            Setup {
+                initial_heading: Some(0.0),
+                ..setup()
+            },
+            pseudorandom_policy(),
+        );
+        c.receive(Port::Base, 0.0, &feedback_heading(0, 0));
+        let walker = |t: f64| Point::new(2.0, -1.0 + 1.5 * t as f32);
+        let mut seen = None;
+        for k in 0..10 {
+            let t = 0.05 + 0.1 * k as f64;
+            let person = [emulate::Walker {
+                position: walker(t),
+                velocity: Point::new(0.0, 1.5),
+            }];
+            let mut ranges = [f32::INFINITY; N_BEAMS];
+            emulate::cast_legs(Pose::new(0.0, 0.0, 0.0), &person, &mut ranges);
+            let mm: Vec<u32> = ranges
+                .iter()
+                .map(|r| if r.is_finite() { (r * 1000.0) as u32 } else { 0 })
+                .collect();
+            let tick = period(&mut c, t, &mm, 0.0);
+            seen = tick.observation.map(|o| (o.pedestrian(0).to_point(), walker(t + 0.05)));
+        }
+        let (seen, there) = seen.expect("an observation");
+        assert!(seen.distance(there) < 0.03, "seen at {seen:?}, the person at {there:?}");
     }
 
     #[test]

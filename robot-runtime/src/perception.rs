@@ -145,6 +145,11 @@ impl PersonTrack {
     pub fn velocity(&self) -> Point {
         self.filter.velocity()
     }
+    /// Where the track will be `dt` s after its last scan, at its velocity.
+    pub fn position_after(&self, dt: f32) -> Point {
+        let (p, v) = (self.position(), self.velocity());
+        Point::new(p.x + v.x * dt, p.y + v.y * dt)
+    }
     pub fn confirmed(&self) -> bool {
         self.hits >= Tracker::CONFIRM
     }
@@ -243,11 +248,14 @@ pub fn companion_track(tracker: &Tracker, companion: Option<Point>, companion_ga
 
 /// The confirmed tracks in the robot frame (position as polar point, velocity), without the companion: the
 /// track nearest the companion's position (odometry frame), if within `companion_gate` m, is the companion.
+/// Tracks are as of their scan: each is moved on at its velocity by `age` (s), the scan's age, to where it
+/// is now.
 pub fn pedestrians(
     tracker: &Tracker,
     robot: Pose,
     companion: Option<Point>,
     companion_gate: f32,
+    age: f32,
 ) -> Vec<TrackedPedestrian> {
     let companion_track = companion_track(tracker, companion, companion_gate).map(|t| t.id);
     tracker
@@ -255,7 +263,7 @@ pub fn pedestrians(
         .filter(|t| Some(t.id) != companion_track)
         .map(|t| TrackedPedestrian {
             id: t.id,
-            at: robot.polar_of(t.position()),
+            at: robot.polar_of(t.position_after(age)),
             velocity: robot.to_own_frame(t.velocity()),
         })
         .collect()
@@ -420,8 +428,8 @@ mod tests {
             t.update(&[Point::new(1.0, 0.0), Point::new(0.0, 1.0)], 0.1);
         }
         let robot = Pose::new(0.0, 0.0, 0.0);
-        assert_eq!(pedestrians(&t, robot, None, 0.6).len(), 2);
-        let peds = pedestrians(&t, robot, Some(Point::new(0.1, 1.1)), 0.6);
+        assert_eq!(pedestrians(&t, robot, None, 0.6, 0.0).len(), 2);
+        let peds = pedestrians(&t, robot, Some(Point::new(0.1, 1.1)), 0.6, 0.0);
         assert_eq!(peds.len(), 1);
         assert!((peds[0].at.d - 1.0).abs() < 1e-3 && peds[0].at.phi.abs() < 1e-3);
     }
