@@ -666,6 +666,29 @@ mod tests {
     /// One period of a robot turning in place at 1 rad/s (gyro headings from 0 at t = 0): the base's feedback at
     /// `t`, the scan `mm` (taken at `t`'s heading) at `t`, the feedback 40 ms later with the UWB, the tick 50 ms
     /// after the scan.
+    /// A controller told its initial heading (+x) and given the base's first feedback.
+    fn facing_x_from_the_start() -> Controller {
+        let mut c = Controller::new(
+            Setup {
+                initial_heading: Some(0.0),
+                ..setup()
+            },
+            pseudorandom_policy(),
+        );
+        c.receive(Port::Base, 0.0, &feedback_heading(0, 0));
+        c
+    }
+
+    /// The URG-04LX ranges (mm, 0 = no return) of `people`'s legs seen from `laser`.
+    fn scan_of_legs(laser: Pose, people: &[emulate::Walker]) -> Vec<u32> {
+        let mut ranges = [f32::INFINITY; N_BEAMS];
+        emulate::cast_legs(laser, people, &mut ranges);
+        ranges
+            .iter()
+            .map(|r| if r.is_finite() { (r * 1000.0) as u32 } else { 0 })
+            .collect()
+    }
+
     fn turning_period(c: &mut Controller, t: f64, mm: &[u32]) -> Tick {
         period(c, t, mm, 1.0)
     }
@@ -754,13 +777,7 @@ mod tests {
         }];
         for k in 0..8 {
             let t = 0.05 + 0.1 * k as f64;
-            let mut ranges = [f32::INFINITY; N_BEAMS];
-            emulate::cast_legs(Pose::new(0.0, 0.0, t as f32), &person, &mut ranges);
-            let mm: Vec<u32> = ranges
-                .iter()
-                .map(|r| if r.is_finite() { (r * 1000.0) as u32 } else { 0 })
-                .collect();
-            turning_period(&mut c, t, &mm);
+            turning_period(&mut c, t, &scan_of_legs(Pose::new(0.0, 0.0, t as f32), &person));
         }
         let at = c
             .tracker
@@ -775,14 +792,7 @@ mod tests {
     fn the_policy_sees_people_where_they_are_at_the_tick() {
         // The robot stands still; a person crosses 2 m ahead at 1.5 m/s. Each scan is 50 ms old at the tick:
         // taken as of the scan, the person in the policy's observation was 0.075 m behind where they are.
-        let mut c = Controller::new(
-            Setup {
-                initial_heading: Some(0.0),
-                ..setup()
-            },
-            pseudorandom_policy(),
-        );
-        c.receive(Port::Base, 0.0, &feedback_heading(0, 0));
+        let mut c = facing_x_from_the_start();
         let walker = |t: f64| Point::new(2.0, -1.0 + 1.5 * t as f32);
         let mut seen = None;
         for k in 0..10 {
@@ -791,13 +801,7 @@ mod tests {
                 position: walker(t),
                 velocity: Point::new(0.0, 1.5),
             }];
-            let mut ranges = [f32::INFINITY; N_BEAMS];
-            emulate::cast_legs(Pose::new(0.0, 0.0, 0.0), &person, &mut ranges);
-            let mm: Vec<u32> = ranges
-                .iter()
-                .map(|r| if r.is_finite() { (r * 1000.0) as u32 } else { 0 })
-                .collect();
-            let tick = period(&mut c, t, &mm, 0.0);
+            let tick = period(&mut c, t, &scan_of_legs(Pose::new(0.0, 0.0, 0.0), &person), 0.0);
             seen = tick.observation.map(|o| (o.pedestrian(0).to_point(), walker(t + 0.05)));
         }
         let (seen, there) = seen.expect("an observation");
@@ -808,14 +812,7 @@ mod tests {
     fn the_obstacle_features_are_of_the_robots_pose_at_the_tick() {
         // A straight wall 3 m ahead across x = 3; the robot turns in place at 1 rad/s. The scan comes 40 ms
         // before the last feedback of the period: the feature straight ahead is the wall at the tick's heading.
-        let mut c = Controller::new(
-            Setup {
-                initial_heading: Some(0.0),
-                ..setup()
-            },
-            pseudorandom_policy(),
-        );
-        c.receive(Port::Base, 0.0, &feedback_heading(0, 0));
+        let mut c = facing_x_from_the_start();
         let mut front = None;
         for k in 0..6 {
             let t = 0.05 + 0.1 * k as f64;
