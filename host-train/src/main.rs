@@ -188,6 +188,16 @@ struct TrainArgs {
     /// rpl_train::trpo::TrpoConfig::max_kl). A new run's setting.
     #[arg(long, value_parser = finite_positive)]
     max_kl: Option<f32>,
+    /// The policy step: PPO's clipped surrogate with Adam (rpl_train::trpo::ppo; a departure from the paper)
+    /// instead of PO-TRPO's trust region. A new run's setting.
+    #[arg(long)]
+    ppo: bool,
+    /// With --ppo: Adam's step size (default 3e-4). A new run's setting.
+    #[arg(long, requires = "ppo", value_parser = finite_positive)]
+    ppo_learning_rate: Option<f32>,
+    /// With --ppo: passes over the batch per iteration (default 4). A new run's setting.
+    #[arg(long, requires = "ppo", value_parser = clap::value_parser!(u32).range(1..=100))]
+    ppo_epochs: Option<u32>,
     /// Shards every sum over the batch is taken over (rpl_train::cluster): the run gives the same bits on any
     /// number of MPI processes up to N (default 1: the trainer's arithmetic before shards). A new run's setting.
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
@@ -1042,12 +1052,26 @@ fn open_run(
         observation,
         learn_sigma,
         max_kl,
+        ppo,
+        ppo_learning_rate,
+        ppo_epochs,
         shards,
         crowd_speed,
         select_every,
         init_policy,
         sigma_start,
     } = args;
+    let ppo = ppo.then(|| {
+        let d = rpl_train::trpo::ppo::Ppo::default();
+        rpl_train::trpo::ppo::Ppo {
+            learning_rate: ppo_learning_rate.unwrap_or(d.learning_rate),
+            epochs: ppo_epochs.unwrap_or(d.epochs),
+            ..d
+        }
+    });
+    if ppo.is_some() && learn_sigma {
+        return Err("--ppo takes σ from the paper's schedule; --learn-sigma is not supported with it".into());
+    }
     use rpl_train::trpo::checkpoint::{Checkpoint, RunConfig};
     use rpl_train::trpo::train::RunDir;
     use rpl_train::trpo::TrpoConfig;
@@ -1073,6 +1097,7 @@ fn open_run(
                 ("--observation", observation.is_some_and(|v| v != ck.config.observation)),
                 ("--learn-sigma", learn_sigma && !t.learn_sigma),
                 ("--max-kl", max_kl.is_some_and(|v| Some(v) != t.max_kl)),
+                ("--ppo", ppo.is_some_and(|v| Some(v) != t.ppo)),
                 ("--shards", shards.is_some_and(|v| v != ck.config.shards)),
                 ("--crowd-speed", crowd_speed.is_some_and(|v| v != ck.config.crowd_speed)),
                 ("--init-policy", init_policy.is_some()),
@@ -1125,6 +1150,7 @@ fn open_run(
                     progress_shaping: progress_shaping.unwrap_or(0.0),
                     learn_sigma,
                     max_kl,
+                    ppo,
                     sigma_start: sigma_start.unwrap_or(TrpoConfig::default().sigma_start),
                     ..Default::default()
                 },

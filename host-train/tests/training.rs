@@ -114,6 +114,96 @@ fn a_resumed_run_continues_bit_identically_on_any_thread_count() {
     let _ = std::fs::remove_dir_all(&base);
 }
 
+/// A PPO run (rpl_train::trpo::ppo) in shards is one run on any thread count, resumes bit-identically, moves
+/// the policy, and refuses a learned σ.
+#[test]
+fn a_ppo_run_is_the_same_on_any_thread_count_and_resumes_exactly() {
+    let base = std::env::temp_dir().join(format!("rpl-train-ppo-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let (one, two) = (base.join("one"), base.join("two"));
+    let common = [
+        "--scenes",
+        "corridor",
+        "--batch-steps",
+        "2000",
+        "--seed",
+        "6",
+        "--shards",
+        "3",
+        "--ppo",
+        "--ppo-epochs",
+        "2",
+    ];
+    let (a, b) = (one.to_str().unwrap(), two.to_str().unwrap());
+    run_cli(
+        &[
+            &["train", "--out", a, "--iterations", "2", "--threads", "1"][..],
+            &common,
+        ]
+        .concat(),
+    );
+    run_cli(
+        &[
+            &["train", "--out", b, "--iterations", "1", "--threads", "2"][..],
+            &common,
+        ]
+        .concat(),
+    );
+    run_cli(&["train", "--resume", b, "--iterations", "2", "--threads", "2"]);
+    assert_eq!(
+        std::fs::read(one.join("checkpoint.bin")).unwrap(),
+        std::fs::read(two.join("checkpoint.bin")).unwrap()
+    );
+    let log = log_without_time(&one);
+    assert_eq!(log, log_without_time(&two));
+    // Every step moved the policy within the trust region's bound (0.01 / σ, at most 0.2) give or take the
+    // early stop's 1.5, in 1 to 2 × 4 Adam steps, and was taken.
+    for row in &log[1..] {
+        let f: Vec<&str> = row.split(',').collect();
+        let kl: f64 = f[10].parse().unwrap();
+        let adam_steps: usize = f[12].parse().unwrap();
+        assert!(kl > 0.0 && kl < 0.3, "{row}");
+        assert!((1..=8).contains(&adam_steps) && f[13] == "1", "{row}");
+    }
+    // Steps far too large for the trust region are stopped early: with Adam at 0.05 every iteration ends
+    // after its first step, whose KL from the batch's policy (measured against θ⁻) passes 1.5 × the bound.
+    let fast = base.join("fast");
+    run_cli(
+        &[
+            &[
+                "train",
+                "--out",
+                fast.to_str().unwrap(),
+                "--iterations",
+                "2",
+                "--ppo-learning-rate",
+                "0.05",
+            ][..],
+            &common,
+        ]
+        .concat(),
+    );
+    for row in &log_without_time(&fast)[1..] {
+        let f: Vec<&str> = row.split(',').collect();
+        assert_eq!(f[12], "1", "{row}");
+    }
+    let c = base.join("c");
+    assert_refused(
+        &[
+            "train",
+            "--out",
+            c.to_str().unwrap(),
+            "--ppo",
+            "--learn-sigma",
+            "--scenes",
+            "corridor",
+        ],
+        "--learn-sigma is not supported",
+        &c,
+    );
+    let _ = std::fs::remove_dir_all(&base);
+}
+
 /// A run in shards (what several MPI processes split: rpl_train::cluster) is one run on any thread count,
 /// resumes bit-identically, and keeps its shard count.
 #[test]

@@ -7,11 +7,14 @@
 //! network). tanh and sigmoid are rpl-core's own ([`rpl_core::math`]), so the trained network is the one the
 //! robot runs.
 
+pub mod adam;
 pub mod gemm;
 pub mod init;
 pub mod policy;
 pub mod simd;
 pub mod value;
+
+pub use adam::Adam;
 
 use gemm::{gemm, Mat};
 use rayon::prelude::*;

@@ -19,6 +19,7 @@
 
 pub mod batch;
 pub mod checkpoint;
+pub mod ppo;
 pub mod select;
 pub mod train;
 
@@ -68,6 +69,10 @@ pub struct TrpoConfig {
     /// long run drifts away from its peak (docs/ablations.md, session 5).
     #[serde(default)]
     pub max_kl: Option<f32>,
+    /// PPO's clipped surrogate as the policy step instead of the trust region ([`ppo`]; None: the paper's
+    /// PO-TRPO). A departure from the paper.
+    #[serde(default)]
+    pub ppo: Option<ppo::Ppo>,
 }
 
 /// The probability of a sampled action in the policy-gradient surrogate.
@@ -181,6 +186,7 @@ impl Default for TrpoConfig {
             progress_shaping: 0.0,
             learn_sigma: false,
             max_kl: None,
+            ppo: None,
         }
     }
 }

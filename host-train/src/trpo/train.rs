@@ -9,6 +9,7 @@
 
 use super::batch::{self, Trajectory};
 use super::checkpoint::{write_atomically, Checkpoint, RunConfig};
+use super::ppo::ppo_step;
 use super::select::{self, Best};
 use super::{gae, policy_step, value_step, ActionBounds, Batch, Exploration, ShardPart, ValueRows};
 use crate::cluster::{Ranks, Shards};
@@ -200,7 +201,13 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>], ranks: &dyn Ranks)
         fisher_rows: lengths.iter().step_by(every).sum(),
         own,
     };
-    let step = policy_step(&mut ck.policy, exploration, &batch, &cfg, &bounds);
+    let step = match (cfg.ppo, exploration) {
+        (Some(ppo), Exploration::Schedule(sigma)) => {
+            ppo_step(&mut ck.policy, sigma, &batch, &cfg, &ppo, &bounds, iter_seed)
+        }
+        (Some(_), Exploration::Learned(_)) => return Err("PPO with a learned σ is not supported".into()),
+        (None, exploration) => policy_step(&mut ck.policy, exploration, &batch, &cfg, &bounds),
+    };
     // How much of the targets' variance the baseline that made these advantages explains.
     let n = rows.max(1) as f64;
     let total = |f: &(dyn Fn(f64) -> f64 + Sync)| {
