@@ -198,6 +198,10 @@ struct TrainArgs {
     /// With --ppo: passes over the batch per iteration (default 4). A new run's setting.
     #[arg(long, requires = "ppo", value_parser = clap::value_parser!(u32).range(1..=100))]
     ppo_epochs: Option<u32>,
+    /// With --ppo: Adam's step size follows σ (LR · σ / σ_start; rpl_train::trpo::ppo::Ppo). A new run's
+    /// setting.
+    #[arg(long, requires = "ppo")]
+    ppo_lr_follows_sigma: bool,
     /// Shards every sum over the batch is taken over (rpl_train::cluster): the run gives the same bits on any
     /// number of MPI processes up to N (default 1: the trainer's arithmetic before shards). A new run's setting.
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
@@ -1055,6 +1059,7 @@ fn open_run(
         ppo,
         ppo_learning_rate,
         ppo_epochs,
+        ppo_lr_follows_sigma,
         shards,
         crowd_speed,
         select_every,
@@ -1066,6 +1071,7 @@ fn open_run(
         rpl_train::trpo::ppo::Ppo {
             learning_rate: ppo_learning_rate.unwrap_or(d.learning_rate),
             epochs: ppo_epochs.unwrap_or(d.epochs),
+            learning_rate_follows_sigma: ppo_lr_follows_sigma,
             ..d
         }
     });

@@ -114,26 +114,27 @@ fn a_resumed_run_continues_bit_identically_on_any_thread_count() {
     let _ = std::fs::remove_dir_all(&base);
 }
 
-/// A PPO run (rpl_train::trpo::ppo) in shards is one run on any thread count, resumes bit-identically, moves
-/// the policy, and refuses a learned σ.
-#[test]
-fn a_ppo_run_is_the_same_on_any_thread_count_and_resumes_exactly() {
-    let base = std::env::temp_dir().join(format!("rpl-train-ppo-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&base);
-    let (one, two) = (base.join("one"), base.join("two"));
-    let common = [
+/// The options of a small run in 3 shards on the corridor, with `seed` and `extra`.
+fn sharded_corridor<'a>(seed: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut v = vec![
         "--scenes",
         "corridor",
         "--batch-steps",
         "2000",
         "--seed",
-        "6",
+        seed,
         "--shards",
         "3",
-        "--ppo",
-        "--ppo-epochs",
-        "2",
     ];
+    v.extend_from_slice(extra);
+    v
+}
+
+/// Two iterations with `sharded_corridor(seed, extra)` in `base/one` on one thread, and in `base/two` one iteration on two
+/// threads then resumed for the second: asserts the same checkpoint and log; returns the log (no times).
+fn two_iterations_two_ways(base: &std::path::Path, seed: &str, extra: &[&str]) -> Vec<String> {
+    let common = sharded_corridor(seed, extra);
+    let (one, two) = (base.join("one"), base.join("two"));
     let (a, b) = (one.to_str().unwrap(), two.to_str().unwrap());
     run_cli(
         &[
@@ -156,6 +157,17 @@ fn a_ppo_run_is_the_same_on_any_thread_count_and_resumes_exactly() {
     );
     let log = log_without_time(&one);
     assert_eq!(log, log_without_time(&two));
+    log
+}
+
+/// A PPO run (rpl_train::trpo::ppo) in shards is one run on any thread count, resumes bit-identically, moves
+/// the policy, and refuses a learned σ.
+#[test]
+fn a_ppo_run_is_the_same_on_any_thread_count_and_resumes_exactly() {
+    let base = std::env::temp_dir().join(format!("rpl-train-ppo-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let log = two_iterations_two_ways(&base, "6", &["--ppo", "--ppo-epochs", "2"]);
+    let common = sharded_corridor("6", &["--ppo", "--ppo-epochs", "2"]);
     // Every step moved the policy within the trust region's bound (0.01 / σ, at most 0.2) give or take the
     // early stop's 1.5, in 1 to 2 × 4 Adam steps, and was taken.
     for row in &log[1..] {
@@ -210,38 +222,9 @@ fn a_ppo_run_is_the_same_on_any_thread_count_and_resumes_exactly() {
 fn a_sharded_run_is_the_same_on_any_thread_count() {
     let base = std::env::temp_dir().join(format!("rpl-train-shards-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&base);
-    let (one, two) = (base.join("one"), base.join("two"));
-    let common = [
-        "--scenes",
-        "corridor",
-        "--batch-steps",
-        "2000",
-        "--seed",
-        "5",
-        "--shards",
-        "3",
-    ];
-    let (a, b) = (one.to_str().unwrap(), two.to_str().unwrap());
-    run_cli(
-        &[
-            &["train", "--out", a, "--iterations", "2", "--threads", "1"][..],
-            &common,
-        ]
-        .concat(),
-    );
-    run_cli(
-        &[
-            &["train", "--out", b, "--iterations", "1", "--threads", "2"][..],
-            &common,
-        ]
-        .concat(),
-    );
-    run_cli(&["train", "--resume", b, "--iterations", "2", "--threads", "2"]);
-    assert_eq!(
-        std::fs::read(one.join("checkpoint.bin")).unwrap(),
-        std::fs::read(two.join("checkpoint.bin")).unwrap()
-    );
-    assert_eq!(log_without_time(&one), log_without_time(&two));
+    two_iterations_two_ways(&base, "5", &[]);
+    let b = base.join("two");
+    let b = b.to_str().unwrap();
     let out = train_bin()
         .args(["train", "--resume", b, "--iterations", "3", "--shards", "2"])
         .output()

@@ -31,6 +31,11 @@ pub struct Ppo {
     pub minibatches: u32,
     pub learning_rate: f32,
     pub max_grad_norm: f32,
+    /// Scale Adam's step size with σ (`learning_rate` · σ / σ_start): an Adam step moves the means by about
+    /// the same amount whatever σ, so its KL grows as 1/σ² and at the schedule's σ = 0.05 a single step passes
+    /// the trust region's bound (session 11); with the step size following σ its KL stays level.
+    #[serde(default)]
+    pub learning_rate_follows_sigma: bool,
 }
 
 impl Default for Ppo {
@@ -41,6 +46,7 @@ impl Default for Ppo {
             minibatches: 4,
             learning_rate: 3e-4,
             max_grad_norm: 0.5,
+            learning_rate_follows_sigma: false,
         }
     }
 }
@@ -169,7 +175,12 @@ pub fn ppo_step(
         vec![sur, kl]
     }))
     .0;
-    let mut adam = Adam::new(N_PARAMS, ppo.learning_rate);
+    let scale = if ppo.learning_rate_follows_sigma {
+        sigma / cfg.sigma_start
+    } else {
+        1.0
+    };
+    let mut adam = Adam::new(N_PARAMS, ppo.learning_rate * scale);
     let m = ppo.minibatches.max(1);
     let target_kl = cfg.capped_kl((cfg.kl_times_sigma / sigma) as f64);
     let mut steps = 0usize;
