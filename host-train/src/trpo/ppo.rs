@@ -8,7 +8,7 @@
 //! As Spinning Up's PPO does, the passes stop early once a minibatch's mean KL from the batch's policy exceeds
 //! 1.5 times a target, here the trust region's own bound (`kl_times_sigma / σ`, capped by `--max-kl`), so that
 //! no step is larger than PO-TRPO's would be. (The first version took the ratio against the minibatch's own
-//! current policy, always 1: an unclipped policy gradient whose steps reached KL 0.3-4 per iteration, against
+//! current policy, always 1: an unclipped policy gradient whose steps reached KL 0.3-5 per iteration, against
 //! PO-TRPO's 0.02-0.03; `docs/ablations.md`, session 11.)
 //!
 //! Decisions: the groups are drawn per epoch by a hash of (seed, epoch, trajectory index), so a run is the
@@ -32,8 +32,9 @@ pub struct Ppo {
     pub learning_rate: f32,
     pub max_grad_norm: f32,
     /// Scale Adam's step size with σ (`learning_rate` · σ / σ_start): an Adam step moves the means by about
-    /// the same amount whatever σ, so its KL grows as 1/σ² and at the schedule's σ = 0.05 a single step passes
-    /// the trust region's bound (session 11); with the step size following σ its KL stays level.
+    /// the same amount whatever σ, so its KL grows as 1/σ², and without this the passes stopped early in 58-109
+    /// of 150 iterations after steps of KL up to 1-5 (session 11); with the step size following σ its KL stays
+    /// level.
     #[serde(default)]
     pub learning_rate_follows_sigma: bool,
 }
