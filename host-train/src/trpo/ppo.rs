@@ -20,7 +20,9 @@
 use super::{surrogate_and_kl, ActionBounds, Batch, Likelihood, PolicyShard, PolicyStep, TrpoConfig};
 use crate::nn::{policy, Adam};
 use crate::rollout::derive;
+use rayon::prelude::*;
 use rpl_core::policy::N_PARAMS;
+use std::sync::{Mutex, MutexGuard};
 
 /// PPO's constants (defaults: the paper's Mujoco settings where they apply: ε = 0.2, Adam 3·10⁻⁴; 4 epochs
 /// of 4 minibatches, the gradient norm clipped at 0.5, as common PPO implementations for recurrent policies).
@@ -153,6 +155,10 @@ impl Group {
     }
 }
 
+fn lock(g: &Mutex<Group>) -> MutexGuard<'_, Group> {
+    g.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
 /// One PPO policy step over the batch (σ of the schedule); updates `theta` in place, the same on every process.
 pub fn ppo_step(
     theta: &mut [f32],
@@ -163,7 +169,6 @@ pub fn ppo_step(
     bounds: &ActionBounds,
     seed: u64,
 ) -> PolicyStep {
-    use rayon::prelude::*;
     let whole: Vec<PolicyShard> = batch
         .own
         .par_iter()
@@ -188,32 +193,31 @@ pub fn ppo_step(
     'passes: for epoch in 0..ppo.epochs {
         for k in 0..m {
             let theta_now = theta.to_vec();
-            let groups: Vec<std::sync::Mutex<Group>> = batch
+            let groups: Vec<Mutex<Group>> = batch
                 .own
                 .par_iter()
                 .zip(&whole)
-                .map(|(part, w)| std::sync::Mutex::new(Group::new(part, w, |idx| group(seed, epoch, idx, m) == k)))
+                .map(|(part, w)| Mutex::new(Group::new(part, w, |idx| group(seed, epoch, idx, m) == k)))
                 .collect();
             // The group's rows over every shard, then its gradient, summed in shard order.
-            let group_rows = batch.sum(&groups, 1, |g| vec![g.lock().map_or(0.0, |g| g.pack.rows() as f64)])[0];
+            let group_rows = batch.sum(&groups, 1, |g| vec![lock(g).pack.rows() as f64])[0];
             if group_rows == 0.0 {
                 continue;
             }
-            let sums = batch.sum(&groups, N_PARAMS + 1, |g| match g.lock() {
-                Ok(mut g) => g.gradient(&theta_now, cfg, ppo, sigma, bounds),
-                Err(_) => vec![0.0; N_PARAMS + 1],
+            let sums = batch.sum(&groups, N_PARAMS + 1, |g| {
+                lock(g).gradient(&theta_now, cfg, ppo, sigma, bounds)
             });
             if sums[N_PARAMS] / group_rows > 1.5 * target_kl {
                 break 'passes;
             }
             let mut g: Vec<f32> = sums[..N_PARAMS].iter().map(|&x| (x / group_rows) as f32).collect();
             let norm = g.iter().map(|&x| x as f64 * x as f64).sum::<f64>().sqrt() as f32;
-            if norm > ppo.max_grad_norm && norm.is_finite() {
-                let k = ppo.max_grad_norm / norm;
-                g.iter_mut().for_each(|x| *x *= k);
-            }
             if !norm.is_finite() {
                 continue;
+            }
+            if norm > ppo.max_grad_norm {
+                let k = ppo.max_grad_norm / norm;
+                g.iter_mut().for_each(|x| *x *= k);
             }
             adam.step(theta, &g);
             steps += 1;
