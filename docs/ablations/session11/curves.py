@@ -29,6 +29,6 @@ for k, (label, s) in enumerate(data):
     c = COLOURS[k % len(COLOURS)]
     pts = " ".join(f"{x(i):.1f},{y(v):.1f}" for i, v in enumerate(s))
     svg.append(f'<polyline fill="none" stroke="{c}" stroke-width="1.5" points="{pts}"/>')
-    svg.append(f'<text x="{L + 10}" y="{T + 14 + 14 * k}" fill="{c}">{label}</text>')
+    svg.append(f'<text x="{x(n * 0.45):.1f}" y="{y(32) + 14 * k:.1f}" fill="{c}">{label}</text>')
 svg.append("</svg>")
 open(out, "w").write("\n".join(svg) + "\n")
