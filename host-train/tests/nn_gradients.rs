@@ -183,3 +183,81 @@ fn trainable_forward_matches_rpl_core_within_1e_5() {
     }
     assert!(worst < 1e-5, "largest difference {worst}");
 }
+
+/// A batch of many trajectories (several parallel groups per time step, weight gradients over more than
+/// 1,024 rows) against each trajectory on its own: the same mean actions and tangents bit for bit (no pass
+/// mixes rows), the gradient the sum of theirs up to rounding, and every figure the same on 1 and 3 threads.
+#[test]
+fn a_batch_is_its_trajectories_on_any_thread_count() {
+    let p = params();
+    let lengths: Vec<usize> = (0..70).map(|i| 1 + (i * 17) % 40).collect();
+    let trajs: Vec<Vec<f32>> = lengths
+        .iter()
+        .enumerate()
+        .map(|(i, &l)| pseudo(l * OBS_DIM, 100 + i as u64, 2.0))
+        .collect();
+    let pack = policy::Packed::new(&lengths);
+    assert!(pack.rows() > 1024);
+    let mut obs = vec![0.0f32; pack.rows() * OBS_DIM];
+    for (pos, &j) in pack.order.iter().enumerate() {
+        for t in 0..lengths[j] {
+            let row = pack.row(pos, t);
+            obs[row * OBS_DIM..(row + 1) * OBS_DIM].copy_from_slice(&trajs[j][t * OBS_DIM..(t + 1) * OBS_DIM]);
+        }
+    }
+    let w = pseudo(pack.rows() * ACT, 9, 1.0);
+    let v = direction(N_PARAMS, 11);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut c = policy::Cache::default();
+            policy::forward(&p, &pack, &obs, &mut c);
+            let mut g = vec![0.0f32; N_PARAMS];
+            policy::backward(&p, &pack, &c, &w, &mut g);
+            let jv = policy::tangent(&p, &pack, &c, &v);
+            (c.mu.clone(), g, jv)
+        })
+    };
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let (mu, g, jv) = run(1);
+    let (mu3, g3, jv3) = run(3);
+    assert_eq!((bits(&mu), bits(&g), bits(&jv)), (bits(&mu3), bits(&g3), bits(&jv3)));
+    let mut g_sum = vec![0.0f64; N_PARAMS];
+    for (pos, &j) in pack.order.iter().enumerate() {
+        let one = policy::Packed::new(&[lengths[j]]);
+        let wj: Vec<f32> = (0..lengths[j])
+            .flat_map(|t| {
+                let row = pack.row(pos, t);
+                w[row * ACT..(row + 1) * ACT].to_vec()
+            })
+            .collect();
+        let mut c = policy::Cache::default();
+        policy::forward(&p, &one, &trajs[j], &mut c);
+        let jv_one = policy::tangent(&p, &one, &c, &v);
+        let mut g_one = vec![0.0f32; N_PARAMS];
+        policy::backward(&p, &one, &c, &wj, &mut g_one);
+        for t in 0..lengths[j] {
+            let row = pack.row(pos, t);
+            assert_eq!(
+                bits(&mu[row * ACT..(row + 1) * ACT]),
+                bits(&c.mu[t * ACT..(t + 1) * ACT]),
+                "mu, trajectory {j} step {t}"
+            );
+            assert_eq!(
+                bits(&jv[row * ACT..(row + 1) * ACT]),
+                bits(&jv_one[t * ACT..(t + 1) * ACT]),
+                "tangent, trajectory {j} step {t}"
+            );
+        }
+        for (s, x) in g_sum.iter_mut().zip(&g_one) {
+            *s += *x as f64;
+        }
+    }
+    let scale = g_sum.iter().map(|x| x.abs()).fold(0.0, f64::max);
+    for (i, (&a, &b)) in g.iter().zip(&g_sum).enumerate() {
+        assert!(
+            (a as f64 - b).abs() <= 1e-4 * scale,
+            "gradient {i}: batch {a}, sum of trajectories {b}"
+        );
+    }
+}

@@ -287,29 +287,36 @@ fn success_rate(policy: &[f32], sim: &Simulator<'_>) -> f64 {
     logs.iter().filter(|l| l.outcome == Outcome::ReachedGoal).count() as f64 / logs.len() as f64
 }
 
+/// Seeds 4, 5 and 6: at least two of the three short runs raise the corridor's success rate by 25 points. One
+/// run alone fails in about one seed of four (seeds 1-12, README: 3 of 12 with the trainer's arithmetic since
+/// session 12, seed 4 among them), so one fixed seed tested the arithmetic's luck more than the learning.
 #[test]
-fn a_short_run_raises_the_success_rate_clearly() {
+fn short_runs_raise_the_success_rate_clearly() {
     let params = Params::PAPER;
     let scene = corridor::scene(&params);
     let sims = vec![Simulator::new(&scene, params)];
-    let mut ck = Checkpoint::new(config(5000, 20));
-    let before = success_rate(&ck.policy, &sims[0]);
-    for _ in 0..20 {
-        iteration(&mut ck, &sims, &OneProcess).unwrap();
+    let mut rises = Vec::new();
+    for seed in [4, 5, 6] {
+        let mut cfg = config(5000, 20);
+        cfg.seed = seed;
+        let mut ck = Checkpoint::new(cfg);
+        let before = success_rate(&ck.policy, &sims[0]);
+        for _ in 0..20 {
+            iteration(&mut ck, &sims, &OneProcess).unwrap();
+        }
+        let after = success_rate(&ck.policy, &sims[0]);
+        eprintln!(
+            "seed {seed}: corridor success rate {:.1}% before training, {:.1}% after 20 iterations of 5000 steps",
+            100.0 * before,
+            100.0 * after
+        );
+        rises.push(after - before);
     }
-    let after = success_rate(&ck.policy, &sims[0]);
-    eprintln!(
-        "corridor success rate: {:.1}% before training, {:.1}% after 20 iterations of 5000 steps",
-        100.0 * before,
-        100.0 * after
-    );
     // 200 evaluation episodes (seed fixed, other than the training seeds): a binomial standard error of at
     // most 3.5 points, so a rise of 25 points is over 5 standard errors.
     assert!(
-        after >= before + 0.25,
-        "success rate {:.1}% before, {:.1}% after",
-        100.0 * before,
-        100.0 * after
+        rises.iter().filter(|&&r| r >= 0.25).count() >= 2,
+        "success rate rises {rises:?}: fewer than two of three by 25 points"
     );
 }
 

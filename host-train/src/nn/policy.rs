@@ -16,7 +16,7 @@
 //! multiply-adds where the CPU has them, while rpl-core sums each output bias-first in input order; the
 //! tests bound the difference of the mean action at 1e-5 over 100 steps.
 
-use super::gemm::{gemm, Mat};
+use super::gemm::{gemm, gemm_packed, Mat, PackedB};
 use super::{column_sums, dense_backward, dense_forward, dense_tangent, simd, tanh_grad, tanh_rows};
 use rayon::prelude::*;
 use rpl_core::observation::OBS_DIM;
@@ -141,38 +141,44 @@ pub fn forward(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache) {
     tanh_rows(&mut cache.h2);
     // z = b + h2 Wx for all rows at once; the recurrent part h_{t-1} Wh is added step by step.  [rows × 256]
     dense_forward(&cache.h2, rows, lstm_x(p), view(p, layout::B_LSTM), &mut cache.gates);
-    let wh = lstm_h(p);
+    // Wh packed once for the 200 steps; each step is one parallel pass over groups of its rows, each group
+    // adding its h_{t-1} Wh and then running its cells.
+    let wh = PackedB::new(Mat::new(lstm_h(p), LSTM, GATES));
     for t in 0..pack.steps() {
         let r = pack.step_rows(t);
         let b = r.len();
+        let prev = if t > 0 { pack.offsets[t - 1] } else { 0 };
         if t > 0 {
-            let prev = pack.offsets[t - 1];
             cache.h_prev[r.start * LSTM..r.end * LSTM].copy_from_slice(&cache.h[prev * LSTM..(prev + b) * LSTM]);
-            let (hp, z) = (
-                &cache.h_prev[r.start * LSTM..r.end * LSTM],
-                &mut cache.gates[r.start * GATES..r.end * GATES],
-            );
-            gemm(1.0, Mat::new(hp, b, LSTM), Mat::new(wh, LSTM, GATES), 1.0, z, GATES);
         } else {
             cache.h_prev[r.start * LSTM..r.end * LSTM].fill(0.0);
         }
-        // The gates and the cell of every trajectory alive at t, in parallel over rows.
         let (c_before, c_rest) = cache.c.split_at_mut(r.start * LSTM);
-        let c_prev: Option<&[f32]> =
-            (t > 0).then(|| &c_before[pack.offsets[t - 1] * LSTM..(pack.offsets[t - 1] + b) * LSTM]);
-        let rows_g = &mut cache.gates[r.start * GATES..r.end * GATES];
-        let rows_tc = &mut cache.tc[r.start * LSTM..r.end * LSTM];
-        let rows_h = &mut cache.h[r.start * LSTM..r.end * LSTM];
-        rows_g
-            .par_chunks_mut(GATES)
-            .zip(c_rest[..b * LSTM].par_chunks_mut(LSTM))
-            .zip(rows_tc.par_chunks_mut(LSTM))
-            .zip(rows_h.par_chunks_mut(LSTM))
+        let c_prev: Option<&[f32]> = (t > 0).then(|| &c_before[prev * LSTM..(prev + b) * LSTM]);
+        let g = step_group(b);
+        cache.gates[r.start * GATES..r.end * GATES]
+            .par_chunks_mut(g * GATES)
+            .zip(c_rest[..b * LSTM].par_chunks_mut(g * LSTM))
+            .zip(cache.tc[r.start * LSTM..r.end * LSTM].par_chunks_mut(g * LSTM))
+            .zip(cache.h[r.start * LSTM..r.end * LSTM].par_chunks_mut(g * LSTM))
+            .zip(cache.h_prev[r.start * LSTM..r.end * LSTM].par_chunks(g * LSTM))
             .enumerate()
-            .with_min_len(16)
-            .for_each(|(j, (((g, c), tc), h))| {
-                let c_prev = c_prev.map(|p| &p[j * LSTM..(j + 1) * LSTM]);
-                simd::lstm_forward(g, c_prev, c, tc, h);
+            .for_each(|(gi, ((((z, c), tc), h), hp))| {
+                let rows = hp.len() / LSTM;
+                if t > 0 {
+                    gemm_packed(1.0, Mat::new(hp, rows, LSTM), &wh, 1.0, z);
+                }
+                for j in 0..rows {
+                    let c_prev = c_prev.map(|p| &p[(gi * g + j) * LSTM..(gi * g + j + 1) * LSTM]);
+                    let at = j * LSTM..(j + 1) * LSTM;
+                    simd::lstm_forward(
+                        &mut z[j * GATES..(j + 1) * GATES],
+                        c_prev,
+                        &mut c[at.clone()],
+                        &mut tc[at.clone()],
+                        &mut h[at],
+                    );
+                }
             });
     }
     // mu = h W_head + b_head   [rows × 2]
@@ -209,52 +215,58 @@ pub fn backward(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut
         let (dw, db) = split2(grad, layout::W_HEAD, layout::B_HEAD);
         dense_backward(&cache.h, rows, view(p, layout::W_HEAD), dmu, dw, db, Some(&mut dh[..]));
     }
-    // Through time: dz per row, the recurrent dh and dc carried from step t to t-1.
-    let wh = lstm_h(p);
+    // Through time: dz per row, the recurrent dh and dc carried from step t to t-1. The trajectories alive
+    // at t are the first b of those alive at t-1, whose rows lie before step t's: each group of step t's rows
+    // writes its own rows of dz and its own rows of step t-1's dc and dh.
+    let wh_t = PackedB::new(Mat::new(lstm_h(p), LSTM, GATES).t());
+    let mut spare = Vec::new();
     for t in (0..pack.steps()).rev() {
         let r = pack.step_rows(t);
         let b = r.len();
         let prev = if t > 0 { pack.offsets[t - 1] } else { 0 };
-        let c_prev: &[f32] = if t > 0 {
-            &cache.c[prev * LSTM..(prev + b) * LSTM]
+        let g = step_group(b);
+        let span = prev * LSTM..(prev + b) * LSTM;
+        let (dh_before, dh_rest) = dh.split_at_mut(r.start * LSTM);
+        let (carry_before, carry_rest) = dc_carry.split_at_mut(r.start * LSTM);
+        let (dh_now, carry_now) = (&dh_rest[..b * LSTM], &carry_rest[..b * LSTM]);
+        // At t = 0 nothing goes back: the groups write into spare rows.
+        let (dh_prev, carry_prev) = if t > 0 {
+            (&mut dh_before[span.clone()], &mut carry_before[span.clone()])
         } else {
-            &[]
+            spare.resize(2 * b * LSTM, 0.0);
+            spare.split_at_mut(b * LSTM)
         };
-        // dc·f of each row, carried to the same trajectory's row at t-1.
-        let mut carry_out = vec![0.0f32; b * LSTM];
+        let c_prev = &cache.c[span];
         dz[r.start * GATES..r.end * GATES]
-            .par_chunks_mut(GATES)
-            .zip(carry_out.par_chunks_mut(LSTM))
-            .zip(cache.gates[r.start * GATES..r.end * GATES].par_chunks(GATES))
-            .zip(cache.tc[r.start * LSTM..r.end * LSTM].par_chunks(LSTM))
-            .zip(dh[r.start * LSTM..r.end * LSTM].par_chunks(LSTM))
-            .zip(dc_carry[r.start * LSTM..r.end * LSTM].par_chunks(LSTM))
+            .par_chunks_mut(g * GATES)
+            .zip(dh_prev.par_chunks_mut(g * LSTM))
+            .zip(carry_prev.par_chunks_mut(g * LSTM))
+            .zip(cache.gates[r.start * GATES..r.end * GATES].par_chunks(g * GATES))
+            .zip(cache.tc[r.start * LSTM..r.end * LSTM].par_chunks(g * LSTM))
+            .zip(dh_now.par_chunks(g * LSTM))
+            .zip(carry_now.par_chunks(g * LSTM))
             .enumerate()
-            .with_min_len(16)
-            .for_each(|(j, (((((z, out), g), tc), dhr), carry))| {
-                let c_prev = (t > 0).then(|| &c_prev[j * LSTM..(j + 1) * LSTM]);
-                simd::lstm_backward(g, tc, c_prev, dhr, carry, z, out);
+            .for_each(|(gi, ((((((z, dhp), out), gates), tc), dhr), carry))| {
+                let rows = dhr.len() / LSTM;
+                for j in 0..rows {
+                    let at = j * LSTM..(j + 1) * LSTM;
+                    let c_prev = (t > 0).then(|| &c_prev[(gi * g + j) * LSTM..(gi * g + j + 1) * LSTM]);
+                    // dc·f goes to the same trajectory's row at t-1.
+                    simd::lstm_backward(
+                        &gates[j * GATES..(j + 1) * GATES],
+                        &tc[at.clone()],
+                        c_prev,
+                        &dhr[at.clone()],
+                        &carry[at.clone()],
+                        &mut z[j * GATES..(j + 1) * GATES],
+                        &mut out[at],
+                    );
+                }
+                if t > 0 {
+                    // dh_{t-1} += dz_t Whᵀ.
+                    gemm_packed(1.0, Mat::new(z, rows, GATES), &wh_t, 1.0, dhp);
+                }
             });
-        if t > 0 {
-            dc_carry[prev * LSTM..(prev + b) * LSTM].copy_from_slice(&carry_out);
-        }
-        if t > 0 {
-            // dh_{t-1} += dz_t Whᵀ for the trajectories alive at t.
-            let prev = pack.offsets[t - 1];
-            let b = r.len();
-            let mut add = vec![0.0f32; b * LSTM];
-            gemm(
-                1.0,
-                Mat::new(&dz[r.start * GATES..r.end * GATES], b, GATES),
-                Mat::new(wh, LSTM, GATES).t(),
-                0.0,
-                &mut add,
-                LSTM,
-            );
-            for (d, a) in dh[prev * LSTM..(prev + b) * LSTM].iter_mut().zip(&add) {
-                *d += a;
-            }
-        }
     }
     // LSTM weights: rows 0..64 of W_lstm from h2, rows 64..128 from h_prev; one bias.
     {
@@ -353,43 +365,45 @@ pub fn tangent(p: &[f32], pack: &Packed, cache: &Cache, v: &[f32]) -> Vec<f32> {
         &mut dz[..],
         GATES,
     );
-    let wh = lstm_h(p);
+    let wh = PackedB::new(Mat::new(lstm_h(p), LSTM, GATES));
     for t in 0..pack.steps() {
         let r = pack.step_rows(t);
         let b = r.len();
-        if t > 0 {
-            let prev = pack.offsets[t - 1];
-            gemm(
-                1.0,
-                Mat::new(&dh[prev * LSTM..(prev + b) * LSTM], b, LSTM),
-                Mat::new(wh, LSTM, GATES),
-                1.0,
-                &mut dz[r.start * GATES..r.end * GATES],
-                GATES,
-            );
-        }
+        let prev = if t > 0 { pack.offsets[t - 1] } else { 0 };
+        // At t = 0 there is no previous step (r.start = 0, and nothing before it is read).
+        let span = if t > 0 { prev * LSTM..(prev + b) * LSTM } else { 0..0 };
+        let (dh_before, dh_rest) = dh.split_at_mut(r.start * LSTM);
         let (dc_before, dc_rest) = dc.split_at_mut(r.start * LSTM);
-        let prev_rows = if t > 0 {
-            pack.offsets[t - 1]..pack.offsets[t - 1] + b
-        } else {
-            0..0
-        };
-        let dc_prev: &[f32] = &dc_before[prev_rows.start * LSTM..prev_rows.end * LSTM];
-        let c_prev: &[f32] = &cache.c[prev_rows.start * LSTM..prev_rows.end * LSTM];
-        dc_rest[..b * LSTM]
-            .par_chunks_mut(LSTM)
-            .zip(dh[r.start * LSTM..r.end * LSTM].par_chunks_mut(LSTM))
-            .zip(cache.gates[r.start * GATES..r.end * GATES].par_chunks(GATES))
-            .zip(dz[r.start * GATES..r.end * GATES].par_chunks(GATES))
-            .zip(cache.tc[r.start * LSTM..r.end * LSTM].par_chunks(LSTM))
+        let (dh_prev, dc_prev, c_prev) = (&dh_before[span.clone()], &dc_before[span.clone()], &cache.c[span]);
+        let g = step_group(b);
+        dz[r.start * GATES..r.end * GATES]
+            .par_chunks_mut(g * GATES)
+            .zip(dc_rest[..b * LSTM].par_chunks_mut(g * LSTM))
+            .zip(dh_rest[..b * LSTM].par_chunks_mut(g * LSTM))
+            .zip(cache.gates[r.start * GATES..r.end * GATES].par_chunks(g * GATES))
+            .zip(cache.tc[r.start * LSTM..r.end * LSTM].par_chunks(g * LSTM))
             .enumerate()
-            .with_min_len(16)
-            .for_each(|(j, ((((dcr, dhr), g), z), tc))| {
-                let prev = (t > 0).then(|| {
+            .for_each(|(gi, ((((z, dcr), dhr), gates), tc))| {
+                let rows = dcr.len() / LSTM;
+                let first = gi * g * LSTM;
+                if t > 0 {
+                    gemm_packed(1.0, Mat::new(&dh_prev[first..], rows, LSTM), &wh, 1.0, z);
+                }
+                for j in 0..rows {
                     let at = j * LSTM..(j + 1) * LSTM;
-                    (&c_prev[at.clone()], &dc_prev[at])
-                });
-                simd::lstm_tangent(g, tc, prev, z, dcr, dhr);
+                    let prev = (t > 0).then(|| {
+                        let p = first + j * LSTM..first + (j + 1) * LSTM;
+                        (&c_prev[p.clone()], &dc_prev[p])
+                    });
+                    simd::lstm_tangent(
+                        &gates[j * GATES..(j + 1) * GATES],
+                        &tc[at.clone()],
+                        prev,
+                        &z[j * GATES..(j + 1) * GATES],
+                        &mut dcr[at.clone()],
+                        &mut dhr[at],
+                    );
+                }
             });
     }
     let mut dmu = vec![0.0f32; rows * ACT];
@@ -403,6 +417,12 @@ pub fn tangent(p: &[f32], pack: &Packed, cache: &Cache, v: &[f32]) -> Vec<f32> {
         &mut dmu,
     );
     dmu
+}
+
+/// Rows per parallel group of one time step (at least 16; about two groups per thread). The grouping does
+/// not change the arithmetic of any row.
+fn step_group(rows: usize) -> usize {
+    rows.div_ceil(2 * rayon::current_num_threads()).max(16)
 }
 
 fn split2(g: &mut [f32], w: Range<usize>, b: Range<usize>) -> (&mut [f32], &mut [f32]) {

@@ -1,61 +1,147 @@
-//! The trainer's element-wise kernels, compiled for AVX-512 and for AVX2 beside the baseline x86_64 build and
-//! chosen at run time by the CPU's features (the `multiversion` crate).
+//! The trainer's element-wise kernels and the choice of vector unit ([`Isa`]) they and the matrix products
+//! run on: each kernel is compiled for AVX-512, for AVX2 + FMA and for the baseline x86_64, and the widest the
+//! CPU has is chosen at run time.
 //!
 //! Each kernel is rpl-core's own code (its tanh, sigmoid and LSTM cell, inlined into every version), so the
 //! wider versions only run more lanes of the same IEEE operations in the same order: no reassociation, and no
 //! fused multiply-add (Rust never contracts `a * b + c` on its own). Every version therefore gives the bits
 //! of the baseline, which are the robot's (tested below against rpl-core called directly).
+//!
+//! Until session 12 the `multiversion` crate chose the version; it deliberately skips AVX-512 on CPUs where
+//! AVX-512 lowers the clock (it requires the Ice Lake extensions), so on a Skylake-SP Xeon these kernels ran
+//! in AVX2 while the matrix products ran in AVX-512 anyway. The choice is now this module's, the same for both.
 
-use multiversion::multiversion;
-
-/// v = tanh(v) element by element.
-#[multiversion(targets("x86_64+avx512f+avx512bw+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
-pub fn tanh(v: &mut [f32]) {
-    rpl_core::math::tanh_in_place(v);
+/// The vector unit the trainer's kernels run on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isa {
+    /// AVX-512 (F, BW, VL).
+    Avx512,
+    /// AVX2 + FMA.
+    Avx2,
+    /// Plain Rust for the baseline target (element-wise kernels: SSE2 on x86_64).
+    Portable,
 }
 
-/// d = d ⊙ (1 − y²), the backward (and tangent) of y = tanh(z).
-#[multiversion(targets("x86_64+avx512f+avx512bw+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
-pub fn tanh_grad(y: &[f32], d: &mut [f32]) {
-    for (d, &y) in d.iter_mut().zip(y) {
-        *d *= 1.0 - y * y;
+impl Isa {
+    /// The widest this CPU has, or a narrower one named by `RPL_ISA` (`avx2`, `portable`; for measuring one
+    /// against another in one run: the bits are the same).
+    pub fn best() -> Isa {
+        static BEST: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
+        *BEST.get_or_init(|| {
+            let cpu = Isa::detected();
+            match std::env::var("RPL_ISA").ok().as_deref() {
+                Some("portable") => Isa::Portable,
+                Some("avx2") if cpu != Isa::Portable => Isa::Avx2,
+                _ => cpu,
+            }
+        })
+    }
+
+    fn detected() -> Isa {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::is_x86_feature_detected as has;
+            if has!("avx512f") && has!("avx512bw") && has!("avx512vl") && has!("avx2") && has!("fma") {
+                return Isa::Avx512;
+            }
+            if has!("avx2") && has!("fma") {
+                return Isa::Avx2;
+            }
+        }
+        Isa::Portable
+    }
+
+    /// Every one this CPU can run (for the tests).
+    pub fn available() -> Vec<Isa> {
+        let cpu = Isa::detected();
+        [Isa::Avx512, Isa::Avx2, Isa::Portable]
+            .into_iter()
+            .filter(|&i| match cpu {
+                Isa::Avx512 => true,
+                Isa::Avx2 => i != Isa::Avx512,
+                Isa::Portable => i == Isa::Portable,
+            })
+            .collect()
     }
 }
 
-/// s += each row of the row-major block `m` (rows of `s.len()` values), in f64, row by row.
-#[multiversion(targets("x86_64+avx512f+avx512bw+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
-pub fn add_rows(m: &[f32], s: &mut [f64]) {
-    for r in m.chunks_exact(s.len()) {
-        for (a, &v) in s.iter_mut().zip(r) {
-            *a += v as f64;
+/// A kernel compiled three times (AVX-512, AVX2 + FMA, baseline), run in the version [`Isa::best`] names.
+macro_rules! widest {
+    ($(#[$meta:meta])* pub fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $body:block) => {
+        $(#[$meta])*
+        pub fn $name($($arg: $ty),*) {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx2,fma")]
+                fn wide512($($arg: $ty),*) $body
+                #[target_feature(enable = "avx2,fma")]
+                fn wide256($($arg: $ty),*) $body
+                match Isa::best() {
+                    // SAFETY: Isa::best() names a version only when the CPU has its features.
+                    Isa::Avx512 => return unsafe { wide512($($arg),*) },
+                    Isa::Avx2 => return unsafe { wide256($($arg),*) },
+                    Isa::Portable => {}
+                }
+            }
+            $body
+        }
+    };
+}
+
+widest! {
+    /// v = tanh(v) element by element.
+    pub fn tanh(v: &mut [f32]) {
+        rpl_core::math::tanh_in_place(v);
+    }
+}
+
+widest! {
+    /// d = d ⊙ (1 − y²), the backward (and tangent) of y = tanh(z).
+    pub fn tanh_grad(y: &[f32], d: &mut [f32]) {
+        for (d, &y) in d.iter_mut().zip(y) {
+            *d *= 1.0 - y * y;
         }
     }
 }
 
-/// [`rpl_core::lstm::forward`] of one row.
-#[multiversion(targets("x86_64+avx512f+avx512bw+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
-pub fn lstm_forward(a: &mut [f32], c_prev: Option<&[f32]>, c: &mut [f32], tc: &mut [f32], h: &mut [f32]) {
-    rpl_core::lstm::forward(a, c_prev, c, tc, h);
+widest! {
+    /// s += each row of the row-major block `m` (rows of `s.len()` values), in f64, row by row.
+    pub fn add_rows(m: &[f32], s: &mut [f64]) {
+        for r in m.chunks_exact(s.len()) {
+            for (a, &v) in s.iter_mut().zip(r) {
+                *a += v as f64;
+            }
+        }
+    }
 }
 
-/// [`rpl_core::lstm::backward`] of one row.
-#[multiversion(targets("x86_64+avx512f+avx512bw+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
-pub fn lstm_backward(
-    a: &[f32],
-    tc: &[f32],
-    c_prev: Option<&[f32]>,
-    dh: &[f32],
-    dc_next: &[f32],
-    dz: &mut [f32],
-    dc_to_prev: &mut [f32],
-) {
-    rpl_core::lstm::backward(a, tc, c_prev, dh, dc_next, dz, dc_to_prev);
+widest! {
+    /// [`rpl_core::lstm::forward`] of one row.
+    pub fn lstm_forward(a: &mut [f32], c_prev: Option<&[f32]>, c: &mut [f32], tc: &mut [f32], h: &mut [f32]) {
+        rpl_core::lstm::forward(a, c_prev, c, tc, h);
+    }
 }
 
-/// [`rpl_core::lstm::tangent`] of one row.
-#[multiversion(targets("x86_64+avx512f+avx512bw+avx512vl+avx2+fma", "x86_64+avx2+fma"))]
-pub fn lstm_tangent(a: &[f32], tc: &[f32], prev: Option<(&[f32], &[f32])>, dz: &[f32], dc: &mut [f32], dh: &mut [f32]) {
-    rpl_core::lstm::tangent(a, tc, prev, dz, dc, dh);
+widest! {
+    /// [`rpl_core::lstm::backward`] of one row.
+    pub fn lstm_backward(
+        a: &[f32],
+        tc: &[f32],
+        c_prev: Option<&[f32]>,
+        dh: &[f32],
+        dc_next: &[f32],
+        dz: &mut [f32],
+        dc_to_prev: &mut [f32],
+    ) {
+        rpl_core::lstm::backward(a, tc, c_prev, dh, dc_next, dz, dc_to_prev);
+    }
+}
+
+widest! {
+    /// [`rpl_core::lstm::tangent`] of one row.
+    pub fn lstm_tangent(a: &[f32], tc: &[f32], prev: Option<(&[f32], &[f32])>, dz: &[f32], dc: &mut [f32], dh: &mut [f32]) {
+        rpl_core::lstm::tangent(a, tc, prev, dz, dc, dh);
+    }
 }
 
 #[cfg(test)]

@@ -348,7 +348,7 @@ impl PolicyShard {
         // The Fisher's share: every `fisher_every`-th trajectory of the whole batch.
         let every = fisher_every.max(1);
         let sub: Vec<&Trajectory> = (0..trajs.len())
-            .filter(|i| (part.first + i) % every == 0)
+            .filter(|i| (part.first + i).is_multiple_of(every))
             .map(|i| trajs[i])
             .collect();
         let sub_pack = policy::Packed::new(&sub.iter().map(|t| t.len()).collect::<Vec<_>>());

@@ -64,7 +64,7 @@ pub fn train(
             run.save(ck, &rows)
                 .map_err(|e| format!("cannot save the run in {}: {e}", run.dir.display()))?;
             let every = ck.config.select_every;
-            if every > 0 && ck.iterations_done % every == 0 {
+            if every > 0 && ck.iterations_done.is_multiple_of(every) {
                 run.select(ck, &sims)
                     .map_err(|e| format!("cannot keep the best policy in {}: {e}", run.dir.display()))?;
             }
