@@ -16,7 +16,7 @@ pub mod value;
 
 pub use adam::Adam;
 
-use gemm::{gemm, Mat};
+use gemm::{gemm, gemm_packed, Mat, PackedB};
 use rayon::prelude::*;
 
 /// Rows per parallel chunk of element-wise work.
@@ -24,13 +24,32 @@ const ROWS: usize = 512;
 
 /// y (rows × out) = x (rows × in) · W (in × out, input-major as in rpl-core) + b.
 pub fn dense_forward(x: &[f32], rows: usize, w: &[f32], b: &[f32], y: &mut [f32]) {
+    dense(x, rows, w, b, y, false);
+}
+
+/// y = tanh(x W + b): [`dense_forward`] and [`simd::tanh`] in one pass over each block of rows (while it is in
+/// cache), the same bits.
+pub fn dense_tanh_forward(x: &[f32], rows: usize, w: &[f32], b: &[f32], y: &mut [f32]) {
+    dense(x, rows, w, b, y, true);
+}
+
+fn dense(x: &[f32], rows: usize, w: &[f32], b: &[f32], y: &mut [f32], tanh: bool) {
     let (n_in, n_out) = (w.len() / b.len(), b.len());
-    y[..rows * n_out].par_chunks_mut(ROWS * n_out).for_each(|blk| {
-        for r in blk.chunks_exact_mut(n_out) {
-            r.copy_from_slice(b);
-        }
-    });
-    gemm(1.0, Mat::new(x, rows, n_in), Mat::new(w, n_in, n_out), 1.0, y, n_out);
+    assert!(x.len() >= rows * n_in && y.len() >= rows * n_out, "dense layer shapes");
+    let packed = PackedB::new(Mat::new(w, n_in, n_out));
+    y[..rows * n_out]
+        .par_chunks_mut(ROWS * n_out)
+        .enumerate()
+        .for_each(|(i, blk)| {
+            for r in blk.chunks_exact_mut(n_out) {
+                r.copy_from_slice(b);
+            }
+            let r = blk.len() / n_out;
+            gemm_packed(1.0, Mat::new(&x[i * ROWS * n_in..], r, n_in), &packed, 1.0, blk);
+            if tanh {
+                simd::tanh(blk);
+            }
+        });
 }
 
 /// Backward of [`dense_forward`]: dW = xᵀ dy and db = Σ dy are written (not accumulated); dx = dy Wᵀ when
@@ -89,11 +108,6 @@ pub fn column_sums(m: &[f32], rows: usize, cols: usize, out: &mut [f32]) {
     for (j, o) in out.iter_mut().enumerate() {
         *o = partial.iter().map(|p| p[j]).sum::<f64>() as f32;
     }
-}
-
-/// In place: v = tanh(v).
-pub fn tanh_rows(v: &mut [f32]) {
-    v.par_chunks_mut(ROWS * 64).for_each(simd::tanh);
 }
 
 /// In place: d = d ⊙ (1 - y²), the backward (and tangent) of y = tanh(z).

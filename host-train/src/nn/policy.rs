@@ -17,7 +17,7 @@
 //! tests bound the difference of the mean action at 1e-5 over 100 steps.
 
 use super::gemm::{gemm, gemm_packed, Mat, PackedB};
-use super::{column_sums, dense_backward, dense_forward, dense_tangent, simd, tanh_grad, tanh_rows};
+use super::{column_sums, dense_backward, dense_forward, dense_tangent, dense_tanh_forward, simd, tanh_grad};
 use rayon::prelude::*;
 use rpl_core::observation::OBS_DIM;
 use rpl_core::policy::{layout, normalise, ACT, GATES, H1, H2, LSTM, N_PARAMS};
@@ -135,10 +135,8 @@ pub fn forward(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache) {
         normalise(shift, scale, o, x);
     }
     // h1 = tanh(x W1 + b1), h2 = tanh(h1 W2 + b2)   [rows × 256], [rows × 64]
-    dense_forward(&cache.x, rows, view(p, layout::W1), view(p, layout::B1), &mut cache.h1);
-    tanh_rows(&mut cache.h1);
-    dense_forward(&cache.h1, rows, view(p, layout::W2), view(p, layout::B2), &mut cache.h2);
-    tanh_rows(&mut cache.h2);
+    dense_tanh_forward(&cache.x, rows, view(p, layout::W1), view(p, layout::B1), &mut cache.h1);
+    dense_tanh_forward(&cache.h1, rows, view(p, layout::W2), view(p, layout::B2), &mut cache.h2);
     // z = b + h2 Wx for all rows at once; the recurrent part h_{t-1} Wh is added step by step.  [rows × 256]
     dense_forward(&cache.h2, rows, lstm_x(p), view(p, layout::B_LSTM), &mut cache.gates);
     // Wh packed once for the 200 steps; each step is one parallel pass over groups of its rows, each group

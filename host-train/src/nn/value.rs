@@ -2,7 +2,7 @@
 //! policy's fixed input normalisation and a fixed output scale (returns are of the order of the ±10000
 //! terminal rewards; the network predicts return / [`OUTPUT_SCALE`]).
 
-use super::{dense_backward, dense_forward, dense_tangent, tanh_grad, tanh_rows};
+use super::{dense_backward, dense_forward, dense_tangent, dense_tanh_forward, tanh_grad};
 use rpl_core::observation::OBS_DIM;
 use std::ops::Range;
 
@@ -54,16 +54,18 @@ pub fn forward(p: &[f32], x: &[f32], rows: usize, cache: &mut Cache) {
     for l in 0..layout::LAYERS {
         let (done, rest) = cache.acts.split_at_mut(l + 1);
         rest[0].resize(rows * SIZES[l + 1], 0.0);
-        dense_forward(
+        let layer = if l + 1 < layout::LAYERS {
+            dense_tanh_forward
+        } else {
+            dense_forward
+        };
+        layer(
             &done[l],
             rows,
             &p[layout::weights(l)],
             &p[layout::bias(l)],
             &mut rest[0],
         );
-        if l + 1 < layout::LAYERS {
-            tanh_rows(&mut rest[0]);
-        }
     }
 }
 
