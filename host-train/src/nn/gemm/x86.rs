@@ -6,6 +6,10 @@
 use super::End;
 use std::arch::x86_64::*;
 
+// The two tiles below are one algorithm written twice on purpose: one tile generic over a trait of lane
+// operations gave the same bits and the same AVX-512 speed, but its AVX2 build ran (a) of `rpl-train bench` in
+// 0.64-0.65 s against 0.44-0.58 s for this one (Skylake-SP Xeon, three interleaved runs, session 12).
+
 pub const NR512: usize = 32;
 pub const MR512: usize = 12;
 pub const NR256: usize = 16;
