@@ -67,6 +67,14 @@ impl Packed {
         self.offsets[t]..self.offsets[t + 1]
     }
 
+    /// The rows at step t-1 of the trajectories alive at t (the first of those alive at t-1; none at t = 0).
+    pub fn prev_rows(&self, t: usize) -> Range<usize> {
+        match t {
+            0 => 0..0,
+            _ => self.offsets[t - 1]..self.offsets[t - 1] + self.step_rows(t).len(),
+        }
+    }
+
     /// The row of packed trajectory j at step t.
     pub fn row(&self, j: usize, t: usize) -> usize {
         self.offsets[t] + j
@@ -145,14 +153,15 @@ pub fn forward(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache) {
     for t in 0..pack.steps() {
         let r = pack.step_rows(t);
         let b = r.len();
-        let prev = if t > 0 { pack.offsets[t - 1] } else { 0 };
+        let prev = pack.prev_rows(t);
+        let span = prev.start * LSTM..prev.end * LSTM;
         if t > 0 {
-            cache.h_prev[r.start * LSTM..r.end * LSTM].copy_from_slice(&cache.h[prev * LSTM..(prev + b) * LSTM]);
+            cache.h_prev[r.start * LSTM..r.end * LSTM].copy_from_slice(&cache.h[span.clone()]);
         } else {
             cache.h_prev[r.start * LSTM..r.end * LSTM].fill(0.0);
         }
         let (c_before, c_rest) = cache.c.split_at_mut(r.start * LSTM);
-        let c_prev: Option<&[f32]> = (t > 0).then(|| &c_before[prev * LSTM..(prev + b) * LSTM]);
+        let c_prev: Option<&[f32]> = (t > 0).then(|| &c_before[span]);
         let g = step_group(b);
         cache.gates[r.start * GATES..r.end * GATES]
             .par_chunks_mut(g * GATES)
@@ -221,9 +230,9 @@ pub fn backward(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut
     for t in (0..pack.steps()).rev() {
         let r = pack.step_rows(t);
         let b = r.len();
-        let prev = if t > 0 { pack.offsets[t - 1] } else { 0 };
+        let prev = pack.prev_rows(t);
         let g = step_group(b);
-        let span = prev * LSTM..(prev + b) * LSTM;
+        let span = prev.start * LSTM..prev.end * LSTM;
         let (dh_before, dh_rest) = dh.split_at_mut(r.start * LSTM);
         let (carry_before, carry_rest) = dc_carry.split_at_mut(r.start * LSTM);
         let (dh_now, carry_now) = (&dh_rest[..b * LSTM], &carry_rest[..b * LSTM]);
@@ -367,9 +376,9 @@ pub fn tangent(p: &[f32], pack: &Packed, cache: &Cache, v: &[f32]) -> Vec<f32> {
     for t in 0..pack.steps() {
         let r = pack.step_rows(t);
         let b = r.len();
-        let prev = if t > 0 { pack.offsets[t - 1] } else { 0 };
         // At t = 0 there is no previous step (r.start = 0, and nothing before it is read).
-        let span = if t > 0 { prev * LSTM..(prev + b) * LSTM } else { 0..0 };
+        let prev = pack.prev_rows(t);
+        let span = prev.start * LSTM..prev.end * LSTM;
         let (dh_before, dh_rest) = dh.split_at_mut(r.start * LSTM);
         let (dc_before, dc_rest) = dc.split_at_mut(r.start * LSTM);
         let (dh_prev, dc_prev, c_prev) = (&dh_before[span.clone()], &dc_before[span.clone()], &cache.c[span]);

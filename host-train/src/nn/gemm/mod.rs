@@ -35,6 +35,8 @@ pub const REDUCE_K: usize = 1024;
 pub const K_BLOCK: usize = 512;
 /// At least this many rows of C per reduction task.
 const REDUCE_ROWS: usize = 48;
+/// A multiple of every tile's height (12, 6 and 4 rows): a reduction task's rows end on a tile.
+const TILE_ROWS: usize = 12;
 /// Rows (or columns) per parallel block.
 const BLOCK: usize = 128;
 /// Rows per block of a whole batch's product (tens of thousands of rows).
@@ -89,6 +91,16 @@ impl Isa {
             Isa::Avx2 => x86::sweep256(m, k, a, ars, acs, b, cols, s),
             _ => portable::sweep(m, k, a, ars, acs, b, cols, s),
         }
+    }
+}
+
+/// α·acc + β·c with separate roundings (β = 0: C is not read), as the vector tiles compute it.
+#[inline(always)]
+fn epilogue(alpha: f32, acc: f32, beta: f32, c: f32) -> f32 {
+    if beta != 0.0 {
+        alpha * acc + beta * c
+    } else {
+        alpha * acc
     }
 }
 
@@ -186,7 +198,7 @@ mod portable {
                 for (i, row) in acc.iter().enumerate() {
                     let out = std::slice::from_raw_parts_mut(c.offset(i as isize * rs), cols);
                     for (o, &x) in out.iter_mut().zip(row) {
-                        *o = if beta != 0.0 { alpha * x + beta * *o } else { alpha * x };
+                        *o = super::epilogue(alpha, x, beta, *o);
                     }
                 }
             }
@@ -265,6 +277,19 @@ impl<'a> Mat<'a> {
         self.data[(r as isize * self.rs + c as isize * self.cs) as usize]
     }
 
+    /// Panics unless every element (i, l) lies within `data` (the tiles read it through raw pointers).
+    fn assert_in_bounds(&self) {
+        if self.rows > 0 && self.cols > 0 {
+            let last = (self.rows - 1) as isize * self.rs + (self.cols - 1) as isize * self.cs;
+            assert!(
+                (last as usize) < self.data.len(),
+                "matrix data too short for {}x{}",
+                self.rows,
+                self.cols
+            );
+        }
+    }
+
     /// Rows r0..r0+rows as a view (their data start at row r0).
     fn row_range(self, r0: usize, rows: usize) -> Self {
         let start = (r0 as isize * self.rs) as usize;
@@ -332,13 +357,9 @@ impl PackedB {
         }
         PackedB { isa, k, n, data }
     }
-
-    pub fn cols(&self) -> usize {
-        self.n
-    }
 }
 
-/// C (row-major a.rows × b.cols(), row stride b.cols()) = α A B + β C on the calling thread (for use inside
+/// C (row-major a.rows × B's columns, row stride B's columns) = α A B + β C on the calling thread (for use inside
 /// a parallel loop over blocks of rows).
 pub fn gemm_packed(alpha: f32, a: Mat<'_>, b: &PackedB, beta: f32, c: &mut [f32]) {
     let (m, k, n, nr) = (a.rows, a.cols, b.n, b.isa.nr());
@@ -351,8 +372,7 @@ pub fn gemm_packed(alpha: f32, a: Mat<'_>, b: &PackedB, beta: f32, c: &mut [f32]
     if m == 0 || n == 0 {
         return;
     }
-    let last = ((m - 1) as isize * a.rs + (k.max(1) - 1) as isize * a.cs) as usize;
-    assert!(k == 0 || last < a.data.len(), "matrix data too short for {m}x{k}");
+    a.assert_in_bounds();
     for p in 0..n.div_ceil(nr) {
         let sweep = Sweep::Write {
             // SAFETY: p·nr < n, within row 0 of C.
@@ -418,8 +438,7 @@ fn reduce(isa: Isa, alpha: f32, a: Mat<'_>, b: Mat<'_>, beta: f32, c: &mut [f32]
     };
     for i in 0..m {
         for (j, o) in c[i * n..(i + 1) * n].iter_mut().enumerate() {
-            let x = sums[i * stride.0 + j * stride.1];
-            *o = if beta != 0.0 { alpha * x + beta * *o } else { alpha * x };
+            *o = epilogue(alpha, sums[i * stride.0 + j * stride.1], beta, *o);
         }
     }
 }
@@ -427,15 +446,14 @@ fn reduce(isa: Isa, alpha: f32, a: Mat<'_>, b: Mat<'_>, beta: f32, c: &mut [f32]
 /// The m × n chains of A B (row-major), before α and β.
 fn reduce_sums(isa: Isa, a: Mat<'_>, b: Mat<'_>) -> Vec<f32> {
     let (m, k, n, nr) = (a.rows, a.cols, b.cols, isa.nr());
-    let last = ((m - 1) as isize * a.rs + (k - 1) as isize * a.cs) as usize;
-    assert!(last < a.data.len(), "matrix data too short for {m}x{k}");
+    a.assert_in_bounds();
     let panels = n.div_ceil(nr);
     let want = 2 * rayon::current_num_threads();
     let panel_groups = panels.min(want);
     let row_groups = want.div_ceil(panel_groups).min(m.div_ceil(REDUCE_ROWS));
     let (per_group, rows_per) = (
         panels.div_ceil(panel_groups),
-        m.div_ceil(row_groups).next_multiple_of(12),
+        m.div_ceil(row_groups).next_multiple_of(TILE_ROWS),
     );
     let tasks: Vec<(Range<usize>, Range<usize>)> = (0..panels)
         .step_by(per_group)
