@@ -153,11 +153,14 @@ impl Default for LstmState {
     }
 }
 
-/// Outputs per block of the dense kernel: 16 accumulators fit the host's vector registers.
-const BLOCK: usize = 16;
+/// Outputs per block of the dense kernel. Each output's sum is one chain of additions in k order (that order is
+/// the bits), so a block is as many independent chains: 64 are four 16-lane AVX-512 registers (eight AVX2
+/// ones), enough to hide the adder's latency, where 16 left one register waiting on itself.
+const BLOCK: usize = 64;
 
 /// `y[o] = b[o] + Σ_k x[k] · w[k·n + o]` with `n = y.len()`, summed bias first then k ascending for every o.
 /// `w` is input-major (x.len() × n), `b` has n entries.
+#[inline(always)]
 pub fn dense(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
     let n = y.len();
     debug_assert!(w.len() == x.len() * n && b.len() == n);
@@ -185,6 +188,7 @@ pub fn dense(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
 /// The policy's fixed input normalisation x = (o − shift)·scale, with the shift and scale its weights carry (set
 /// at initialisation, never trained). The one definition: the step, the Q15 step, the trainer's batch forward
 /// pass and the value network's inputs all call it.
+#[inline(always)]
 pub fn normalise(shift: &[f32], scale: &[f32], o: &[f32], x: &mut [f32]) {
     for k in 0..OBS_DIM {
         x[k] = (o[k] - shift[k]) * scale[k];
@@ -219,11 +223,15 @@ pub struct StepTrace {
 
 /// One policy step: the mean action μ (not clamped; see [`Action::clamped`]) for observation `obs`,
 /// advancing `state`.
+#[inline(always)]
 pub fn step(weights: &PolicyWeights, state: &mut LstmState, obs: &Observation) -> Action {
     step_traced(weights, state, obs, None)
 }
 
 /// [`step`], optionally recording the intermediate values.
+// Always inlined (as are dense and normalise) so that a caller compiled for a wider vector unit, the trainer's
+// `nn::simd::policy_step`, runs the same operations in it; the bits do not change.
+#[inline(always)]
 pub fn step_traced(
     weights: &PolicyWeights,
     state: &mut LstmState,

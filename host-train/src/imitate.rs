@@ -28,7 +28,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use rpl_core::observation::{Layout, OBS_DIM};
-use rpl_core::policy::{self, LstmState, PolicyWeights, ACT, N_PARAMS};
+use rpl_core::policy::{LstmState, PolicyWeights, ACT, N_PARAMS};
 use rpl_core::termination::Outcome;
 use rpl_core::Action;
 
@@ -106,7 +106,11 @@ pub fn demonstrate(
         let obs = sensed.observation(layout);
         let wanted = expert.act(&View::new(&ep, &sensed));
         let drive = match learner {
-            Some(w) => policy::step(w, &mut lstm, obs),
+            Some(w) => {
+                let mut mu = Action::new(0.0, 0.0);
+                crate::nn::simd::policy_step(w, &mut lstm, obs, &mut mu);
+                mu
+            }
             None => wanted,
         };
         d.obs.push(obs.0);

@@ -4,7 +4,7 @@ use crate::orca::{self, Line, LineStore, Neighbour, Orca};
 use crate::sim::{Episode, MeasuredPerson, Sensed};
 use crate::world::ObstacleMap;
 use rpl_core::observation::Layout;
-use rpl_core::policy::{Inference, PolicyWeights};
+use rpl_core::policy::{Inference, LstmState, PolicyWeights};
 use rpl_core::q15::Q15Weights;
 use rpl_core::rplw::{self, RplwError};
 use rpl_core::shield::{self, Shield};
@@ -357,7 +357,7 @@ impl<P: Inference + NumberFormat> Planner for PolicyPlanner<P> {
     }
 
     fn act(&mut self, view: &View<'_>) -> Action {
-        self.weights.step(&mut self.state, view.sensed.observation(self.layout))
+        P::step_here(&self.weights, &mut self.state, view.sensed.observation(self.layout))
     }
 
     fn observation(&self) -> Layout {
@@ -365,13 +365,22 @@ impl<P: Inference + NumberFormat> Planner for PolicyPlanner<P> {
     }
 }
 
-/// The name a policy planner reports, per number format.
-pub trait NumberFormat {
+/// The name a policy planner reports, and how this machine steps it, per number format.
+pub trait NumberFormat: Inference {
     const PLANNER_NAME: &'static str;
+    /// [`Inference::step`] with the same bits, in the widest vector unit where there is one.
+    fn step_here(&self, state: &mut Self::State, obs: &rpl_core::observation::Observation) -> Action {
+        self.step(state, obs)
+    }
 }
 
 impl NumberFormat for PolicyWeights {
     const PLANNER_NAME: &'static str = "policy";
+    fn step_here(&self, state: &mut LstmState, obs: &rpl_core::observation::Observation) -> Action {
+        let mut mu = Action::new(0.0, 0.0);
+        crate::nn::simd::policy_step(self, state, obs, &mut mu);
+        mu
+    }
 }
 
 impl NumberFormat for Q15Weights {

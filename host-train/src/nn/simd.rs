@@ -11,6 +11,10 @@
 //! AVX-512 lowers the clock (it requires the Ice Lake extensions), so on a Skylake-SP Xeon these kernels ran
 //! in AVX2 while the matrix products ran in AVX-512 anyway. The choice is now this module's, the same for both.
 
+use rpl_core::observation::Observation;
+use rpl_core::policy::{LstmState, PolicyWeights};
+use rpl_core::Action;
+
 /// The vector unit the trainer's kernels run on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Isa {
@@ -144,6 +148,15 @@ widest! {
     }
 }
 
+widest! {
+    /// [`rpl_core::policy::step`] (the robot's inference of one step: the mean action, the LSTM state advanced),
+    /// for the simulator's episodes. Its dense layers are matrix-vector products over 16 outputs at a time, which
+    /// the baseline build runs 4 lanes wide.
+    pub fn policy_step(weights: &PolicyWeights, state: &mut LstmState, obs: &Observation, mu: &mut Action) {
+        *mu = rpl_core::policy::step(weights, state, obs);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -231,6 +244,34 @@ mod tests {
             let (mut dc_w, mut dh_w) = (vec![0.0; LSTM], vec![0.0; LSTM]);
             rpl_core::lstm::tangent(&a, &tc, tprev, &dz, &mut dc_w, &mut dh_w);
             assert_eq!((bits(&dc), bits(&dhh)), (bits(&dc_w), bits(&dh_w)));
+        }
+    }
+
+    // A trained-looking network (the initialisation with every weight moved) stepped through episodes of
+    // varied observations: the wide step and rpl-core's baseline step agree bit for bit, action and state.
+    #[test]
+    fn the_wide_policy_step_gives_the_bits_of_rpl_core() {
+        use rpl_core::observation::{Layout, OBS_DIM};
+        for layout in [Layout::Paper, Layout::Motion] {
+            let mut w = Box::new(PolicyWeights::zeroed());
+            let theta = crate::nn::init::init_policy(&rpl_core::Params::PAPER, 7, layout);
+            let noise = inputs(theta.len(), 9);
+            for ((v, &t), &r) in w.flat.iter_mut().zip(&theta).zip(&noise) {
+                *v = t + 0.02 * r;
+            }
+            let (mut ours, mut core) = (LstmState::ZERO, LstmState::ZERO);
+            for step in 0..300 {
+                let o = inputs(OBS_DIM, 1000 + step);
+                let obs = Observation(core::array::from_fn(|k| o[k] * 0.5));
+                let mut mu = Action::new(0.0, 0.0);
+                policy_step(&w, &mut ours, &obs, &mut mu);
+                let want = rpl_core::policy::step(&w, &mut core, &obs);
+                assert_eq!(
+                    (mu.v_t.to_bits(), mu.v_r.to_bits()),
+                    (want.v_t.to_bits(), want.v_r.to_bits())
+                );
+                assert_eq!((bits(&ours.h), bits(&ours.c)), (bits(&core.h), bits(&core.c)));
+            }
         }
     }
 }

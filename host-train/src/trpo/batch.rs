@@ -14,7 +14,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 use rpl_core::observation::{Layout, OBS_DIM};
-use rpl_core::policy::{self, LstmState, PolicyWeights};
+use rpl_core::policy::{LstmState, PolicyWeights};
 use rpl_core::termination::Outcome;
 use rpl_core::Action;
 
@@ -94,7 +94,8 @@ pub fn run_episode(
         let obs = sensed.observation(layout);
         t.obs.push(obs.0);
         t.states.push(sensed.state.0);
-        let mu = policy::step(weights, &mut lstm, obs);
+        let mut mu = Action::new(0.0, 0.0);
+        crate::nn::simd::policy_step(weights, &mut lstm, obs, &mut mu);
         let e0: f32 = StandardNormal.sample(&mut act_rng);
         let e1: f32 = StandardNormal.sample(&mut act_rng);
         let a = [mu.v_t + sigma[0] * e0, mu.v_r + sigma[1] * e1];
