@@ -125,8 +125,8 @@ pub fn demonstrate(
     }
 }
 
-/// An expert that is a different planner in some scenes (several teachers for one student, as in policy
-/// distillation): `by_scene` by the scene's name, `default` elsewhere.
+/// An expert that is a different planner in some scenes or modes (several teachers for one student, as in
+/// policy distillation): `by_scene` by the scene's name or by the mode (`scn`, `solo`), `default` elsewhere.
 pub struct SceneExperts {
     pub default: Box<dyn Planner>,
     pub by_scene: Vec<(String, Box<dyn Planner>)>,
@@ -144,10 +144,19 @@ impl Planner for SceneExperts {
         }
     }
 
+    /// The expert named for the episode's scene, else for its mode (`scn`: with a walking companion, `solo`),
+    /// else the default.
     fn act(&mut self, view: &View<'_>) -> Action {
-        let scene = &view.episode.simulator().scene.name;
-        match self.by_scene.iter_mut().find(|(name, _)| name == scene) {
-            Some((_, p)) => p.act(view),
+        let scene = view.episode.simulator().scene.name.as_str();
+        let mode = if view.episode.spec.companion.is_some() {
+            "scn"
+        } else {
+            "solo"
+        };
+        let i = (self.by_scene.iter().position(|(name, _)| name == scene))
+            .or_else(|| self.by_scene.iter().position(|(name, _)| name == mode));
+        match i {
+            Some(i) => self.by_scene[i].1.act(view),
             None => self.default.act(view),
         }
     }
@@ -411,9 +420,10 @@ mod tests {
         }
     }
 
-    /// The per-scene expert answers with the corridor's planner in the corridor and the default elsewhere.
+    /// The per-scene expert answers with the corridor's planner in the corridor and the default elsewhere; by
+    /// mode where no scene is named.
     #[test]
-    fn scene_experts_dispatch_by_the_scene_name() {
+    fn scene_experts_dispatch_by_the_scene_name_then_the_mode() {
         let params = Params::PAPER;
         let scene = corridor::scene(&params);
         let sims = [Simulator::new(&scene, params)];
@@ -432,6 +442,24 @@ mod tests {
         };
         assert_eq!(first_action(&mut here), 0.3);
         assert_eq!(first_action(&mut elsewhere), 0.1);
+        // By mode, the scene's expert first.
+        let in_mode = |mode, by_scene: Vec<(&str, f32)>| {
+            let mut e = SceneExperts {
+                default: Box::new(Constant(0.1)),
+                by_scene: by_scene
+                    .into_iter()
+                    .map(|(k, v)| (k.to_owned(), Box::new(Constant(v)) as Box<dyn Planner>))
+                    .collect(),
+            };
+            let config = EpisodeConfig { mode, ..config };
+            demonstrate(&sims, &config, None, Layout::Paper, &mut e, 3, 0)
+                .unwrap()
+                .actions[0][0]
+        };
+        assert_eq!(in_mode(Mode::Scn, vec![("scn", 0.3)]), 0.3);
+        assert_eq!(in_mode(Mode::Solo, vec![("scn", 0.3)]), 0.1);
+        assert_eq!(in_mode(Mode::Solo, vec![("scn", 0.3), ("solo", 0.2)]), 0.2);
+        assert_eq!(in_mode(Mode::Scn, vec![("scn", 0.3), ("corridor", 0.2)]), 0.2);
     }
 
     /// Imitating the straight planner on the corridor: the fit drives the loss down, and DAgger's rounds

@@ -252,7 +252,8 @@ struct ImitateArgs {
     /// The planner to imitate (--orca-sensing robot: ORCA given the robot's own tracker; policy: --policy F).
     #[arg(long, value_enum, default_value = "orca")]
     expert: PlannerKind,
-    /// Another expert in one scene, SCENE=PLANNER (repeatable; e.g. corridor=orca), with the same planner options.
+    /// Another expert in one scene or one mode, SCENE=PLANNER or scn|solo=PLANNER (repeatable; e.g. corridor=orca,
+    /// scn=orca), with the same planner options; a scene's expert before a mode's.
     #[arg(long, value_parser = scene_expert)]
     expert_in: Vec<(String, PlannerKind)>,
     #[command(flatten)]
@@ -658,6 +659,7 @@ fn sweep_orca(args: SweepOrcaArgs) -> Result<(), String> {
         time_horizon: 2.0,
         time_horizon_obstacles: 1.0,
         neighbour_distance: 4.0,
+        beside: None,
     };
     let defaults = OrcaConfig {
         sensing,

@@ -157,6 +157,88 @@ pub struct OrcaConfig {
     /// ORCA: people farther than this are ignored (m).
     #[arg(long = "orca-neighbour-distance", default_value_t = OrcaConfig::DEFAULT.neighbour_distance)]
     pub neighbour_distance: f32,
+    /// ORCA in SCN: head for a place beside the companion, LATERAL m to its side (the robot's) and AHEAD m
+    /// ahead of it, instead of for the goal, until within 2 m of the goal (a departure from the paper's
+    /// baseline, [`Beside`]; e.g. 0.8,0.5).
+    #[arg(long = "orca-beside", value_name = "LATERAL,AHEAD", value_parser = Beside::parse)]
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub beside: Option<Beside>,
+}
+
+/// Where the companion-keeping ORCA (`--orca-beside`) heads in SCN: a place beside the companion as the robot
+/// senses it, on the side the robot is on, moving with it. Why: the paper's ORCA heads for the goal and leaves
+/// keeping the companion to chance; in SCN on replayed crowds the people who followed the replaced person
+/// overtake the slowed pair in its lane, and a robot a little to its side is out of more of their way
+/// (docs/baselines.md, session 13).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Beside {
+    /// To the companion's side, across its direction of travel (m).
+    pub lateral: f32,
+    /// Ahead of the companion along its direction of travel (m; negative: behind).
+    pub ahead: f32,
+}
+
+impl Beside {
+    /// Nearer the goal than this, ORCA heads for the goal itself (m).
+    pub const GOAL_DISTANCE: f32 = 2.0;
+    /// The place is approached as a proportional controller with this time constant (s).
+    pub const TIME_CONSTANT: f32 = 1.0;
+    /// A place nearer a wall than this is moved in towards the companion, 0.1 m at a time (m): the robot's
+    /// radius and ORCA's margin, with room to spare.
+    pub const WALL_CLEARANCE: f32 = 0.6;
+
+    fn parse(s: &str) -> Result<Beside, String> {
+        let bad = || format!("'{s}' is not LATERAL,AHEAD in metres (e.g. 0.8,0.5)");
+        let (l, a) = s.split_once(',').ok_or_else(bad)?;
+        let (lateral, ahead): (f32, f32) = (
+            l.trim().parse().map_err(|_| bad())?,
+            a.trim().parse().map_err(|_| bad())?,
+        );
+        if !(0.0..=2.0).contains(&lateral) || !(-2.0..=2.0).contains(&ahead) {
+            return Err(format!("'{s}': LATERAL must be within 0-2 m and AHEAD within ±2 m"));
+        }
+        Ok(Beside { lateral, ahead })
+    }
+
+    /// The place `lateral` m beside a companion at `position` moving at `velocity` (on the side of `robot`) and
+    /// [`Beside::ahead`] m ahead of it; a companion slower than 0.1 m/s is taken to face `goal`.
+    pub fn place(&self, lateral: f32, robot: Point, position: Point, velocity: Point, goal: Point) -> Point {
+        let unit = |x: f32, y: f32| {
+            let n = (x * x + y * y).sqrt().max(1e-6);
+            (x / n, y / n)
+        };
+        let speed = (velocity.x * velocity.x + velocity.y * velocity.y).sqrt();
+        let (dx, dy) = if speed > 0.1 {
+            unit(velocity.x, velocity.y)
+        } else {
+            unit(goal.x - position.x, goal.y - position.y)
+        };
+        let (nx, ny) = (-dy, dx);
+        let side = if (robot.x - position.x) * nx + (robot.y - position.y) * ny >= 0.0 {
+            1.0
+        } else {
+            -1.0
+        };
+        Point::new(
+            position.x + side * lateral * nx + self.ahead * dx,
+            position.y + side * lateral * ny + self.ahead * dy,
+        )
+    }
+
+    /// The preferred velocity (world frame) of a robot at `robot` keeping `place` beside a companion moving at
+    /// `velocity`: the companion's velocity plus the way to the place over [`Beside::TIME_CONSTANT`], at most
+    /// `max_speed`.
+    pub fn preferred_velocity(robot: Point, place: Point, velocity: Point, max_speed: f32) -> Point {
+        let mut v = Point::new(
+            (place.x - robot.x) / Self::TIME_CONSTANT + velocity.x,
+            (place.y - robot.y) / Self::TIME_CONSTANT + velocity.y,
+        );
+        let n = (v.x * v.x + v.y * v.y).sqrt();
+        if n > max_speed {
+            v = Point::new(v.x * max_speed / n, v.y * max_speed / n);
+        }
+        v
+    }
 }
 
 impl OrcaConfig {
@@ -169,6 +251,7 @@ impl OrcaConfig {
         time_horizon: orca::baseline::TIME_HORIZON,
         time_horizon_obstacles: orca::baseline::TIME_HORIZON_OBSTACLES,
         neighbour_distance: orca::baseline::NEIGHBOUR_DISTANCE,
+        beside: None,
     };
 }
 
@@ -204,23 +287,51 @@ impl OrcaPlanner {
 
 impl Planner for OrcaPlanner {
     fn name(&self) -> &'static str {
-        match self.config.sensing {
-            OrcaSensing::All => "orca",
-            OrcaSensing::Robot => "orca-robot-sensing",
+        match (self.config.sensing, self.config.beside.is_some()) {
+            (OrcaSensing::All, false) => "orca",
+            (OrcaSensing::Robot, false) => "orca-robot-sensing",
+            (OrcaSensing::All, true) => "orca-beside",
+            (OrcaSensing::Robot, true) => "orca-beside-robot-sensing",
         }
     }
 
     fn reset(&mut self) {}
 
     fn act(&mut self, view: &View<'_>) -> Action {
-        let preferred = orca::preferred_velocity(view.pose.position(), view.goal, self.orca.max_speed);
-        let v = self.velocity(view, preferred);
+        let v = self.velocity(view, self.preferred(view));
         let (v_t, v_r) = orca::to_unicycle(view.pose, v, view.params.dt, self.v_r_max);
         Action::new(v_t, v_r)
     }
 }
 
 impl OrcaPlanner {
+    /// The velocity ORCA would take with nobody about: to the goal, or with `--orca-beside` in SCN to its
+    /// place beside the companion (as the planner senses it) while farther than [`Beside::GOAL_DISTANCE`] from
+    /// the goal.
+    pub fn preferred(&self, view: &View<'_>) -> Point {
+        let here = view.pose.position();
+        let to_goal = orca::preferred_velocity(here, view.goal, self.orca.max_speed);
+        let Some(beside) = self.config.beside else {
+            return to_goal;
+        };
+        let people = match self.config.sensing {
+            OrcaSensing::All => view.people,
+            OrcaSensing::Robot => view.tracked,
+        };
+        match people.iter().find(|p| p.is_companion) {
+            Some(c) if here.distance(view.goal) > Beside::GOAL_DISTANCE => {
+                // The widest place up to `lateral` clear of the walls, else the companion's own lane.
+                let steps = (beside.lateral / 0.1).round() as u32;
+                let place = (0..=steps)
+                    .map(|k| beside.place(beside.lateral - 0.1 * k as f32, here, c.position, c.velocity, view.goal))
+                    .find(|&p| view.map.nearest_distance(p) >= Beside::WALL_CLEARANCE)
+                    .unwrap_or_else(|| beside.place(0.0, here, c.position, c.velocity, view.goal));
+                Beside::preferred_velocity(here, place, c.velocity, self.orca.max_speed)
+            }
+            _ => to_goal,
+        }
+    }
+
     /// ORCA's new velocity (world frame) nearest to `preferred` among those free of collision, within the
     /// horizons, with the people it is told of ([`OrcaSensing`]) and the walls within reach.
     pub fn velocity(&self, view: &View<'_>, preferred: Point) -> Point {
@@ -458,4 +569,57 @@ pub fn save_policy(
     let tmp = path.with_extension("rplw.tmp");
     std::fs::write(&tmp, &bytes)?;
     std::fs::rename(&tmp, path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(p: Point, x: f32, y: f32) -> bool {
+        (p.x - x).abs() < 1e-5 && (p.y - y).abs() < 1e-5
+    }
+
+    #[test]
+    fn the_place_beside_the_companion_is_on_the_robots_side_and_ahead() {
+        let b = Beside::parse("0.8,0.5").unwrap();
+        let (companion, walking) = (Point::new(1.0, 2.0), Point::new(0.6, 0.0));
+        let goal = Point::new(20.0, 2.0);
+        // Walking along +x: its left is +y.
+        assert!(close(
+            b.place(0.8, Point::new(0.8, 2.3), companion, walking, goal),
+            1.5,
+            2.8
+        ));
+        assert!(close(
+            b.place(0.8, Point::new(0.8, 1.7), companion, walking, goal),
+            1.5,
+            1.2
+        ));
+        // Standing still, it is taken to face its goal (here along -y).
+        let below = Point::new(1.0, -9.0);
+        assert!(close(
+            b.place(0.8, Point::new(1.5, 2.0), companion, Point::new(0.0, 0.05), below),
+            1.8,
+            1.5
+        ));
+        // At its place the robot walks with the companion; far from it, at most at its top speed, towards it.
+        let at = b.place(0.8, Point::new(0.8, 2.3), companion, walking, goal);
+        assert!(close(Beside::preferred_velocity(at, at, walking, 0.7), 0.6, 0.0));
+        let v = Beside::preferred_velocity(Point::new(-3.0, 2.8), at, walking, 0.7);
+        assert!((v.x.hypot(v.y) - 0.7).abs() < 1e-5 && v.x > 0.69);
+    }
+
+    #[test]
+    fn a_bad_beside_option_is_refused() {
+        for bad in ["0.8", "a,0.5", "0.8,b", "-0.1,0", "2.5,0", "0.8,3", ""] {
+            assert!(Beside::parse(bad).is_err(), "{bad}");
+        }
+        assert_eq!(
+            Beside::parse(" 1.2, -0.5").unwrap(),
+            Beside {
+                lateral: 1.2,
+                ahead: -0.5
+            }
+        );
+    }
 }

@@ -35,6 +35,7 @@ pub fn grid(sensing: OrcaSensing) -> Vec<OrcaConfig> {
                                 time_horizon,
                                 time_horizon_obstacles,
                                 neighbour_distance,
+                                beside: None,
                             });
                         }
                     }
