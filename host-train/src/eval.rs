@@ -264,15 +264,19 @@ mod tests {
     use crate::scene::{corridor, Mode};
     use rpl_core::Params;
 
-    #[test]
-    fn rates_add_up_and_evaluation_is_deterministic_across_threads() {
-        let params = Params::PAPER;
-        let scene = corridor::scene(&params);
-        let sim = Simulator::new(&scene, params);
+    /// The corridor scene and episodes in `mode`, the other options the defaults.
+    fn corridor_in(mode: Mode) -> (crate::scene::Scene, EpisodeConfig) {
         let config = EpisodeConfig {
-            mode: Mode::Scn,
+            mode,
             ..Default::default()
         };
+        (corridor::scene(&Params::PAPER), config)
+    }
+
+    #[test]
+    fn rates_add_up_and_evaluation_is_deterministic_across_threads() {
+        let (scene, config) = corridor_in(Mode::Scn);
+        let sim = Simulator::new(&scene, Params::PAPER);
         let run = |threads| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             pool.install(|| run_trials(&sim, &config, 3, 40, || Straight, &|| ()))
@@ -330,12 +334,8 @@ mod tests {
     fn orca_beside_the_companion_keeps_its_place_clear_of_the_walls() {
         use crate::planner::{Beside, OrcaPlanner};
         let params = Params::PAPER;
-        let scene = corridor::scene(&params);
+        let (scene, config) = corridor_in(Mode::Scn);
         let sim = Simulator::new(&scene, params);
-        let config = EpisodeConfig {
-            mode: Mode::Scn,
-            ..Default::default()
-        };
         let orca = |beside| OrcaConfig {
             sensing: OrcaSensing::Robot,
             beside,
