@@ -106,11 +106,7 @@ pub fn demonstrate(
         let obs = sensed.observation(layout);
         let wanted = expert.act(&View::new(&ep, &sensed));
         let drive = match learner {
-            Some(w) => {
-                let mut mu = Action::new(0.0, 0.0);
-                crate::nn::simd::policy_step(w, &mut lstm, obs, &mut mu);
-                mu
-            }
+            Some(w) => crate::nn::simd::policy_step(w, &mut lstm, obs),
             None => wanted,
         };
         d.obs.push(obs.0);

@@ -204,11 +204,10 @@ impl Beside {
     /// [`Beside::ahead`] m ahead of it; a companion slower than 0.1 m/s is taken to face `goal`.
     pub fn place(&self, lateral: f32, robot: Point, position: Point, velocity: Point, goal: Point) -> Point {
         let unit = |x: f32, y: f32| {
-            let n = (x * x + y * y).sqrt().max(1e-6);
+            let n = orca::norm(Point::new(x, y)).max(1e-6);
             (x / n, y / n)
         };
-        let speed = (velocity.x * velocity.x + velocity.y * velocity.y).sqrt();
-        let (dx, dy) = if speed > 0.1 {
+        let (dx, dy) = if orca::norm(velocity) > 0.1 {
             unit(velocity.x, velocity.y)
         } else {
             unit(goal.x - position.x, goal.y - position.y)
@@ -233,7 +232,7 @@ impl Beside {
             (place.x - robot.x) / Self::TIME_CONSTANT + velocity.x,
             (place.y - robot.y) / Self::TIME_CONSTANT + velocity.y,
         );
-        let n = (v.x * v.x + v.y * v.y).sqrt();
+        let n = orca::norm(v);
         if n > max_speed {
             v = Point::new(v.x * max_speed / n, v.y * max_speed / n);
         }
@@ -314,11 +313,7 @@ impl OrcaPlanner {
         let Some(beside) = self.config.beside else {
             return to_goal;
         };
-        let people = match self.config.sensing {
-            OrcaSensing::All => view.people,
-            OrcaSensing::Robot => view.tracked,
-        };
-        match people.iter().find(|p| p.is_companion) {
+        match self.people(view).iter().find(|p| p.is_companion) {
             Some(c) if here.distance(view.goal) > Beside::GOAL_DISTANCE => {
                 // The widest place up to `lateral` clear of the walls, else the companion's own lane.
                 let steps = (beside.lateral / 0.1).round() as u32;
@@ -332,14 +327,19 @@ impl OrcaPlanner {
         }
     }
 
+    /// The people it is told of ([`OrcaSensing`]), the companion among them.
+    fn people<'v>(&self, view: &View<'v>) -> &'v [MeasuredPerson] {
+        match self.config.sensing {
+            OrcaSensing::All => view.people,
+            OrcaSensing::Robot => view.tracked,
+        }
+    }
+
     /// ORCA's new velocity (world frame) nearest to `preferred` among those free of collision, within the
     /// horizons, with the people it is told of ([`OrcaSensing`]) and the walls within reach.
     pub fn velocity(&self, view: &View<'_>, preferred: Point) -> Point {
-        let people = match self.config.sensing {
-            OrcaSensing::All => view.people,
-            OrcaSensing::Robot => view.tracked,
-        };
-        let neighbours: Vec<Neighbour> = people
+        let neighbours: Vec<Neighbour> = self
+            .people(view)
             .iter()
             .map(|p| Neighbour {
                 position: p.position,
@@ -488,9 +488,7 @@ pub trait NumberFormat: Inference {
 impl NumberFormat for PolicyWeights {
     const PLANNER_NAME: &'static str = "policy";
     fn step_here(&self, state: &mut LstmState, obs: &rpl_core::observation::Observation) -> Action {
-        let mut mu = Action::new(0.0, 0.0);
-        crate::nn::simd::policy_step(self, state, obs, &mut mu);
-        mu
+        crate::nn::simd::policy_step(self, state, obs)
     }
 }
 

@@ -149,12 +149,19 @@ widest! {
 }
 
 widest! {
-    /// [`rpl_core::policy::step`] (the robot's inference of one step: the mean action, the LSTM state advanced),
-    /// for the simulator's episodes. Its dense layers are matrix-vector products over 16 outputs at a time, which
-    /// the baseline build runs 4 lanes wide.
-    pub fn policy_step(weights: &PolicyWeights, state: &mut LstmState, obs: &Observation, mu: &mut Action) {
+    /// [`policy_step`] into `mu` (the form the macro compiles).
+    pub fn policy_step_into(weights: &PolicyWeights, state: &mut LstmState, obs: &Observation, mu: &mut Action) {
         *mu = rpl_core::policy::step(weights, state, obs);
     }
+}
+
+/// [`rpl_core::policy::step`] (the robot's inference of one step: the mean action, the LSTM state advanced) in
+/// the widest vector unit, with its bits, for the simulator's episodes. Its dense layers are matrix-vector
+/// products over blocks of 64 outputs, which the baseline build runs 4 lanes wide.
+pub fn policy_step(weights: &PolicyWeights, state: &mut LstmState, obs: &Observation) -> Action {
+    let mut mu = Action::new(0.0, 0.0);
+    policy_step_into(weights, state, obs, &mut mu);
+    mu
 }
 
 #[cfg(test)]
@@ -263,8 +270,7 @@ mod tests {
             for step in 0..300 {
                 let o = inputs(OBS_DIM, 1000 + step);
                 let obs = Observation(core::array::from_fn(|k| o[k] * 0.5));
-                let mut mu = Action::new(0.0, 0.0);
-                policy_step(&w, &mut ours, &obs, &mut mu);
+                let mu = policy_step(&w, &mut ours, &obs);
                 let want = rpl_core::policy::step(&w, &mut core, &obs);
                 assert_eq!(
                     (mu.v_t.to_bits(), mu.v_r.to_bits()),

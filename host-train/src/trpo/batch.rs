@@ -94,8 +94,7 @@ pub fn run_episode(
         let obs = sensed.observation(layout);
         t.obs.push(obs.0);
         t.states.push(sensed.state.0);
-        let mut mu = Action::new(0.0, 0.0);
-        crate::nn::simd::policy_step(weights, &mut lstm, obs, &mut mu);
+        let mu = crate::nn::simd::policy_step(weights, &mut lstm, obs);
         let e0: f32 = StandardNormal.sample(&mut act_rng);
         let e1: f32 = StandardNormal.sample(&mut act_rng);
         let a = [mu.v_t + sigma[0] * e0, mu.v_r + sigma[1] * e1];
