@@ -51,6 +51,9 @@ enum PlannerKind {
     Orca,
     /// The ceiling ladder (rpl_train::search): a receding-horizon search that knows everyone's true future.
     SearchTrueFuture,
+    /// The search, knowing the true future of the people the robot's tracker reports (and the companion's), nothing
+    /// of anyone else: the bound of prediction with the robot's sensor.
+    SearchTrueFutureView,
     /// The search, predicting everyone all around at constant velocity (what ORCA is given).
     SearchCvAll,
     /// The search, predicting at constant velocity only what the robot's own tracker reports.
@@ -819,6 +822,9 @@ fn make_planner(
             Foresight::ConstantVelocityView,
             search.search_margin,
         )),
+        (PlannerKind::SearchTrueFutureView, _) => {
+            Box::new(SearchPlanner::new(Foresight::TrueFutureView, search.search_margin))
+        }
         (PlannerKind::SearchStandingView, _) => {
             Box::new(SearchPlanner::new(Foresight::StandingView, search.search_margin))
         }

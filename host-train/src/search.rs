@@ -6,6 +6,9 @@
 //! - [`Foresight::TrueFuture`]: everyone's true future (the recordings ahead; with reactive people, their
 //!   reaction to each candidate path, simulated by the episode's own crowd model) and the companion's: the
 //!   upper bound.
+//! - [`Foresight::TrueFutureView`]: the true future of the people the robot's tracker reports now (and the
+//!   companion's), nothing of anyone else: what a perfect predictor given the robot's sensor reaches, the
+//!   bound of prediction with this sensor (session 14).
 //! - [`Foresight::ConstantVelocityAll`]: everyone all around, measured as the paper gives ORCA (noisy
 //!   positions, velocities), predicted at constant velocity.
 //! - [`Foresight::ConstantVelocityView`]: only the people the robot's own tracker reports (its field of view
@@ -37,12 +40,27 @@ use rpl_core::{Action, Params, Point, Pose};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
 pub enum Foresight {
     TrueFuture,
+    TrueFutureView,
     ConstantVelocityAll,
     ConstantVelocityView,
     StandingView,
 }
 
 use rpl_core::search::HORIZON;
+
+impl Foresight {
+    /// Whether this rung knows people's true future (and needs no margin against prediction error).
+    fn knows_the_future(self) -> bool {
+        matches!(self, Foresight::TrueFuture | Foresight::TrueFutureView)
+    }
+
+    /// Which pedestrians (by track id) a true-future rung knows of at this step: everyone, or those the robot's
+    /// tracker reports.
+    fn knows<'v>(self, view: &'v View<'_>) -> impl Fn(u32) -> bool + 'v {
+        let all = self == Foresight::TrueFuture;
+        move |id| all || view.tracked.iter().any(|m| !m.is_companion && m.id == id)
+    }
+}
 
 /// A receding-horizon search planner (see the module docs).
 pub struct SearchPlanner {
@@ -64,11 +82,7 @@ impl SearchPlanner {
     pub fn new(foresight: Foresight, margin: f32) -> Self {
         SearchPlanner {
             foresight,
-            margin: if foresight == Foresight::TrueFuture {
-                0.0
-            } else {
-                margin
-            },
+            margin: if foresight.knows_the_future() { 0.0 } else { margin },
             people: Vec::new(),
             companion: Vec::new(),
             field: None,
@@ -95,7 +109,7 @@ impl SearchPlanner {
             }
         };
         match self.foresight {
-            Foresight::TrueFuture => {
+            Foresight::TrueFuture | Foresight::TrueFutureView => {
                 let ep = view.episode;
                 let now = ep.step_index() as i64;
                 let tracks = &ep.spec.pedestrians;
@@ -103,7 +117,8 @@ impl SearchPlanner {
                 // With reactive people the rollout simulates their reaction instead (see `rollout`): no table.
                 let replayed = crowd.kind == crate::sim::crowd::Motion::Replay;
                 let far = Point::new(f32::INFINITY, f32::INFINITY);
-                for i in (0..tracks.len()).filter(|_| replayed) {
+                let known = self.foresight.knows(view);
+                for i in (0..tracks.len()).filter(|&i| replayed && known(tracks[i].id)) {
                     self.people.push(core::array::from_fn(|h| {
                         crowd.position(tracks, i, now + 1 + h as i64).unwrap_or(far)
                     }));
@@ -219,6 +234,7 @@ impl Planner for SearchPlanner {
     fn name(&self) -> &'static str {
         match self.foresight {
             Foresight::TrueFuture => "search-true-future",
+            Foresight::TrueFutureView => "search-true-future-view",
             Foresight::ConstantVelocityAll => "search-cv-all",
             Foresight::ConstantVelocityView => "search-cv-view",
             Foresight::StandingView => "search-standing-view",
@@ -248,7 +264,8 @@ impl SearchPlanner {
         }
         // The true future of reactive people is their simulated reaction to each candidate path.
         let simulate_crowd =
-            self.foresight == Foresight::TrueFuture && ep.crowd().kind == crate::sim::crowd::Motion::Reactive;
+            self.foresight.knows_the_future() && ep.crowd().kind == crate::sim::crowd::Motion::Reactive;
+        let known = self.foresight.knows(view);
         // Only what the robot can reach in the horizon matters: within v̄_T per step (plus the collision
         // distance) of where it stands. Dropping the rest changes no score and saves most of the work.
         let here = view.pose.position();
@@ -266,7 +283,7 @@ impl SearchPlanner {
         // Reactive people are pushed at most about a metre off their recording; 2 m of slack keeps every one
         // the robot could meet.
         let reactive_near: Vec<usize> = (0..tracks.len())
-            .filter(|_| simulate_crowd)
+            .filter(|&i| simulate_crowd && known(tracks[i].id))
             .filter(|&i| {
                 (0..HORIZON).any(|h| {
                     ep.crowd()
@@ -453,18 +470,22 @@ mod tests {
         assert_eq!(a.outcome, Outcome::ReachedGoal, "{:?}", a.poses.last());
         assert!(a.min_pedestrian_distance > 0.4 && a.hit.is_none());
         // A search is a pure function of its inputs.
-        let b = run_episode(&sim, spec, 1, &mut oracle);
+        let b = run_episode(&sim, spec.clone(), 1, &mut oracle);
         assert_eq!(a.poses, b.poses);
-        // Seeing only ahead, the person comes from nowhere: the view rung is hit like the straight planner.
-        let (scene, spec) = overtaken(Motion::Replay);
-        let sim = Simulator::new(&scene, Params::PAPER);
-        let view = run_episode(
-            &sim,
-            spec,
-            1,
-            &mut SearchPlanner::new(Foresight::ConstantVelocityView, 0.0),
-        );
-        assert_eq!(view.outcome, Outcome::HitPedestrian);
+        // Seeing only ahead, the person comes from nowhere: the view rungs are hit like the straight planner, even
+        // the one that knows the true future of whoever it sees.
+        for foresight in [Foresight::ConstantVelocityView, Foresight::TrueFutureView] {
+            let view = run_episode(&sim, spec.clone(), 1, &mut SearchPlanner::new(foresight, 0.0));
+            assert_eq!(view.outcome, Outcome::HitPedestrian, "{foresight:?}");
+        }
+        // Walking towards the robot, in view from the start, the same person is avoided by the true future of what
+        // is seen, as by the whole true future.
+        let mut oncoming = spec;
+        oncoming.start = Pose::new(11.0, 0.0, core::f32::consts::PI);
+        oncoming.goal = Point::new(2.0, 0.0);
+        assert_eq!(run_episode(&sim, oncoming.clone(), 1, &mut Straight).outcome, Outcome::HitPedestrian);
+        let seen = run_episode(&sim, oncoming, 1, &mut SearchPlanner::new(Foresight::TrueFutureView, 0.0));
+        assert_eq!(seen.outcome, Outcome::ReachedGoal, "{:?}", seen.poses.last());
     }
 
     #[test]

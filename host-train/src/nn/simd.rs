@@ -164,6 +164,120 @@ pub fn policy_step(weights: &PolicyWeights, state: &mut LstmState, obs: &Observa
     mu
 }
 
+/// Episodes stepped together by [`policy_steps`]: each weight row is read once for all of them.
+pub const STEP_BATCH: usize = 4;
+
+/// Outputs per block of [`dense_batch`]: with [`STEP_BATCH`] samples, 16 AVX-512 accumulators.
+const BATCH_BLOCK: usize = 64;
+
+/// rpl-core's `dense` (y = W x + b, `w` row-major by input) for `B` inputs at once: each output of each sample is
+/// the same chain of additions in input order as rpl-core's (that order is the bits); only the weight row is
+/// shared between the samples.
+#[inline(always)]
+fn dense_batch<const B: usize, const NIN: usize, const NOUT: usize>(
+    w: &[f32],
+    bias: &[f32],
+    x: &[[f32; NIN]; B],
+    y: &mut [[f32; NOUT]; B],
+) {
+    let (w, bias) = (&w[..NIN * NOUT], &bias[..NOUT]);
+    let full = NOUT / BATCH_BLOCK * BATCH_BLOCK;
+    for o0 in (0..full).step_by(BATCH_BLOCK) {
+        let mut acc = [[0.0f32; BATCH_BLOCK]; B];
+        for a in acc.iter_mut() {
+            a.copy_from_slice(&bias[o0..o0 + BATCH_BLOCK]);
+        }
+        for k in 0..NIN {
+            let row = &w[k * NOUT + o0..][..BATCH_BLOCK];
+            for s in 0..B {
+                let xk = x[s][k];
+                for j in 0..BATCH_BLOCK {
+                    acc[s][j] += row[j] * xk;
+                }
+            }
+        }
+        for s in 0..B {
+            y[s][o0..o0 + BATCH_BLOCK].copy_from_slice(&acc[s]);
+        }
+    }
+    for o in full..NOUT {
+        for s in 0..B {
+            let mut a = bias[o];
+            for k in 0..NIN {
+                a += w[k * NOUT + o] * x[s][k];
+            }
+            y[s][o] = a;
+        }
+    }
+}
+
+/// rpl-core's `policy::step_traced` for `B` episodes at once, each with the bits of its own step.
+#[inline(always)]
+fn steps_of<const B: usize>(weights: &PolicyWeights, states: &mut [LstmState], obs: &[Observation], mu: &mut [Action]) {
+    use rpl_core::observation::OBS_DIM;
+    use rpl_core::policy::{layout::*, ACT, GATES, H1, H2, LSTM};
+    let mut x = [[0.0f32; OBS_DIM]; B];
+    for s in 0..B {
+        rpl_core::policy::normalise(weights.view(OBS_SHIFT), weights.view(OBS_SCALE), &obs[s].0, &mut x[s]);
+    }
+    let mut h1 = [[0.0f32; H1]; B];
+    dense_batch(weights.view(W1), weights.view(B1), &x, &mut h1);
+    let mut h2 = [[0.0f32; H2]; B];
+    for s in 0..B {
+        rpl_core::math::tanh_in_place(&mut h1[s]);
+    }
+    dense_batch(weights.view(W2), weights.view(B2), &h1, &mut h2);
+    // [x; h_prev] for the LSTM: the 64 features first, then the 64 recurrent values.
+    let mut xh = [[0.0f32; H2 + LSTM]; B];
+    for s in 0..B {
+        rpl_core::math::tanh_in_place(&mut h2[s]);
+        xh[s][..H2].copy_from_slice(&h2[s]);
+        xh[s][H2..].copy_from_slice(&states[s].h);
+    }
+    let mut z = [[0.0f32; GATES]; B];
+    dense_batch(weights.view(W_LSTM), weights.view(B_LSTM), &xh, &mut z);
+    let mut h = [[0.0f32; LSTM]; B];
+    for s in 0..B {
+        let (mut c, mut tc) = ([0.0f32; LSTM], [0.0f32; LSTM]);
+        rpl_core::lstm::forward(&mut z[s], Some(&states[s].c), &mut c, &mut tc, &mut states[s].h);
+        states[s].c = c;
+        h[s] = states[s].h;
+    }
+    let mut out = [[0.0f32; ACT]; B];
+    dense_batch(weights.view(W_HEAD), weights.view(B_HEAD), &h, &mut out);
+    for s in 0..B {
+        mu[s] = Action::new(out[s][0], out[s][1]);
+    }
+}
+
+widest! {
+    /// [`policy_steps`] in the form the macro compiles.
+    pub fn policy_steps_into(weights: &PolicyWeights, states: &mut [LstmState], obs: &[Observation], mu: &mut [Action]) {
+        let n = states.len().min(obs.len()).min(mu.len());
+        let mut i = 0;
+        while i + STEP_BATCH <= n {
+            let r = i..i + STEP_BATCH;
+            steps_of::<STEP_BATCH>(weights, &mut states[r.clone()], &obs[r.clone()], &mut mu[r]);
+            i += STEP_BATCH;
+        }
+        while i < n {
+            mu[i] = rpl_core::policy::step(weights, &mut states[i], &obs[i]);
+            i += 1;
+        }
+    }
+}
+
+/// One policy step for each of several episodes (`states[i]`, `obs[i]` → `mu[i]`), with the bits of
+/// [`rpl_core::policy::step`] for each: the rollouts' episodes stepped together, so that each weight is loaded
+/// once for [`STEP_BATCH`] of them instead of once per episode.
+pub fn policy_steps(weights: &PolicyWeights, states: &mut [LstmState], obs: &[Observation], mu: &mut [Action]) {
+    assert!(
+        states.len() == obs.len() && obs.len() == mu.len(),
+        "one state, observation and action per episode"
+    );
+    policy_steps_into(weights, states, obs, mu);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -251,6 +365,45 @@ mod tests {
             let (mut dc_w, mut dh_w) = (vec![0.0; LSTM], vec![0.0; LSTM]);
             rpl_core::lstm::tangent(&a, &tc, tprev, &dz, &mut dc_w, &mut dh_w);
             assert_eq!((bits(&dc), bits(&dhh)), (bits(&dc_w), bits(&dh_w)));
+        }
+    }
+
+    // Episodes stepped together (full batches and a remainder) give each episode rpl-core's own bits.
+    #[test]
+    fn policy_steps_together_give_each_episode_the_bits_of_rpl_core() {
+        use rpl_core::observation::{Layout, OBS_DIM};
+        for layout in [Layout::Paper, Layout::Motion] {
+            let mut w = Box::new(PolicyWeights::zeroed());
+            let theta = crate::nn::init::init_policy(&rpl_core::Params::PAPER, 11, layout);
+            let noise = inputs(theta.len(), 5);
+            for ((v, &t), &r) in w.flat.iter_mut().zip(&theta).zip(&noise) {
+                *v = t + 0.02 * r;
+            }
+            let n = 2 * STEP_BATCH + 3;
+            let mut ours = vec![LstmState::ZERO; n];
+            let mut core = vec![LstmState::ZERO; n];
+            let mut mu = vec![Action::new(0.0, 0.0); n];
+            for step in 0..100 {
+                let obs: Vec<Observation> = (0..n)
+                    .map(|e| {
+                        let o = inputs(OBS_DIM, 1000 + 37 * e as u32 + step);
+                        Observation(core::array::from_fn(|k| o[k] * 0.5))
+                    })
+                    .collect();
+                policy_steps(&w, &mut ours, &obs, &mut mu);
+                for e in 0..n {
+                    let want = rpl_core::policy::step(&w, &mut core[e], &obs[e]);
+                    assert_eq!(
+                        (mu[e].v_t.to_bits(), mu[e].v_r.to_bits()),
+                        (want.v_t.to_bits(), want.v_r.to_bits()),
+                        "episode {e}, step {step}"
+                    );
+                    assert_eq!(
+                        (bits(&ours[e].h), bits(&ours[e].c)),
+                        (bits(&core[e].h), bits(&core[e].c))
+                    );
+                }
+            }
         }
     }
 

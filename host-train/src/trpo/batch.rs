@@ -6,6 +6,7 @@
 //! is the same on any number of threads.
 
 use crate::cluster::Ranks;
+use crate::nn::simd::STEP_BATCH;
 use crate::rollout::{derive, index_prefix, ACTIONS, NOISE, SETUP};
 use crate::scene::EpisodeConfig;
 use crate::sim::{Episode, Simulator};
@@ -38,6 +39,18 @@ pub struct Trajectory {
 }
 
 impl Trajectory {
+    /// An empty trajectory in scene `scene` (its outcome set when it ends).
+    fn new(scene: usize) -> Self {
+        Trajectory {
+            obs: Vec::new(),
+            states: Vec::new(),
+            actions: Vec::new(),
+            rewards: Vec::new(),
+            outcome: Outcome::TimeOut,
+            scene,
+        }
+    }
+
     pub fn len(&self) -> usize {
         self.rewards.len()
     }
@@ -81,14 +94,7 @@ pub fn run_episode(
     let (scene, mut ep) = start_episode(sims, config, iter_seed, k)?;
     let mut act_rng = ChaCha8Rng::seed_from_u64(derive(iter_seed, k, ACTIONS));
     let mut lstm = LstmState::ZERO;
-    let mut t = Trajectory {
-        obs: Vec::new(),
-        states: Vec::new(),
-        actions: Vec::new(),
-        rewards: Vec::new(),
-        outcome: Outcome::TimeOut,
-        scene,
-    };
+    let mut t = Trajectory::new(scene);
     loop {
         let sensed = ep.sense();
         let obs = sensed.observation(layout);
@@ -105,6 +111,87 @@ pub fn run_episode(
             t.outcome = o;
             t.states.push(ep.sense().state.0);
             return Some(t);
+        }
+    }
+}
+
+/// Episodes a rollout task runs, [`STEP_BATCH`] at a time (a finished one's place goes to the next).
+const GROUP: usize = 2 * STEP_BATCH;
+
+/// One running episode of [`run_episodes`].
+struct Running<'s, 'a> {
+    /// Its place in the task's list.
+    slot: usize,
+    ep: Episode<'s, 'a>,
+    act_rng: ChaCha8Rng,
+    traj: Trajectory,
+}
+
+/// [`run_episode`] for each of `ks`, up to [`STEP_BATCH`] of them stepped together so that the policy's weights
+/// are read once per step for all of them (`nn::simd::policy_steps`). Every episode draws from its own seeds and
+/// the policy gives each its own bits, so each trajectory is the one [`run_episode`] gives (tested below).
+#[allow(clippy::too_many_arguments)]
+pub fn run_episodes(
+    sims: &[Simulator<'_>],
+    config: &EpisodeConfig,
+    weights: &PolicyWeights,
+    layout: Layout,
+    sigma: [f32; 2],
+    iter_seed: u64,
+    ks: &[u64],
+) -> Vec<Option<Trajectory>> {
+    let mut done: Vec<Option<Trajectory>> = (0..ks.len()).map(|_| None).collect();
+    let mut next = 0usize;
+    let mut running: Vec<Running> = Vec::with_capacity(STEP_BATCH);
+    let (mut lstm, mut obs, mut mu) = (Vec::new(), Vec::new(), Vec::new());
+    loop {
+        // Fill the free places with the next episodes that start (a setup with no eligible person stays None).
+        while running.len() < STEP_BATCH && next < ks.len() {
+            let (slot, k) = (next, ks[next]);
+            next += 1;
+            if let Some((scene, ep)) = start_episode(sims, config, iter_seed, k) {
+                running.push(Running {
+                    slot,
+                    ep,
+                    act_rng: ChaCha8Rng::seed_from_u64(derive(iter_seed, k, ACTIONS)),
+                    traj: Trajectory::new(scene),
+                });
+                lstm.push(LstmState::ZERO);
+            }
+        }
+        if running.is_empty() {
+            return done;
+        }
+        obs.clear();
+        for r in running.iter_mut() {
+            let sensed = r.ep.sense();
+            let o = sensed.observation(layout);
+            r.traj.obs.push(o.0);
+            r.traj.states.push(sensed.state.0);
+            obs.push(*o);
+        }
+        mu.resize(running.len(), Action::new(0.0, 0.0));
+        crate::nn::simd::policy_steps(weights, &mut lstm, &obs, &mut mu);
+        let mut i = 0;
+        while i < running.len() {
+            let r = &mut running[i];
+            let e0: f32 = StandardNormal.sample(&mut r.act_rng);
+            let e1: f32 = StandardNormal.sample(&mut r.act_rng);
+            let a = [mu[i].v_t + sigma[0] * e0, mu[i].v_r + sigma[1] * e1];
+            r.traj.actions.push(a);
+            let step = r.ep.step(Action::new(a[0], a[1]));
+            r.traj.rewards.push(step.reward);
+            match step.outcome {
+                Some(o) => {
+                    let mut r = running.swap_remove(i);
+                    lstm.swap_remove(i);
+                    mu.swap_remove(i);
+                    r.traj.outcome = o;
+                    r.traj.states.push(r.ep.sense().state.0);
+                    done[r.slot] = Some(r.traj);
+                }
+                None => i += 1,
+            }
         }
     }
 }
@@ -129,11 +216,10 @@ pub fn collect(
     // As many episodes per wave as one process runs (so no more are run past the batch), at least one per rank.
     let wave_len = WAVE.max(size);
     index_prefix(min_steps, wave_len, Trajectory::len, |next| {
-        let mine: Vec<Option<Trajectory>> = (next + rank..next + wave_len)
-            .step_by(size as usize)
-            .collect::<Vec<u64>>()
-            .into_par_iter()
-            .map(|k| run_episode(sims, config, weights, layout, sigma, iter_seed, k))
+        let ks: Vec<u64> = (next + rank..next + wave_len).step_by(size as usize).collect();
+        let mine: Vec<Option<Trajectory>> = ks
+            .par_chunks(GROUP)
+            .flat_map_iter(|ks| run_episodes(sims, config, weights, layout, sigma, iter_seed, ks))
             .collect();
         if size == 1 {
             return Ok(mine);
@@ -236,6 +322,41 @@ pub fn decode(mut b: &[u8]) -> Result<Vec<Option<Trajectory>>, WireError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Episodes stepped together (with places refilled as they end) are each the episode run alone, bit for bit.
+    #[test]
+    fn episodes_run_together_are_each_the_episode_run_alone() {
+        let params = rpl_core::Params::PAPER;
+        let scene = crate::scene::corridor::scene(&params);
+        let sims = [Simulator::new(&scene, params)];
+        let config = EpisodeConfig::default();
+        let mut w = Box::new(PolicyWeights::zeroed());
+        w.flat
+            .copy_from_slice(&crate::nn::init::init_policy(&params, 5, Layout::Paper));
+        let ks: Vec<u64> = (3..3 + GROUP as u64 + 3).collect();
+        let together = run_episodes(&sims, &config, &w, Layout::Paper, [0.3, 0.3], 11, &ks);
+        assert_eq!(together.len(), ks.len());
+        let mut lengths = Vec::new();
+        for (&k, t) in ks.iter().zip(&together) {
+            let alone = run_episode(&sims, &config, &w, Layout::Paper, [0.3, 0.3], 11, k);
+            let (t, a) = (
+                t.as_ref().expect("corridor episodes start"),
+                alone.expect("corridor episodes start"),
+            );
+            let bits = |v: &[[f32; 2]]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&t.actions), bits(&a.actions), "episode {k}");
+            assert_eq!(
+                (&t.obs, &t.states, &t.rewards),
+                (&a.obs, &a.states, &a.rewards),
+                "episode {k}"
+            );
+            assert_eq!((t.outcome, t.scene), (a.outcome, a.scene));
+            lengths.push(t.len());
+        }
+        // Episodes of different lengths, so places were refilled while others ran.
+        lengths.sort();
+        assert!(lengths[0] < lengths[lengths.len() - 1], "{lengths:?}");
+    }
 
     #[test]
     fn trajectories_survive_the_wire_and_bad_bytes_are_refused() {
