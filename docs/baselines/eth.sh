@@ -11,7 +11,7 @@ cargo build -q --release -p rpl-train
 bin=target/release/rpl-train
 for crowd in ${CROWDS:-replay reactive}; do
   for mode in scn solo; do
-    for row in straight orca orca-robot search-true-future search-cv-all search-cv-view search-standing-view policy policy-orca policy-search; do
+    for row in straight orca orca-robot search-true-future search-true-future-view search-cv-all search-cv-view search-standing-view policy policy-orca policy-search; do
       case $row in
         orca-robot) args=(--planner orca --orca-sensing robot) ;;
         policy) args=(--planner policy --policy core/policies/paper-seed0.rplw) ;;

@@ -483,8 +483,16 @@ mod tests {
         let mut oncoming = spec;
         oncoming.start = Pose::new(11.0, 0.0, core::f32::consts::PI);
         oncoming.goal = Point::new(2.0, 0.0);
-        assert_eq!(run_episode(&sim, oncoming.clone(), 1, &mut Straight).outcome, Outcome::HitPedestrian);
-        let seen = run_episode(&sim, oncoming, 1, &mut SearchPlanner::new(Foresight::TrueFutureView, 0.0));
+        assert_eq!(
+            run_episode(&sim, oncoming.clone(), 1, &mut Straight).outcome,
+            Outcome::HitPedestrian
+        );
+        let seen = run_episode(
+            &sim,
+            oncoming,
+            1,
+            &mut SearchPlanner::new(Foresight::TrueFutureView, 0.0),
+        );
         assert_eq!(seen.outcome, Outcome::ReachedGoal, "{:?}", seen.poses.last());
     }
 

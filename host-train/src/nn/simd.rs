@@ -80,17 +80,18 @@ macro_rules! widest {
                 fn wide512($($arg: $ty),*) $body
                 #[target_feature(enable = "avx2,fma")]
                 fn wide256($($arg: $ty),*) $body
-                match Isa::best() {
+                match $crate::nn::simd::Isa::best() {
                     // SAFETY: Isa::best() names a version only when the CPU has its features.
-                    Isa::Avx512 => return unsafe { wide512($($arg),*) },
-                    Isa::Avx2 => return unsafe { wide256($($arg),*) },
-                    Isa::Portable => {}
+                    $crate::nn::simd::Isa::Avx512 => return unsafe { wide512($($arg),*) },
+                    $crate::nn::simd::Isa::Avx2 => return unsafe { wide256($($arg),*) },
+                    $crate::nn::simd::Isa::Portable => {}
                 }
             }
             $body
         }
     };
 }
+pub(crate) use widest;
 
 widest! {
     /// v = tanh(v) element by element.

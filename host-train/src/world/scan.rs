@@ -34,6 +34,12 @@ impl Laser {
 
     /// Casts every beam from `pose` against `map` (whose reach must cover `max_range`).
     pub fn scan(&self, map: &ObstacleMap, pose: Pose, out: &mut Ranges) {
+        scan_widest(self, map, pose, out);
+    }
+
+    /// [`Laser::scan`]'s arithmetic, inlined into each vector unit's version of `scan_widest`.
+    #[inline(always)]
+    fn scan_in(&self, map: &ObstacleMap, pose: Pose, out: &mut Ranges) {
         out.fill(f32::INFINITY);
         let (c, s) = (libm::cosf(pose.phi), libm::sinf(pose.phi));
         let origin = pose.position();
@@ -95,6 +101,13 @@ impl Laser {
     }
 }
 
+crate::nn::simd::widest! {
+    /// [`Laser::scan`] in the widest vector unit the CPU has: the same IEEE operations per beam, so the same bits.
+    pub fn scan_widest(laser: &Laser, map: &ObstacleMap, pose: Pose, out: &mut Ranges) {
+        laser.scan_in(map, pose, out);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -107,6 +120,31 @@ mod tests {
         let mut out = [0.0; N_BEAMS];
         laser.scan(&map, pose, &mut out);
         (laser, out)
+    }
+
+    /// The scan in the widest vector unit gives the baseline build's bits (random short walls, random poses).
+    #[test]
+    fn the_wide_scan_gives_the_bits_of_the_baseline() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let laser = Laser::new(5.6);
+        for trial in 0..300 {
+            let segs: Vec<Segment> = (0..rng.random_range(0..16))
+                .map(|_| {
+                    let a = Point::new(rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0));
+                    Segment::new(
+                        a,
+                        Point::new(a.x + rng.random_range(-3.0..3.0), a.y + rng.random_range(-3.0..3.0)),
+                    )
+                })
+                .collect();
+            let map = ObstacleMap::new(segs, 5.6);
+            let pose = Pose::new(rng.random_range(-1.0..1.0), 0.0, rng.random_range(-3.1..3.1));
+            let (mut wide, mut base) = ([0.0; N_BEAMS], [0.0; N_BEAMS]);
+            laser.scan(&map, pose, &mut wide);
+            laser.scan_in(&map, pose, &mut base);
+            assert_eq!(wide.map(f32::to_bits), base.map(f32::to_bits), "trial {trial}");
+        }
     }
 
     #[test]
