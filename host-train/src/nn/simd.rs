@@ -369,17 +369,23 @@ mod tests {
         }
     }
 
+    /// A trained-looking network: the initialisation (seed `init`) with every weight moved by `inputs(.., noise)`.
+    fn trained_looking(layout: rpl_core::observation::Layout, init: u64, noise: u32) -> Box<PolicyWeights> {
+        let mut w = Box::new(PolicyWeights::zeroed());
+        let theta = crate::nn::init::init_policy(&rpl_core::Params::PAPER, init, layout);
+        let noise = inputs(theta.len(), noise);
+        for ((v, &t), &r) in w.flat.iter_mut().zip(&theta).zip(&noise) {
+            *v = t + 0.02 * r;
+        }
+        w
+    }
+
     // Episodes stepped together (full batches and a remainder) give each episode rpl-core's own bits.
     #[test]
     fn policy_steps_together_give_each_episode_the_bits_of_rpl_core() {
         use rpl_core::observation::{Layout, OBS_DIM};
         for layout in [Layout::Paper, Layout::Motion] {
-            let mut w = Box::new(PolicyWeights::zeroed());
-            let theta = crate::nn::init::init_policy(&rpl_core::Params::PAPER, 11, layout);
-            let noise = inputs(theta.len(), 5);
-            for ((v, &t), &r) in w.flat.iter_mut().zip(&theta).zip(&noise) {
-                *v = t + 0.02 * r;
-            }
+            let w = trained_looking(layout, 11, 5);
             let n = 2 * STEP_BATCH + 3;
             let mut ours = vec![LstmState::ZERO; n];
             let mut core = vec![LstmState::ZERO; n];
@@ -414,12 +420,7 @@ mod tests {
     fn the_wide_policy_step_gives_the_bits_of_rpl_core() {
         use rpl_core::observation::{Layout, OBS_DIM};
         for layout in [Layout::Paper, Layout::Motion] {
-            let mut w = Box::new(PolicyWeights::zeroed());
-            let theta = crate::nn::init::init_policy(&rpl_core::Params::PAPER, 7, layout);
-            let noise = inputs(theta.len(), 9);
-            for ((v, &t), &r) in w.flat.iter_mut().zip(&theta).zip(&noise) {
-                *v = t + 0.02 * r;
-            }
+            let w = trained_looking(layout, 7, 9);
             let (mut ours, mut core) = (LstmState::ZERO, LstmState::ZERO);
             for step in 0..300 {
                 let o = inputs(OBS_DIM, 1000 + step);

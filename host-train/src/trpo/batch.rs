@@ -80,41 +80,6 @@ pub fn start_episode<'s, 'a>(
     Some((scene, Episode::new(sim, spec, derive(iter_seed, k, NOISE))))
 }
 
-/// Runs episode `k` of iteration seed `iter_seed` with the policy `weights` and exploration noise `sigma`
-/// (per action component: v_T, v_R).
-pub fn run_episode(
-    sims: &[Simulator<'_>],
-    config: &EpisodeConfig,
-    weights: &PolicyWeights,
-    layout: Layout,
-    sigma: [f32; 2],
-    iter_seed: u64,
-    k: u64,
-) -> Option<Trajectory> {
-    let (scene, mut ep) = start_episode(sims, config, iter_seed, k)?;
-    let mut act_rng = ChaCha8Rng::seed_from_u64(derive(iter_seed, k, ACTIONS));
-    let mut lstm = LstmState::ZERO;
-    let mut t = Trajectory::new(scene);
-    loop {
-        let sensed = ep.sense();
-        let obs = sensed.observation(layout);
-        t.obs.push(obs.0);
-        t.states.push(sensed.state.0);
-        let mu = crate::nn::simd::policy_step(weights, &mut lstm, obs);
-        let e0: f32 = StandardNormal.sample(&mut act_rng);
-        let e1: f32 = StandardNormal.sample(&mut act_rng);
-        let a = [mu.v_t + sigma[0] * e0, mu.v_r + sigma[1] * e1];
-        t.actions.push(a);
-        let r = ep.step(Action::new(a[0], a[1]));
-        t.rewards.push(r.reward);
-        if let Some(o) = r.outcome {
-            t.outcome = o;
-            t.states.push(ep.sense().state.0);
-            return Some(t);
-        }
-    }
-}
-
 /// Episodes a rollout task runs, [`STEP_BATCH`] at a time (a finished one's place goes to the next).
 const GROUP: usize = 2 * STEP_BATCH;
 
@@ -127,9 +92,11 @@ struct Running<'s, 'a> {
     traj: Trajectory,
 }
 
-/// [`run_episode`] for each of `ks`, up to [`STEP_BATCH`] of them stepped together so that the policy's weights
-/// are read once per step for all of them (`nn::simd::policy_steps`). Every episode draws from its own seeds and
-/// the policy gives each its own bits, so each trajectory is the one [`run_episode`] gives (tested below).
+/// Runs episodes `ks` of iteration seed `iter_seed` with the policy `weights` and exploration noise `sigma` (per
+/// action component: v_T, v_R) and returns their trajectories in the order of `ks`, up to [`STEP_BATCH`] of them
+/// stepped together so that the policy's weights are read once per step for all of them
+/// (`nn::simd::policy_steps`). Every episode draws from its own seeds and the policy gives each its own bits
+/// (rpl-core's step's), so each trajectory is the one the episode gives run alone (`&[k]`; tested below).
 #[allow(clippy::too_many_arguments)]
 pub fn run_episodes(
     sims: &[Simulator<'_>],
@@ -338,7 +305,9 @@ mod tests {
         assert_eq!(together.len(), ks.len());
         let mut lengths = Vec::new();
         for (&k, t) in ks.iter().zip(&together) {
-            let alone = run_episode(&sims, &config, &w, Layout::Paper, [0.3, 0.3], 11, k);
+            let alone = run_episodes(&sims, &config, &w, Layout::Paper, [0.3, 0.3], 11, &[k])
+                .pop()
+                .flatten();
             let (t, a) = (
                 t.as_ref().expect("corridor episodes start"),
                 alone.expect("corridor episodes start"),
