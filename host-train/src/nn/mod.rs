@@ -21,6 +21,11 @@ use rayon::prelude::*;
 
 /// Rows per parallel chunk of element-wise work.
 const ROWS: usize = 512;
+/// Rows per parallel block of a layer: a multiple of every tile's height (12, 6, 4), and few enough that a
+/// block of 256 outputs (120 KB) stays in a core's L2 between its product and its tanh. (512 rows, as
+/// `ROWS`, ran the 27 → 256 layer at 50 GFLOP/s against 69, `cargo bench -p rpl-train --bench gemm_shapes`, AMD
+/// EPYC, AVX2, session 15; 60 and 240 rows were within the noise of 120.)
+const LAYER_ROWS: usize = 120;
 
 /// y (rows × out) = x (rows × in) · W (in × out, input-major as in rpl-core) + b.
 pub fn dense_forward(x: &[f32], rows: usize, w: &[f32], b: &[f32], y: &mut [f32]) {
@@ -37,15 +42,16 @@ fn dense(x: &[f32], rows: usize, w: &[f32], b: &[f32], y: &mut [f32], tanh: bool
     let (n_in, n_out) = (w.len() / b.len(), b.len());
     assert!(x.len() >= rows * n_in && y.len() >= rows * n_out, "dense layer shapes");
     let packed = PackedB::new(Mat::new(w, n_in, n_out));
+    let block = LAYER_ROWS;
     y[..rows * n_out]
-        .par_chunks_mut(ROWS * n_out)
+        .par_chunks_mut(block * n_out)
         .enumerate()
         .for_each(|(i, blk)| {
             for r in blk.chunks_exact_mut(n_out) {
                 r.copy_from_slice(b);
             }
             let r = blk.len() / n_out;
-            gemm_packed(1.0, Mat::new(&x[i * ROWS * n_in..], r, n_in), &packed, 1.0, blk);
+            gemm_packed(1.0, Mat::new(&x[i * block * n_in..], r, n_in), &packed, 1.0, blk);
             if tanh {
                 simd::tanh(blk);
             }

@@ -164,16 +164,29 @@ unsafe fn tile256<const MR: usize>(
         }
         End::Write { c, rs, alpha, beta } => {
             let (va, vb) = (_mm256_set1_ps(alpha), _mm256_set1_ps(beta));
+            // A whole tile's width with plain loads and stores: AMD's Zen cores run a masked 256-bit store as
+            // microcode, and on the trainer's short sums (k = 27-256) the masked epilogue cost ~a third of
+            // the tile (measured on an AMD EPYC, session 15).
+            let whole = cols >= NR256;
             for i in 0..MR {
                 let cp = c.offset(i as isize * rs);
                 let mut r0 = _mm256_mul_ps(va, acc0[i]);
                 let mut r1 = _mm256_mul_ps(va, acc1[i]);
-                if beta != 0.0 {
-                    r0 = _mm256_add_ps(r0, _mm256_mul_ps(vb, _mm256_maskload_ps(cp, m0)));
-                    r1 = _mm256_add_ps(r1, _mm256_mul_ps(vb, _mm256_maskload_ps(cp.add(8), m1)));
+                if whole {
+                    if beta != 0.0 {
+                        r0 = _mm256_add_ps(r0, _mm256_mul_ps(vb, _mm256_loadu_ps(cp)));
+                        r1 = _mm256_add_ps(r1, _mm256_mul_ps(vb, _mm256_loadu_ps(cp.add(8))));
+                    }
+                    _mm256_storeu_ps(cp, r0);
+                    _mm256_storeu_ps(cp.add(8), r1);
+                } else {
+                    if beta != 0.0 {
+                        r0 = _mm256_add_ps(r0, _mm256_mul_ps(vb, _mm256_maskload_ps(cp, m0)));
+                        r1 = _mm256_add_ps(r1, _mm256_mul_ps(vb, _mm256_maskload_ps(cp.add(8), m1)));
+                    }
+                    _mm256_maskstore_ps(cp, m0, r0);
+                    _mm256_maskstore_ps(cp.add(8), m1, r1);
                 }
-                _mm256_maskstore_ps(cp, m0, r0);
-                _mm256_maskstore_ps(cp.add(8), m1, r1);
             }
         }
     }
