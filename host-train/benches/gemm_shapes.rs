@@ -39,6 +39,19 @@ fn bench(c: &mut Criterion) {
         group.bench_function(BenchmarkId::new("layer_backward", format!("{n_in}x{n_out}")), |bch| {
             bch.iter(|| dense_backward(&x, ROWS, &w, &dy, &mut dw, &mut db, Some(&mut dx)))
         });
+        group.throughput(Throughput::Elements((2 * ROWS * n_in * n_out) as u64));
+        group.bench_function(BenchmarkId::new("weight_gradient", format!("{n_in}x{n_out}")), |bch| {
+            bch.iter(|| {
+                gemm(
+                    1.0,
+                    Mat::new(&x, ROWS, n_in).t(),
+                    Mat::new(&dy, ROWS, n_out),
+                    0.0,
+                    &mut dw,
+                    n_out,
+                )
+            })
+        });
     }
     // One recurrent step: 250 rows' h_{t-1} Wh added into their gates (64 → 256), in two halves on the threads
     // as the forward pass runs them; and its backward dh_{t-1} = dz Whᵀ (256 → 64).

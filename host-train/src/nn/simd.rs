@@ -94,9 +94,16 @@ macro_rules! widest {
 pub(crate) use widest;
 
 widest! {
-    /// v = tanh(v) element by element.
+    /// v = tanh(v) element by element: rpl-core's tanh, 32 elements at a time (four vectors' independent chains
+    /// interleaved: one vector at a time waited on its own ~30 dependent operations).
     pub fn tanh(v: &mut [f32]) {
-        rpl_core::math::tanh_in_place(v);
+        let (arrays, rest) = v.as_chunks_mut::<32>();
+        for c in arrays {
+            for x in c.iter_mut() {
+                *x = rpl_core::math::tanh(*x);
+            }
+        }
+        rpl_core::math::tanh_in_place(rest);
     }
 }
 
