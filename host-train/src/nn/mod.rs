@@ -42,16 +42,15 @@ fn dense(x: &[f32], rows: usize, w: &[f32], b: &[f32], y: &mut [f32], tanh: bool
     let (n_in, n_out) = (w.len() / b.len(), b.len());
     assert!(x.len() >= rows * n_in && y.len() >= rows * n_out, "dense layer shapes");
     let packed = PackedB::new(Mat::new(w, n_in, n_out));
-    let block = LAYER_ROWS;
     y[..rows * n_out]
-        .par_chunks_mut(block * n_out)
+        .par_chunks_mut(LAYER_ROWS * n_out)
         .enumerate()
         .for_each(|(i, blk)| {
             for r in blk.chunks_exact_mut(n_out) {
                 r.copy_from_slice(b);
             }
             let r = blk.len() / n_out;
-            gemm_packed(1.0, Mat::new(&x[i * block * n_in..], r, n_in), &packed, 1.0, blk);
+            gemm_packed(1.0, Mat::new(&x[i * LAYER_ROWS * n_in..], r, n_in), &packed, 1.0, blk);
             if tanh {
                 simd::tanh(blk);
             }

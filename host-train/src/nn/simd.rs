@@ -94,8 +94,10 @@ macro_rules! widest {
 pub(crate) use widest;
 
 widest! {
-    /// v = tanh(v) element by element: rpl-core's tanh, 32 elements at a time (four vectors' independent chains
-    /// interleaved: one vector at a time waited on its own ~30 dependent operations).
+    /// v = tanh(v) element by element: rpl-core's tanh, 32 elements at a time, four vectors' independent chains
+    /// in one block for the out-of-order core to overlap (one vector per loop turn waits on its ~30 dependent
+    /// operations; the 27 → 256 layer with its tanh ran 17% faster, `cargo bench -p rpl-train --bench
+    /// gemm_shapes`, AMD EPYC, session 15).
     pub fn tanh(v: &mut [f32]) {
         let (arrays, rest) = v.as_chunks_mut::<32>();
         for c in arrays {

@@ -165,9 +165,9 @@ unsafe fn tile256<const MR: usize>(
         End::Write { c, rs, alpha, beta } => {
             let (va, vb) = (_mm256_set1_ps(alpha), _mm256_set1_ps(beta));
             // A whole tile's width with plain loads and stores: masked 256-bit stores are slow on AMD cores
-            // (microcoded on AMD's Jaguar, LLVM review D66801). On the AMD EPYC (Zen 3) of session 15, 43% of this function's
-            // samples fell outside its 6-row inner loop (10% on the masked moves themselves), 18% after; plain
-            // stores ran the trainer's 27 → 256 and 64 → 256 layers 33% and 44% faster
+            // (microcoded on AMD's Jaguar, LLVM review D66801). On the AMD EPYC (Zen 3) of session 15, 43% of
+            // this function's samples fell outside its 6-row inner loop (10% on the masked moves themselves),
+            // 18% after; plain stores ran the trainer's 27 → 256 and 64 → 256 layers 33% and 44% faster
             // (`cargo bench -p rpl-train --bench gemm_shapes`).
             let whole = cols >= NR256;
             for i in 0..MR {
