@@ -678,6 +678,8 @@ pub struct ValueStep {
     /// Mean squared error (in return units²) before and after.
     pub loss_before: f64,
     pub loss_after: f64,
+    /// Whether the (last) step moved ζ.
+    pub accepted: bool,
 }
 
 /// One shard's regression rows for the value step: normalised states (rows × OBS_DIM), their targets, and the
@@ -695,12 +697,25 @@ struct ValueShard<'a> {
     v_old: Vec<f32>,
     /// The forward pass at ζ⁻ (for the gradient), then at each trial of the line search.
     cache: Mutex<value::Cache>,
+    /// The Fisher's share of the rows (every fisher_every-th of the batch), and its forward pass at ζ⁻.
+    sub_x: Vec<f32>,
     sub_cache: value::Cache,
 }
 
 impl ValueShard<'_> {
     fn cache(&self) -> std::sync::MutexGuard<'_, value::Cache> {
         self.cache.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+
+    /// Makes ζ this shard's ζ⁻: its forward passes and old values at ζ (`cached`: the rows' pass is already
+    /// at ζ, the accepted trial of the step before).
+    fn at(&mut self, zeta: &[f32], cached: bool) {
+        let cache = self.cache.get_mut().unwrap_or_else(|poisoned| poisoned.into_inner());
+        if !cached {
+            value::forward(zeta, &self.rows.x, self.y.len(), cache);
+        }
+        self.v_old = cache.values().iter().map(|v| v / value::OUTPUT_SCALE).collect();
+        value::forward(zeta, &self.sub_x, self.sub_x.len() / OBS_DIM, &mut self.sub_cache);
     }
 
     /// The values (in units of OUTPUT_SCALE) at a trial ζ.
@@ -711,17 +726,22 @@ impl ValueShard<'_> {
     }
 }
 
-/// The value step (Eqs. 33-34) on this process's shards `parts` of a batch of `rows` rows in `shards` shards.
-pub fn value_step(
+/// `steps` value steps (Eqs. 33-34, each a trust-region step from where the last one left ζ) on this process's
+/// shards `parts` of a batch of `rows` rows in `shards` shards: the loss before the first and after the last.
+/// A step's forward pass at ζ is the accepted trial's of the step before (the line search evaluates the
+/// accepted trial last), so it is not run again: the same bits as `steps` separate steps, one batch forward
+/// pass fewer per step after the first.
+pub fn value_steps(
     zeta: &mut Vec<f32>,
     parts: &[ValueRows],
     rows: usize,
     ranks: &dyn Ranks,
     shards: usize,
     cfg: &TrpoConfig,
+    steps: usize,
 ) -> ValueStep {
     let every = cfg.fisher_every.max(1);
-    let local: Vec<ValueShard<'_>> = parts
+    let mut local: Vec<ValueShard<'_>> = parts
         .par_iter()
         .map(|p| {
             let n = p.returns.len();
@@ -730,19 +750,50 @@ pub fn value_step(
                 .iter()
                 .flat_map(|&r| p.x[r * OBS_DIM..(r + 1) * OBS_DIM].iter().copied())
                 .collect();
-            let mut sub_cache = value::Cache::default();
-            value::forward(zeta, &sub_x, sub.len(), &mut sub_cache);
-            let mut cache = value::Cache::default();
-            value::forward(zeta, &p.x, n, &mut cache);
-            ValueShard {
+            let mut shard = ValueShard {
                 rows: p,
                 y: p.returns.iter().map(|r| r / value::OUTPUT_SCALE).collect(),
-                v_old: cache.values().iter().map(|v| v / value::OUTPUT_SCALE).collect(),
-                cache: Mutex::new(cache),
-                sub_cache,
-            }
+                v_old: Vec::new(),
+                cache: Mutex::new(value::Cache::default()),
+                sub_x,
+                sub_cache: value::Cache::default(),
+            };
+            shard.at(zeta, false);
+            shard
         })
         .collect();
+    let mut out: Option<ValueStep> = None;
+    for step in 0..steps.max(1) {
+        if step > 0 {
+            let moved = out.as_ref().is_some_and(|o| o.accepted);
+            local.par_iter_mut().for_each(|s| s.at(zeta, moved));
+        }
+        let this = value_step(zeta, &local, rows, ranks, shards, cfg);
+        let done = this.loss_before <= 0.0;
+        out = Some(match out {
+            None => this,
+            Some(first) => ValueStep {
+                loss_after: this.loss_after,
+                accepted: this.accepted,
+                ..first
+            },
+        });
+        if done {
+            break;
+        }
+    }
+    out.unwrap_or_default()
+}
+
+/// One value step from ζ on shards whose forward passes are at ζ.
+fn value_step(
+    zeta: &mut Vec<f32>,
+    local: &[ValueShard<'_>],
+    rows: usize,
+    ranks: &dyn Ranks,
+    shards: usize,
+    cfg: &TrpoConfig,
+) -> ValueStep {
     let sum = |len: usize, part: &(dyn Fn(&ValueShard<'_>) -> Vec<f64> + Sync)| -> Vec<f64> {
         ranks.sum_shards(local.par_iter().map(part).collect(), shards, len)
     };
@@ -752,6 +803,7 @@ pub fn value_step(
     let mut out = ValueStep {
         loss_before: loss_old * scale2,
         loss_after: loss_old * scale2,
+        accepted: false,
     };
     if loss_old <= 0.0 {
         return out;
@@ -779,7 +831,7 @@ pub fn value_step(
         n_params,
     );
     // The Fisher of N(v, σ²) with σ² the old mean squared error, on every fisher_every-th row.
-    let sub_rows = (0..rows).step_by(every).count();
+    let sub_rows = (0..rows).step_by(cfg.fisher_every.max(1)).count();
     let denom = (loss_old * sub_rows as f64) as f32;
     let mut fvp = |v: &[f32]| -> Vec<f32> {
         let f = sum_shards_f32(
@@ -817,6 +869,7 @@ pub fn value_step(
     if step.accepted {
         *zeta = trial;
         out.loss_after = loss * scale2;
+        out.accepted = true;
     }
     out
 }
@@ -825,6 +878,41 @@ pub fn value_step(
 mod tests {
     use super::*;
     use rpl_core::termination::Outcome;
+
+    /// Steps taken together (each step's forward pass at ζ taken from the step before's accepted trial) give the
+    /// bits of the same steps taken one call at a time, over two shards.
+    #[test]
+    fn value_steps_together_give_the_bits_of_steps_one_at_a_time() {
+        let parts: Vec<ValueRows> = (0..2)
+            .map(|s| {
+                let n = 700;
+                ValueRows {
+                    first_row: s * n,
+                    x: (0..n * OBS_DIM)
+                        .map(|i| ((i + 31 * s) * 37 % 101) as f32 / 50.0 - 1.0)
+                        .collect(),
+                    returns: (0..n).map(|r| (((r + s) * 13 % 29) as f32 - 14.0) * 40.0).collect(),
+                }
+            })
+            .collect();
+        let rows = 1400;
+        let cfg = TrpoConfig::default();
+        let start = crate::nn::init::init_value(5, rpl_core::observation::Layout::Paper);
+        let mut together = start.clone();
+        let all = value_steps(&mut together, &parts, rows, &crate::cluster::OneProcess, 2, &cfg, 3);
+        let mut apart = start.clone();
+        let first = value_steps(&mut apart, &parts, rows, &crate::cluster::OneProcess, 2, &cfg, 1);
+        let mut last = first;
+        for _ in 0..2 {
+            last = value_steps(&mut apart, &parts, rows, &crate::cluster::OneProcess, 2, &cfg, 1);
+        }
+        assert!(all.accepted && all.loss_after < all.loss_before, "{all:?}");
+        assert_ne!(together, start);
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&together), bits(&apart));
+        assert_eq!(all.loss_before.to_bits(), first.loss_before.to_bits());
+        assert_eq!(all.loss_after.to_bits(), last.loss_after.to_bits());
+    }
 
     #[test]
     fn conjugate_gradient_solves_a_small_system() {

@@ -11,7 +11,7 @@ use super::batch::{self, Trajectory};
 use super::checkpoint::{write_atomically, Checkpoint, RunConfig};
 use super::ppo::ppo_step;
 use super::select::{self, Best};
-use super::{gae, policy_step, value_step, ActionBounds, Batch, Exploration, ShardPart, ValueRows};
+use super::{gae, policy_step, value_steps, ActionBounds, Batch, Exploration, ShardPart, ValueRows};
 use crate::cluster::{Ranks, Shards};
 use crate::nn::value;
 use crate::planner::save_policy;
@@ -219,10 +219,7 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>], ranks: &dyn Ranks)
     };
     let mean = total(&|r| r) / n;
     let variance = total(&|r| (r - mean).powi(2)) / n;
-    let mut vstep = value_step(&mut ck.value, &value_rows, rows, ranks, n_shards, &cfg);
-    for _ in 1..cfg.value_steps {
-        vstep.loss_after = value_step(&mut ck.value, &value_rows, rows, ranks, n_shards, &cfg).loss_after;
-    }
+    let vstep = value_steps(&mut ck.value, &value_rows, rows, ranks, n_shards, &cfg, cfg.value_steps);
     ck.iterations_done += 1;
 
     let steps: usize = trajs.iter().map(Trajectory::len).sum();
