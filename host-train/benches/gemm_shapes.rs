@@ -14,7 +14,7 @@ const ROWS: usize = 50_000;
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("gemm");
     group.sample_size(20);
-    // Layers over the whole batch: y = x W + b (with tanh for the first two).
+    // Layers over the whole batch: y = x W + b (and, for the first, with its tanh).
     for (n_in, n_out) in [(27, 256), (256, 64), (64, 256), (64, 2)] {
         let (x, w, b) = (fill(ROWS * n_in, 1), fill(n_in * n_out, 2), fill(n_out, 3));
         let mut y = vec![0.0f32; ROWS * n_out];
@@ -22,7 +22,7 @@ fn bench(c: &mut Criterion) {
         group.bench_function(BenchmarkId::new("layer_forward", format!("{n_in}x{n_out}")), |bch| {
             bch.iter(|| dense_forward(&x, ROWS, &w, &b, &mut y))
         });
-        if n_out == 256 && n_in == 27 {
+        if (n_in, n_out) == (27, 256) {
             group.bench_function(
                 BenchmarkId::new("layer_tanh_forward", format!("{n_in}x{n_out}")),
                 |bch| bch.iter(|| dense_tanh_forward(&x, ROWS, &w, &b, &mut y)),

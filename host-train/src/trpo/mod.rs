@@ -762,27 +762,21 @@ pub fn value_steps(
             shard
         })
         .collect();
-    let mut out: Option<ValueStep> = None;
-    for step in 0..steps.max(1) {
-        if step > 0 {
-            let moved = out.as_ref().is_some_and(|o| o.accepted);
-            local.par_iter_mut().for_each(|s| s.at(zeta, moved));
-        }
-        let this = value_step(zeta, &local, rows, ranks, shards, cfg);
-        let done = this.loss_before <= 0.0;
-        out = Some(match out {
-            None => this,
-            Some(first) => ValueStep {
-                loss_after: this.loss_after,
-                accepted: this.accepted,
-                ..first
-            },
-        });
-        if done {
+    let first = value_step(zeta, &local, rows, ranks, shards, cfg);
+    let mut last = first;
+    // A zero loss leaves ζ where it is: every further step would too.
+    for _ in 1..steps {
+        if last.loss_before <= 0.0 {
             break;
         }
+        local.par_iter_mut().for_each(|s| s.at(zeta, last.accepted));
+        last = value_step(zeta, &local, rows, ranks, shards, cfg);
     }
-    out.unwrap_or_default()
+    ValueStep {
+        loss_after: last.loss_after,
+        accepted: last.accepted,
+        ..first
+    }
 }
 
 /// One value step from ζ on shards whose forward passes are at ζ.
