@@ -25,7 +25,7 @@ const ROWS: usize = 512;
 /// block of 256 outputs (120 KB) stays in a core's L2 between its product and its tanh. (512 rows, as
 /// `ROWS`, ran the 27 → 256 layer at 50 GFLOP/s against 69, `cargo bench -p rpl-train --bench gemm_shapes`, AMD
 /// EPYC, AVX2, session 15; 60 and 240 rows were within the noise of 120.)
-const LAYER_ROWS: usize = 120;
+pub(crate) const LAYER_ROWS: usize = 120;
 
 /// y (rows × out) = x (rows × in) · W (in × out, input-major as in rpl-core) + b.
 pub fn dense_forward(x: &[f32], rows: usize, w: &[f32], b: &[f32], y: &mut [f32]) {
@@ -45,16 +45,21 @@ fn dense(x: &[f32], rows: usize, w: &[f32], b: &[f32], y: &mut [f32], tanh: bool
     y[..rows * n_out]
         .par_chunks_mut(LAYER_ROWS * n_out)
         .enumerate()
-        .for_each(|(i, blk)| {
-            for r in blk.chunks_exact_mut(n_out) {
-                r.copy_from_slice(b);
-            }
-            let r = blk.len() / n_out;
-            gemm_packed(1.0, Mat::new(&x[i * LAYER_ROWS * n_in..], r, n_in), &packed, 1.0, blk);
-            if tanh {
-                simd::tanh(blk);
-            }
-        });
+        .for_each(|(i, blk)| dense_block(&x[i * LAYER_ROWS * n_in..], &packed, b, blk, tanh));
+}
+
+/// One block of rows through a layer on the calling thread: y = x W + b (then tanh), as many rows as `y`
+/// holds. Each row's bits depend on that row alone, so a layer gives the same bits in any blocks.
+pub(crate) fn dense_block(x: &[f32], w: &PackedB, b: &[f32], y: &mut [f32], tanh: bool) {
+    let n_out = b.len();
+    for r in y.chunks_exact_mut(n_out) {
+        r.copy_from_slice(b);
+    }
+    let rows = y.len() / n_out;
+    gemm_packed(1.0, Mat::new(x, rows, w.k()), w, 1.0, y);
+    if tanh {
+        simd::tanh(y);
+    }
 }
 
 /// Backward of [`dense_forward`]: dW = xᵀ dy and db = Σ dy are written (not accumulated); dx = dy Wᵀ when
@@ -88,6 +93,37 @@ pub fn dense_backward(
             n_in,
         );
     }
+}
+
+/// [`dense_backward`] of a layer whose input x = tanh(·) came from the layer before: dW = xᵀ dy and db = Σ dy,
+/// and the gradient at that tanh's input, dx = (dy Wᵀ) ⊙ (1 − x²) ([`input_grad_tanh`]).
+pub fn dense_backward_tanh(
+    x: &[f32],
+    rows: usize,
+    w: &[f32],
+    dy: &[f32],
+    dw: &mut [f32],
+    db: &mut [f32],
+    dx: &mut [f32],
+) {
+    dense_backward(x, rows, w, dy, dw, db, None);
+    input_grad_tanh(dy, rows, w, db.len(), x, dx);
+}
+
+/// dx (rows × n_in) = (dy Wᵀ) ⊙ (1 − y²) for W (n_in × n_out) and the tanh outputs y (rows × n_in): the
+/// product and [`tanh_grad`] in one parallel pass over blocks of rows, each block's product used while it is
+/// in cache (every row's bits its own: the same as the whole product, then the whole tanh_grad).
+pub fn input_grad_tanh(dy: &[f32], rows: usize, w: &[f32], n_out: usize, y: &[f32], dx: &mut [f32]) {
+    let n_in = w.len() / n_out;
+    let wt = PackedB::new(Mat::new(w, n_in, n_out).t());
+    dx[..rows * n_in]
+        .par_chunks_mut(LAYER_ROWS * n_in)
+        .zip(dy[..rows * n_out].par_chunks(LAYER_ROWS * n_out))
+        .zip(y[..rows * n_in].par_chunks(LAYER_ROWS * n_in))
+        .for_each(|((dx, dy), y)| {
+            gemm_packed(1.0, Mat::new(dy, dx.len() / n_in, n_out), &wt, 0.0, dx);
+            simd::tanh_grad(y, dx);
+        });
 }
 
 /// Tangent of [`dense_forward`]: dy = x dW + dx W + db (dx = None: the input does not vary).

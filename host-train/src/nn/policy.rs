@@ -16,8 +16,11 @@
 //! multiply-adds where the CPU has them, while rpl-core sums each output bias-first in input order; the
 //! tests bound the difference of the mean action at 1e-5 over 100 steps.
 
-use super::gemm::{gemm, gemm_packed, Mat, PackedB};
-use super::{column_sums, dense_backward, dense_forward, dense_tangent, dense_tanh_forward, simd, tanh_grad};
+use super::gemm::{gemm, gemm_packed, gemm_shared_b, Mat, PackedB};
+use super::{
+    column_sums, dense_backward, dense_backward_tanh, dense_block, dense_forward, dense_tangent, input_grad_tanh, simd,
+    tanh_grad, LAYER_ROWS,
+};
 use rayon::prelude::*;
 use rpl_core::observation::OBS_DIM;
 use rpl_core::policy::{layout, normalise, ACT, GATES, H1, H2, LSTM, N_PARAMS};
@@ -138,15 +141,33 @@ pub fn forward(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache) {
     resize(&mut cache.h, rows * LSTM);
     resize(&mut cache.mu, rows * ACT);
 
+    // x = normalised obs, h1 = tanh(x W1 + b1), h2 = tanh(h1 W2 + b2), z = b + h2 Wx   [rows × 21, 256, 64, 256]
+    // in one parallel pass over blocks of rows, each block's layers one after the other while its rows are in
+    // cache (each row's bits are its own: the same as layer after layer over the whole batch). The recurrent
+    // part h_{t-1} Wh of z is added step by step below.
     let (shift, scale) = (view(p, layout::OBS_SHIFT), view(p, layout::OBS_SCALE));
-    for (x, o) in cache.x.chunks_exact_mut(OBS_DIM).zip(obs.chunks_exact(OBS_DIM)) {
-        normalise(shift, scale, o, x);
-    }
-    // h1 = tanh(x W1 + b1), h2 = tanh(h1 W2 + b2)   [rows × 256], [rows × 64]
-    dense_tanh_forward(&cache.x, rows, view(p, layout::W1), view(p, layout::B1), &mut cache.h1);
-    dense_tanh_forward(&cache.h1, rows, view(p, layout::W2), view(p, layout::B2), &mut cache.h2);
-    // z = b + h2 Wx for all rows at once; the recurrent part h_{t-1} Wh is added step by step.  [rows × 256]
-    dense_forward(&cache.h2, rows, lstm_x(p), view(p, layout::B_LSTM), &mut cache.gates);
+    let packed = |w: &[f32], n_in: usize, n_out: usize| PackedB::new(Mat::new(w, n_in, n_out));
+    let (w1, w2, wx) = (
+        packed(view(p, layout::W1), OBS_DIM, H1),
+        packed(view(p, layout::W2), H1, H2),
+        packed(lstm_x(p), H2, GATES),
+    );
+    let (b1, b2, bz) = (view(p, layout::B1), view(p, layout::B2), view(p, layout::B_LSTM));
+    cache
+        .x
+        .par_chunks_mut(LAYER_ROWS * OBS_DIM)
+        .zip(obs.par_chunks(LAYER_ROWS * OBS_DIM))
+        .zip(cache.h1.par_chunks_mut(LAYER_ROWS * H1))
+        .zip(cache.h2.par_chunks_mut(LAYER_ROWS * H2))
+        .zip(cache.gates.par_chunks_mut(LAYER_ROWS * GATES))
+        .for_each(|((((x, o), h1), h2), z)| {
+            for (x, o) in x.chunks_exact_mut(OBS_DIM).zip(o.chunks_exact(OBS_DIM)) {
+                normalise(shift, scale, o, x);
+            }
+            dense_block(x, &w1, b1, h1, true);
+            dense_block(h1, &w2, b2, h2, true);
+            dense_block(h2, &wx, bz, z, false);
+        });
     // Wh packed once for the 200 steps; each step is one parallel pass over groups of its rows, each group
     // adding its h_{t-1} Wh and then running its cells.
     let wh = PackedB::new(Mat::new(lstm_h(p), LSTM, GATES));
@@ -279,38 +300,23 @@ pub fn backward(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut
     {
         let w = &mut grad[layout::W_LSTM];
         let (wx, whg) = w.split_at_mut(H2 * GATES);
-        gemm(
-            1.0,
-            Mat::new(&cache.h2, rows, H2).t(),
+        // Both from dz, whose panels are packed once for the two.
+        gemm_shared_b(
+            &[
+                Mat::new(&cache.h2, rows, H2).t(),
+                Mat::new(&cache.h_prev, rows, LSTM).t(),
+            ],
             Mat::new(dz, rows, GATES),
-            0.0,
-            wx,
-            GATES,
-        );
-        gemm(
-            1.0,
-            Mat::new(&cache.h_prev, rows, LSTM).t(),
-            Mat::new(dz, rows, GATES),
-            0.0,
-            whg,
-            GATES,
+            &mut [wx, whg],
         );
         column_sums(dz, rows, GATES, &mut grad[layout::B_LSTM]);
-        gemm(
-            1.0,
-            Mat::new(dz, rows, GATES),
-            Mat::new(lstm_x(p), H2, GATES).t(),
-            0.0,
-            &mut dh2[..],
-            H2,
-        );
+        // dh2 = dz Wxᵀ, through h2's tanh.
+        input_grad_tanh(dz, rows, lstm_x(p), GATES, &cache.h2, &mut dh2[..]);
     }
-    tanh_grad(&cache.h2, &mut dh2[..]);
     {
         let (dw, db) = split2(grad, layout::W2, layout::B2);
-        dense_backward(&cache.h1, rows, view(p, layout::W2), dh2, dw, db, Some(&mut dh1[..]));
+        dense_backward_tanh(&cache.h1, rows, view(p, layout::W2), dh2, dw, db, &mut dh1[..]);
     }
-    tanh_grad(&cache.h1, &mut dh1[..]);
     let (dw, db) = split2(grad, layout::W1, layout::B1);
     dense_backward(&cache.x, rows, view(p, layout::W1), dh1, dw, db, None);
 }

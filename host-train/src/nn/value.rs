@@ -2,7 +2,7 @@
 //! policy's fixed input normalisation and a fixed output scale (returns are of the order of the ±10000
 //! terminal rewards; the network predicts return / [`OUTPUT_SCALE`]).
 
-use super::{dense_backward, dense_forward, dense_tangent, dense_tanh_forward, tanh_grad};
+use super::{dense_backward, dense_backward_tanh, dense_forward, dense_tangent, dense_tanh_forward, tanh_grad};
 use rpl_core::observation::OBS_DIM;
 use std::ops::Range;
 
@@ -74,13 +74,15 @@ pub fn backward(p: &[f32], cache: &Cache, dv: &[f32], grad: &mut [f32]) {
     let rows = cache.rows;
     let mut d = dv.to_vec();
     for l in (0..layout::LAYERS).rev() {
-        if l + 1 < layout::LAYERS {
-            tanh_grad(&cache.acts[l + 1], &mut d);
-        }
         let (w, b) = (layout::weights(l), layout::bias(l));
         let (gw, gb) = grad[w.start..b.end].split_at_mut(w.len());
-        let mut dx = vec![0.0f32; if l > 0 { rows * SIZES[l] } else { 0 }];
-        dense_backward(&cache.acts[l], rows, &p[w], &d, gw, gb, (l > 0).then_some(&mut dx[..]));
+        if l == 0 {
+            dense_backward(&cache.acts[0], rows, &p[w], &d, gw, gb, None);
+            break;
+        }
+        // Every layer's input but the first is the tanh output of the layer before: dx goes through it.
+        let mut dx = vec![0.0f32; rows * SIZES[l]];
+        dense_backward_tanh(&cache.acts[l], rows, &p[w], &d, gw, gb, &mut dx);
         d = dx;
     }
 }

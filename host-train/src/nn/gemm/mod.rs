@@ -348,6 +348,11 @@ impl PackedB {
         Self::with_isa(Isa::best(), b)
     }
 
+    /// Rows of the packed matrix (the inner dimension of its products).
+    pub fn k(&self) -> usize {
+        self.k
+    }
+
     fn with_isa(isa: Isa, b: Mat<'_>) -> Self {
         let (k, n, nr) = (b.rows, b.cols, isa.nr());
         let panels = n.div_ceil(nr);
@@ -445,8 +450,31 @@ fn reduce(isa: Isa, alpha: f32, a: Mat<'_>, b: Mat<'_>, beta: f32, c: &mut [f32]
 
 /// The m × n chains of A B (row-major), before α and β.
 fn reduce_sums(isa: Isa, a: Mat<'_>, b: Mat<'_>) -> Vec<f32> {
-    let (m, k, n, nr) = (a.rows, a.cols, b.cols, isa.nr());
-    a.assert_in_bounds();
+    reduce_sums_shared(isa, &[a], b).pop().unwrap_or_default()
+}
+
+/// [`reduce_sums`] of several A's (the same k) against one B, whose panels are packed once for all of them:
+/// the chains of each Aᵢ B, the same bits as one product at a time. The A's rows are cut into tasks as if
+/// stacked; a task's rows may span two A's (a tile's height does not change its chains).
+fn reduce_sums_shared(isa: Isa, a_list: &[Mat<'_>], b: Mat<'_>) -> Vec<Vec<f32>> {
+    let (k, n, nr) = (b.rows, b.cols, isa.nr());
+    for a in a_list {
+        assert_eq!(a.cols, k, "the A's of a shared product have B's rows as their columns");
+        a.assert_in_bounds();
+    }
+    // Stacked row index i of A number q lies at starts[q] + i.
+    let starts: Vec<usize> = a_list
+        .iter()
+        .scan(0, |at, a| {
+            let s = *at;
+            *at += a.rows;
+            Some(s)
+        })
+        .collect();
+    let m: usize = a_list.iter().map(|a| a.rows).sum();
+    if m == 0 {
+        return a_list.iter().map(|_| Vec::new()).collect();
+    }
     let panels = n.div_ceil(nr);
     let want = 2 * rayon::current_num_threads();
     let panel_groups = panels.min(want);
@@ -463,50 +491,89 @@ fn reduce_sums(isa: Isa, a: Mat<'_>, b: Mat<'_>) -> Vec<f32> {
                 .map(move |i0| (p0..panels.min(p0 + per_group), i0..m.min(i0 + rows_per)))
         })
         .collect();
+    // The pieces of stacked rows `is`: (A number, its rows, their offset in the task).
+    let pieces = |is: &Range<usize>| -> Vec<(usize, Range<usize>, usize)> {
+        a_list
+            .iter()
+            .zip(&starts)
+            .enumerate()
+            .filter_map(|(q, (a, &s))| {
+                let (lo, hi) = (is.start.max(s), is.end.min(s + a.rows));
+                (lo < hi).then(|| (q, lo - s..hi - s, lo - is.start))
+            })
+            .collect()
+    };
     let sums: Vec<Vec<f32>> = tasks
         .par_iter()
         .map(|(ps, is)| {
             let rows = is.len();
             let mut acc = vec![0.0f32; ps.len() * rows * nr];
             let mut panel = vec![0.0f32; K_BLOCK * nr];
+            let pieces = pieces(is);
             for l0 in (0..k).step_by(K_BLOCK) {
                 let depth = K_BLOCK.min(k - l0);
                 for (q, p) in ps.clone().enumerate() {
                     pack_panel(&b, l0, depth, p * nr, nr, &mut panel);
-                    let sweep = Sweep::Blocks {
-                        acc: acc[q * rows * nr..].as_mut_ptr(),
-                        first: l0 == 0,
-                    };
-                    // SAFETY: A's rows `is` and columns l0..l0+depth are within its data (checked above), the
-                    // packed panel holds depth·nr values and this panel's part of `acc` rows·nr.
-                    unsafe {
-                        isa.sweep(
-                            rows,
-                            depth,
-                            a.data.as_ptr().offset(is.start as isize * a.rs + l0 as isize * a.cs),
-                            a.rs,
-                            a.cs,
-                            panel.as_ptr(),
-                            nr,
-                            sweep,
-                        );
+                    for (which, own, at) in &pieces {
+                        let a = &a_list[*which];
+                        let sweep = Sweep::Blocks {
+                            acc: acc[(q * rows + at) * nr..].as_mut_ptr(),
+                            first: l0 == 0,
+                        };
+                        // SAFETY: this A's rows `own` and columns l0..l0+depth are within its data (checked
+                        // above), the packed panel holds depth·nr values and this panel's part of `acc`, from
+                        // the piece's offset, its rows·nr.
+                        unsafe {
+                            isa.sweep(
+                                own.len(),
+                                depth,
+                                a.data.as_ptr().offset(own.start as isize * a.rs + l0 as isize * a.cs),
+                                a.rs,
+                                a.cs,
+                                panel.as_ptr(),
+                                nr,
+                                sweep,
+                            );
+                        }
                     }
                 }
             }
             acc
         })
         .collect();
-    let mut out = vec![0.0f32; m * n];
+    let mut out: Vec<Vec<f32>> = a_list.iter().map(|a| vec![0.0f32; a.rows * n]).collect();
     for ((ps, is), acc) in tasks.iter().zip(&sums) {
-        for (q, p) in ps.clone().enumerate() {
-            let cols = nr.min(n - p * nr);
-            let part = &acc[q * is.len() * nr..(q + 1) * is.len() * nr];
-            for (r, sums) in part.chunks_exact(nr).enumerate() {
-                out[(is.start + r) * n + p * nr..][..cols].copy_from_slice(&sums[..cols]);
+        for (which, own, at) in pieces(is) {
+            for (q, p) in ps.clone().enumerate() {
+                let cols = nr.min(n - p * nr);
+                let part = &acc[(q * is.len() + at) * nr..(q * is.len() + at + own.len()) * nr];
+                for (r, sums) in part.chunks_exact(nr).enumerate() {
+                    out[which][(own.start + r) * n + p * nr..][..cols].copy_from_slice(&sums[..cols]);
+                }
             }
         }
     }
     out
+}
+
+/// Cᵢ = Aᵢ B (β = 0) for several A's with one B and a long inner dimension (k ≥ [`REDUCE_K`], Aᵢ no taller than B
+/// is wide: the weight gradients of two layers fed the same dY): B's panels are packed once for all of them.
+/// The same bits as [`gemm`] of each; other shapes take one [`gemm`] per A.
+pub fn gemm_shared_b(a_list: &[Mat<'_>], b: Mat<'_>, c_list: &mut [&mut [f32]]) {
+    assert_eq!(a_list.len(), c_list.len(), "one C per A");
+    let isa = Isa::best();
+    if b.rows < REDUCE_K || a_list.iter().any(|a| a.rows > b.cols) {
+        for (a, c) in a_list.iter().zip(c_list.iter_mut()) {
+            gemm_with(isa, 1.0, *a, b, 0.0, c, b.cols);
+        }
+        return;
+    }
+    for (sums, c) in reduce_sums_shared(isa, a_list, b).into_iter().zip(c_list.iter_mut()) {
+        assert!(c.len() >= sums.len(), "gemm shapes: C too short");
+        for (o, s) in c.iter_mut().zip(&sums) {
+            *o = epilogue(1.0, *s, 0.0, *o);
+        }
+    }
 }
 
 #[cfg(test)]
@@ -646,5 +713,44 @@ mod tests {
             );
         }
         assert_eq!(bits(&whole), bits(&pieces));
+    }
+
+    /// Products that share B give the bits of one product at a time: A's of different heights (remainder
+    /// tiles, tasks that span two A's), transposed as the weight gradients are, on 1 and 3 threads; and the
+    /// shapes the shared loop does not take go one at a time.
+    #[test]
+    fn products_sharing_b_give_the_bits_of_one_at_a_time() {
+        let pools: Vec<_> = [1, 3]
+            .into_iter()
+            .map(|t| rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap())
+            .collect();
+        for &(heights, k, n) in &[
+            (&[64usize, 64][..], REDUCE_K + 700, 256),
+            (&[27, 5, 50][..], 2 * K_BLOCK + 3, 70),
+            (&[3][..], REDUCE_K, 17),
+            (&[40, 300][..], REDUCE_K, 64),
+            (&[8, 8][..], 100, 33),
+        ] {
+            let b_data = fill(k * n, 9);
+            let b = Mat::new(&b_data, k, n);
+            let a_data: Vec<Vec<f32>> = heights.iter().enumerate().map(|(i, &m)| fill(m * k, 10 + i)).collect();
+            let a: Vec<Mat<'_>> = a_data
+                .iter()
+                .zip(heights)
+                .map(|(d, &m)| Mat::new(d, k, m).t())
+                .collect();
+            let mut want: Vec<Vec<f32>> = heights.iter().map(|&m| vec![0.0f32; m * n]).collect();
+            for (a, c) in a.iter().zip(&mut want) {
+                gemm(1.0, *a, b, 0.0, c, n);
+            }
+            for pool in &pools {
+                let mut got: Vec<Vec<f32>> = heights.iter().map(|&m| fill(m * n, 3)).collect();
+                let mut cs: Vec<&mut [f32]> = got.iter_mut().map(|c| &mut c[..]).collect();
+                pool.install(|| gemm_shared_b(&a, b, &mut cs));
+                for (g, w) in got.iter().zip(&want) {
+                    assert_eq!(bits(g), bits(w), "heights {heights:?} k {k} n {n}");
+                }
+            }
+        }
     }
 }
