@@ -261,3 +261,30 @@ fn a_batch_is_its_trajectories_on_any_thread_count() {
         );
     }
 }
+
+/// The forward pass taken in pieces of time steps (as the line search takes it) gives the bits of one pass,
+/// and a piece repeated after a pass at other weights (a rejected trial's cache) changes nothing.
+#[test]
+fn a_forward_pass_in_pieces_gives_the_bits_of_one_pass() {
+    let p = params();
+    let q = PolicyWeights::pseudorandom(78, 1.0).flat.to_vec();
+    let lengths: Vec<usize> = (0..70).map(|i| 1 + (i * 17) % 40).collect();
+    let pack = policy::Packed::new(&lengths);
+    let obs = pseudo(pack.rows() * OBS_DIM, 12, 2.0);
+    let mut whole = policy::Cache::default();
+    policy::forward(&p, &pack, &obs, &mut whole);
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    for cuts in [
+        vec![0, 1, pack.steps()],
+        vec![0, 7, 8, 20, pack.steps()],
+        vec![0, pack.steps()],
+    ] {
+        let mut pieces = policy::Cache::default();
+        policy::forward(&q, &pack, &obs, &mut pieces);
+        policy::forward_begin(&pack, &obs, &mut pieces);
+        for w in cuts.windows(2) {
+            policy::forward_steps(&p, &pack, &obs, &mut pieces, w[0]..w[1]);
+        }
+        assert_eq!(bits(&pieces.mu), bits(&whole.mu), "cuts {cuts:?}");
+    }
+}

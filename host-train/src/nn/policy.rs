@@ -127,6 +127,12 @@ fn lstm_h(p: &[f32]) -> &[f32] {
 
 /// Forward over `obs` (rows × 21, packed order).
 pub fn forward(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache) {
+    forward_begin(pack, obs, cache);
+    forward_steps(p, pack, obs, cache, 0..pack.steps());
+}
+
+/// Sizes the cache for a forward pass over `obs` taken in pieces by [`forward_steps`].
+pub fn forward_begin(pack: &Packed, obs: &[f32], cache: &mut Cache) {
     let rows = pack.rows();
     assert_eq!(obs.len(), rows * OBS_DIM);
     let resize = |v: &mut Vec<f32>, n: usize| v.resize(n, 0.0);
@@ -140,7 +146,15 @@ pub fn forward(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache) {
     resize(&mut cache.h_prev, rows * LSTM);
     resize(&mut cache.h, rows * LSTM);
     resize(&mut cache.mu, rows * ACT);
+}
 
+/// The forward pass of time steps `steps` (their rows, `pack.offsets[steps.start]..pack.offsets[steps.end]`),
+/// after [`forward_begin`] and the steps before them: every row's values depend on its own row and its
+/// trajectory's earlier steps only, so a pass in pieces gives the bits of one pass (tested).
+pub fn forward_steps(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache, steps: Range<usize>) {
+    let rows = pack.offsets[steps.start]..pack.offsets[steps.end];
+    let part = |width: usize| rows.start * width..rows.end * width;
+    let (xr, h1r, h2r, zr) = (part(OBS_DIM), part(H1), part(H2), part(GATES));
     // x = normalised obs, h1 = tanh(x W1 + b1), h2 = tanh(h1 W2 + b2), z = b + h2 Wx   [rows × 21, 256, 64, 256]
     // in one parallel pass over blocks of rows, each block's layers one after the other while its rows are in
     // cache (each row's bits are its own: the same as layer after layer over the whole batch). The recurrent
@@ -153,13 +167,12 @@ pub fn forward(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache) {
         packed(lstm_x(p), H2, GATES),
     );
     let (b1, b2, bz) = (view(p, layout::B1), view(p, layout::B2), view(p, layout::B_LSTM));
-    cache
-        .x
+    cache.x[xr.clone()]
         .par_chunks_mut(LAYER_ROWS * OBS_DIM)
-        .zip(obs.par_chunks(LAYER_ROWS * OBS_DIM))
-        .zip(cache.h1.par_chunks_mut(LAYER_ROWS * H1))
-        .zip(cache.h2.par_chunks_mut(LAYER_ROWS * H2))
-        .zip(cache.gates.par_chunks_mut(LAYER_ROWS * GATES))
+        .zip(obs[xr].par_chunks(LAYER_ROWS * OBS_DIM))
+        .zip(cache.h1[h1r].par_chunks_mut(LAYER_ROWS * H1))
+        .zip(cache.h2[h2r].par_chunks_mut(LAYER_ROWS * H2))
+        .zip(cache.gates[zr].par_chunks_mut(LAYER_ROWS * GATES))
         .for_each(|((((x, o), h1), h2), z)| {
             for (x, o) in x.chunks_exact_mut(OBS_DIM).zip(o.chunks_exact(OBS_DIM)) {
                 normalise(shift, scale, o, x);
@@ -168,10 +181,10 @@ pub fn forward(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache) {
             dense_block(h1, &w2, b2, h2, true);
             dense_block(h2, &wx, bz, z, false);
         });
-    // Wh packed once for the 200 steps; each step is one parallel pass over groups of its rows, each group
-    // adding its h_{t-1} Wh and then running its cells.
+    // Wh packed once for the steps; each step is one parallel pass over groups of its rows, each group adding
+    // its h_{t-1} Wh and then running its cells.
     let wh = PackedB::new(Mat::new(lstm_h(p), LSTM, GATES));
-    for t in 0..pack.steps() {
+    for t in steps {
         let r = pack.step_rows(t);
         let b = r.len();
         let prev = pack.prev_rows(t);
@@ -211,11 +224,11 @@ pub fn forward(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache) {
     }
     // mu = h W_head + b_head   [rows × 2]
     dense_forward(
-        &cache.h,
-        rows,
+        &cache.h[part(LSTM)],
+        rows.len(),
         view(p, layout::W_HEAD),
         view(p, layout::B_HEAD),
-        &mut cache.mu,
+        &mut cache.mu[part(ACT)],
     );
 }
 
