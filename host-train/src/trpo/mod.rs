@@ -390,6 +390,20 @@ impl PolicyShard {
         }
     }
 
+    /// This shard's [`surrogate_and_kl`] for the means `mu` (rows × 2) against θ⁻'s.
+    fn sums(&self, mu: &[f32], sigma: f32, likelihood: Likelihood, bounds: &ActionBounds) -> (f64, f64) {
+        surrogate_and_kl(
+            (0.0, 0.0),
+            mu,
+            &self.mu_old,
+            &self.actions,
+            &self.adv,
+            sigma,
+            likelihood,
+            bounds,
+        )
+    }
+
     /// This shard's [`surrogate_and_kl`] at a trial `theta` (after [`PolicyShard::backward`]), its forward pass
     /// taken piece by piece. Once the KL summed so far, over the whole batch's `rows`, exceeds `max_kl`, the
     /// trial is rejected whatever the other rows hold (every KL term is non-negative, and adding one never
@@ -412,8 +426,8 @@ impl PolicyShard {
             policy::forward_steps(theta, &self.pack, &self.obs, &mut cache, steps.clone());
             let r = self.pack.offsets[steps.start]..self.pack.offsets[steps.end];
             let r2 = 2 * r.start..2 * r.end;
-            add_surrogate_and_kl(
-                &mut sums,
+            sums = surrogate_and_kl(
+                sums,
                 &cache.mu[r2.clone()],
                 &self.mu_old[r2.clone()],
                 &self.actions[r2],
@@ -462,8 +476,12 @@ impl PolicyShard {
 }
 
 /// Σ over rows of the surrogate ratio · A and of KL(old ‖ new) of the Gaussians, for new means against old
-/// ones (rows × 2), the ratio under `likelihood`. (Sums: the caller divides by the whole batch's rows.)
+/// ones (rows × 2), the ratio under `likelihood`, added row after row to the sums `from` ((0, 0) for these rows
+/// alone; rows taken in pieces, in order, each from the sums before, give the bits of one call). (Sums: the
+/// caller divides by the whole batch's rows.)
+#[allow(clippy::too_many_arguments)]
 fn surrogate_and_kl(
+    from: (f64, f64),
     mu_new: &[f32],
     mu_old: &[f32],
     actions: &[f32],
@@ -472,27 +490,9 @@ fn surrogate_and_kl(
     likelihood: Likelihood,
     bounds: &ActionBounds,
 ) -> (f64, f64) {
-    let mut sums = (0.0, 0.0);
-    add_surrogate_and_kl(&mut sums, mu_new, mu_old, actions, adv, sigma, likelihood, bounds);
-    sums
-}
-
-/// [`surrogate_and_kl`]'s terms of these rows added to `sums`, row after row (rows taken in pieces, in order,
-/// give the bits of one call).
-#[allow(clippy::too_many_arguments)]
-fn add_surrogate_and_kl(
-    sums: &mut (f64, f64),
-    mu_new: &[f32],
-    mu_old: &[f32],
-    actions: &[f32],
-    adv: &[f32],
-    sigma: f32,
-    likelihood: Likelihood,
-    bounds: &ActionBounds,
-) {
     let s = sigma as f64;
     let rows = adv.len();
-    let (sur, kl) = sums;
+    let (mut sur, mut kl) = from;
     for i in 0..rows {
         let mut logratio = 0.0f64;
         let mut d2 = 0.0f64;
@@ -512,9 +512,10 @@ fn add_surrogate_and_kl(
             };
             d2 += (mn - mo).powi(2);
         }
-        *sur += logratio.exp() * adv[i] as f64;
-        *kl += d2 / (2.0 * s * s);
+        sur += logratio.exp() * adv[i] as f64;
+        kl += d2 / (2.0 * s * s);
     }
+    (sur, kl)
 }
 
 /// [`surrogate_and_kl`] when σ changes too (a learned log σ): the Gaussians' KL(old ‖ new) per component is
@@ -612,7 +613,7 @@ pub fn policy_step(
     let max_kl = cfg.capped_kl((cfg.kl_times_sigma / sigma) as f64);
     let mean = |sums: Vec<f64>| (sums[0] / rows as f64, sums[1] / rows as f64);
     let sur_old = mean(batch.sum(&shards, 2, |s| {
-        let (sur, kl) = surrogate_and_kl(&s.mu_old, &s.mu_old, &s.actions, &s.adv, sigma, cfg.likelihood, bounds);
+        let (sur, kl) = s.sums(&s.mu_old, sigma, cfg.likelihood, bounds);
         vec![sur, kl]
     }))
     .0;
@@ -951,34 +952,52 @@ mod tests {
     use super::*;
     use rpl_core::termination::Outcome;
 
+    /// Trajectories of these lengths with pseudo-random observations and actions (zero states and rewards), for
+    /// the policy step's tests.
+    pub(super) fn synthetic_trajectories(lengths: &[usize]) -> Vec<Trajectory> {
+        lengths
+            .iter()
+            .enumerate()
+            .map(|(n, &len)| Trajectory {
+                obs: (0..len)
+                    .map(|t| core::array::from_fn(|k| noise(97 * n + 13 * t + k)))
+                    .collect(),
+                states: vec![[0.0; OBS_DIM]; len + 1],
+                actions: (0..len)
+                    .map(|t| [0.3 + 0.2 * noise(7 * t + n), 0.4 * noise(11 * t + n)])
+                    .collect(),
+                rewards: vec![0.0; len],
+                outcome: Outcome::TimeOut,
+                scene: 0,
+            })
+            .collect()
+    }
+
+    /// The whole batch `trajs` as one shard, with pseudo-random advantages.
+    pub(super) fn synthetic_part(trajs: &[Trajectory]) -> ShardPart<'_> {
+        ShardPart {
+            first: 0,
+            trajs: trajs.iter().collect(),
+            advs: trajs
+                .iter()
+                .enumerate()
+                .map(|(n, t)| (0..t.len()).map(|k| 2.0 * noise(31 * k + n)).collect())
+                .collect(),
+        }
+    }
+
+    /// A fixed pseudo-random value in [-0.5, 0.5).
+    pub(super) fn noise(k: usize) -> f32 {
+        (((k * 2_654_435_761) % 1000) as f32 / 1000.0) - 0.5
+    }
+
     /// A trial evaluated in pieces gives the bits of one pass when its KL stays within the bound, and is stopped
     /// (KL +∞) exactly when the whole pass's mean KL exceeds it: for bounds on both sides of the true value.
     #[test]
     fn a_trial_in_pieces_is_rejected_exactly_when_the_whole_pass_would_be() {
         let lengths: Vec<usize> = (0..40).map(|i| 5 + (i * 7) % 31).collect();
-        let trajs: Vec<Trajectory> = lengths
-            .iter()
-            .enumerate()
-            .map(|(j, &n)| {
-                let val = |i: usize, k: usize| ((i * 31 + k * 17 + j * 7) % 97) as f32 / 48.0 - 1.0;
-                Trajectory {
-                    obs: (0..n).map(|i| core::array::from_fn(|k| val(i, k))).collect(),
-                    states: (0..=n).map(|i| core::array::from_fn(|k| val(i + 1, k))).collect(),
-                    actions: (0..n).map(|i| [0.3 + 0.2 * val(i, 3), 0.5 * val(i, 5)]).collect(),
-                    rewards: vec![-1.0; n],
-                    outcome: Outcome::TimeOut,
-                    scene: 0,
-                }
-            })
-            .collect();
-        let part = ShardPart {
-            first: 0,
-            trajs: trajs.iter().collect(),
-            advs: lengths
-                .iter()
-                .map(|&n| (0..n).map(|i| (i % 5) as f32 - 2.0).collect())
-                .collect(),
-        };
+        let trajs = synthetic_trajectories(&lengths);
+        let part = synthetic_part(&trajs);
         let rows: usize = lengths.iter().sum();
         let theta = crate::nn::init::init_policy(&rpl_core::Params::PAPER, 2, rpl_core::observation::Layout::Paper);
         let shard = PolicyShard::new(&theta, &part, 10);
@@ -990,15 +1009,7 @@ mod tests {
             .collect();
         let bounds = ActionBounds::of(&rpl_core::Params::PAPER);
         let (sigma, lik) = (0.1, Likelihood::Gaussian);
-        let whole = surrogate_and_kl(
-            &shard.mu(&trial),
-            &shard.mu_old,
-            &shard.actions,
-            &shard.adv,
-            sigma,
-            lik,
-            &bounds,
-        );
+        let whole = shard.sums(&shard.mu(&trial), sigma, lik, &bounds);
         let mean_kl = whole.1 / rows as f64;
         assert!(mean_kl > 0.0);
         for max_kl in [mean_kl * 4.0, mean_kl, mean_kl * 0.999, mean_kl * 0.5, mean_kl * 0.01] {

@@ -17,7 +17,7 @@
 //! here). The log's KL is the step's, measured on the whole batch, as for the trust-region step; its
 //! `line_search_steps` column counts the Adam steps taken (epochs × minibatches unless stopped early).
 
-use super::{surrogate_and_kl, ActionBounds, Batch, Likelihood, PolicyShard, PolicyStep, TrpoConfig};
+use super::{ActionBounds, Batch, Likelihood, PolicyShard, PolicyStep, TrpoConfig};
 use crate::nn::{policy, Adam};
 use crate::rollout::derive;
 use rayon::prelude::*;
@@ -177,7 +177,7 @@ pub fn ppo_step(
     let rows = batch.rows;
     let mean = |sums: Vec<f64>| (sums[0] / rows as f64, sums[1] / rows as f64);
     let sur_old = mean(batch.sum(&whole, 2, |s| {
-        let (sur, kl) = surrogate_and_kl(&s.mu_old, &s.mu_old, &s.actions, &s.adv, sigma, cfg.likelihood, bounds);
+        let (sur, kl) = s.sums(&s.mu_old, sigma, cfg.likelihood, bounds);
         vec![sur, kl]
     }))
     .0;
@@ -225,7 +225,7 @@ pub fn ppo_step(
     }
     let (sur, kl) = mean(batch.sum(&whole, 2, |s| {
         let mu = s.mu(theta);
-        let (sur, kl) = surrogate_and_kl(&mu, &s.mu_old, &s.actions, &s.adv, sigma, cfg.likelihood, bounds);
+        let (sur, kl) = s.sums(&mu, sigma, cfg.likelihood, bounds);
         vec![sur, kl]
     }));
     PolicyStep {
@@ -240,12 +240,10 @@ pub fn ppo_step(
 
 #[cfg(test)]
 mod tests {
-    use super::super::batch::Trajectory;
-    use super::super::ShardPart;
+    use super::super::tests::{noise, synthetic_part, synthetic_trajectories};
     use super::*;
     use crate::nn::init::init_policy;
-    use rpl_core::observation::{Layout, OBS_DIM};
-    use rpl_core::termination::Outcome;
+    use rpl_core::observation::Layout;
 
     /// −Σ min(r·A, clip(r)·A) over `g`'s rows at `theta` (Gaussian likelihood), as the step descends it.
     fn objective(g: &mut Group, theta: &[f32], sigma: f64, eps: f64) -> f64 {
@@ -272,33 +270,8 @@ mod tests {
     fn the_clipped_objectives_gradient_matches_its_finite_difference() {
         let params = rpl_core::Params::PAPER;
         let theta = init_policy(&params, 3, Layout::Paper);
-        let noise = |k: usize| (((k * 2_654_435_761) % 1000) as f32 / 1000.0) - 0.5;
-        let trajs: Vec<Trajectory> = (0..3)
-            .map(|n| {
-                let len = 5 + 3 * n;
-                Trajectory {
-                    obs: (0..len)
-                        .map(|t| core::array::from_fn(|k| noise(97 * n + 13 * t + k)))
-                        .collect(),
-                    states: vec![[0.0; OBS_DIM]; len + 1],
-                    actions: (0..len)
-                        .map(|t| [0.3 + 0.2 * noise(7 * t + n), 0.4 * noise(11 * t + n)])
-                        .collect(),
-                    rewards: vec![0.0; len],
-                    outcome: Outcome::TimeOut,
-                    scene: 0,
-                }
-            })
-            .collect();
-        let part = ShardPart {
-            first: 0,
-            trajs: trajs.iter().collect(),
-            advs: trajs
-                .iter()
-                .enumerate()
-                .map(|(n, t)| (0..t.len()).map(|k| 2.0 * noise(31 * k + n)).collect())
-                .collect(),
-        };
+        let trajs = synthetic_trajectories(&[5, 8, 11]);
+        let part = synthetic_part(&trajs);
         let whole = PolicyShard::new(&theta, &part, 1);
         let mut g = Group::new(&part, &whole, |_| true);
         // Away from θ⁻ (ratios not 1) but mostly inside the clip, where the objective is smooth.
