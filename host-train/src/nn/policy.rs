@@ -5,7 +5,11 @@
 //! Trajectories are packed time-major, longest first (like PyTorch's PackedSequence): the rows of step t
 //! are those of every trajectory longer than t, so the trajectories alive at step t are a prefix of those
 //! alive at t-1 and every recurrent product is one contiguous block. The feed-forward layers and the LSTM's
-//! input half run on all rows at once as large matrix products; only the recurrent half goes step by step.
+//! input half run over all rows at once, in one parallel pass over blocks of rows that takes each block through
+//! the three layers while it is in cache (the backward's input gradients likewise, with their tanh); only the
+//! recurrent half goes step by step. Every row's values depend on its own row and its trajectory's earlier
+//! steps alone, so a pass may also be taken in pieces of time steps ([`forward_steps`], as the line search
+//! does) with the same bits.
 //!
 //! Parameters: the flat vector of [`rpl_core::policy::layout`]. The observation normalisation (shift and
 //! scale, [`rpl_core::policy::normalise`]) is set at initialisation and never trained: its gradient is defined
