@@ -409,7 +409,6 @@ impl PolicyShard {
     /// trial is rejected whatever the other rows hold (every KL term is non-negative, and adding one never
     /// rounds a sum down, so neither the shard's sum nor the batch's can come back under the bound): the rest
     /// is not computed and the KL is +∞. Otherwise the sums are the bits of one pass over all rows.
-    #[allow(clippy::too_many_arguments)]
     fn trial_sums(
         &self,
         theta: &[f32],
