@@ -25,7 +25,7 @@ const ROWS: usize = 512;
 /// block of 256 outputs (120 KB) stays in a core's L2 between its product and its tanh. (512 rows, as
 /// `ROWS`, ran the 27 → 256 layer at 50 GFLOP/s against 69, `cargo bench -p rpl-train --bench gemm_shapes`, AMD
 /// EPYC, AVX2, session 15; 60 and 240 rows were within the noise of 120.)
-pub(crate) const LAYER_ROWS: usize = 120;
+const LAYER_ROWS: usize = 120;
 
 /// y (rows × out) = x (rows × in) · W (in × out, input-major as in rpl-core) + b.
 pub fn dense_forward(x: &[f32], rows: usize, w: &[f32], b: &[f32], y: &mut [f32]) {

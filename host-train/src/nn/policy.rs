@@ -4,12 +4,13 @@
 //!
 //! Trajectories are packed time-major, longest first (like PyTorch's PackedSequence): the rows of step t
 //! are those of every trajectory longer than t, so the trajectories alive at step t are a prefix of those
-//! alive at t-1 and every recurrent product is one contiguous block. The feed-forward layers and the LSTM's
-//! input half run over all rows at once, in one parallel pass over blocks of rows that takes each block through
-//! the three layers while it is in cache (the backward's input gradients likewise, with their tanh); only the
-//! recurrent half goes step by step. Every row's values depend on its own row and its trajectory's earlier
-//! steps alone, so a pass may also be taken in pieces of time steps ([`forward_steps`], as the line search
-//! does) with the same bits.
+//! alive at t-1 and every recurrent product is one contiguous block. The passes go step by step, each step
+//! one parallel pass over groups of its rows: the forward takes a group through the feed-forward layers, the
+//! LSTM's input half, its recurrent half and its cells while the group's rows are in cache; the backward takes
+//! a group back through its cells, the recurrent product and the input gradients of the two tanh layers. Only
+//! the weight gradients, sums over every row, run after the steps. Every row's values depend on its own row
+//! and its trajectory's earlier steps alone, so the grouping changes no bits, and a pass may also be taken in
+//! pieces of time steps ([`forward_steps`], as the line search does) with the same bits.
 //!
 //! Parameters: the flat vector of [`rpl_core::policy::layout`]. The observation normalisation (shift and
 //! scale, [`rpl_core::policy::normalise`]) is set at initialisation and never trained: its gradient is defined
@@ -21,10 +22,7 @@
 //! tests bound the difference of the mean action at 1e-5 over 100 steps.
 
 use super::gemm::{gemm, gemm_packed, gemm_shared_b, Mat, PackedB};
-use super::{
-    column_sums, dense_backward, dense_backward_tanh, dense_block, dense_forward, dense_tangent, input_grad_tanh, simd,
-    tanh_grad, LAYER_ROWS,
-};
+use super::{column_sums, dense_backward, dense_block, dense_forward, dense_tangent, simd, tanh_grad};
 use rayon::prelude::*;
 use rpl_core::observation::OBS_DIM;
 use rpl_core::policy::{layout, normalise, ACT, GATES, H1, H2, LSTM, N_PARAMS};
@@ -158,36 +156,20 @@ pub fn forward_begin(pack: &Packed, obs: &[f32], cache: &mut Cache) {
 pub fn forward_steps(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache, steps: Range<usize>) {
     let rows = pack.offsets[steps.start]..pack.offsets[steps.end];
     let part = |width: usize| rows.start * width..rows.end * width;
-    let (xr, h1r, h2r, zr) = (part(OBS_DIM), part(H1), part(H2), part(GATES));
-    // x = normalised obs, h1 = tanh(x W1 + b1), h2 = tanh(h1 W2 + b2), z = b + h2 Wx   [rows × 21, 256, 64, 256]
-    // in one parallel pass over blocks of rows, each block's layers one after the other while its rows are in
-    // cache (each row's bits are its own: the same as layer after layer over the whole batch). The recurrent
-    // part h_{t-1} Wh of z is added step by step below.
+    // Step by step, each step one parallel pass over groups of its rows; each group takes its rows through
+    //   x = normalised obs, h1 = tanh(x W1 + b1), h2 = tanh(h1 W2 + b2), z = b + h2 Wx + h_{t-1} Wh
+    //   [rows × 27, 256, 64, 256], then the LSTM cells,
+    // so a group's z is still in cache when its recurrent product and its cells use it. Each row's bits are
+    // its own: the same as layer after layer over the whole batch, then the steps.
     let (shift, scale) = (view(p, layout::OBS_SHIFT), view(p, layout::OBS_SCALE));
     let packed = |w: &[f32], n_in: usize, n_out: usize| PackedB::new(Mat::new(w, n_in, n_out));
-    let (w1, w2, wx) = (
+    let (w1, w2, wx, wh) = (
         packed(view(p, layout::W1), OBS_DIM, H1),
         packed(view(p, layout::W2), H1, H2),
         packed(lstm_x(p), H2, GATES),
+        packed(lstm_h(p), LSTM, GATES),
     );
     let (b1, b2, bz) = (view(p, layout::B1), view(p, layout::B2), view(p, layout::B_LSTM));
-    cache.x[xr.clone()]
-        .par_chunks_mut(LAYER_ROWS * OBS_DIM)
-        .zip(obs[xr].par_chunks(LAYER_ROWS * OBS_DIM))
-        .zip(cache.h1[h1r].par_chunks_mut(LAYER_ROWS * H1))
-        .zip(cache.h2[h2r].par_chunks_mut(LAYER_ROWS * H2))
-        .zip(cache.gates[zr].par_chunks_mut(LAYER_ROWS * GATES))
-        .for_each(|((((x, o), h1), h2), z)| {
-            for (x, o) in x.chunks_exact_mut(OBS_DIM).zip(o.chunks_exact(OBS_DIM)) {
-                normalise(shift, scale, o, x);
-            }
-            dense_block(x, &w1, b1, h1, true);
-            dense_block(h1, &w2, b2, h2, true);
-            dense_block(h2, &wx, bz, z, false);
-        });
-    // Wh packed once for the steps; each step is one parallel pass over groups of its rows, each group adding
-    // its h_{t-1} Wh and then running its cells.
-    let wh = PackedB::new(Mat::new(lstm_h(p), LSTM, GATES));
     for t in steps {
         let r = pack.step_rows(t);
         let b = r.len();
@@ -201,14 +183,25 @@ pub fn forward_steps(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache, s
         let (c_before, c_rest) = cache.c.split_at_mut(r.start * LSTM);
         let c_prev: Option<&[f32]> = (t > 0).then(|| &c_before[span]);
         let g = step_group(b);
-        cache.gates[r.start * GATES..r.end * GATES]
+        let at = |width: usize| r.start * width..r.end * width;
+        cache.gates[at(GATES)]
             .par_chunks_mut(g * GATES)
             .zip(c_rest[..b * LSTM].par_chunks_mut(g * LSTM))
-            .zip(cache.tc[r.start * LSTM..r.end * LSTM].par_chunks_mut(g * LSTM))
-            .zip(cache.h[r.start * LSTM..r.end * LSTM].par_chunks_mut(g * LSTM))
-            .zip(cache.h_prev[r.start * LSTM..r.end * LSTM].par_chunks(g * LSTM))
+            .zip(cache.tc[at(LSTM)].par_chunks_mut(g * LSTM))
+            .zip(cache.h[at(LSTM)].par_chunks_mut(g * LSTM))
+            .zip(cache.h_prev[at(LSTM)].par_chunks(g * LSTM))
+            .zip(cache.x[at(OBS_DIM)].par_chunks_mut(g * OBS_DIM))
+            .zip(obs[at(OBS_DIM)].par_chunks(g * OBS_DIM))
+            .zip(cache.h1[at(H1)].par_chunks_mut(g * H1))
+            .zip(cache.h2[at(H2)].par_chunks_mut(g * H2))
             .enumerate()
-            .for_each(|(gi, ((((z, c), tc), h), hp))| {
+            .for_each(|(gi, ((((((((z, c), tc), h), hp), x), o), h1), h2))| {
+                for (x, o) in x.chunks_exact_mut(OBS_DIM).zip(o.chunks_exact(OBS_DIM)) {
+                    normalise(shift, scale, o, x);
+                }
+                dense_block(x, &w1, b1, h1, true);
+                dense_block(h1, &w2, b2, h2, true);
+                dense_block(h2, &wx, bz, z, false);
                 let rows = hp.len() / LSTM;
                 if t > 0 {
                     gemm_packed(1.0, Mat::new(hp, rows, LSTM), &wh, 1.0, z);
@@ -264,6 +257,8 @@ pub fn backward(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut
     // at t are the first b of those alive at t-1, whose rows lie before step t's: each group of step t's rows
     // writes its own rows of dz and its own rows of step t-1's dc and dh.
     let wh_t = PackedB::new(Mat::new(lstm_h(p), LSTM, GATES).t());
+    let wx_t = PackedB::new(Mat::new(lstm_x(p), H2, GATES).t());
+    let w2_t = PackedB::new(Mat::new(view(p, layout::W2), H1, H2).t());
     let mut spare = Vec::new();
     for t in (0..pack.steps()).rev() {
         let r = pack.step_rows(t);
@@ -282,42 +277,55 @@ pub fn backward(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut
             spare.split_at_mut(b * LSTM)
         };
         let c_prev = &cache.c[span];
-        dz[r.start * GATES..r.end * GATES]
+        let at = |width: usize| r.start * width..r.end * width;
+        dz[at(GATES)]
             .par_chunks_mut(g * GATES)
             .zip(dh_prev.par_chunks_mut(g * LSTM))
             .zip(carry_prev.par_chunks_mut(g * LSTM))
-            .zip(cache.gates[r.start * GATES..r.end * GATES].par_chunks(g * GATES))
-            .zip(cache.tc[r.start * LSTM..r.end * LSTM].par_chunks(g * LSTM))
+            .zip(cache.gates[at(GATES)].par_chunks(g * GATES))
+            .zip(cache.tc[at(LSTM)].par_chunks(g * LSTM))
             .zip(dh_now.par_chunks(g * LSTM))
             .zip(carry_now.par_chunks(g * LSTM))
+            .zip(dh2[at(H2)].par_chunks_mut(g * H2))
+            .zip(dh1[at(H1)].par_chunks_mut(g * H1))
+            .zip(cache.h2[at(H2)].par_chunks(g * H2))
+            .zip(cache.h1[at(H1)].par_chunks(g * H1))
             .enumerate()
-            .for_each(|(gi, ((((((z, dhp), out), gates), tc), dhr), carry))| {
-                let rows = dhr.len() / LSTM;
-                for j in 0..rows {
-                    let at = j * LSTM..(j + 1) * LSTM;
-                    let c_prev = (t > 0).then(|| &c_prev[(gi * g + j) * LSTM..(gi * g + j + 1) * LSTM]);
-                    // dc·f goes to the same trajectory's row at t-1.
-                    simd::lstm_backward(
-                        &gates[j * GATES..(j + 1) * GATES],
-                        &tc[at.clone()],
-                        c_prev,
-                        &dhr[at.clone()],
-                        &carry[at.clone()],
-                        &mut z[j * GATES..(j + 1) * GATES],
-                        &mut out[at],
-                    );
-                }
-                if t > 0 {
-                    // dh_{t-1} += dz_t Whᵀ.
-                    gemm_packed(1.0, Mat::new(z, rows, GATES), &wh_t, 1.0, dhp);
-                }
-            });
+            .for_each(
+                |(gi, ((((((((((z, dhp), out), gates), tc), dhr), carry), d2), d1), h2), h1))| {
+                    let rows = dhr.len() / LSTM;
+                    for j in 0..rows {
+                        let at = j * LSTM..(j + 1) * LSTM;
+                        let c_prev = (t > 0).then(|| &c_prev[(gi * g + j) * LSTM..(gi * g + j + 1) * LSTM]);
+                        // dc·f goes to the same trajectory's row at t-1.
+                        simd::lstm_backward(
+                            &gates[j * GATES..(j + 1) * GATES],
+                            &tc[at.clone()],
+                            c_prev,
+                            &dhr[at.clone()],
+                            &carry[at.clone()],
+                            &mut z[j * GATES..(j + 1) * GATES],
+                            &mut out[at],
+                        );
+                    }
+                    if t > 0 {
+                        // dh_{t-1} += dz_t Whᵀ.
+                        gemm_packed(1.0, Mat::new(z, rows, GATES), &wh_t, 1.0, dhp);
+                    }
+                    // While dz is in cache, the gradients at the two tanh layers' inputs:
+                    // dh2 = (dz Wxᵀ) ⊙ (1 − h2²), dh1 = (dh2 W2ᵀ) ⊙ (1 − h1²).
+                    gemm_packed(1.0, Mat::new(z, rows, GATES), &wx_t, 0.0, d2);
+                    simd::tanh_grad(h2, d2);
+                    gemm_packed(1.0, Mat::new(d2, rows, H2), &w2_t, 0.0, d1);
+                    simd::tanh_grad(h1, d1);
+                },
+            );
     }
-    // LSTM weights: rows 0..64 of W_lstm from h2, rows 64..128 from h_prev; one bias.
+    // The weight gradients, summed over every row. LSTM: rows 0..64 of W_lstm from h2, rows 64..128 from
+    // h_prev, both from dz, whose panels are packed once for the two; one bias.
     {
         let w = &mut grad[layout::W_LSTM];
         let (wx, whg) = w.split_at_mut(H2 * GATES);
-        // Both from dz, whose panels are packed once for the two.
         gemm_shared_b(
             &[
                 Mat::new(&cache.h2, rows, H2).t(),
@@ -327,12 +335,10 @@ pub fn backward(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut
             &mut [wx, whg],
         );
         column_sums(dz, rows, GATES, &mut grad[layout::B_LSTM]);
-        // dh2 = dz Wxᵀ, through h2's tanh.
-        input_grad_tanh(dz, rows, lstm_x(p), GATES, &cache.h2, &mut dh2[..]);
     }
     {
         let (dw, db) = split2(grad, layout::W2, layout::B2);
-        dense_backward_tanh(&cache.h1, rows, view(p, layout::W2), dh2, dw, db, &mut dh1[..]);
+        dense_backward(&cache.h1, rows, view(p, layout::W2), dh2, dw, db, None);
     }
     let (dw, db) = split2(grad, layout::W1, layout::B1);
     dense_backward(&cache.x, rows, view(p, layout::W1), dh1, dw, db, None);
