@@ -139,15 +139,23 @@ pub fn dense_tangent(x: &[f32], dx: Option<&[f32]>, rows: usize, w: &[f32], dw: 
 pub fn column_sums(m: &[f32], rows: usize, cols: usize, out: &mut [f32]) {
     // Fixed blocks of rows summed in parallel, then the block sums in block order.
     let partial: Vec<Vec<f64>> = m[..rows * cols]
-        .par_chunks(ROWS * cols)
+        .par_chunks(SUM_ROWS * cols)
         .map(|blk| {
             let mut s = vec![0.0f64; cols];
             simd::add_rows(blk, &mut s);
             s
         })
         .collect();
+    fold_column_sums(partial.iter().map(|p| &p[..]), out);
+}
+
+/// Rows per block of [`column_sums`]' partial sums (each block's rows summed in f64, in row order).
+pub(crate) const SUM_ROWS: usize = ROWS;
+
+/// [`column_sums`]' last step: out = the blocks' partial sums added in block order.
+pub(crate) fn fold_column_sums<'a>(partials: impl Iterator<Item = &'a [f64]> + Clone, out: &mut [f32]) {
     for (j, o) in out.iter_mut().enumerate() {
-        *o = partial.iter().map(|p| p[j]).sum::<f64>() as f32;
+        *o = partials.clone().map(|p| p[j]).sum::<f64>() as f32;
     }
 }
 

@@ -21,8 +21,8 @@
 //! multiply-adds where the CPU has them, while rpl-core sums each output bias-first in input order; the
 //! tests bound the difference of the mean action at 1e-5 over 100 steps.
 
-use super::gemm::{gemm, gemm_packed, gemm_shared_b, Mat, PackedB};
-use super::{column_sums, dense_backward, dense_block, dense_forward, dense_tangent, simd, tanh_grad};
+use super::gemm::{self, gemm, gemm_packed, Mat, PackedB};
+use super::{dense_backward, dense_block, dense_forward, dense_tangent, fold_column_sums, simd, tanh_grad, SUM_ROWS};
 use rayon::prelude::*;
 use rpl_core::observation::OBS_DIM;
 use rpl_core::policy::{layout, normalise, ACT, GATES, H1, H2, LSTM, N_PARAMS};
@@ -113,6 +113,116 @@ struct Scratch {
     carry: Vec<f32>,
     dh2: Vec<f32>,
     dh1: Vec<f32>,
+    sums: RowSums,
+}
+
+/// Per block of rows, the chains of the weight gradients' sums: h2ᵀ dz, h_prevᵀ dz (W_lstm's two halves),
+/// dh2ᵀ h1 (W2, transposed) and xᵀ dh1 (W1), each m × 256.
+const CHAINS: usize = H2 * GATES + LSTM * GATES + H2 * H1 + OBS_DIM * H1;
+/// Per block of rows, the f64 column sums of dz, dh2 and dh1 (the three biases).
+const COLUMNS: usize = GATES + H2 + H1;
+
+/// The weight and bias gradients, sums over every row, taken block of rows by block as the backward's steps
+/// finish the block's rows (their dz, dh2 and dh1 still in cache), and added up in block order at the end: the
+/// bits of one product over all rows ([`gemm::block_chains`], [`super::column_sums`]).
+#[derive(Default)]
+struct RowSums {
+    chains: Vec<f32>,
+    columns: Vec<f64>,
+}
+
+/// The backward's per-row gradients from row `base` on, read by [`RowSums`].
+struct Grads<'a> {
+    base: usize,
+    dz: &'a [f32],
+    dh2: &'a [f32],
+    dh1: &'a [f32],
+}
+
+impl Grads<'_> {
+    /// Rows `rs` (from `base` on) of the rows × `width` buffer `m`.
+    fn rows<'m>(&self, m: &'m [f32], width: usize, rs: &Range<usize>) -> Mat<'m> {
+        Mat::new(
+            &m[(rs.start - self.base) * width..(rs.end - self.base) * width],
+            rs.len(),
+            width,
+        )
+    }
+}
+
+/// Rows `rs` of the rows × `width` matrix `m`.
+fn rows_of<'m>(m: &'m [f32], width: usize, rs: &Range<usize>) -> Mat<'m> {
+    Mat::new(&m[rs.start * width..rs.end * width], rs.len(), width)
+}
+
+impl RowSums {
+    fn start(&mut self, rows: usize) {
+        self.chains.resize(gemm::reduction_blocks(rows).count() * CHAINS, 0.0);
+        self.columns.resize(rows.div_ceil(SUM_ROWS) * COLUMNS, 0.0);
+    }
+
+    /// The sums of the blocks (of [`gemm::reduction_blocks`]: number, rows) and chunks (of [`SUM_ROWS`] rows)
+    /// given, whose rows are finished.
+    fn take(&mut self, blocks: &[(usize, Range<usize>)], chunks: &[usize], cache: &Cache, d: &Grads<'_>) {
+        for (q, ks) in blocks {
+            let part = &mut self.chains[q * CHAINS..(q + 1) * CHAINS];
+            let (wx, rest) = part.split_at_mut(H2 * GATES);
+            let (wh, rest) = rest.split_at_mut(LSTM * GATES);
+            let (w2t, w1) = rest.split_at_mut(H2 * H1);
+            gemm::block_chains(
+                &[
+                    // dz's panels packed once for both halves of W_lstm.
+                    (
+                        &[rows_of(&cache.h2, H2, ks).t(), rows_of(&cache.h_prev, LSTM, ks).t()],
+                        d.rows(d.dz, GATES, ks),
+                    ),
+                    // W2's gradient h1ᵀ dh2 (256 × 64) as (dh2ᵀ h1)ᵀ: the same chains, a wide C.
+                    (&[d.rows(d.dh2, H2, ks).t()], rows_of(&cache.h1, H1, ks)),
+                    (&[rows_of(&cache.x, OBS_DIM, ks).t()], d.rows(d.dh1, H1, ks)),
+                ],
+                &mut [&mut [wx, wh], &mut [w2t], &mut [w1]],
+            );
+        }
+        for &c in chunks {
+            let rs = c * SUM_ROWS..cache.rows.min((c + 1) * SUM_ROWS);
+            let part = &mut self.columns[c * COLUMNS..(c + 1) * COLUMNS];
+            part.fill(0.0);
+            let (sz, rest) = part.split_at_mut(GATES);
+            let (s2, s1) = rest.split_at_mut(H2);
+            simd::add_rows(d.rows(d.dz, GATES, &rs).data, sz);
+            simd::add_rows(d.rows(d.dh2, H2, &rs).data, s2);
+            simd::add_rows(d.rows(d.dh1, H1, &rs).data, s1);
+        }
+    }
+
+    /// Every block's sums added up in block order, into the gradient.
+    fn finish(&self, rows: usize, grad: &mut [f32]) {
+        let blocks = gemm::reduction_blocks(rows).count();
+        let mut total = vec![0.0f32; CHAINS];
+        for (q, part) in self.chains[..blocks * CHAINS].chunks_exact(CHAINS).enumerate() {
+            if q == 0 {
+                total.copy_from_slice(part);
+            } else {
+                for (t, &x) in total.iter_mut().zip(part) {
+                    *t += x;
+                }
+            }
+        }
+        let (wx_wh, rest) = total.split_at(H2 * GATES + LSTM * GATES);
+        let (w2t, w1) = rest.split_at(H2 * H1);
+        grad[layout::W_LSTM].copy_from_slice(wx_wh);
+        for (i, row) in grad[layout::W2].chunks_exact_mut(H2).enumerate() {
+            for (j, g) in row.iter_mut().enumerate() {
+                *g = w2t[j * H1 + i];
+            }
+        }
+        grad[layout::W1].copy_from_slice(w1);
+        let chunks = self.columns[..rows.div_ceil(SUM_ROWS) * COLUMNS].chunks_exact(COLUMNS);
+        let column = |r: Range<usize>| chunks.clone().map(move |c| &c[r.clone()]);
+        fold_column_sums(column(0..GATES), &mut grad[layout::B_LSTM]);
+        fold_column_sums(column(GATES..GATES + H2), &mut grad[layout::B2]);
+        fold_column_sums(column(GATES + H2..COLUMNS), &mut grad[layout::B1]);
+    }
 }
 
 fn view(p: &[f32], r: Range<usize>) -> &[f32] {
@@ -241,6 +351,7 @@ pub fn backward(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut
         carry: dc_carry,
         dh2,
         dh1,
+        sums,
     } = &mut *guard;
     // dh, dz, dh2 and dh1 are overwritten in full below; the carry must start at zero.
     dh.resize(rows * LSTM, 0.0);
@@ -260,6 +371,17 @@ pub fn backward(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut
     let wx_t = PackedB::new(Mat::new(lstm_x(p), H2, GATES).t());
     let w2_t = PackedB::new(Mat::new(view(p, layout::W2), H1, H2).t());
     let mut spare = Vec::new();
+    // The weight gradients' blocks of rows, last first: each taken beside the step after the one that
+    // finished its rows (on the rows after that step's, which it does not write).
+    sums.start(rows);
+    let mut blocks = gemm::reduction_blocks(rows).enumerate().rev().peekable();
+    let mut chunks = (0..rows.div_ceil(SUM_ROWS)).rev().peekable();
+    let mut finished_from = |row: usize| -> (Vec<(usize, Range<usize>)>, Vec<usize>) {
+        (
+            std::iter::from_fn(|| blocks.next_if(|(_, ks)| ks.start >= row)).collect(),
+            std::iter::from_fn(|| chunks.next_if(|&c| c * SUM_ROWS >= row)).collect(),
+        )
+    };
     for t in (0..pack.steps()).rev() {
         let r = pack.step_rows(t);
         let b = r.len();
@@ -278,70 +400,66 @@ pub fn backward(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut
         };
         let c_prev = &cache.c[span];
         let at = |width: usize| r.start * width..r.end * width;
-        dz[at(GATES)]
-            .par_chunks_mut(g * GATES)
-            .zip(dh_prev.par_chunks_mut(g * LSTM))
-            .zip(carry_prev.par_chunks_mut(g * LSTM))
-            .zip(cache.gates[at(GATES)].par_chunks(g * GATES))
-            .zip(cache.tc[at(LSTM)].par_chunks(g * LSTM))
-            .zip(dh_now.par_chunks(g * LSTM))
-            .zip(carry_now.par_chunks(g * LSTM))
-            .zip(dh2[at(H2)].par_chunks_mut(g * H2))
-            .zip(dh1[at(H1)].par_chunks_mut(g * H1))
-            .zip(cache.h2[at(H2)].par_chunks(g * H2))
-            .zip(cache.h1[at(H1)].par_chunks(g * H1))
-            .enumerate()
-            .for_each(
-                |(gi, ((((((((((z, dhp), out), gates), tc), dhr), carry), d2), d1), h2), h1))| {
-                    let rows = dhr.len() / LSTM;
-                    for j in 0..rows {
-                        let at = j * LSTM..(j + 1) * LSTM;
-                        let c_prev = (t > 0).then(|| &c_prev[(gi * g + j) * LSTM..(gi * g + j + 1) * LSTM]);
-                        // dc·f goes to the same trajectory's row at t-1.
-                        simd::lstm_backward(
-                            &gates[j * GATES..(j + 1) * GATES],
-                            &tc[at.clone()],
-                            c_prev,
-                            &dhr[at.clone()],
-                            &carry[at.clone()],
-                            &mut z[j * GATES..(j + 1) * GATES],
-                            &mut out[at],
-                        );
-                    }
-                    if t > 0 {
-                        // dh_{t-1} += dz_t Whᵀ.
-                        gemm_packed(1.0, Mat::new(z, rows, GATES), &wh_t, 1.0, dhp);
-                    }
-                    // While dz is in cache, the gradients at the two tanh layers' inputs:
-                    // dh2 = (dz Wxᵀ) ⊙ (1 − h2²), dh1 = (dh2 W2ᵀ) ⊙ (1 − h1²).
-                    gemm_packed(1.0, Mat::new(z, rows, GATES), &wx_t, 0.0, d2);
-                    simd::tanh_grad(h2, d2);
-                    gemm_packed(1.0, Mat::new(d2, rows, H2), &w2_t, 0.0, d1);
-                    simd::tanh_grad(h1, d1);
-                },
-            );
+        let (dz, dz_after) = dz.split_at_mut(r.end * GATES);
+        let (dh2, dh2_after) = dh2.split_at_mut(r.end * H2);
+        let (dh1, dh1_after) = dh1.split_at_mut(r.end * H1);
+        let after = Grads {
+            base: r.end,
+            dz: dz_after,
+            dh2: dh2_after,
+            dh1: dh1_after,
+        };
+        let (ready_blocks, ready_chunks) = finished_from(r.end);
+        let step = || {
+            dz[at(GATES)]
+                .par_chunks_mut(g * GATES)
+                .zip(dh_prev.par_chunks_mut(g * LSTM))
+                .zip(carry_prev.par_chunks_mut(g * LSTM))
+                .zip(cache.gates[at(GATES)].par_chunks(g * GATES))
+                .zip(cache.tc[at(LSTM)].par_chunks(g * LSTM))
+                .zip(dh_now.par_chunks(g * LSTM))
+                .zip(carry_now.par_chunks(g * LSTM))
+                .zip(dh2[at(H2)].par_chunks_mut(g * H2))
+                .zip(dh1[at(H1)].par_chunks_mut(g * H1))
+                .zip(cache.h2[at(H2)].par_chunks(g * H2))
+                .zip(cache.h1[at(H1)].par_chunks(g * H1))
+                .enumerate()
+                .for_each(
+                    |(gi, ((((((((((z, dhp), out), gates), tc), dhr), carry), d2), d1), h2), h1))| {
+                        let rows = dhr.len() / LSTM;
+                        for j in 0..rows {
+                            let at = j * LSTM..(j + 1) * LSTM;
+                            let c_prev = (t > 0).then(|| &c_prev[(gi * g + j) * LSTM..(gi * g + j + 1) * LSTM]);
+                            // dc·f goes to the same trajectory's row at t-1.
+                            simd::lstm_backward(
+                                &gates[j * GATES..(j + 1) * GATES],
+                                &tc[at.clone()],
+                                c_prev,
+                                &dhr[at.clone()],
+                                &carry[at.clone()],
+                                &mut z[j * GATES..(j + 1) * GATES],
+                                &mut out[at],
+                            );
+                        }
+                        if t > 0 {
+                            // dh_{t-1} += dz_t Whᵀ.
+                            gemm_packed(1.0, Mat::new(z, rows, GATES), &wh_t, 1.0, dhp);
+                        }
+                        // While dz is in cache, the gradients at the two tanh layers' inputs:
+                        // dh2 = (dz Wxᵀ) ⊙ (1 − h2²), dh1 = (dh2 W2ᵀ) ⊙ (1 − h1²).
+                        gemm_packed(1.0, Mat::new(z, rows, GATES), &wx_t, 0.0, d2);
+                        simd::tanh_grad(h2, d2);
+                        gemm_packed(1.0, Mat::new(d2, rows, H2), &w2_t, 0.0, d1);
+                        simd::tanh_grad(h1, d1);
+                    },
+                )
+        };
+        rayon::join(step, || sums.take(&ready_blocks, &ready_chunks, cache, &after));
     }
-    // The weight gradients, summed over every row. LSTM: rows 0..64 of W_lstm from h2, rows 64..128 from
-    // h_prev, both from dz, whose panels are packed once for the two; one bias.
-    {
-        let w = &mut grad[layout::W_LSTM];
-        let (wx, whg) = w.split_at_mut(H2 * GATES);
-        gemm_shared_b(
-            &[
-                Mat::new(&cache.h2, rows, H2).t(),
-                Mat::new(&cache.h_prev, rows, LSTM).t(),
-            ],
-            Mat::new(dz, rows, GATES),
-            &mut [wx, whg],
-        );
-        column_sums(dz, rows, GATES, &mut grad[layout::B_LSTM]);
-    }
-    {
-        let (dw, db) = split2(grad, layout::W2, layout::B2);
-        dense_backward(&cache.h1, rows, view(p, layout::W2), dh2, dw, db, None);
-    }
-    let (dw, db) = split2(grad, layout::W1, layout::B1);
-    dense_backward(&cache.x, rows, view(p, layout::W1), dh1, dw, db, None);
+    let (ready_blocks, ready_chunks) = finished_from(0);
+    let all = Grads { base: 0, dz, dh2, dh1 };
+    sums.take(&ready_blocks, &ready_chunks, cache, &all);
+    sums.finish(rows, grad);
 }
 
 /// Forward-mode: the tangent dmu (rows × 2) of the mean in parameter direction `v`, around the point whose
@@ -356,6 +474,7 @@ pub fn tangent(p: &[f32], pack: &Packed, cache: &Cache, v: &[f32]) -> Vec<f32> {
         dz,
         dh,
         carry: dc,
+        ..
     } = &mut *guard;
     // Every element of these is written before it is read.
     d1.resize(rows * H1, 0.0);
@@ -465,4 +584,98 @@ fn split2(g: &mut [f32], w: Range<usize>, b: Range<usize>) -> (&mut [f32], &mut 
     assert_eq!(w.end, b.start);
     let (left, right) = g[w.start..b.end].split_at_mut(w.len());
     (left, right)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nn::column_sums;
+
+    fn pseudo(n: usize, seed: u64) -> Vec<f32> {
+        let mut s = seed;
+        (0..n)
+            .map(|_| {
+                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                (s >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+            })
+            .collect()
+    }
+
+    /// The backward's weight and bias gradients, taken block of rows by block beside the steps, are the bits of
+    /// the whole products over the per-row gradients it leaves behind (xᵀ dh1, h1ᵀ dh2, h2ᵀ dz, h_prevᵀ dz and
+    /// the column sums), on 1 and 3 threads: for batches of several reduction blocks whose edges fall inside
+    /// steps, and for one under `REDUCE_K` rows (one block, two chunks of column sums).
+    #[test]
+    fn weight_gradients_taken_beside_the_steps_are_the_whole_products() {
+        let mut theta = rpl_core::PolicyWeights::pseudorandom(5, 1.0).flat.to_vec();
+        theta[layout::OBS_SCALE].fill(0.7);
+        for lengths in [&[300usize, 290, 260, 250, 240, 200, 130, 77, 9, 1][..], &[400, 300, 3]] {
+            let pack = Packed::new(lengths);
+            let rows = pack.rows();
+            let obs = pseudo(rows * OBS_DIM, 1);
+            let dmu = pseudo(rows * ACT, 2);
+            for threads in [1, 3] {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                let mut cache = Cache::default();
+                let mut grad = vec![0.0f32; N_PARAMS];
+                pool.install(|| {
+                    forward(&theta, &pack, &obs, &mut cache);
+                    backward(&theta, &pack, &cache, &dmu, &mut grad);
+                });
+                let s = cache.scratch.lock().unwrap();
+                let mut want = vec![0.0f32; N_PARAMS];
+                let (wx, wh) = want[layout::W_LSTM].split_at_mut(H2 * GATES);
+                gemm(
+                    1.0,
+                    Mat::new(&cache.h2, rows, H2).t(),
+                    Mat::new(&s.dz, rows, GATES),
+                    0.0,
+                    wx,
+                    GATES,
+                );
+                gemm(
+                    1.0,
+                    Mat::new(&cache.h_prev, rows, LSTM).t(),
+                    Mat::new(&s.dz, rows, GATES),
+                    0.0,
+                    wh,
+                    GATES,
+                );
+                gemm(
+                    1.0,
+                    Mat::new(&cache.h1, rows, H1).t(),
+                    Mat::new(&s.dh2, rows, H2),
+                    0.0,
+                    &mut want[layout::W2],
+                    H2,
+                );
+                gemm(
+                    1.0,
+                    Mat::new(&cache.x, rows, OBS_DIM).t(),
+                    Mat::new(&s.dh1, rows, H1),
+                    0.0,
+                    &mut want[layout::W1],
+                    H1,
+                );
+                column_sums(&s.dz, rows, GATES, &mut want[layout::B_LSTM]);
+                column_sums(&s.dh2, rows, H2, &mut want[layout::B2]);
+                column_sums(&s.dh1, rows, H1, &mut want[layout::B1]);
+                for view in [
+                    layout::W_LSTM,
+                    layout::B_LSTM,
+                    layout::W2,
+                    layout::B2,
+                    layout::W1,
+                    layout::B1,
+                ] {
+                    let bits = |v: &[f32]| v[view.clone()].iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(
+                        bits(&grad),
+                        bits(&want),
+                        "rows {rows}, {threads} threads, view {view:?}"
+                    );
+                }
+            }
+        }
+    }
 }

@@ -16,7 +16,10 @@
 //!   reuses its packed weights across calls ([`PackedB`], [`gemm_packed`]).
 //! - k >= [`REDUCE_K`] (weight gradients Xᵀ dY summed over a batch's rows): C is small; its panels (and
 //!   groups of its rows) run in parallel, each over the whole k in blocks of [`K_BLOCK`] rows of B packed in
-//!   turn.
+//!   turn. The same chains can also be taken one block at a time ([`block_chains`] over each of
+//!   [`reduction_blocks`]) and added in block order by the caller: the policy's backward pass takes its weight
+//!   gradients so, each block beside the time step after the one that finished its rows, while they are in
+//!   cache.
 //!
 //! Why not matrixmultiply (used here until session 12): it packs both operands on every call, which on the
 //! trainer's shapes (k = 27-256, n = 2-256; 200 recurrent steps of 250 rows) cost as much as the arithmetic:
@@ -453,49 +456,109 @@ fn reduce_sums(isa: Isa, a: Mat<'_>, b: Mat<'_>) -> Vec<f32> {
     reduce_sums_shared(isa, &[a], b).pop().unwrap_or_default()
 }
 
+/// The blocks of the inner dimension whose chains a product of inner dimension k sums, in order: the whole of
+/// k below [`REDUCE_K`], else [`K_BLOCK`] rows at a time (the module's definition).
+pub fn reduction_blocks(k: usize) -> impl DoubleEndedIterator<Item = Range<usize>> + ExactSizeIterator {
+    let step = if k < REDUCE_K { k.max(1) } else { K_BLOCK };
+    (0..k.div_ceil(step)).map(move |q| q * step..k.min((q + 1) * step))
+}
+
+/// Several A's (the same k) against one B, whose panels are packed once for all of them.
+pub type Shared<'p, 'a> = (&'p [Mat<'a>], Mat<'a>);
+
+/// The chains of each product Aᵢ B (β = 0, α = 1) of each [`Shared`], over the whole of their inner dimension
+/// as one block, into `out` (per product, per A: row-major m_i × n), all in one parallel pass. Taken over the
+/// rows of each block of [`reduction_blocks`] and added block after block in order (the first block as it
+/// is), they are the bits of [`gemm`] of the whole product: a caller can take a long product's blocks as
+/// their rows become ready (the policy's weight gradients, step by step through time) and add them up at the
+/// end.
+pub fn block_chains(products: &[Shared<'_, '_>], out: &mut [&mut [&mut [f32]]]) {
+    let k = products.first().map_or(0, |(_, b)| b.rows);
+    chains(Isa::best(), products, std::slice::from_ref(&(0..k)), out);
+}
+
 /// [`reduce_sums`] of several A's (the same k) against one B, whose panels are packed once for all of them:
-/// the chains of each Aᵢ B, the same bits as one product at a time. The A's rows are cut into tasks as if
-/// stacked; a task's rows may span two A's (a tile's height does not change its chains).
+/// the chains of each Aᵢ B, the same bits as one product at a time.
 fn reduce_sums_shared(isa: Isa, a_list: &[Mat<'_>], b: Mat<'_>) -> Vec<Vec<f32>> {
-    let (k, n, nr) = (b.rows, b.cols, isa.nr());
-    for a in a_list {
-        assert_eq!(a.cols, k, "the A's of a shared product have B's rows as their columns");
-        a.assert_in_bounds();
-    }
-    // Stacked row index i of A number q lies at starts[q] + i.
-    let starts: Vec<usize> = a_list
-        .iter()
-        .scan(0, |at, a| {
-            let s = *at;
-            *at += a.rows;
-            Some(s)
-        })
+    let blocks: Vec<Range<usize>> = (0..b.rows)
+        .step_by(K_BLOCK)
+        .map(|l0| l0..b.rows.min(l0 + K_BLOCK))
         .collect();
-    let m: usize = a_list.iter().map(|a| a.rows).sum();
-    if m == 0 {
-        return a_list.iter().map(|_| Vec::new()).collect();
-    }
-    let panels = n.div_ceil(nr);
-    let want = 2 * rayon::current_num_threads();
-    let panel_groups = panels.min(want);
-    let row_groups = want.div_ceil(panel_groups).min(m.div_ceil(REDUCE_ROWS));
-    let (per_group, rows_per) = (
-        panels.div_ceil(panel_groups),
-        m.div_ceil(row_groups).next_multiple_of(TILE_ROWS),
+    let mut out: Vec<Vec<f32>> = a_list.iter().map(|a| vec![0.0f32; a.rows * b.cols]).collect();
+    chains(
+        isa,
+        &[(a_list, b)],
+        &blocks,
+        &mut [&mut out.iter_mut().map(|o| &mut o[..]).collect::<Vec<_>>()],
     );
-    let tasks: Vec<(Range<usize>, Range<usize>)> = (0..panels)
-        .step_by(per_group)
-        .flat_map(|p0| {
-            (0..m)
-                .step_by(rows_per)
-                .map(move |i0| (p0..panels.min(p0 + per_group), i0..m.min(i0 + rows_per)))
-        })
-        .collect();
-    // The pieces of stacked rows `is`: (A number, its rows, their offset in the task).
-    let pieces = |is: &Range<usize>| -> Vec<(usize, Range<usize>, usize)> {
-        a_list
+    out
+}
+
+/// One task of [`chains`]: a product, a range of its panels and a range of its A's rows (stacked).
+struct ChainTask {
+    product: usize,
+    panels: Range<usize>,
+    rows: Range<usize>,
+}
+
+/// The chains of each product of `products` over the blocks of k `blocks` (each block one chain; the first
+/// block's chains stored, the next ones' added in order), written into `out` (per product, per A: row-major
+/// m_i × n). Each product's A's rows are cut into tasks as if stacked (a task's rows may span two A's: a
+/// tile's height does not change its chains), and every product's tasks run in one parallel pass.
+fn chains(isa: Isa, products: &[Shared<'_, '_>], blocks: &[Range<usize>], out: &mut [&mut [&mut [f32]]]) {
+    let nr = isa.nr();
+    assert_eq!(products.len(), out.len(), "one output list per product");
+    // Per product, the stacked row index i of A number q lies at starts[q] + i.
+    let mut starts: Vec<Vec<usize>> = Vec::with_capacity(products.len());
+    let mut tasks = Vec::new();
+    let want = 2 * rayon::current_num_threads();
+    for (product, ((a_list, b), o)) in products.iter().zip(out.iter()).enumerate() {
+        let (k, n) = (b.rows, b.cols);
+        assert_eq!(a_list.len(), o.len(), "one output per A");
+        assert!(blocks.iter().all(|ks| ks.end <= k), "a block of k beyond B's rows");
+        for (a, o) in a_list.iter().zip(o.iter()) {
+            assert_eq!(a.cols, k, "the A's of a shared product have B's rows as their columns");
+            assert!(o.len() >= a.rows * n, "chains' output too short");
+            a.assert_in_bounds();
+        }
+        starts.push(
+            a_list
+                .iter()
+                .scan(0, |at, a| {
+                    let s = *at;
+                    *at += a.rows;
+                    Some(s)
+                })
+                .collect(),
+        );
+        let m: usize = a_list.iter().map(|a| a.rows).sum();
+        if m == 0 || n == 0 {
+            continue;
+        }
+        let panels = n.div_ceil(nr);
+        let panel_groups = panels.min(want);
+        let row_groups = want.div_ceil(panel_groups).min(m.div_ceil(REDUCE_ROWS));
+        let (per_group, rows_per) = (
+            panels.div_ceil(panel_groups),
+            m.div_ceil(row_groups).next_multiple_of(TILE_ROWS),
+        );
+        for p0 in (0..panels).step_by(per_group) {
+            for i0 in (0..m).step_by(rows_per) {
+                tasks.push(ChainTask {
+                    product,
+                    panels: p0..panels.min(p0 + per_group),
+                    rows: i0..m.min(i0 + rows_per),
+                });
+            }
+        }
+    }
+    // The pieces of a task's stacked rows: (A number, its rows, their offset in the task).
+    let pieces = |task: &ChainTask| -> Vec<(usize, Range<usize>, usize)> {
+        let is = &task.rows;
+        products[task.product]
+            .0
             .iter()
-            .zip(&starts)
+            .zip(&starts[task.product])
             .enumerate()
             .filter_map(|(q, (a, &s))| {
                 let (lo, hi) = (is.start.max(s), is.end.min(s + a.rows));
@@ -503,26 +566,28 @@ fn reduce_sums_shared(isa: Isa, a_list: &[Mat<'_>], b: Mat<'_>) -> Vec<Vec<f32>>
             })
             .collect()
     };
+    let depth_max = blocks.iter().map(|ks| ks.len()).max().unwrap_or(0);
     let sums: Vec<Vec<f32>> = tasks
         .par_iter()
-        .map(|(ps, is)| {
-            let rows = is.len();
-            let mut acc = vec![0.0f32; ps.len() * rows * nr];
-            let mut panel = vec![0.0f32; K_BLOCK * nr];
-            let pieces = pieces(is);
-            for l0 in (0..k).step_by(K_BLOCK) {
-                let depth = K_BLOCK.min(k - l0);
-                for (q, p) in ps.clone().enumerate() {
+        .map(|task| {
+            let (a_list, b) = products[task.product];
+            let rows = task.rows.len();
+            let mut acc = vec![0.0f32; task.panels.len() * rows * nr];
+            let mut panel = vec![0.0f32; depth_max * nr];
+            let pieces = pieces(task);
+            for (bi, ks) in blocks.iter().enumerate() {
+                let (l0, depth) = (ks.start, ks.len());
+                for (q, p) in task.panels.clone().enumerate() {
                     pack_panel(&b, l0, depth, p * nr, nr, &mut panel);
                     for (which, own, at) in &pieces {
                         let a = &a_list[*which];
                         let sweep = Sweep::Blocks {
                             acc: acc[(q * rows + at) * nr..].as_mut_ptr(),
-                            first: l0 == 0,
+                            first: bi == 0,
                         };
                         // SAFETY: this A's rows `own` and columns l0..l0+depth are within its data (checked
-                        // above), the packed panel holds depth·nr values and this panel's part of `acc`, from
-                        // the piece's offset, its rows·nr.
+                        // above; the blocks lie within k), the packed panel holds depth·nr values and this
+                        // panel's part of `acc`, from the piece's offset, its rows·nr.
                         unsafe {
                             isa.sweep(
                                 own.len(),
@@ -541,37 +606,17 @@ fn reduce_sums_shared(isa: Isa, a_list: &[Mat<'_>], b: Mat<'_>) -> Vec<Vec<f32>>
             acc
         })
         .collect();
-    let mut out: Vec<Vec<f32>> = a_list.iter().map(|a| vec![0.0f32; a.rows * n]).collect();
-    for ((ps, is), acc) in tasks.iter().zip(&sums) {
-        for (which, own, at) in pieces(is) {
-            for (q, p) in ps.clone().enumerate() {
+    for (task, acc) in tasks.iter().zip(&sums) {
+        let n = products[task.product].1.cols;
+        for (which, own, at) in pieces(task) {
+            for (q, p) in task.panels.clone().enumerate() {
                 let cols = nr.min(n - p * nr);
-                let part = &acc[(q * is.len() + at) * nr..(q * is.len() + at + own.len()) * nr];
+                let rows = task.rows.len();
+                let part = &acc[(q * rows + at) * nr..(q * rows + at + own.len()) * nr];
                 for (r, sums) in part.chunks_exact(nr).enumerate() {
-                    out[which][(own.start + r) * n + p * nr..][..cols].copy_from_slice(&sums[..cols]);
+                    out[task.product][which][(own.start + r) * n + p * nr..][..cols].copy_from_slice(&sums[..cols]);
                 }
             }
-        }
-    }
-    out
-}
-
-/// Cᵢ = Aᵢ B (β = 0) for several A's with one B and a long inner dimension (k ≥ [`REDUCE_K`], Aᵢ no taller than B
-/// is wide: the weight gradients of two layers fed the same dY): B's panels are packed once for all of them.
-/// The same bits as [`gemm`] of each; other shapes take one [`gemm`] per A.
-pub fn gemm_shared_b(a_list: &[Mat<'_>], b: Mat<'_>, c_list: &mut [&mut [f32]]) {
-    assert_eq!(a_list.len(), c_list.len(), "one C per A");
-    let isa = Isa::best();
-    if b.rows < REDUCE_K || a_list.iter().any(|a| a.rows > b.cols) {
-        for (a, c) in a_list.iter().zip(c_list.iter_mut()) {
-            gemm_with(isa, 1.0, *a, b, 0.0, c, b.cols);
-        }
-        return;
-    }
-    for (sums, c) in reduce_sums_shared(isa, a_list, b).into_iter().zip(c_list.iter_mut()) {
-        assert!(c.len() >= sums.len(), "gemm shapes: C too short");
-        for (o, s) in c.iter_mut().zip(&sums) {
-            *o = epilogue(1.0, *s, 0.0, *o);
         }
     }
 }
@@ -716,8 +761,8 @@ mod tests {
     }
 
     /// Products that share B give the bits of one product at a time: A's of different heights (remainder
-    /// tiles, tasks that span two A's), transposed as the weight gradients are, on 1 and 3 threads; and the
-    /// shapes the shared loop does not take go one at a time.
+    /// tiles, tasks that span two A's, A's taller than B is wide), transposed as the weight gradients are, on
+    /// 1 and 3 threads.
     #[test]
     fn products_sharing_b_give_the_bits_of_one_at_a_time() {
         let pools: Vec<_> = [1, 3]
@@ -744,12 +789,56 @@ mod tests {
                 gemm(1.0, *a, b, 0.0, c, n);
             }
             for pool in &pools {
-                let mut got: Vec<Vec<f32>> = heights.iter().map(|&m| fill(m * n, 3)).collect();
-                let mut cs: Vec<&mut [f32]> = got.iter_mut().map(|c| &mut c[..]).collect();
-                pool.install(|| gemm_shared_b(&a, b, &mut cs));
+                let got = pool.install(|| reduce_sums_shared(Isa::best(), &a, b));
                 for (g, w) in got.iter().zip(&want) {
                     assert_eq!(bits(g), bits(w), "heights {heights:?} k {k} n {n}");
                 }
+            }
+        }
+    }
+
+    /// A product's chains taken block by block of [`reduction_blocks`] ([`block_chains`], several products
+    /// at once) and added in block order are its bits, above and below `REDUCE_K`; in reverse order they are
+    /// not (so the test can tell).
+    #[test]
+    fn chains_block_by_block_added_in_order_are_the_product() {
+        for k in [REDUCE_K + 3 * K_BLOCK + 17, REDUCE_K - 1, 600] {
+            let (m1, m2, n) = (30, 7, 40);
+            let (a1, a2, b) = (fill(k * m1, 1), fill(k * m2, 2), fill(k * n, 3));
+            let mut want1 = vec![0.0f32; m1 * n];
+            gemm(1.0, Mat::new(&a1, k, m1).t(), Mat::new(&b, k, n), 0.0, &mut want1, n);
+            let mut want2 = vec![0.0f32; m2 * n];
+            gemm(1.0, Mat::new(&a2, k, m2).t(), Mat::new(&b, k, n), 0.0, &mut want2, n);
+            let blocks: Vec<Vec<Vec<f32>>> = reduction_blocks(k)
+                .map(|ks| {
+                    fn rows<'d>(d: &'d [f32], w: usize, ks: &Range<usize>) -> Mat<'d> {
+                        Mat::new(&d[ks.start * w..ks.end * w], ks.len(), w)
+                    }
+                    let (mut c1, mut c2) = (vec![0.0f32; m1 * n], vec![0.0f32; m2 * n]);
+                    block_chains(
+                        &[
+                            (&[rows(&a1, m1, &ks).t()], rows(&b, n, &ks)),
+                            (&[rows(&a2, m2, &ks).t()], rows(&b, n, &ks)),
+                        ],
+                        &mut [&mut [&mut c1], &mut [&mut c2]],
+                    );
+                    vec![c1, c2]
+                })
+                .collect();
+            let add = |order: &mut dyn Iterator<Item = &Vec<Vec<f32>>>, which: usize| {
+                let mut total: Option<Vec<f32>> = None;
+                for blk in order {
+                    total = Some(match total {
+                        None => blk[which].clone(),
+                        Some(t) => t.iter().zip(&blk[which]).map(|(s, x)| s + x).collect(),
+                    });
+                }
+                total.unwrap_or_default()
+            };
+            assert_eq!(bits(&add(&mut blocks.iter(), 0)), bits(&want1), "k {k}");
+            assert_eq!(bits(&add(&mut blocks.iter(), 1)), bits(&want2), "k {k}");
+            if blocks.len() > 2 {
+                assert_ne!(bits(&add(&mut blocks.iter().rev(), 0)), bits(&want1), "k {k}");
             }
         }
     }
