@@ -1,10 +1,14 @@
 #!/usr/bin/env python3
 """The trainer's benchmark beside PyTorch's, in one run on one machine (issue 15).
 
-    python3 docs/bench/side_by_side.py [--data ../shared/datasets] [--threads 2] [--rpl-train PATH]
+    python3 docs/bench/side_by_side.py [--data ../shared/datasets] [--threads 2] [--rpl-train PATH] [--rounds 3]
 
-Runs `rpl-train bench --json` first (building it with cargo unless --rpl-train names a binary), then the same
-work in PyTorch with the same shapes and thread count, and prints both side by side with the machine's name.
+Runs `rpl-train bench --json` (building it with cargo unless --rpl-train names a binary), then the same work in
+PyTorch with the same shapes and thread count, and prints both side by side with the machine's name. The pair
+runs --rounds times, one after the other, and each figure is the best over the rounds (the shortest time, the
+highest rate): a shared cloud host's speed drifts over minutes (the same build's (a) ran 0.16-0.27 s within
+ten minutes on the AMD EPYC of session 17), and alternating the two keeps either from getting the host's good
+minutes alone. Each round's (a) ratio is printed too.
 The network is rpl-core's policy: 27 -> 256 -> 64 (tanh), an LSTM of 64 units, a linear head to 2 outputs
 (host-train/src/bench.rs):
 
@@ -17,7 +21,7 @@ The network is rpl-core's policy: 27 -> 256 -> 64 (tanh), an LSTM of 64 units, a
   a 1024^3 and a 2048^3 f32 matrix product, to name each library's arithmetic rate.
 
 PyTorch's LSTM is timed on oneDNN and on its native kernels, and the faster counts.
-Each figure is the best of the same number of repetitions as the Rust bench (3 for (a), 5 for (b)).
+Each figure is the best of the same number of repetitions as the Rust bench (5 for (a) and for (b)).
 Needs `pip install torch` (CPU is enough).
 """
 import argparse
@@ -100,7 +104,7 @@ def torch_bench(threads):
             net(obs).backward(dmu)
         return work
 
-    a, a_route = fastest(fwd_bwd, 3)
+    a, a_route = fastest(fwd_bwd, 5)
 
     # (b) J^T (J v) on 25 x 200 steps, two routes.
     sub = torch.randn(200, 25, 27)
@@ -151,21 +155,37 @@ def torch_bench(threads):
     }
 
 
+def best(results):
+    """Per figure, the best over rounds: the least time (keys ending in _s), the highest rate (GFLOP/s, steps/s);
+    anything else as in the first round."""
+    out = dict(results[0])
+    for key, value in out.items():
+        values = [r[key] for r in results if isinstance(r.get(key), (int, float))]
+        if not isinstance(value, (int, float)) or isinstance(value, bool) or not values:
+            continue
+        if key.endswith("_gflops") or key.endswith("_per_s"):
+            out[key] = max(values)
+        elif key.endswith("_s"):
+            out[key] = min(values)
+    return out
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--data", help="the crowd data directory, for (c) and (d) on the training scenes")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--rpl-train", help="an rpl-train binary (default: cargo run --release)")
+    p.add_argument("--rounds", type=int, default=3, help="rounds of the pair, alternating (default 3)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     args = p.parse_args()
     try:
         import torch  # noqa: F401
     except ImportError:
         sys.exit("side_by_side.py needs PyTorch: pip install torch")
-    rust = rust_bench(args)
-    py = torch_bench(args.threads)
+    rounds = [(rust_bench(args), torch_bench(args.threads)) for _ in range(max(1, args.rounds))]
+    rust, py = best([r for r, _ in rounds]), best([t for _, t in rounds])
     if args.json:
-        print(json.dumps({"rpl_train": rust, "pytorch": py}))
+        print(json.dumps({"rpl_train": rust, "pytorch": py, "rounds": rounds}))
         return
     m = rust["machine"]
     print(f"machine: {m.get('cpu', '?')}, {m.get('logical_cpus', '?')} logical CPUs, "
@@ -192,6 +212,9 @@ def main():
     row("    PyTorch: the forward pass alone", None, py["forward_5k_steps_s"], "s", ".4f")
     row("(c) one training iteration, 50,000 steps", rust["training_iteration_s"], None, "s", ".2f")
     row("(d) rollouts (steps/s)", rust["rollout_steps_per_s"], None, " ", ".0f")
+    a_key = ("surrogate_forward_backward_50k_steps_s", "forward_backward_50k_steps_s")
+    print(f"best of {len(rounds)} rounds each; (a) per round: " + ", ".join(
+        f"{r[a_key[0]]:.4f} / {t[a_key[1]]:.4f} = {r[a_key[0]] / t[a_key[1]]:.2f}" for r, t in rounds))
     print(f"network parameters: PyTorch {py['n_params']} (two LSTM biases per gate; rpl-core folds them into one)")
 
 

@@ -50,7 +50,7 @@ pub fn run(data: Option<&PathBuf>, threads: usize, json: bool) -> Result<(), Str
     let dmu = pseudo(pack.rows() * 2, 6);
     let mut cache = policy::Cache::default();
     let mut grad = vec![0.0f32; N_PARAMS];
-    let a = best_of(3, || {
+    let a = best_of(5, || {
         policy::forward(&theta, &pack, &obs, &mut cache);
         policy::backward(&theta, &pack, &cache, &dmu, &mut grad);
     });
@@ -144,8 +144,8 @@ pub fn run(data: Option<&PathBuf>, threads: usize, json: bool) -> Result<(), Str
         out!("machine: {}", machine.summary());
         out!("matrix product (rpl_train::nn::gemm, 1024 x 1024 x 1024 f32, {threads} threads): {gflops:.1} GFLOP/s");
         out!("threads: {threads}, scenes: {}", names.join(","));
-        out!("(a) surrogate forward + backward through time, 50,000 steps (250 x 200): {a:.3} s");
-        out!("(b) Fisher-vector product, 5,000 steps (10% of the batch): {b:.4} s");
+        out!("(a) surrogate forward + backward through time, 50,000 steps (250 x 200; best of 5): {a:.3} s");
+        out!("(b) Fisher-vector product, 5,000 steps (10% of the batch; best of 5): {b:.4} s");
         out!("(c) one training iteration (50,000 steps, rollouts included; best of 3): {c:.2} s");
         out!("(d) rollouts: {d:.0} steps/s ({rollout_steps} steps in {rollout_s:.2} s)");
         out!(
