@@ -198,16 +198,18 @@ impl RowSums {
     /// Every block's sums added up in block order, into the gradient.
     fn finish(&self, rows: usize, grad: &mut [f32]) {
         let blocks = gemm::reduction_blocks(rows).count();
+        // Each element's blocks in order; the elements in parallel pieces.
+        const PIECE: usize = 4096;
         let mut total = vec![0.0f32; CHAINS];
-        for (q, part) in self.chains[..blocks * CHAINS].chunks_exact(CHAINS).enumerate() {
-            if q == 0 {
-                total.copy_from_slice(part);
-            } else {
-                for (t, &x) in total.iter_mut().zip(part) {
+        total.par_chunks_mut(PIECE).enumerate().for_each(|(i, out)| {
+            let at = i * PIECE..i * PIECE + out.len();
+            out.copy_from_slice(&self.chains[at.clone()]);
+            for part in self.chains[..blocks * CHAINS].chunks_exact(CHAINS).skip(1) {
+                for (t, &x) in out.iter_mut().zip(&part[at.clone()]) {
                     *t += x;
                 }
             }
-        }
+        });
         let (wx_wh, rest) = total.split_at(H2 * GATES + LSTM * GATES);
         let (w2t, w1) = rest.split_at(H2 * H1);
         grad[layout::W_LSTM].copy_from_slice(wx_wh);
@@ -285,21 +287,18 @@ pub fn forward_steps(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache, s
         let b = r.len();
         let prev = pack.prev_rows(t);
         let span = prev.start * LSTM..prev.end * LSTM;
-        if t > 0 {
-            cache.h_prev[r.start * LSTM..r.end * LSTM].copy_from_slice(&cache.h[span.clone()]);
-        } else {
-            cache.h_prev[r.start * LSTM..r.end * LSTM].fill(0.0);
-        }
         let (c_before, c_rest) = cache.c.split_at_mut(r.start * LSTM);
-        let c_prev: Option<&[f32]> = (t > 0).then(|| &c_before[span]);
+        let c_prev: Option<&[f32]> = (t > 0).then(|| &c_before[span.clone()]);
+        let (h_before, h_rest) = cache.h.split_at_mut(r.start * LSTM);
+        let h_then: Option<&[f32]> = (t > 0).then(|| &h_before[span]);
         let g = step_group(b);
         let at = |width: usize| r.start * width..r.end * width;
         cache.gates[at(GATES)]
             .par_chunks_mut(g * GATES)
             .zip(c_rest[..b * LSTM].par_chunks_mut(g * LSTM))
             .zip(cache.tc[at(LSTM)].par_chunks_mut(g * LSTM))
-            .zip(cache.h[at(LSTM)].par_chunks_mut(g * LSTM))
-            .zip(cache.h_prev[at(LSTM)].par_chunks(g * LSTM))
+            .zip(h_rest[..b * LSTM].par_chunks_mut(g * LSTM))
+            .zip(cache.h_prev[at(LSTM)].par_chunks_mut(g * LSTM))
             .zip(cache.x[at(OBS_DIM)].par_chunks_mut(g * OBS_DIM))
             .zip(obs[at(OBS_DIM)].par_chunks(g * OBS_DIM))
             .zip(cache.h1[at(H1)].par_chunks_mut(g * H1))
@@ -313,6 +312,11 @@ pub fn forward_steps(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache, s
                 dense_block(h1, &w2, b2, h2, true);
                 dense_block(h2, &wx, bz, z, false);
                 let rows = hp.len() / LSTM;
+                // h_{t-1} of the group's rows (kept for the backward).
+                match h_then {
+                    Some(h) => hp.copy_from_slice(&h[gi * g * LSTM..][..rows * LSTM]),
+                    None => hp.fill(0.0),
+                }
                 if t > 0 {
                     gemm_packed(1.0, Mat::new(hp, rows, LSTM), &wh, 1.0, z);
                 }
