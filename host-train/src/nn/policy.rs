@@ -266,6 +266,10 @@ pub fn forward_begin(pack: &Packed, obs: &[f32], cache: &mut Cache) {
 /// after [`forward_begin`] and the steps before them: every row's values depend on its own row and its
 /// trajectory's earlier steps only, so a pass in pieces gives the bits of one pass (tested).
 pub fn forward_steps(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache, steps: Range<usize>) {
+    on_pool(|| forward_steps_here(p, pack, obs, cache, steps))
+}
+
+fn forward_steps_here(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache, steps: Range<usize>) {
     let rows = pack.offsets[steps.start]..pack.offsets[steps.end];
     let part = |width: usize| rows.start * width..rows.end * width;
     // Step by step, each step one parallel pass over groups of its rows; each group takes its rows through
@@ -345,6 +349,10 @@ pub fn forward_steps(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache, s
 
 /// Backward: the gradient (written into `grad`, length N_PARAMS) of Σ_rows dmu · mu.
 pub fn backward(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut [f32]) {
+    on_pool(|| backward_here(p, pack, cache, dmu, grad))
+}
+
+fn backward_here(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut [f32]) {
     let rows = cache.rows;
     assert!(grad.len() == N_PARAMS && dmu.len() == rows * ACT);
     grad.fill(0.0);
@@ -469,6 +477,10 @@ pub fn backward(p: &[f32], pack: &Packed, cache: &Cache, dmu: &[f32], grad: &mut
 /// Forward-mode: the tangent dmu (rows × 2) of the mean in parameter direction `v`, around the point whose
 /// activations are in `cache`.
 pub fn tangent(p: &[f32], pack: &Packed, cache: &Cache, v: &[f32]) -> Vec<f32> {
+    on_pool(|| tangent_here(p, pack, cache, v))
+}
+
+fn tangent_here(p: &[f32], pack: &Packed, cache: &Cache, v: &[f32]) -> Vec<f32> {
     let rows = cache.rows;
     // The backward pass's buffers have the shapes needed here, and the two never run at once on a cache.
     let mut guard = cache.scratch.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
@@ -576,6 +588,15 @@ pub fn tangent(p: &[f32], pack: &Packed, cache: &Cache, v: &[f32]) -> Vec<f32> {
         &mut dmu,
     );
     dmu
+}
+
+/// Runs `f` on one of rayon's threads. A pass is hundreds of small parallel steps (one or two per time step);
+/// from a thread outside the pool each would be handed to the pool and waited for, while from one of its
+/// threads each splits in place and the other threads steal its halves. Forward + backward of `rpl-train
+/// bench`'s (a), interleaved on the AMD EPYC of session 17 (a noisy host): median 0.177 s against 0.182 s over
+/// 20 rounds, 0.163 s against 0.170 s over 12.
+fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    rayon::scope(|_| f())
 }
 
 /// Rows per parallel group of one time step (at least 16; about two groups per thread). The grouping does
