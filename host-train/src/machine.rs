@@ -85,3 +85,20 @@ pub fn gemm_gflops(n: usize) -> f64 {
         .fold(f64::INFINITY, f64::min);
     2.0 * (n as f64).powi(3) / best / 1e9
 }
+
+/// Keeps freed memory in the process for the next allocation (glibc only; elsewhere nothing changes). glibc
+/// serves every allocation over 32 MB (its largest mmap threshold) with a fresh mmap and returns it on free,
+/// so each training iteration's batch-sized buffers (51 MB per 256 floats a row over 50,000 rows) came back as
+/// new pages to fault in and zero: about 7% of an iteration's samples were page faults and page clearing
+/// (`perf record` of `rpl-train train --batch-steps 50000`, AMD EPYC, session 17). With mmap off and the
+/// heap never trimmed, `rpl-train bench` ran (c) in 1.41-1.53 s against 1.54-1.58 s, three rounds interleaved
+/// (the same bits: where memory lies changes no arithmetic). The cost: the process keeps its peak heap until
+/// it ends.
+pub fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets allocator parameters; it is called before any thread is started.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_MAX, 0);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, libc::c_int::MAX);
+    }
+}

@@ -1212,6 +1212,7 @@ fn fmt_m(x: Option<f32>) -> String {
 }
 
 fn main() -> ExitCode {
+    rpl_train::machine::keep_freed_memory();
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
