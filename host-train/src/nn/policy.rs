@@ -616,13 +616,10 @@ mod tests {
     use super::*;
     use crate::nn::column_sums;
 
-    fn pseudo(n: usize, seed: u64) -> Vec<f32> {
-        let mut s = seed;
+    /// Values in [-1, 1) spread by a multiplicative hash.
+    fn spread(n: usize, seed: usize) -> Vec<f32> {
         (0..n)
-            .map(|_| {
-                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-                (s >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
-            })
+            .map(|k| (((k + seed) * 2_654_435_761) % 1000) as f32 / 500.0 - 1.0)
             .collect()
     }
 
@@ -637,8 +634,8 @@ mod tests {
         for lengths in [&[300usize, 290, 260, 250, 240, 200, 130, 77, 9, 1][..], &[400, 300, 3]] {
             let pack = Packed::new(lengths);
             let rows = pack.rows();
-            let obs = pseudo(rows * OBS_DIM, 1);
-            let dmu = pseudo(rows * ACT, 2);
+            let obs = spread(rows * OBS_DIM, 1);
+            let dmu = spread(rows * ACT, 7);
             for threads in [1, 3] {
                 let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
                 let mut cache = Cache::default();
@@ -649,39 +646,17 @@ mod tests {
                 });
                 let s = cache.scratch.lock().unwrap();
                 let mut want = vec![0.0f32; N_PARAMS];
-                let (wx, wh) = want[layout::W_LSTM].split_at_mut(H2 * GATES);
-                gemm(
-                    1.0,
-                    Mat::new(&cache.h2, rows, H2).t(),
+                let product = |a: Mat<'_>, b: Mat<'_>, c: &mut [f32]| gemm(1.0, a, b, 0.0, c, b.cols);
+                let (dz, dh2, dh1) = (
                     Mat::new(&s.dz, rows, GATES),
-                    0.0,
-                    wx,
-                    GATES,
-                );
-                gemm(
-                    1.0,
-                    Mat::new(&cache.h_prev, rows, LSTM).t(),
-                    Mat::new(&s.dz, rows, GATES),
-                    0.0,
-                    wh,
-                    GATES,
-                );
-                gemm(
-                    1.0,
-                    Mat::new(&cache.h1, rows, H1).t(),
                     Mat::new(&s.dh2, rows, H2),
-                    0.0,
-                    &mut want[layout::W2],
-                    H2,
-                );
-                gemm(
-                    1.0,
-                    Mat::new(&cache.x, rows, OBS_DIM).t(),
                     Mat::new(&s.dh1, rows, H1),
-                    0.0,
-                    &mut want[layout::W1],
-                    H1,
                 );
+                let (wx, wh) = want[layout::W_LSTM].split_at_mut(H2 * GATES);
+                product(Mat::new(&cache.h2, rows, H2).t(), dz, wx);
+                product(Mat::new(&cache.h_prev, rows, LSTM).t(), dz, wh);
+                product(Mat::new(&cache.h1, rows, H1).t(), dh2, &mut want[layout::W2]);
+                product(Mat::new(&cache.x, rows, OBS_DIM).t(), dh1, &mut want[layout::W1]);
                 column_sums(&s.dz, rows, GATES, &mut want[layout::B_LSTM]);
                 column_sums(&s.dh2, rows, H2, &mut want[layout::B2]);
                 column_sums(&s.dh1, rows, H1, &mut want[layout::B1]);
