@@ -233,6 +233,41 @@ fn a_sharded_run_is_the_same_on_any_thread_count() {
     let _ = std::fs::remove_dir_all(&base);
 }
 
+/// Shards with no rows in the Fisher's share, or none at all (more shards than a small batch has every tenth
+/// trajectory, or trajectories), train like any other: their sums are zero. Until session 17 a product over no
+/// rows panicked (`rpl-train train --batch-steps 1000 --shards 16`).
+#[test]
+fn a_run_with_empty_shards_trains() {
+    let base = std::env::temp_dir().join(format!("rpl-train-empty-shards-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let (one, two) = (base.join("one"), base.join("two"));
+    for (dir, threads) in [(&one, "1"), (&two, "2")] {
+        let common = [
+            "--scenes",
+            "corridor",
+            "--batch-steps",
+            "600",
+            "--seed",
+            "5",
+            "--shards",
+            "24",
+        ];
+        let d = dir.to_str().unwrap();
+        run_cli(
+            &[
+                &["train", "--out", d, "--iterations", "2", "--threads", threads][..],
+                &common,
+            ]
+            .concat(),
+        );
+    }
+    assert_eq!(
+        std::fs::read(one.join("checkpoint.bin")).unwrap(),
+        std::fs::read(two.join("checkpoint.bin")).unwrap()
+    );
+    let _ = std::fs::remove_dir_all(&base);
+}
+
 /// `--select-every`: the best policy by its training-scene score is kept beside the run, and the run itself is
 /// the one without selection, bit for bit.
 #[test]

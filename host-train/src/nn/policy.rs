@@ -198,18 +198,20 @@ impl RowSums {
     /// Every block's sums added up in block order, into the gradient.
     fn finish(&self, rows: usize, grad: &mut [f32]) {
         let blocks = gemm::reduction_blocks(rows).count();
-        // Each element's blocks in order; the elements in parallel pieces.
+        // Each element's blocks in order; the elements in parallel pieces. No rows: sums of nothing, zero.
         const PIECE: usize = 4096;
         let mut total = vec![0.0f32; CHAINS];
-        total.par_chunks_mut(PIECE).enumerate().for_each(|(i, out)| {
-            let at = i * PIECE..i * PIECE + out.len();
-            out.copy_from_slice(&self.chains[at.clone()]);
-            for part in self.chains[..blocks * CHAINS].chunks_exact(CHAINS).skip(1) {
-                for (t, &x) in out.iter_mut().zip(&part[at.clone()]) {
-                    *t += x;
+        if blocks > 0 {
+            total.par_chunks_mut(PIECE).enumerate().for_each(|(i, out)| {
+                let at = i * PIECE..i * PIECE + out.len();
+                out.copy_from_slice(&self.chains[at.clone()]);
+                for part in self.chains[..blocks * CHAINS].chunks_exact(CHAINS).skip(1) {
+                    for (t, &x) in out.iter_mut().zip(&part[at.clone()]) {
+                        *t += x;
+                    }
                 }
-            }
-        });
+            });
+        }
         let (wx_wh, rest) = total.split_at(H2 * GATES + LSTM * GATES);
         let (w2t, w1) = rest.split_at(H2 * H1);
         grad[layout::W_LSTM].copy_from_slice(wx_wh);
@@ -621,6 +623,21 @@ mod tests {
         (0..n)
             .map(|k| (((k + seed) * 2_654_435_761) % 1000) as f32 / 500.0 - 1.0)
             .collect()
+    }
+
+    /// A batch of no rows (a shard's Fisher share can be empty) passes through forward, backward and tangent:
+    /// no mean actions, a zero gradient, an empty tangent.
+    #[test]
+    fn an_empty_batch_gives_a_zero_gradient() {
+        let theta = rpl_core::PolicyWeights::pseudorandom(5, 1.0).flat.to_vec();
+        let pack = Packed::new(&[]);
+        let mut cache = Cache::default();
+        forward(&theta, &pack, &[], &mut cache);
+        assert!(cache.mu.is_empty());
+        let mut grad = vec![1.0f32; N_PARAMS];
+        backward(&theta, &pack, &cache, &[], &mut grad);
+        assert!(grad.iter().all(|&g| g == 0.0));
+        assert!(tangent(&theta, &pack, &cache, &theta).is_empty());
     }
 
     /// The backward's weight and bias gradients, taken block of rows by block beside the steps, are the bits of

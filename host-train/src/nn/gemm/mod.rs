@@ -422,6 +422,13 @@ fn gemm_with(isa: Isa, alpha: f32, a: Mat<'_>, b: Mat<'_>, beta: f32, c: &mut [f
     if m == 0 || n == 0 {
         return;
     }
+    if k == 0 {
+        // Chains of no terms (a weight gradient over an empty shard): α·0 + β·c. A's data may be empty.
+        for o in &mut c[..m * n] {
+            *o = epilogue(alpha, 0.0, beta, *o);
+        }
+        return;
+    }
     if k >= REDUCE_K {
         return reduce(isa, alpha, a, b, beta, c);
     }
@@ -678,6 +685,8 @@ mod tests {
             (64, REDUCE_K + 700, 40),
             (27, 2 * K_BLOCK + 3, 17),
             (REDUCE_ROWS + 5, REDUCE_K, 2),
+            // No inner dimension (a weight gradient over an empty shard), C taller than a block of rows.
+            (300, 0, 33),
         ];
         let pools: Vec<_> = [1, 3]
             .into_iter()
