@@ -142,11 +142,7 @@ struct Grads<'a> {
 impl Grads<'_> {
     /// Rows `rs` (from `base` on) of the rows × `width` buffer `m`.
     fn rows<'m>(&self, m: &'m [f32], width: usize, rs: &Range<usize>) -> Mat<'m> {
-        Mat::new(
-            &m[(rs.start - self.base) * width..(rs.end - self.base) * width],
-            rs.len(),
-            width,
-        )
+        rows_of(m, width, &(rs.start - self.base..rs.end - self.base))
     }
 }
 
@@ -318,13 +314,13 @@ fn forward_steps_here(p: &[f32], pack: &Packed, obs: &[f32], cache: &mut Cache, 
                 dense_block(h1, &w2, b2, h2, true);
                 dense_block(h2, &wx, bz, z, false);
                 let rows = hp.len() / LSTM;
-                // h_{t-1} of the group's rows (kept for the backward).
+                // h_{t-1} of the group's rows (kept for the backward), and z += h_{t-1} Wh.
                 match h_then {
-                    Some(h) => hp.copy_from_slice(&h[gi * g * LSTM..][..rows * LSTM]),
+                    Some(h) => {
+                        hp.copy_from_slice(&h[gi * g * LSTM..][..rows * LSTM]);
+                        gemm_packed(1.0, Mat::new(hp, rows, LSTM), &wh, 1.0, z);
+                    }
                     None => hp.fill(0.0),
-                }
-                if t > 0 {
-                    gemm_packed(1.0, Mat::new(hp, rows, LSTM), &wh, 1.0, z);
                 }
                 for j in 0..rows {
                     let c_prev = c_prev.map(|p| &p[(gi * g + j) * LSTM..(gi * g + j + 1) * LSTM]);

@@ -487,10 +487,7 @@ pub fn block_chains(products: &[Shared<'_, '_>], out: &mut [&mut [&mut [f32]]]) 
 /// [`reduce_sums`] of several A's (the same k) against one B, whose panels are packed once for all of them:
 /// the chains of each Aᵢ B, the same bits as one product at a time.
 fn reduce_sums_shared(isa: Isa, a_list: &[Mat<'_>], b: Mat<'_>) -> Vec<Vec<f32>> {
-    let blocks: Vec<Range<usize>> = (0..b.rows)
-        .step_by(K_BLOCK)
-        .map(|l0| l0..b.rows.min(l0 + K_BLOCK))
-        .collect();
+    let blocks: Vec<Range<usize>> = reduction_blocks(b.rows).collect();
     let mut out: Vec<Vec<f32>> = a_list.iter().map(|a| vec![0.0f32; a.rows * b.cols]).collect();
     chains(
         isa,
