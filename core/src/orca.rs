@@ -184,6 +184,9 @@ pub struct Orca {
     pub time_horizon_obstacles: f32,
     /// Safety margin added to the sum of the radii against agents and to the radius against walls (m).
     pub margin: f32,
+    /// The share of avoiding each agent this one takes: RVO2's reciprocal rule is 0.5 (the default); 1 takes
+    /// all of it (the other is expected not to move aside).
+    pub responsibility: f32,
     pub dt: f32,
 }
 
@@ -199,6 +202,7 @@ impl Orca {
             time_horizon: 2.0,
             time_horizon_obstacles: 1.0,
             margin: 0.0,
+            responsibility: 0.5,
             dt,
         }
     }
@@ -339,7 +343,7 @@ impl Orca {
                 u = mul(unit_w, r * inv_dt - w_len);
             }
             lines.push(Line {
-                point: add(velocity, mul(u, 0.5)),
+                point: add(velocity, mul(u, self.responsibility)),
                 direction,
             });
         }

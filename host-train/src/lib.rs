@@ -8,6 +8,7 @@
 //! - [`scene`]: scenes (recorded crowds, the embedded corridor) and how an episode is drawn (Algorithm 1).
 //! - [`sim`]: the episode loop: sensing with the paper's noise, rpl-core's kinematics, termination, reward.
 //! - [`machine`]: the CPU a figure was measured on (name, vector features, matrix product rate).
+//! - [`crowd_fit`]: the human-like people fitted to how the recorded people avoid each other.
 //! - [`eval`]: the paper's evaluation (Tables II-III): rates, time to goal, D_ped, D_com.
 //! - [`nn`]: the trainable policy and value networks (forward, backward through time, forward-mode).
 //! - [`orca`]: the ORCA (RVO2) baseline planner.
@@ -20,6 +21,7 @@
 //! - [`plot`]: episodes drawn like the paper's Fig. 4.
 
 pub mod cluster;
+pub mod crowd_fit;
 pub mod data;
 pub mod eval;
 pub mod imitate;

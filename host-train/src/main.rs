@@ -10,6 +10,7 @@ use rpl_train::scene::{registry, EpisodeConfig, GroupMates, Mode};
 use rpl_train::search::{Foresight, GuardedPolicy, Knows, SearchPlanner};
 use rpl_train::sim::companion::CompanionPace;
 use rpl_train::sim::crowd::Pedestrians;
+use rpl_train::sim::human::HumanModel;
 use rpl_train::sim::Simulator;
 use std::path::PathBuf;
 
@@ -103,10 +104,15 @@ struct WorldArgs {
     /// The replayed person's group mates (ETH, Hotel): leave the scene or stay as pedestrians.
     #[arg(long, value_enum, default_value = "leave")]
     group_mates: GroupMates,
-    /// Pedestrians replayed as recorded (the paper's), reacting to the robot (rpl_train::sim::crowd), or
-    /// `mixed`: each episode one of the two with equal odds.
+    /// Pedestrians replayed as recorded (the paper's), reacting to the robot all around (rpl_train::sim::crowd,
+    /// the optimistic bound), `human`: reacting as recorded people do (rpl_train::sim::human), or `mixed` /
+    /// `mixed-human`: each episode replayed or the other kind with equal odds.
     #[arg(long, value_enum, default_value = "replay")]
     pedestrians: Pedestrians,
+    /// The human-like people's model as JSON (`rpl-train fit-crowd` writes one; default: the fitted model
+    /// built in, `docs/crowd-model.md`).
+    #[arg(long, value_parser = human_model_file)]
+    human_model: Option<HumanModel>,
     /// The simulator's model of the robot's tracker: `ideal` sees everyone in the detector's view and range;
     /// `occluding` also hides a pedestrian wholly behind a nearer person (research, session 9); `all-around` sees
     /// everyone within the detector's range all around, as a second laser facing back would (research, session 10).
@@ -125,6 +131,7 @@ impl WorldArgs {
             pace: self.pace,
             group_mates: self.group_mates,
             pedestrians: self.pedestrians,
+            human: self.human_model.unwrap_or_default(),
             tracker: self.tracker_model,
             base: self.base,
         }
@@ -307,6 +314,10 @@ fn finite_positive(s: &str) -> Result<f32, String> {
     }
 }
 
+fn human_model_file(s: &str) -> Result<HumanModel, String> {
+    HumanModel::read(std::path::Path::new(s))
+}
+
 fn observation_layout(s: &str) -> Result<Layout, String> {
     Layout::from_name(s).ok_or_else(|| format!("{s:?} is not an observation layout (paper, motion)"))
 }
@@ -403,6 +414,30 @@ struct SweepOrcaArgs {
     threads: usize,
 }
 
+/// The options of `rpl-train fit-crowd`.
+#[derive(clap::Args)]
+struct FitCrowdArgs {
+    #[arg(long, env = "RPL_DATA_DIR")]
+    data: PathBuf,
+    /// Where to write model.json (for --human-model), fit.json and table.md.
+    #[arg(long)]
+    out: PathBuf,
+    /// Rounds of coordinate descent over the regular profile's parameters.
+    #[arg(long, default_value_t = 2)]
+    rounds: usize,
+    /// The seed of the profiles drawn per window.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Where each window's person heads for (window-end: the fit's protocol).
+    #[arg(long, value_enum, default_value = "window-end")]
+    goal: rpl_train::crowd_fit::GoalKind,
+    /// Only evaluate this model file (no fit): its rows beside the baselines'.
+    #[arg(long, value_parser = human_model_file)]
+    evaluate: Option<HumanModel>,
+}
+
 #[derive(clap::Args)]
 struct SimArgs {
     #[arg(long, default_value = "corridor")]
@@ -463,6 +498,10 @@ enum Command {
     },
     /// Run and draw episodes of a scene (the embedded `corridor` needs no data).
     Sim(SimArgs),
+    /// Fit the human-like people (`--pedestrians human`) to how the recorded people of the training scenes
+    /// avoid each other, and compare it with constant velocity, ORCA and social force on them and on ETH
+    /// (rpl_train::crowd_fit, docs/crowd-model.md).
+    FitCrowd(FitCrowdArgs),
     /// Fit the policy to a planner by DAgger (a departure from the paper: a warm start for `train
     /// --init-policy`; rpl_train::imitate).
     Imitate(ImitateArgs),
@@ -492,6 +531,13 @@ fn run(cli: Cli) -> Result<(), String> {
         Command::Eval(args) => eval(args),
         Command::Sim(args) => sim(args),
         Command::Imitate(args) => imitate(args),
+        Command::FitCrowd(a) => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(a.threads)
+                .build()
+                .map_err(|e| e.to_string())?;
+            pool.install(|| rpl_train::crowd_fit::command(&a.data, &a.out, a.rounds, a.seed, a.evaluate, a.goal))
+        }
     }
 }
 

@@ -263,8 +263,7 @@ impl SearchPlanner {
             self.field = Some(GoalField::new(grid, view.goal, p.goal_radius, p.obs_collision));
         }
         // The true future of reactive people is their simulated reaction to each candidate path.
-        let simulate_crowd =
-            self.foresight.knows_the_future() && ep.crowd().kind == crate::sim::crowd::Motion::Reactive;
+        let simulate_crowd = self.foresight.knows_the_future() && ep.crowd().kind != crate::sim::crowd::Motion::Replay;
         let known = self.foresight.knows(view);
         // Only what the robot can reach in the horizon matters: within v̄_T per step (plus the collision
         // distance) of where it stands. Dropping the rest changes no score and saves most of the work.
@@ -442,6 +441,7 @@ mod tests {
             max_steps: 300,
             person: None,
             crowd,
+            human: crate::sim::human::HumanModel::FITTED,
             tracker: crate::sim::tracker::TrackerModel::Ideal,
             base: crate::sim::base::BaseModel::Ideal,
         };

@@ -104,6 +104,62 @@ fn episodes_do_not_depend_on_the_thread_count() {
     assert!(matches!(scene.kind, SceneKind::Recorded { .. }));
 }
 
+#[test]
+fn human_like_people_do_not_depend_on_the_thread_count_and_some_give_way() {
+    use rpl_train::sim::crowd::Pedestrians;
+    use rpl_train::sim::human::HumanModel;
+    let Some((scene, _)) = load("eth") else { return };
+    let sim = Simulator::new(&scene, Params::PAPER);
+    // The guesses the fit starts from (people who notice within 4 m): more of them give way than the fitted.
+    for human in [HumanModel::FITTED, HumanModel::START] {
+        let config = EpisodeConfig {
+            pedestrians: Pedestrians::Human,
+            human,
+            ..EpisodeConfig::default()
+        };
+        let one = run_batch(&sim, &config, 11, 24, 1, || Straight).unwrap();
+        let two = run_batch(&sim, &config, 11, 24, 2, || Straight).unwrap();
+        for (a, b) in one.iter().zip(two.iter()) {
+            assert_eq!(a.outcome, b.outcome);
+            assert_eq!(a.total_reward.to_bits(), b.total_reward.to_bits());
+            assert!(a.poses.iter().zip(b.poses.iter()).all(|(p, q)| p == q));
+        }
+        // Against replayed people: the same episodes (the straight robot drives the same path), and in some
+        // the nearest approach differs (somebody reacted).
+        let replay = run_batch(&sim, &EpisodeConfig::default(), 11, 24, 1, || Straight).unwrap();
+        let differ = one
+            .iter()
+            .zip(&replay)
+            .filter(|(a, b)| a.min_pedestrian_distance != b.min_pedestrian_distance)
+            .count();
+        assert!(differ > 0, "nobody reacted");
+    }
+}
+
+/// The fit's protocol on held-out ETH: the fitted model predicts the recordings better than constant
+/// velocity, plain ORCA and social force on ADE (its table: docs/crowd-model.md).
+#[test]
+fn the_fitted_crowd_beats_the_baselines_on_eth_ade() {
+    use rpl_train::crowd_fit::{all_windows, table_rows, FitScene, GoalKind};
+    use rpl_train::sim::human::HumanModel;
+    let Some((scene, _)) = load("eth") else { return };
+    let scenes = vec![FitScene::new(&scene)];
+    let windows = all_windows(&scenes, 0.1, GoalKind::WindowEnd);
+    assert!(windows.len() > 500, "{}", windows.len());
+    let rows = table_rows(&scenes, &windows, &HumanModel::FITTED, 0, 0.1);
+    // Rows: the recordings, constant velocity, ORCA, social force, fitted (regular), fitted (drawn).
+    let fitted = rows[5].ade_m;
+    for baseline in &rows[1..4] {
+        assert!(
+            fitted < baseline.ade_m,
+            "{} {} against {fitted}",
+            baseline.model,
+            baseline.ade_m
+        );
+    }
+    assert_eq!(rows[0].ks_min_distance, 0.0);
+}
+
 /// The measurement behind the decision that a replayed person's group mates leave the scene
 /// (`rpl_train::scene`): at the person's first step, how far are the mates who are present?
 #[test]

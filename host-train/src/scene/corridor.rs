@@ -95,6 +95,7 @@ pub(super) fn sample_episode<R: Rng>(params: &Params, scn: bool, pace: Companion
         max_steps: 200,
         person: None,
         crowd: crate::sim::crowd::Motion::Replay,
+        human: crate::sim::human::HumanModel::FITTED,
         tracker: crate::sim::tracker::TrackerModel::Ideal,
         base: crate::sim::base::BaseModel::Ideal,
     }

@@ -6,6 +6,7 @@ pub mod registry;
 use crate::sim::base::BaseModel;
 use crate::sim::companion::CompanionPace;
 use crate::sim::crowd::{Motion, Pedestrians};
+use crate::sim::human::HumanModel;
 use crate::sim::tracker::TrackerModel;
 use crate::track::Track;
 use crate::world::grid::OccupancyGrid;
@@ -92,6 +93,8 @@ pub struct EpisodeConfig {
     pub pace: CompanionPace,
     pub group_mates: GroupMates,
     pub pedestrians: Pedestrians,
+    /// The model of human-like people (`--pedestrians human`; `--human-model FILE`).
+    pub human: HumanModel,
     /// The simulator's model of the robot's tracker (`--tracker-model`).
     pub tracker: TrackerModel,
     /// The simulator's model of the robot's base (`--base`).
@@ -114,6 +117,8 @@ pub struct EpisodeSpec {
     pub person: Option<u32>,
     /// How the pedestrians move.
     pub crowd: Motion,
+    /// How human-like pedestrians notice and avoid the robot ([`Motion::Human`]).
+    pub human: HumanModel,
     /// What the robot's tracker is taken to see.
     pub tracker: TrackerModel,
     /// How the robot's base follows its commands.
@@ -161,6 +166,7 @@ impl Scene {
         let crowd = config.pedestrians.draw(rng);
         spec.map(|s| EpisodeSpec {
             crowd,
+            human: config.human,
             tracker: config.tracker,
             base: config.base,
             ..s
@@ -246,6 +252,7 @@ fn recorded_episode<R: Rng>(
         max_steps,
         person: Some(me.id),
         crowd: Motion::Replay,
+        human: HumanModel::FITTED,
         tracker: TrackerModel::Ideal,
         base: BaseModel::Ideal,
     })

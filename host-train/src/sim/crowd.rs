@@ -1,4 +1,6 @@
-//! The pedestrians of an episode: replayed (the paper's) or reacting to the robot (a named departure).
+//! The pedestrians of an episode: replayed (the paper's), reacting to the robot (a named departure, the
+//! optimistic bound: everyone notices it all around and gives way), or reacting as recorded people do
+//! ([`Pedestrians::Human`], [`super::human`]: noticing it only in view, late, and not everyone).
 //!
 //! [`Pedestrians::Replay`] moves everyone along their recording whatever the robot does (Algorithm 1).
 //! [`Pedestrians::Reactive`] lets each person give way as people in the street do, then rejoin the
@@ -11,7 +13,13 @@
 //! ORCA leaves unchanged moves exactly by their preferred step, so with no robot near and no offset left they
 //! follow their recording bit for bit. People do not avoid each other (their recordings already do) nor the
 //! walls (offsets are small and decay); the companion is unchanged.
+//!
+//! [`Pedestrians::Human`] moves people the same way (their recording plus an offset that decays), but each
+//! person notices the robot as [`super::human`] says (in their field of view and range, after a delay, by
+//! profile) and responds with the model fitted to the recordings ([`HumanModel`]). With no robot noticed and
+//! no offset left they too follow their recording bit for bit.
 
+use super::human::{keep_right, Awareness, HumanModel, Profile};
 use crate::orca::{Neighbour, Orca};
 use crate::track::Track;
 use rpl_core::Point;
@@ -27,6 +35,10 @@ pub enum Pedestrians {
     /// Each episode draws one of the two with equal odds (a training curriculum: a policy that meets only
     /// people who react learns that everyone gives way).
     Mixed,
+    /// Reacting as recorded people do ([`super::human`]): in view, late, by profile, then rejoining their paths.
+    Human,
+    /// Each episode draws replayed or human-like people with equal odds.
+    MixedHuman,
 }
 
 /// How the people of one episode move.
@@ -35,6 +47,7 @@ pub enum Motion {
     #[default]
     Replay,
     Reactive,
+    Human,
 }
 
 impl Pedestrians {
@@ -47,6 +60,9 @@ impl Pedestrians {
             Pedestrians::Reactive => Motion::Reactive,
             Pedestrians::Mixed if rng.random_bool(0.5) => Motion::Reactive,
             Pedestrians::Mixed => Motion::Replay,
+            Pedestrians::Human => Motion::Human,
+            Pedestrians::MixedHuman if rng.random_bool(0.5) => Motion::Human,
+            Pedestrians::MixedHuman => Motion::Replay,
         }
     }
 }
@@ -57,8 +73,6 @@ pub const REJOIN_S: f32 = 1.0;
 pub const REACT_WITHIN: f32 = 3.0;
 /// The distance a person keeps from the robot's centre (m): the 0.4 m collision distance and 0.1 m of room.
 pub const CLEARANCE: f32 = 0.5;
-/// How far a person who must give way turns their preferred velocity to the right (rad; 5°).
-pub const KEEP_RIGHT_RAD: f32 = 5.0 * core::f32::consts::PI / 180.0;
 /// Offsets below this (m) are gone: the person is back on their recording.
 const ON_PATH: f32 = 1e-3;
 
@@ -69,15 +83,33 @@ pub struct Crowd {
     offsets: Vec<Point>,
     /// Offsets one step earlier (for velocities).
     previous: Vec<Point>,
+    /// Human-like people only: the model, each person's profile and their awareness of the robot.
+    model: HumanModel,
+    profiles: Vec<Profile>,
+    aware: Vec<Awareness>,
 }
 
 impl Crowd {
-    pub fn new(kind: Motion, people: usize) -> Self {
+    /// The crowd of `tracks`; human-like people draw their profiles from `seed` (the episode's) and their ids.
+    pub fn new(kind: Motion, tracks: &[Track], model: &HumanModel, seed: u64) -> Self {
+        let people = tracks.len();
+        let human = kind == Motion::Human;
         Crowd {
             kind,
             offsets: vec![Point::default(); people],
             previous: vec![Point::default(); people],
+            model: *model,
+            profiles: match human {
+                true => tracks.iter().map(|t| model.profile_of(seed, t.id)).collect(),
+                false => Vec::new(),
+            },
+            aware: vec![Awareness::default(); if human { people } else { 0 }],
         }
+    }
+
+    /// Person `i`'s behaviour profile (human-like people only).
+    pub fn profile(&self, i: usize) -> Option<Profile> {
+        self.profiles.get(i).copied()
     }
 
     /// Person `i`'s position at `step`, if present.
@@ -138,6 +170,22 @@ impl Crowd {
             rejoin = Point::default();
         }
         let here = Point::new(now.x + o.x, now.y + o.y);
+        if self.kind == Motion::Human {
+            let Some(p) = self.model.params(self.profiles[i]) else {
+                // Impassive: never gives way (and never has an offset).
+                self.offsets[i] = rejoin;
+                return;
+            };
+            if !self.aware[i].update(p, here, current, robot, dt) {
+                self.offsets[i] = rejoin;
+                return;
+            }
+            let target = Point::new(next.x + rejoin.x, next.y + rejoin.y);
+            let preferred = Point::new((target.x - here.x) / dt, (target.y - here.y) / dt);
+            let v = p.next_velocity(here, current, preferred, &[p.neighbour(robot, robot_velocity)], dt);
+            self.offsets[i] = Point::new(here.x + v.x * dt - next.x, here.y + v.y * dt - next.y);
+            return;
+        }
         if here.distance(robot) >= REACT_WITHIN {
             self.offsets[i] = rejoin;
             return;
@@ -174,12 +222,6 @@ impl Crowd {
     }
 }
 
-/// `v` turned clockwise by [`KEEP_RIGHT_RAD`].
-fn keep_right(v: Point) -> Point {
-    let (s, c) = (libm::sinf(KEEP_RIGHT_RAD), libm::cosf(KEEP_RIGHT_RAD));
-    Point::new(c * v.x + s * v.y, c * v.y - s * v.x)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -196,7 +238,7 @@ mod tests {
     #[test]
     fn with_no_robot_near_they_follow_their_recording_exactly() {
         let tracks = walker();
-        let mut c = Crowd::new(Motion::Reactive, 1);
+        let mut c = Crowd::new(Motion::Reactive, &tracks, &HumanModel::FITTED, 0);
         for k in 0..100 {
             c.advance(&tracks, k, Point::new(0.0, 5.0), Point::default(), 0.1);
             assert_eq!(c.position(&tracks, 0, k + 1), tracks[0].at(k + 1));
@@ -207,7 +249,7 @@ mod tests {
     fn they_give_way_to_a_robot_standing_on_their_path_and_rejoin_it() {
         let tracks = walker();
         let robot = Point::new(0.0, 0.0);
-        let mut c = Crowd::new(Motion::Reactive, 1);
+        let mut c = Crowd::new(Motion::Reactive, &tracks, &HumanModel::FITTED, 0);
         let mut closest = f32::INFINITY;
         let mut max_offset = 0.0f32;
         let mut leftmost = f32::NEG_INFINITY;
@@ -228,8 +270,76 @@ mod tests {
         let end = c.position(&tracks, 0, 100).unwrap();
         assert!(end.distance(tracks[0].at(100).unwrap()) < 0.05, "{end:?}");
         // Replayed people walk through.
-        let mut r = Crowd::new(Motion::Replay, 1);
+        let mut r = Crowd::new(Motion::Replay, &tracks, &HumanModel::FITTED, 0);
         r.advance(&tracks, 49, robot, Point::default(), 0.1);
         assert_eq!(r.position(&tracks, 0, 50), Some(robot));
+    }
+
+    /// People who notice within 4 m after 0.4 s (the fit's starting guesses): the mechanism, not the fit.
+    fn noticing(shares: [f32; 3]) -> HumanModel {
+        HumanModel {
+            shares,
+            ..HumanModel::START
+        }
+    }
+
+    #[test]
+    fn human_like_people_give_way_to_a_robot_they_see_and_rejoin_their_path() {
+        let tracks = walker();
+        let robot = Point::new(0.0, 0.0);
+        let mut c = Crowd::new(Motion::Human, &tracks, &noticing([1.0, 0.0, 0.0]), 0);
+        assert_eq!(c.profile(0), Some(Profile::Regular));
+        let mut closest = f32::INFINITY;
+        let mut first_off = None;
+        for k in 0..100 {
+            c.advance(&tracks, k, robot, Point::default(), 0.1);
+            let p = c.position(&tracks, 0, k + 1).unwrap();
+            closest = closest.min(p.distance(robot));
+            if first_off.is_none() && p != tracks[0].at(k + 1).unwrap() {
+                first_off = Some(k);
+            }
+        }
+        assert!(closest > 0.4, "closest approach {closest}");
+        // Seen within 4 m at step 17 (x = -3.96), responding from 0.4 s later (step 21), when ORCA's 2 s
+        // horizon does not bind yet: the first step off the recording comes after that, and not much later.
+        let first_off = first_off.expect("gave way");
+        assert!((21..=30).contains(&first_off), "{first_off}");
+        let end = c.position(&tracks, 0, 100).unwrap();
+        assert!(end.distance(tracks[0].at(100).unwrap()) < 0.05, "{end:?}");
+    }
+
+    #[test]
+    fn human_like_people_do_not_see_a_robot_behind_them_and_impassive_people_never_give_way() {
+        let tracks = walker();
+        // The robot follows 1 m behind the walker, at their speed: never in their view.
+        let mut c = Crowd::new(Motion::Human, &tracks, &noticing([1.0, 0.0, 0.0]), 0);
+        for k in 0..99 {
+            let p = tracks[0].at(k).unwrap();
+            c.advance(&tracks, k, Point::new(p.x - 1.0, 0.0), Point::new(1.2, 0.0), 0.1);
+            assert_eq!(c.position(&tracks, 0, k + 1), tracks[0].at(k + 1));
+        }
+        // Impassive people walk through a robot standing on their path.
+        let mut c = Crowd::new(Motion::Human, &tracks, &noticing([0.0, 1.0, 0.0]), 0);
+        assert_eq!(c.profile(0), Some(Profile::Impassive));
+        for k in 0..99 {
+            c.advance(&tracks, k, Point::default(), Point::default(), 0.1);
+            assert_eq!(c.position(&tracks, 0, k + 1), tracks[0].at(k + 1));
+        }
+    }
+
+    #[test]
+    fn scared_people_keep_a_wider_berth_than_regular_people() {
+        let tracks = walker();
+        let closest = |shares| {
+            let mut c = Crowd::new(Motion::Human, &tracks, &noticing(shares), 0);
+            (0..100)
+                .map(|k| {
+                    c.advance(&tracks, k, Point::default(), Point::default(), 0.1);
+                    c.position(&tracks, 0, k + 1).unwrap().distance(Point::default())
+                })
+                .fold(f32::INFINITY, f32::min)
+        };
+        let (regular, scared) = (closest([1.0, 0.0, 0.0]), closest([0.0, 0.0, 1.0]));
+        assert!(scared > regular + 0.2, "{scared} against {regular}");
     }
 }

@@ -15,6 +15,7 @@
 pub mod base;
 pub mod companion;
 pub mod crowd;
+pub mod human;
 pub mod tracker;
 
 use crate::scene::{EpisodeSpec, Scene};
@@ -122,7 +123,7 @@ impl<'s, 'a> Episode<'s, 'a> {
             ranges: Box::new([f32::INFINITY; N_BEAMS]),
             outcome: None,
             measured: Vec::new(),
-            crowd: Crowd::new(spec.crowd, spec.pedestrians.len()),
+            crowd: Crowd::new(spec.crowd, &spec.pedestrians, &spec.human, noise_seed),
             tracker: ViewTracker::default(),
             tracked: Vec::new(),
             slots: PedestrianSlots::default(),
@@ -447,6 +448,7 @@ mod tests {
             max_steps: 300,
             person: None,
             crowd: Motion::Replay,
+            human: crate::sim::human::HumanModel::FITTED,
             tracker: crate::sim::tracker::TrackerModel::Ideal,
             base: crate::sim::base::BaseModel::Ideal,
         };

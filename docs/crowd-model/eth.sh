@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# The README's rows of the human-like world (`--pedestrians human`) on held-out ETH: the floor, both ORCAs, the
+# ceiling and the shipped robot, both companion modes, 300 trials, seed 0; then how the floor, ORCA and the
+# shipped robot move when a choice the data cannot settle changes (docs/crowd-model/variants/*.json).
+# One JSON report per row into OUT. Usage: docs/crowd-model/eth.sh OUT [DATA]
+set -euo pipefail
+out=${1:?usage: eth.sh OUT [DATA]}
+data=${2:-${RPL_DATA_DIR:-../shared/datasets}}
+mkdir -p "$out"
+cargo build -q --release -p rpl-train
+bin=target/release/rpl-train
+row() { # name, model file or "", planner args...
+  local name=$1 model=$2; shift 2
+  for mode in scn solo; do
+    local extra=()
+    [ -n "$model" ] && extra=(--human-model "$model")
+    "$bin" eval --data "$data" --scene eth "$@" --mode "$mode" --pedestrians human "${extra[@]}" \
+      --trials 300 --seed 0 --json > "$out/$name-$mode.json"
+    echo "$name $mode"
+  done
+}
+for planner in straight orca orca-robot policy-orca-search search-true-future; do
+  case $planner in
+    orca-robot) args=(--planner orca --orca-sensing robot) ;;
+    *) args=(--planner "$planner") ;;
+  esac
+  row "human-$planner" "" "${args[@]}"
+done
+for variant in docs/crowd-model/variants/*.json; do
+  v=$(basename "$variant" .json)
+  for planner in straight orca policy-orca-search; do
+    row "$v-$planner" "$variant" --planner "$planner"
+  done
+done

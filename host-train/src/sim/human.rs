@@ -1,0 +1,370 @@
+//! People who react as recorded people do (`--pedestrians human`, a departure from the paper): the model of
+//! one walking person's response to someone they notice, fitted to how the recorded people avoid each other
+//! (`rpl-train fit-crowd`, [`crate::crowd_fit`]; the fit and its table in `docs/crowd-model.md`).
+//!
+//! A person notices someone only within a field of view of [`HumanParams::fov_deg`] around their walking
+//! direction (all around when they stand) and within [`HumanParams::range`]; they respond
+//! [`HumanParams::delay_s`] after first noticing them and stay aware of them while they are within range. An
+//! aware person's next velocity is their preferred one, approached with time constant
+//! [`HumanParams::relax_s`], through ORCA against the people they are aware of, taking the share
+//! [`HumanParams::responsibility`] of the avoidance (RVO2's reciprocal rule is 0.5) and keeping
+//! [`HumanParams::clearance`] between centres. They respond to the others' present position and velocity only.
+//!
+//! People differ ([`Profile`], after HuNavSim's behaviour profiles): `regular` people respond as above,
+//! `impassive` people never give way, `scared` people keep a wider berth and notice from farther away. Each
+//! person's profile is drawn from the episode's seed and their id ([`HumanModel::profile_of`]), with the fitted
+//! shares. Which parameters the data settles and which it cannot is in `docs/crowd-model.md`.
+
+use crate::orca::{Neighbour, Orca};
+use rpl_core::Point;
+
+/// How one kind of person notices and avoids.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct HumanParams {
+    /// The field of view, the whole angle around the walking direction (degrees).
+    pub fov_deg: f32,
+    /// Farther than this nobody is noticed (m).
+    pub range: f32,
+    /// From first noticing someone to responding (s).
+    pub delay_s: f32,
+    /// The distance kept between centres (m): ORCA's sum of radii.
+    pub clearance: f32,
+    /// ORCA's time horizon (s).
+    pub horizon: f32,
+    /// The share of the avoidance this person takes (0.5: RVO2's reciprocal rule; 1: all of it).
+    pub responsibility: f32,
+    /// The time constant of approaching the preferred velocity (s).
+    pub relax_s: f32,
+}
+
+/// A behaviour profile (HuNavSim's names).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Profile {
+    Regular,
+    /// Never gives way to anyone.
+    Impassive,
+    /// Notices from farther away and keeps a wider berth.
+    Scared,
+}
+
+impl Profile {
+    pub const ALL: [Profile; 3] = [Profile::Regular, Profile::Impassive, Profile::Scared];
+}
+
+/// The whole model: each profile's parameters and the profiles' shares.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct HumanModel {
+    pub regular: HumanParams,
+    pub scared: HumanParams,
+    /// Shares of regular, impassive and scared people (summing to 1).
+    pub shares: [f32; 3],
+}
+
+/// How far a person who must give way turns their preferred velocity to the right (rad; 5°).
+pub const KEEP_RIGHT_RAD: f32 = 5.0 * core::f32::consts::PI / 180.0;
+
+/// `v` turned clockwise by [`KEEP_RIGHT_RAD`].
+pub fn keep_right(v: Point) -> Point {
+    let (s, c) = (libm::sinf(KEEP_RIGHT_RAD), libm::cosf(KEEP_RIGHT_RAD));
+    Point::new(c * v.x + s * v.y, c * v.y - s * v.x)
+}
+
+/// A person standing (slower than this, m/s) looks all around.
+pub const STANDING_SPEED: f32 = 0.2;
+
+impl HumanModel {
+    /// The model fitted on the six training scenes (`rpl-train fit-crowd --data ../shared/datasets --out DIR`,
+    /// from [`HumanModel::START`]; the fit's tables in `docs/crowd-model.md`). The range sits at the lower
+    /// edge of the fit's grid, and both profile shares other than regular came out 0 on people avoiding each
+    /// other: what share of people would not give way to a robot the recordings cannot say (README).
+    pub const FITTED: HumanModel = HumanModel {
+        regular: HumanParams {
+            fov_deg: 120.0,
+            range: 1.0,
+            delay_s: 0.8,
+            clearance: 0.5,
+            horizon: 3.0,
+            responsibility: 0.25,
+            relax_s: 0.8,
+        },
+        scared: HumanParams {
+            fov_deg: 120.0,
+            range: 1.5,
+            delay_s: 0.8,
+            clearance: 0.75,
+            horizon: 3.0,
+            responsibility: 0.25,
+            relax_s: 0.8,
+        },
+        shares: [1.0, 0.0, 0.0],
+    };
+
+    /// Where the fit starts: people who notice within 4 m and 200° after 0.4 s, keep 0.5 m, take half of the
+    /// avoidance over a 2 s horizon and turn with a 0.5 s time constant (guesses before the fit).
+    pub const START: HumanModel = HumanModel {
+        regular: HumanParams {
+            fov_deg: 200.0,
+            range: 4.0,
+            delay_s: 0.4,
+            clearance: 0.5,
+            horizon: 2.0,
+            responsibility: 0.5,
+            relax_s: 0.5,
+        },
+        scared: HumanParams {
+            fov_deg: 200.0,
+            range: 6.0,
+            delay_s: 0.4,
+            clearance: 1.0,
+            horizon: 2.0,
+            responsibility: 0.5,
+            relax_s: 0.5,
+        },
+        shares: [0.6, 0.2, 0.2],
+    };
+
+    /// The parameters of `profile`; `None` for people who never give way.
+    pub fn params(&self, profile: Profile) -> Option<&HumanParams> {
+        match profile {
+            Profile::Regular => Some(&self.regular),
+            Profile::Impassive => None,
+            Profile::Scared => Some(&self.scared),
+        }
+    }
+
+    /// The profile of person `id` in an episode with seed `seed`: a pure function of the two, so a person keeps
+    /// their profile for every planner and whatever the order of the episode's people.
+    pub fn profile_of(&self, seed: u64, id: u32) -> Profile {
+        let u = unit(mix(seed ^ (id as u64).wrapping_mul(0xA24B_AED4_963E_E407)));
+        let mut edge = 0.0f64;
+        for (share, profile) in self.shares.iter().zip(Profile::ALL) {
+            edge += *share as f64;
+            if u < edge {
+                return profile;
+            }
+        }
+        Profile::Regular
+    }
+
+    /// A model from a JSON file (as `rpl-train fit-crowd` writes it), checked.
+    pub fn read(path: &std::path::Path) -> Result<HumanModel, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let model: HumanModel =
+            serde_json::from_str(&text).map_err(|e| format!("{}: not a human model: {e}", path.display()))?;
+        model.validate().map_err(|e| format!("{}: {e}", path.display()))?;
+        Ok(model)
+    }
+
+    /// Checks that the model can be simulated (a file read from outside).
+    pub fn validate(&self) -> Result<(), String> {
+        for (name, p) in [("regular", &self.regular), ("scared", &self.scared)] {
+            let positive = [p.range, p.clearance, p.horizon, p.relax_s, p.responsibility];
+            if !positive.iter().all(|x| x.is_finite() && *x > 0.0) {
+                return Err(format!(
+                    "{name}: range, clearance, horizon, relax_s and responsibility must be positive"
+                ));
+            }
+            if !(p.fov_deg.is_finite() && p.fov_deg > 0.0 && p.fov_deg <= 360.0) {
+                return Err(format!("{name}: fov_deg must be in (0, 360]"));
+            }
+            if !(p.delay_s.is_finite() && p.delay_s >= 0.0) {
+                return Err(format!("{name}: delay_s must be at least 0"));
+            }
+            if p.responsibility > 1.0 {
+                return Err(format!("{name}: responsibility must be at most 1"));
+            }
+        }
+        let sum: f32 = self.shares.iter().sum();
+        if self.shares.iter().any(|s| !(s.is_finite() && *s >= 0.0)) || (sum - 1.0).abs() > 1e-3 {
+            return Err("shares must be non-negative and sum to 1".into());
+        }
+        Ok(())
+    }
+}
+
+impl Default for HumanModel {
+    fn default() -> Self {
+        HumanModel::FITTED
+    }
+}
+
+/// splitmix64's finaliser.
+fn mix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// A uniform draw in [0, 1) from 53 bits of `z`.
+fn unit(z: u64) -> f64 {
+    (z >> 11) as f64 / (1u64 << 53) as f64
+}
+
+impl HumanParams {
+    /// Whether a person at `here` walking at `velocity` sees `other`.
+    pub fn sees(&self, here: Point, velocity: Point, other: Point) -> bool {
+        let (dx, dy) = (other.x - here.x, other.y - here.y);
+        let d = dx.hypot(dy);
+        if d > self.range {
+            return false;
+        }
+        let speed = velocity.x.hypot(velocity.y);
+        if speed < STANDING_SPEED || self.fov_deg >= 360.0 || d == 0.0 {
+            return true;
+        }
+        // cos of the angle between the walking direction and the bearing, against cos(fov/2).
+        let cos = (dx * velocity.x + dy * velocity.y) / (d * speed);
+        cos >= libm::cosf(self.fov_deg.to_radians() / 2.0)
+    }
+
+    /// Steps of delay before responding.
+    pub fn delay_steps(&self, dt: f32) -> u32 {
+        (self.delay_s / dt).round() as u32
+    }
+
+    /// The velocity a person at `here`, moving at `velocity`, who prefers `preferred`, takes next among the
+    /// people they respond to (`aware`): the preferred velocity approached with [`HumanParams::relax_s`], through
+    /// ORCA. With nobody to respond to, the relaxed velocity itself.
+    pub fn next_velocity(&self, here: Point, velocity: Point, preferred: Point, aware: &[Neighbour], dt: f32) -> Point {
+        let w = (dt / self.relax_s).min(1.0);
+        let wanted = Point::new(
+            velocity.x + (preferred.x - velocity.x) * w,
+            velocity.y + (preferred.y - velocity.y) * w,
+        );
+        if aware.is_empty() {
+            return wanted;
+        }
+        let speed = preferred.x.hypot(preferred.y);
+        let agent = self.orca(speed, dt);
+        let v = agent.new_velocity(here, velocity, wanted, aware, &[]);
+        if v == wanted {
+            return v;
+        }
+        // Head-on, ORCA's rule only slows a person down and they stop in front of someone standing for good;
+        // people keep right (as the reactive crowd, `super::crowd`): re-solved with the wanted velocity turned
+        // a little to the right.
+        agent.new_velocity(here, velocity, keep_right(wanted), aware, &[])
+    }
+
+    /// The ORCA agent of a person whose preferred speed is `speed`.
+    pub fn orca(&self, speed: f32, dt: f32) -> Orca {
+        Orca {
+            radius: self.clearance / 2.0,
+            time_horizon: self.horizon,
+            neighbour_distance: self.range,
+            margin: 0.0,
+            responsibility: self.responsibility,
+            // Room to step aside: up to 1.3 times the preferred speed, at least 0.5 m/s.
+            max_speed: (1.3 * speed).max(0.5),
+            ..Orca::new(0.0, dt)
+        }
+    }
+
+    /// Someone the person responds to, as ORCA takes them.
+    pub fn neighbour(&self, position: Point, velocity: Point) -> Neighbour {
+        Neighbour {
+            position,
+            velocity,
+            radius: self.clearance / 2.0,
+        }
+    }
+}
+
+/// What one person knows of one other: for how many steps they have been aware of them.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Awareness {
+    /// Steps since first noticed (0: not aware).
+    steps: u32,
+}
+
+impl Awareness {
+    /// Updates the awareness of someone at `other` and says whether the person responds to them now.
+    pub fn update(&mut self, p: &HumanParams, here: Point, velocity: Point, other: Point, dt: f32) -> bool {
+        let d = here.distance(other);
+        if self.steps == 0 {
+            if p.sees(here, velocity, other) {
+                self.steps = 1;
+            }
+        } else if d > p.range {
+            // Out of range: forgotten.
+            self.steps = 0;
+        } else {
+            self.steps = self.steps.saturating_add(1);
+        }
+        self.steps > 0 && self.steps > p.delay_steps(dt)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const P: HumanParams = HumanModel::START.regular;
+
+    #[test]
+    fn people_see_ahead_not_behind_and_all_around_when_standing() {
+        let here = Point::new(0.0, 0.0);
+        let walking = Point::new(1.2, 0.0);
+        assert!(P.sees(here, walking, Point::new(3.0, 0.5)));
+        assert!(!P.sees(here, walking, Point::new(-2.0, 0.0)), "behind");
+        assert!(!P.sees(here, walking, Point::new(P.range + 0.1, 0.0)), "beyond range");
+        assert!(P.sees(here, Point::new(0.05, 0.0), Point::new(-2.0, 0.0)), "standing");
+    }
+
+    #[test]
+    fn a_person_responds_after_the_delay_and_forgets_out_of_range() {
+        let dt = 0.1;
+        let mut a = Awareness::default();
+        let (here, v) = (Point::new(0.0, 0.0), Point::new(1.0, 0.0));
+        let ahead = Point::new(2.0, 0.0);
+        let delay = P.delay_steps(dt);
+        assert!(delay > 0);
+        for k in 0..delay {
+            assert!(!a.update(&P, here, v, ahead, dt), "step {k}");
+        }
+        assert!(a.update(&P, here, v, ahead, dt));
+        // Still aware when the other walks behind, within range.
+        assert!(a.update(&P, here, v, Point::new(-1.0, 0.0), dt));
+        assert!(!a.update(&P, here, v, Point::new(-P.range - 1.0, 0.0), dt));
+        assert!(
+            !a.update(&P, here, v, Point::new(-1.0, 0.0), dt),
+            "forgotten, and behind"
+        );
+    }
+
+    #[test]
+    fn profiles_follow_their_shares_and_are_a_function_of_seed_and_id() {
+        let m = HumanModel::START;
+        let mut counts = [0usize; 3];
+        for id in 0..20_000u32 {
+            let p = m.profile_of(42, id);
+            assert_eq!(p, m.profile_of(42, id));
+            counts[Profile::ALL.iter().position(|&q| q == p).unwrap()] += 1;
+        }
+        for (c, s) in counts.iter().zip(m.shares) {
+            assert!((*c as f32 / 20_000.0 - s).abs() < 0.015, "{counts:?}");
+        }
+        let differ = (0..100u32)
+            .filter(|&id| m.profile_of(1, id) != m.profile_of(2, id))
+            .count();
+        assert!(differ > 20, "{differ}");
+    }
+
+    #[test]
+    fn the_fitted_model_is_valid_and_bad_files_are_refused() {
+        assert_eq!(HumanModel::FITTED.validate(), Ok(()));
+        let mut m = HumanModel::FITTED;
+        m.shares = [0.5, 0.2, 0.2];
+        assert!(m.validate().is_err());
+        m.shares = [1.2, -0.1, -0.1];
+        assert!(m.validate().is_err());
+        let mut m = HumanModel::FITTED;
+        m.regular.relax_s = 0.0;
+        assert!(m.validate().is_err());
+        let mut m = HumanModel::FITTED;
+        m.scared.fov_deg = f32::NAN;
+        assert!(m.validate().is_err());
+    }
+}
