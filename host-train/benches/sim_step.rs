@@ -5,25 +5,33 @@ use rpl_core::Params;
 use rpl_train::planner::{Planner, Straight, View};
 use rpl_train::rollout::{derive, episode_spec, NOISE};
 use rpl_train::scene::{corridor, EpisodeConfig};
+use rpl_train::sim::crowd::Pedestrians;
 use rpl_train::sim::{Episode, Simulator};
 
 fn bench(c: &mut Criterion) {
     let params = Params::PAPER;
-    bench_scene(c, "corridor", &corridor::scene(&params));
+    bench_scene(c, "corridor", &corridor::scene(&params), Pedestrians::Replay);
     // With the crowd data, the held-out ETH scene too (its map has many more wall segments).
     if let Some(dir) = std::env::var_os("RPL_DATA_DIR") {
         let def = rpl_train::scene::registry::find("eth").expect("registered");
         match def.load(std::path::Path::new(&dir), &params) {
-            Ok((eth, _)) => bench_scene(c, "eth", &eth),
+            // Replayed people beside human-like ones (sim::human), side by side in one run.
+            Ok((eth, _)) => {
+                bench_scene(c, "eth", &eth, Pedestrians::Replay);
+                bench_scene(c, "eth", &eth, Pedestrians::Human);
+            }
             Err(e) => eprintln!("skipping eth: {e}"),
         }
     }
 }
 
-fn bench_scene(c: &mut Criterion, name: &str, scene: &rpl_train::scene::Scene) {
+fn bench_scene(c: &mut Criterion, name: &str, scene: &rpl_train::scene::Scene, pedestrians: Pedestrians) {
     let params = Params::PAPER;
     let sim = Simulator::new(scene, params);
-    let config = EpisodeConfig::default();
+    let config = EpisodeConfig {
+        pedestrians,
+        ..EpisodeConfig::default()
+    };
     let specs: Vec<_> = (0..16)
         .filter_map(|k| episode_spec(scene, &sim, &config, 7, k))
         .collect();
@@ -32,7 +40,11 @@ fn bench_scene(c: &mut Criterion, name: &str, scene: &rpl_train::scene::Scene) {
     let mut k = 0usize;
     let mut ep = Episode::new(&sim, specs[0].clone(), derive(7, 0, NOISE));
     let mut planner = Straight;
-    group.bench_function(format!("{name}_step_with_scan"), |b| {
+    let people = match pedestrians {
+        Pedestrians::Replay => String::new(),
+        _ => format!("_{pedestrians:?}").to_lowercase(),
+    };
+    group.bench_function(format!("{name}_step_with_scan{people}"), |b| {
         b.iter(|| {
             if ep.outcome().is_some() {
                 k = (k + 1) % specs.len();

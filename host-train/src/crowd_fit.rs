@@ -342,6 +342,14 @@ pub fn simulate(scene: &FitScene, w: &Window, walker: &Walker, seed: u64, draw: 
                 }
                 Some(p) => {
                     neighbours.clear();
+                    let crowded = scene
+                        .present_at(t)
+                        .iter()
+                        .filter(|&&j| j as usize != w.subject)
+                        .filter_map(|&j| scene.tracks[j as usize].at(t))
+                        .filter(|q| q.distance(here) <= crate::sim::human::CROWDED_WITHIN)
+                        .count();
+                    let p = &p.among(crowded);
                     for j in others {
                         let o = &scene.tracks[j as usize];
                         let (Some(q), Some(ov)) = (o.at(t), o.velocity_at(t, dt)) else {
@@ -354,7 +362,7 @@ pub fn simulate(scene: &FitScene, w: &Window, walker: &Walker, seed: u64, draw: 
                                 aware.len() - 1
                             }
                         };
-                        if aware[slot].1.update(p, here, v, q, dt) {
+                        if aware[slot].1.update(p, here, v, q, ov, dt) {
                             neighbours.push(p.neighbour(q, ov));
                         }
                     }
@@ -463,6 +471,8 @@ pub struct FitRow {
     /// Share of windows whose minimum distance is under 0.4 m (the recording's beside it in the table).
     pub under_0_4_m: f64,
     pub median_min_distance_m: f32,
+    /// The minimum distances' 10th, 25th, 50th, 75th and 90th percentiles (m).
+    pub min_distance_quantiles_m: [f32; 5],
 }
 
 /// Every window of `scenes`, with its scene's index.
@@ -491,6 +501,14 @@ fn median(v: &mut [f32]) -> f32 {
     v[v.len() / 2]
 }
 
+/// The 10th, 25th, 50th, 75th and 90th percentiles of sorted `v`.
+fn quantiles(v: &[f32]) -> [f32; 5] {
+    if v.is_empty() {
+        return [f32::NAN; 5];
+    }
+    [0.1, 0.25, 0.5, 0.75, 0.9].map(|q| v[((v.len() - 1) as f32 * q).round() as usize])
+}
+
 /// The row of `results`.
 pub fn row(model: String, results: &[WindowResult]) -> FitRow {
     let n = results.len().max(1) as f64;
@@ -513,6 +531,7 @@ pub fn row(model: String, results: &[WindowResult]) -> FitRow {
         passing_pairs: model_pass.len(),
         under_0_4_m: model_min.iter().filter(|&&d| d < 0.4).count() as f64 / model_min.len().max(1) as f64,
         median_min_distance_m: median(&mut m),
+        min_distance_quantiles_m: quantiles(&m),
     }
 }
 
@@ -535,6 +554,7 @@ pub fn recording_row(results: &[WindowResult]) -> FitRow {
         passing_pairs: passing,
         under_0_4_m: rec.iter().filter(|&&d| d < 0.4).count() as f64 / rec.len().max(1) as f64,
         median_min_distance_m: median(&mut rec),
+        min_distance_quantiles_m: quantiles(&rec),
     }
 }
 
@@ -569,9 +589,13 @@ const KNOBS: &[Knob] = &[
     ("fov_deg", &[90.0, 120.0, 160.0, 200.0, 240.0, 360.0], |p, x| {
         p.fov_deg = x
     }),
-    ("range", &[1.0, 1.5, 2.0, 3.0, 4.0, 6.0], |p, x| p.range = x),
+    ("range", &[0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0], |p, x| p.range = x),
+    ("lookahead_s", &[0.0, 0.5, 1.0, 2.0, 3.0], |p, x| p.lookahead_s = x),
     ("delay_s", &[0.0, 0.2, 0.4, 0.8, 1.2], |p, x| p.delay_s = x),
     ("clearance", &[0.2, 0.3, 0.4, 0.5, 0.6, 0.8], |p, x| p.clearance = x),
+    ("free_clearance", &[0.0, 0.6, 0.8, 1.0, 1.3], |p, x| {
+        p.free_clearance = x
+    }),
     ("horizon", &[1.0, 2.0, 3.0, 5.0], |p, x| p.horizon = x),
     ("responsibility", &[0.25, 0.5, 0.75, 1.0], |p, x| p.responsibility = x),
 ];
@@ -604,9 +628,12 @@ pub fn fit(
         shares: [1.0, 0.0, 0.0],
         ..start
     };
+    // Rounded to the centimetre, so that the model's file and its constant are the same numbers.
+    let cm = |x: f32| (x * 100.0).round() / 100.0;
     let scared_of = |m: &HumanModel, (c, r): (f32, f32)| HumanParams {
-        clearance: m.regular.clearance * c,
-        range: m.regular.range * r,
+        clearance: cm(m.regular.clearance * c),
+        free_clearance: cm(m.regular.free_clearance * c),
+        range: cm(m.regular.range * r),
         ..m.regular
     };
     let mut trials = Vec::new();
@@ -759,20 +786,31 @@ pub fn command(
     };
     bar.finish_and_clear();
     let train_rows = table_rows(&train, &train_windows, &model, seed, dt);
+    // Per training scene (each scene's windows alone).
+    let per_scene: Vec<(String, Vec<FitRow>)> = (0..train.len())
+        .map(|s| {
+            let mine: Vec<(usize, Window)> = train_windows.iter().filter(|w| w.0 == s).cloned().collect();
+            (train[s].name.clone(), table_rows(&train, &mine, &model, seed, dt))
+        })
+        .collect();
     let eth_rows = table_rows(&eth, &eth_windows, &model, seed, dt);
     let model_json = serde_json::to_string_pretty(&model).map_err(|e| e.to_string())?;
-    let table = format!(
+    let mut table = format!(
         "Training scenes ({}):\n\n{}\nETH, held out:\n\n{}",
         train_names.join(", "),
         markdown(&train_rows),
         markdown(&eth_rows)
     );
+    for (name, rows) in &per_scene {
+        table += &format!("\nTraining scene {name}:\n\n{}", markdown(rows));
+    }
     let fit_json = serde_json::json!({
         "model": model,
         "log": log,
         "seed": seed,
         "goal": goal,
         "training": train_rows,
+        "per_training_scene": per_scene,
         "eth": eth_rows,
     });
     let write = |name: &str, text: &str| {

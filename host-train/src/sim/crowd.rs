@@ -19,7 +19,7 @@
 //! profile) and responds with the model fitted to the recordings ([`HumanModel`]). With no robot noticed and
 //! no offset left they too follow their recording bit for bit.
 
-use super::human::{keep_right, Awareness, HumanModel, Profile};
+use super::human::{keep_right, Awareness, HumanModel, Profile, CROWDED_WITHIN};
 use crate::orca::{Neighbour, Orca};
 use crate::track::Track;
 use rpl_core::Point;
@@ -176,12 +176,23 @@ impl Crowd {
                 self.offsets[i] = rejoin;
                 return;
             };
-            if !self.aware[i].update(p, here, current, robot, dt) {
+            if !self.aware[i].update(p, here, current, robot, robot_velocity, dt) {
                 self.offsets[i] = rejoin;
                 return;
             }
             let target = Point::new(next.x + rejoin.x, next.y + rejoin.y);
             let preferred = Point::new((target.x - here.x) / dt, (target.y - here.y) / dt);
+            // How crowded it is around them: the others near by their recordings (not the robot).
+            let p = match p.free_clearance {
+                0.0 => *p,
+                _ => p.among(
+                    (0..tracks.len())
+                        .filter(|&j| j != i)
+                        .filter_map(|j| tracks[j].at(step))
+                        .filter(|q| q.distance(here) <= CROWDED_WITHIN)
+                        .count(),
+                ),
+            };
             let v = p.next_velocity(here, current, preferred, &[p.neighbour(robot, robot_velocity)], dt);
             self.offsets[i] = Point::new(here.x + v.x * dt - next.x, here.y + v.y * dt - next.y);
             return;

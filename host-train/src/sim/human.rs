@@ -23,12 +23,22 @@ use rpl_core::Point;
 pub struct HumanParams {
     /// The field of view, the whole angle around the walking direction (degrees).
     pub fov_deg: f32,
-    /// Farther than this nobody is noticed (m).
+    /// Farther than this nobody is noticed (m), beside [`HumanParams::lookahead_s`].
     pub range: f32,
+    /// Someone coming closer is noticed this many seconds of their closing speed farther out (s): the range
+    /// grows with how fast they approach (0: a fixed range).
+    #[serde(default)]
+    pub lookahead_s: f32,
     /// From first noticing someone to responding (s).
     pub delay_s: f32,
-    /// The distance kept between centres (m): ORCA's sum of radii.
+    /// The distance kept between centres in a crowd (m): ORCA's sum of radii; see
+    /// [`HumanParams::free_clearance`].
     pub clearance: f32,
+    /// The distance kept with nobody else near (m): with n other people within [`CROWDED_WITHIN`], the
+    /// clearance is `clearance + (free_clearance - clearance) / (1 + n)` (personal space shrinks in a crowd;
+    /// 0: always `clearance`).
+    #[serde(default)]
+    pub free_clearance: f32,
     /// ORCA's time horizon (s).
     pub horizon: f32,
     /// The share of the avoidance this person takes (0.5: RVO2's reciprocal rule; 1: all of it).
@@ -70,34 +80,41 @@ pub fn keep_right(v: Point) -> Point {
     Point::new(c * v.x + s * v.y, c * v.y - s * v.x)
 }
 
+/// Others within this distance (m) make a crowd ([`HumanParams::free_clearance`]).
+pub const CROWDED_WITHIN: f32 = 2.0;
+
 /// A person standing (slower than this, m/s) looks all around.
 pub const STANDING_SPEED: f32 = 0.2;
 
 impl HumanModel {
     /// The model fitted on the six training scenes (`rpl-train fit-crowd --data ../shared/datasets --out DIR`,
-    /// from [`HumanModel::START`]; the fit's tables in `docs/crowd-model.md`). The range sits at the lower
-    /// edge of the fit's grid, and both profile shares other than regular came out 0 on people avoiding each
-    /// other: what share of people would not give way to a robot the recordings cannot say (README).
+    /// from [`HumanModel::START`]; the same numbers as `docs/crowd-model/model.json`, tested; the fit's tables in
+    /// `docs/crowd-model.md`). The delay sits at the upper edge of the fit's grid. These are how people avoid
+    /// each other; how they would avoid a robot the recordings cannot say (README).
     pub const FITTED: HumanModel = HumanModel {
         regular: HumanParams {
-            fov_deg: 120.0,
-            range: 1.0,
-            delay_s: 0.8,
-            clearance: 0.5,
-            horizon: 3.0,
+            fov_deg: 360.0,
+            range: 2.0,
+            lookahead_s: 0.0,
+            delay_s: 1.2,
+            clearance: 0.4,
+            free_clearance: 0.6,
+            horizon: 1.0,
             responsibility: 0.25,
             relax_s: 0.8,
         },
         scared: HumanParams {
-            fov_deg: 120.0,
-            range: 1.5,
-            delay_s: 0.8,
-            clearance: 0.75,
-            horizon: 3.0,
+            fov_deg: 360.0,
+            range: 3.0,
+            lookahead_s: 0.0,
+            delay_s: 1.2,
+            clearance: 0.6,
+            free_clearance: 0.9,
+            horizon: 1.0,
             responsibility: 0.25,
             relax_s: 0.8,
         },
-        shares: [1.0, 0.0, 0.0],
+        shares: [0.5, 0.3, 0.2],
     };
 
     /// Where the fit starts: people who notice within 4 m and 200° after 0.4 s, keep 0.5 m, take half of the
@@ -106,8 +123,10 @@ impl HumanModel {
         regular: HumanParams {
             fov_deg: 200.0,
             range: 4.0,
+            lookahead_s: 0.0,
             delay_s: 0.4,
             clearance: 0.5,
+            free_clearance: 0.0,
             horizon: 2.0,
             responsibility: 0.5,
             relax_s: 0.5,
@@ -115,8 +134,10 @@ impl HumanModel {
         scared: HumanParams {
             fov_deg: 200.0,
             range: 6.0,
+            lookahead_s: 0.0,
             delay_s: 0.4,
             clearance: 1.0,
+            free_clearance: 0.0,
             horizon: 2.0,
             responsibility: 0.5,
             relax_s: 0.5,
@@ -168,8 +189,11 @@ impl HumanModel {
             if !(p.fov_deg.is_finite() && p.fov_deg > 0.0 && p.fov_deg <= 360.0) {
                 return Err(format!("{name}: fov_deg must be in (0, 360]"));
             }
-            if !(p.delay_s.is_finite() && p.delay_s >= 0.0) {
-                return Err(format!("{name}: delay_s must be at least 0"));
+            let non_negative = [p.delay_s, p.lookahead_s, p.free_clearance];
+            if !non_negative.iter().all(|x| x.is_finite() && *x >= 0.0) {
+                return Err(format!(
+                    "{name}: delay_s, lookahead_s and free_clearance must be at least 0"
+                ));
             }
             if p.responsibility > 1.0 {
                 return Err(format!("{name}: responsibility must be at most 1"));
@@ -203,11 +227,22 @@ fn unit(z: u64) -> f64 {
 }
 
 impl HumanParams {
-    /// Whether a person at `here` walking at `velocity` sees `other`.
-    pub fn sees(&self, here: Point, velocity: Point, other: Point) -> bool {
+    /// The range within which someone at relative position `(dx, dy)` closing at `rel_velocity` (theirs minus
+    /// the person's) is noticed.
+    pub fn reach(&self, dx: f32, dy: f32, d: f32, rel_velocity: Point) -> f32 {
+        if self.lookahead_s == 0.0 || d == 0.0 {
+            return self.range;
+        }
+        let closing = -(dx * rel_velocity.x + dy * rel_velocity.y) / d;
+        self.range + self.lookahead_s * closing.max(0.0)
+    }
+
+    /// Whether a person at `here` walking at `velocity` sees `other`, who walks at `other_velocity`.
+    pub fn sees(&self, here: Point, velocity: Point, other: Point, other_velocity: Point) -> bool {
         let (dx, dy) = (other.x - here.x, other.y - here.y);
         let d = dx.hypot(dy);
-        if d > self.range {
+        let rel = Point::new(other_velocity.x - velocity.x, other_velocity.y - velocity.y);
+        if d > self.reach(dx, dy, d, rel) {
             return false;
         }
         let speed = velocity.x.hypot(velocity.y);
@@ -217,6 +252,17 @@ impl HumanParams {
         // cos of the angle between the walking direction and the bearing, against cos(fov/2).
         let cos = (dx * velocity.x + dy * velocity.y) / (d * speed);
         cos >= libm::cosf(self.fov_deg.to_radians() / 2.0)
+    }
+
+    /// The parameters of a person with `others` people within [`CROWDED_WITHIN`].
+    pub fn among(&self, others: usize) -> HumanParams {
+        if self.free_clearance == 0.0 {
+            return *self;
+        }
+        HumanParams {
+            clearance: self.clearance + (self.free_clearance - self.clearance) / (1 + others) as f32,
+            ..*self
+        }
     }
 
     /// Steps of delay before responding.
@@ -280,14 +326,25 @@ pub struct Awareness {
 }
 
 impl Awareness {
-    /// Updates the awareness of someone at `other` and says whether the person responds to them now.
-    pub fn update(&mut self, p: &HumanParams, here: Point, velocity: Point, other: Point, dt: f32) -> bool {
-        let d = here.distance(other);
+    /// Updates the awareness of someone at `other` walking at `other_velocity` and says whether the person
+    /// responds to them now.
+    pub fn update(
+        &mut self,
+        p: &HumanParams,
+        here: Point,
+        velocity: Point,
+        other: Point,
+        other_velocity: Point,
+        dt: f32,
+    ) -> bool {
+        let (dx, dy) = (other.x - here.x, other.y - here.y);
+        let d = dx.hypot(dy);
+        let rel = Point::new(other_velocity.x - velocity.x, other_velocity.y - velocity.y);
         if self.steps == 0 {
-            if p.sees(here, velocity, other) {
+            if p.sees(here, velocity, other, other_velocity) {
                 self.steps = 1;
             }
-        } else if d > p.range {
+        } else if d > p.reach(dx, dy, d, rel) {
             // Out of range: forgotten.
             self.steps = 0;
         } else {
@@ -307,10 +364,32 @@ mod tests {
     fn people_see_ahead_not_behind_and_all_around_when_standing() {
         let here = Point::new(0.0, 0.0);
         let walking = Point::new(1.2, 0.0);
-        assert!(P.sees(here, walking, Point::new(3.0, 0.5)));
-        assert!(!P.sees(here, walking, Point::new(-2.0, 0.0)), "behind");
-        assert!(!P.sees(here, walking, Point::new(P.range + 0.1, 0.0)), "beyond range");
-        assert!(P.sees(here, Point::new(0.05, 0.0), Point::new(-2.0, 0.0)), "standing");
+        assert!(P.sees(here, walking, Point::new(3.0, 0.5), Point::default()));
+        assert!(
+            !P.sees(here, walking, Point::new(-2.0, 0.0), Point::default()),
+            "behind"
+        );
+        assert!(
+            !P.sees(here, walking, Point::new(P.range + 0.1, 0.0), walking),
+            "beyond range"
+        );
+        assert!(
+            P.sees(here, Point::new(0.05, 0.0), Point::new(-2.0, 0.0), Point::default()),
+            "standing"
+        );
+    }
+
+    #[test]
+    fn someone_closing_fast_is_noticed_farther_out() {
+        let p = HumanParams { lookahead_s: 2.0, ..P };
+        let here = Point::new(0.0, 0.0);
+        let walking = Point::new(1.0, 0.0);
+        let at = Point::new(P.range + 2.0, 0.0);
+        // Coming head-on at 1 m/s: closing at 2 m/s, noticed 4 m beyond the range.
+        assert!(p.sees(here, walking, at, Point::new(-1.0, 0.0)));
+        // Walking away at the person's speed: not closing, the plain range.
+        assert!(!p.sees(here, walking, at, walking));
+        assert!(!P.sees(here, walking, at, Point::new(-1.0, 0.0)));
     }
 
     #[test]
@@ -322,14 +401,14 @@ mod tests {
         let delay = P.delay_steps(dt);
         assert!(delay > 0);
         for k in 0..delay {
-            assert!(!a.update(&P, here, v, ahead, dt), "step {k}");
+            assert!(!a.update(&P, here, v, ahead, Point::default(), dt), "step {k}");
         }
-        assert!(a.update(&P, here, v, ahead, dt));
+        assert!(a.update(&P, here, v, ahead, Point::default(), dt));
         // Still aware when the other walks behind, within range.
-        assert!(a.update(&P, here, v, Point::new(-1.0, 0.0), dt));
-        assert!(!a.update(&P, here, v, Point::new(-P.range - 1.0, 0.0), dt));
+        assert!(a.update(&P, here, v, Point::new(-1.0, 0.0), Point::default(), dt));
+        assert!(!a.update(&P, here, v, Point::new(-P.range - 1.0, 0.0), Point::default(), dt));
         assert!(
-            !a.update(&P, here, v, Point::new(-1.0, 0.0), dt),
+            !a.update(&P, here, v, Point::new(-1.0, 0.0), Point::default(), dt),
             "forgotten, and behind"
         );
     }
@@ -350,6 +429,12 @@ mod tests {
             .filter(|&id| m.profile_of(1, id) != m.profile_of(2, id))
             .count();
         assert!(differ > 20, "{differ}");
+    }
+
+    #[test]
+    fn the_fitted_model_is_the_fits_file() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/crowd-model/model.json");
+        assert_eq!(HumanModel::read(&path), Ok(HumanModel::FITTED));
     }
 
     #[test]
