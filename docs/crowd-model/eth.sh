@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The README's rows of the human-like world (`--pedestrians human`) on held-out ETH: the floor, both ORCAs, the
-# ceiling and the shipped robot, both companion modes, 300 trials, seed 0; then how the floor, ORCA and the
+# ceiling, the shipped robot and the filters alone (straight and ORCA with the robot's sensor behind them), both companion modes, 300 trials, seed 0; then how the floor, ORCA and the
 # shipped robot move when a choice the data cannot settle changes (docs/crowd-model/variants/*.json).
 # One JSON report per row into OUT. Usage: docs/crowd-model/eth.sh OUT [DATA]
 set -euo pipefail
@@ -19,9 +19,10 @@ row() { # name, model file or "", planner args...
     echo "$name $mode"
   done
 }
-for planner in straight orca orca-robot policy-orca-search search-true-future; do
+for planner in straight orca orca-robot policy-orca-search straight-orca-search orca-robot-search search-true-future; do
   case $planner in
     orca-robot) args=(--planner orca --orca-sensing robot) ;;
+    orca-robot-search) args=(--planner orca-search --orca-sensing robot) ;;
     *) args=(--planner "$planner") ;;
   esac
   row "human-$planner" "" "${args[@]}"

@@ -614,7 +614,7 @@ pub struct FitLog {
 
 /// Fits the model on `windows` (the training scenes'), starting from `start`: per round, coordinate descent
 /// over the regular profile's parameters, then a grid over the impassive and scared shares and the scared
-/// profile's factors, each trial scored by [`objective`] with the profiles drawn.
+/// profile's factors, each trial scored by the objective (per scene, ADE plus the KS of minimum distances) with the profiles drawn.
 pub fn fit(
     scenes: &[FitScene],
     windows: &[(usize, Window)],

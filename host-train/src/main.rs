@@ -76,6 +76,12 @@ enum PlannerKind {
     /// (as policy-search, told what the robot knows whatever --search-knows and --search-margin say, keeping
     /// rpl_core::search::COMPANION_MARGIN from the companion).
     PolicyOrcaSearch,
+    /// The filters alone: straight at the goal behind the same two filters as policy-orca-search (the
+    /// baseline that shows the network's share of the shipped robot).
+    StraightOrcaSearch,
+    /// ORCA (its --orca-* options; --orca-sensing robot: with the robot's sensor) behind the search filter as
+    /// on the robot.
+    OrcaSearch,
 }
 
 impl PlannerKind {
@@ -860,6 +866,10 @@ fn make_planner(
         (PlannerKind::PolicyOrcaSearch, Some((w, layout))) => Box::new(GuardedPolicy::as_on_the_robot(
             ShieldedPolicy::new(PolicyPlanner::new(w.clone(), *layout), params, orca),
         )),
+        (PlannerKind::StraightOrcaSearch, _) => Box::new(GuardedPolicy::as_on_the_robot(ShieldedPolicy::new(
+            Straight, params, orca,
+        ))),
+        (PlannerKind::OrcaSearch, _) => Box::new(GuardedPolicy::as_on_the_robot(OrcaPlanner::new(params, orca))),
         (PlannerKind::SearchTrueFuture, _) => Box::new(SearchPlanner::new(Foresight::TrueFuture, search.search_margin)),
         (PlannerKind::SearchCvAll, _) => {
             Box::new(SearchPlanner::new(Foresight::ConstantVelocityAll, search.search_margin))

@@ -411,6 +411,7 @@ impl<P: Planner> Planner for ShieldedPolicy<P> {
     fn name(&self) -> &'static str {
         match self.policy.name() {
             "policy-search" => "policy-search-orca",
+            "straight" => "straight-orca",
             _ => "policy-orca",
         }
     }

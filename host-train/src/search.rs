@@ -3,8 +3,8 @@
 //!
 //! Every rung is the same search; only what it knows of the people differs ([`Foresight`]):
 //!
-//! - [`Foresight::TrueFuture`]: everyone's true future (the recordings ahead; with reactive people, their
-//!   reaction to each candidate path, simulated by the episode's own crowd model) and the companion's: the
+//! - [`Foresight::TrueFuture`]: everyone's true future (the recordings ahead; with reactive or human-like people,
+//!   their reaction to each candidate path, simulated by the episode's own crowd model) and the companion's: the
 //!   upper bound.
 //! - [`Foresight::TrueFutureView`]: the true future of the people the robot's tracker reports now (and the
 //!   companion's), nothing of anyone else: what a perfect predictor given the robot's sensor reaches, the
@@ -114,7 +114,7 @@ impl SearchPlanner {
                 let now = ep.step_index() as i64;
                 let tracks = &ep.spec.pedestrians;
                 let crowd = ep.crowd();
-                // With reactive people the rollout simulates their reaction instead (see `rollout`): no table.
+                // With people who react the rollout simulates their reaction instead (see `rollout`): no table.
                 let replayed = crowd.kind == crate::sim::crowd::Motion::Replay;
                 let far = Point::new(f32::INFINITY, f32::INFINITY);
                 let known = self.foresight.knows(view);
@@ -146,7 +146,7 @@ struct Search<'v, 'e> {
     field: &'v GoalField,
     /// The wall segments the robot can reach within the horizon.
     walls: Vec<Segment>,
-    /// The tracks of reactive people the robot can meet within the horizon (true future only).
+    /// The tracks of reacting people the robot can meet within the horizon (true future only).
     reactive: Vec<usize>,
     /// Steps left before the episode cap.
     steps_left: i64,
@@ -154,7 +154,7 @@ struct Search<'v, 'e> {
 }
 
 impl World for Search<'_, '_> {
-    /// The simulated reactive crowd (true future with reactive people only).
+    /// The simulated crowd (true future with people who react only).
     type State = Option<Crowd>;
 
     fn params(&self) -> &Params {
@@ -262,7 +262,7 @@ impl SearchPlanner {
             let grid = &ep.simulator().scene.grid;
             self.field = Some(GoalField::new(grid, view.goal, p.goal_radius, p.obs_collision));
         }
-        // The true future of reactive people is their simulated reaction to each candidate path.
+        // The true future of people who react is their simulated reaction to each candidate path.
         let simulate_crowd = self.foresight.knows_the_future() && ep.crowd().kind != crate::sim::crowd::Motion::Replay;
         let known = self.foresight.knows(view);
         // Only what the robot can reach in the horizon matters: within v̄_T per step (plus the collision
@@ -279,7 +279,7 @@ impl SearchPlanner {
         });
         let tracks = &ep.spec.pedestrians;
         let now = ep.step_index() as i64;
-        // Reactive people are pushed at most about a metre off their recording; 2 m of slack keeps every one
+        // Reacting people are pushed at most about a metre off their recording; 2 m of slack keeps every one
         // the robot could meet.
         let reactive_near: Vec<usize> = (0..tracks.len())
             .filter(|&i| simulate_crowd && known(tracks[i].id))
@@ -360,6 +360,11 @@ impl<P: Planner> Planner for GuardedPolicy<P> {
     fn name(&self) -> &'static str {
         match self.policy.name() {
             "policy-orca" => "policy-orca-search",
+            "straight-orca" => "straight-orca-search",
+            "orca" => "orca-search",
+            "orca-robot-sensing" => "orca-robot-sensing-search",
+            "orca-beside" => "orca-beside-search",
+            "orca-beside-robot-sensing" => "orca-beside-robot-sensing-search",
             _ => "policy-search",
         }
     }
