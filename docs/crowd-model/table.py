@@ -17,7 +17,9 @@ ROWS = [
 
 def load(name):
     path = os.path.join(out, name + ".json")
-    return json.load(open(path)) if os.path.exists(path) else None
+    if not os.path.exists(path) or os.path.getsize(path) == 0:  # not run, or still running
+        return None
+    return json.load(open(path))
 
 
 def f(x, nd=1):

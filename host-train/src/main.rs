@@ -172,8 +172,9 @@ struct TrainArgs {
     mode: Mode,
     #[arg(long, value_enum, default_value = "capped-at-robot-limit")]
     pace: CompanionPace,
-    /// Pedestrians replayed as recorded (the paper's), reacting to the robot (rpl_train::sim::crowd), or
-    /// `mixed`: each episode one of the two with equal odds.
+    /// Pedestrians replayed as recorded (the paper's), reacting to the robot all around (rpl_train::sim::crowd),
+    /// `human`: reacting as recorded people do (rpl_train::sim::human, the fitted model), or `mixed` /
+    /// `mixed-human`: each episode replayed or the other kind with equal odds.
     #[arg(long, value_enum, default_value = "replay")]
     pedestrians: Pedestrians,
     /// Value-network trust-region steps per iteration, each under ε₁ (default 1, the paper's). A new
@@ -278,7 +279,7 @@ struct ImitateArgs {
     mode: Mode,
     #[arg(long, value_enum, default_value = "capped-at-robot-limit")]
     pace: CompanionPace,
-    /// Pedestrians replayed as recorded, reacting to the robot, or `mixed` (as `train --pedestrians`).
+    /// Pedestrians replayed as recorded, reacting to the robot, human-like, or mixed (as `train --pedestrians`).
     #[arg(long, value_enum, default_value = "replay")]
     pedestrians: Pedestrians,
     #[arg(long, value_parser = observation_layout, default_value = "paper")]
