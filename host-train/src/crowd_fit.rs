@@ -334,12 +334,9 @@ pub fn simulate(scene: &FitScene, w: &Window, walker: &Walker, seed: u64, draw: 
                 }
                 nv
             }
-            Walker::Human(..) => match &params {
+            Walker::Human(m, _) => match &params {
                 // Impassive: walks as if nobody were there, with the regular relaxation.
-                None => {
-                    let Walker::Human(m, _) = walker else { unreachable!() };
-                    m.regular.next_velocity(here, v, preferred, &[], dt)
-                }
+                None => m.regular.next_velocity(here, v, preferred, &[], dt),
                 Some(p) => {
                     neighbours.clear();
                     let crowded = scene
@@ -854,9 +851,8 @@ mod tests {
         };
         let tracks = vec![me, other];
         let mut present = vec![Vec::new(); 80];
-        for (k, p) in present.iter_mut().enumerate() {
+        for p in present.iter_mut() {
             p.extend([0u32, 1]);
-            let _ = k;
         }
         FitScene {
             name: "head-on".into(),
