@@ -19,7 +19,8 @@ row() { # name, model file or "", planner args...
     echo "$name $mode"
   done
 }
-for planner in straight orca orca-robot policy-orca-search straight-orca-search orca-robot-search search-true-future; do
+for planner in straight orca orca-robot policy-orca-search straight-orca-search orca-robot-search \
+    search-cv-all search-cv-view search-standing-view search-true-future search-true-future-view; do
   case $planner in
     orca-robot) args=(--planner orca --orca-sensing robot) ;;
     orca-robot-search) args=(--planner orca-search --orca-sensing robot) ;;
