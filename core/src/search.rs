@@ -186,7 +186,8 @@ pub fn plan<W: World>(world: &W, root: Node<W::State>, wanted: Option<Action>) -
 
 /// The room (m) the robot's search filter keeps beyond the collision distance from the companion: on the emulated
 /// runtime, behind a companion whose laser track lags and scatters by a few cm, the search without it drove into
-/// them in 6.7% of the corridor's SCN episodes, with it 0.7% (300 episodes; `docs/ablations.md`, session 9).
+/// them in 6.7% of the corridor's SCN episodes, with it 0.7% (300 episodes; `docs/ablations.md`, "The robot's perception on the emulated devices, and both filters
+/// behind each other", 2026-12-16).
 pub const COMPANION_MARGIN: f32 = 0.1;
 
 /// The most people [`RobotWorld`] predicts (the nearest).

@@ -4,7 +4,7 @@
 //! ORCA's horizons, the command goes to the motors unchanged, otherwise ORCA's nearest allowed velocity does, as
 //! unicycle commands. The policy keeps its memory and its choice of path (on replayed ETH crowds: slow, out of
 //! people's way); ORCA adds what the policy does not learn from the paper's observation, stepping aside for
-//! the people its tracker sees coming (`docs/ablations.md`, session 8).
+//! the people its tracker sees coming (`docs/ablations.md`, "A safety filter around the policy", 2026-12-16).
 //!
 //! Everything it reads the robot has: the people of its laser tracker with their filtered velocities, the
 //! companion by UWB, the obstacle features of its laser (Eq. 15), its pose and last command. rpl-train's

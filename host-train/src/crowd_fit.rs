@@ -35,6 +35,8 @@ pub const HORIZON: usize = 48;
 pub const STRIDE: usize = 24;
 /// Steps of recording before a window's start from which its initial velocity is taken (0.4 s).
 pub const HISTORY: usize = 4;
+/// A window is interacting when someone avoided came this close in the recording (m).
+pub const INTERACTING_WITHIN: f32 = 2.0;
 /// A pair passes when its recorded closest approach is within this (m).
 pub const PASSING_WITHIN: f32 = 3.0;
 
@@ -217,7 +219,16 @@ pub struct WindowResult {
     pub passing: Vec<(f32, f32)>,
 }
 
-/// The velocity towards `goal` at `speed` (slower at the goal so as to stop on it).
+impl WindowResult {
+    /// Whether someone avoided came within [`INTERACTING_WITHIN`] in the recording.
+    pub fn interacting(&self) -> bool {
+        self.min_distance.is_some_and(|m| m.1 < INTERACTING_WITHIN)
+    }
+}
+
+/// The velocity towards `goal` at `speed`, slowing only in the last step so as to stop on it (not
+/// `rpl_core::orca::preferred_velocity`, which slows within a second: a window's person reaches the window's end
+/// at their pace).
 fn towards(here: Point, goal: Point, speed: f32, dt: f32) -> Point {
     let (dx, dy) = (goal.x - here.x, goal.y - here.y);
     let d = dx.hypot(dy);
@@ -509,10 +520,7 @@ fn quantiles(v: &[f32]) -> [f32; 5] {
 /// The row of `results`.
 pub fn row(model: String, results: &[WindowResult]) -> FitRow {
     let n = results.len().max(1) as f64;
-    let interacting: Vec<&WindowResult> = results
-        .iter()
-        .filter(|r| r.min_distance.is_some_and(|m| m.1 < 2.0))
-        .collect();
+    let interacting: Vec<&WindowResult> = results.iter().filter(|r| r.interacting()).collect();
     let (model_min, rec_min): (Vec<f32>, Vec<f32>) = results.iter().filter_map(|r| r.min_distance).unzip();
     let (model_pass, rec_pass): (Vec<f32>, Vec<f32>) = results.iter().flat_map(|r| r.passing.iter().copied()).unzip();
     let mut m = model_min.clone();
@@ -542,10 +550,7 @@ pub fn recording_row(results: &[WindowResult]) -> FitRow {
         ade_m: 0.0,
         fde_m: 0.0,
         ade_interacting_m: 0.0,
-        interacting_windows: results
-            .iter()
-            .filter(|r| r.min_distance.is_some_and(|m| m.1 < 2.0))
-            .count(),
+        interacting_windows: results.iter().filter(|r| r.interacting()).count(),
         ks_min_distance: 0.0,
         ks_passing_distance: 0.0,
         passing_pairs: passing,
