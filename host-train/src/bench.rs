@@ -89,6 +89,8 @@ pub fn run(data: Option<&PathBuf>, threads: usize, json: bool) -> Result<(), Str
         crowd_speed: 1.0,
         select_every: 0,
         init_policy: None,
+        filters: Default::default(),
+        override_penalty: 0.0,
     };
     let ck = Checkpoint::new(config);
     let mut weights = Box::new(rpl_core::PolicyWeights::zeroed());
@@ -103,6 +105,7 @@ pub fn run(data: Option<&PathBuf>, threads: usize, json: bool) -> Result<(), Str
         99,
         50_000,
         &OneProcess,
+        Default::default(),
     )
     .map_err(|e| e.to_string())?;
     let rollout_s = t.elapsed().as_secs_f64();

@@ -24,7 +24,10 @@
 //! windows, then its profile shares by which profile best explains each window where they differ.
 
 use crate::scene::{Scene, SceneKind};
-use crate::sim::human::{Awareness, HumanModel, HumanParams, Profile};
+use crate::sim::human::{
+    social_force, Avoidance, Awareness, HumanModel, HumanParams, Profile, SOCIAL_FORCE_RANGE, SOCIAL_FORCE_STEP,
+    SOCIAL_FORCE_STRENGTH,
+};
 use crate::track::Track;
 use rayon::prelude::*;
 use rpl_core::Point;
@@ -239,20 +242,6 @@ fn towards(here: Point, goal: Point, speed: f32, dt: f32) -> Point {
     Point::new(dx / d * s, dy / d * s)
 }
 
-/// Social force's repulsive potential of a person at relative position `r` (from the other) walking at `vb`
-/// (Helbing & Molnár 1995, Eq. 4: an ellipse stretched along the other's step).
-fn sf_potential(r: Point, vb: Point) -> f32 {
-    const V0: f32 = 2.1;
-    const SIGMA: f32 = 0.3;
-    const STEP: f32 = 2.0;
-    let s = Point::new(vb.x * STEP, vb.y * STEP);
-    let r_len = r.x.hypot(r.y);
-    let rs = (r.x - s.x).hypot(r.y - s.y);
-    let s_len = s.x.hypot(s.y);
-    let b = 0.5 * ((r_len + rs).powi(2) - s_len * s_len).max(0.0).sqrt();
-    V0 * (-b / SIGMA).exp()
-}
-
 /// Simulates window `w` of `scene` with `walker`; `draw` is the window's key for a drawn profile.
 pub fn simulate(scene: &FitScene, w: &Window, walker: &Walker, seed: u64, draw: u32, dt: f32) -> WindowResult {
     let me = &scene.tracks[w.subject];
@@ -267,7 +256,7 @@ pub fn simulate(scene: &FitScene, w: &Window, walker: &Walker, seed: u64, draw: 
         _ => None,
     };
     let params: Option<HumanParams> = match (walker, profile) {
-        (Walker::Human(m, _), Some(p)) => m.params(p).copied(),
+        (Walker::Human(m, _), Some(p)) => m.params(p).map(|q| q.personal(m.spread_of(seed, draw))),
         _ => None,
     };
     let mut aware: Vec<(u32, Awareness)> = Vec::new();
@@ -312,30 +301,16 @@ pub fn simulate(scene: &FitScene, w: &Window, walker: &Walker, seed: u64, draw: 
                     }
                 };
                 let mut a = Point::new((preferred.x - v.x) / TAU, (preferred.y - v.y) / TAU);
-                let cos_phi = libm::cosf(100f32.to_radians());
                 for j in others {
                     let o = &scene.tracks[j as usize];
                     let (Some(p), Some(ov)) = (o.at(t), o.velocity_at(t, dt)) else {
                         continue;
                     };
-                    let r = Point::new(here.x - p.x, here.y - p.y);
-                    if r.x.hypot(r.y) > 10.0 {
+                    if here.distance(p) > 10.0 {
                         continue;
                     }
-                    const H: f32 = 1e-3;
-                    let gx = (sf_potential(Point::new(r.x + H, r.y), ov) - sf_potential(Point::new(r.x - H, r.y), ov))
-                        / (2.0 * H);
-                    let gy = (sf_potential(Point::new(r.x, r.y + H), ov) - sf_potential(Point::new(r.x, r.y - H), ov))
-                        / (2.0 * H);
-                    let f = Point::new(-gx, -gy);
-                    let f_len = f.x.hypot(f.y);
-                    // In view when the other lies within 100° of the walking direction (−f points at them).
-                    let weight = if -(e.x * f.x + e.y * f.y) >= f_len * cos_phi {
-                        1.0
-                    } else {
-                        0.5
-                    };
-                    a = Point::new(a.x + weight * f.x, a.y + weight * f.y);
+                    let f = social_force(here, e, p, ov, SOCIAL_FORCE_STRENGTH, SOCIAL_FORCE_RANGE, SOCIAL_FORCE_STEP);
+                    a = Point::new(a.x + f.x, a.y + f.y);
                 }
                 let mut nv = Point::new(v.x + a.x * dt, v.y + a.y * dt);
                 let top = 1.3 * w.speed;
@@ -357,7 +332,7 @@ pub fn simulate(scene: &FitScene, w: &Window, walker: &Walker, seed: u64, draw: 
                         .filter_map(|&j| scene.tracks[j as usize].at(t))
                         .filter(|q| q.distance(here) <= crate::sim::human::CROWDED_WITHIN)
                         .count();
-                    let p = &p.among(crowded);
+                    let p = &p.among(crowded, w.speed);
                     for j in others {
                         let o = &scene.tracks[j as usize];
                         let (Some(q), Some(ov)) = (o.at(t), o.velocity_at(t, dt)) else {
@@ -565,8 +540,15 @@ pub fn recording_row(results: &[WindowResult]) -> FitRow {
 /// weighs as 10 cm of ADE), averaged over the scenes so that each counts alike (students003's dense crowd has
 /// the most windows). ADE alone is best served by people who hardly avoid anyone (measured: range 1 m, delay
 /// 1.2 s, clearance 0.2 m, and 19.9% of minimum distances under 0.4 m against the recording's 13.3%). Returns
-/// the objective and the pooled ADE and KS.
-fn objective(scenes: &[FitScene], windows: &[(usize, Window)], walker: &Walker, seed: u64, dt: f32) -> (f64, f64, f32) {
+/// the objective and the pooled ADE and KS. `ks_weight` weighs the KS term (1: the shipped fit's).
+fn objective(
+    scenes: &[FitScene],
+    windows: &[(usize, Window)],
+    walker: &Walker,
+    seed: u64,
+    dt: f32,
+    ks_weight: f64,
+) -> (f64, f64, f32) {
     let r = run(scenes, windows, walker, seed, dt);
     let pooled = row(String::new(), &r);
     let mut j = 0.0;
@@ -578,7 +560,7 @@ fn objective(scenes: &[FitScene], windows: &[(usize, Window)], walker: &Walker, 
             .map(|(x, _)| x.clone())
             .collect();
         let row = row(String::new(), &mine);
-        j += row.ade_m + row.ks_min_distance as f64;
+        j += row.ade_m + ks_weight * row.ks_min_distance as f64;
     }
     (j / scenes.len().max(1) as f64, pooled.ade_m, pooled.ks_min_distance)
 }
@@ -594,13 +576,39 @@ const KNOBS: &[Knob] = &[
     ("range", &[0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0], |p, x| p.range = x),
     ("lookahead_s", &[0.0, 0.5, 1.0, 2.0, 3.0], |p, x| p.lookahead_s = x),
     ("delay_s", &[0.0, 0.2, 0.4, 0.8, 1.2], |p, x| p.delay_s = x),
+    ("reflex_within", &[0.0, 0.6, 0.8, 1.0, 1.5], |p, x| p.reflex_within = x),
     ("clearance", &[0.2, 0.3, 0.4, 0.5, 0.6, 0.8], |p, x| p.clearance = x),
     ("free_clearance", &[0.0, 0.6, 0.8, 1.0, 1.3], |p, x| {
         p.free_clearance = x
     }),
+    ("clearance_per_speed", &[0.0, 0.1, 0.2, 0.3, 0.4], |p, x| {
+        p.clearance_per_speed = x
+    }),
+    ("clearance_spread", &[0.0, 0.2, 0.4, 0.6], |p, x| {
+        p.clearance_spread = x
+    }),
     ("horizon", &[1.0, 2.0, 3.0, 5.0], |p, x| p.horizon = x),
+    ("force", &[0.5, 1.0, 2.1, 3.0, 5.0], |p, x| p.force = x),
+    ("force_range", &[0.15, 0.2, 0.3, 0.5, 0.8], |p, x| p.force_range = x),
+    ("free_force", &[0.0, 1.0, 2.0, 3.0, 5.0, 8.0], |p, x| p.free_force = x),
     ("responsibility", &[0.25, 0.5, 0.75, 1.0], |p, x| p.responsibility = x),
 ];
+
+/// Whether knob `name` changes how a person of rule `avoid` walks.
+fn applies(name: &str, avoid: Avoidance) -> bool {
+    const ORCA_ONLY: &[&str] = &[
+        "clearance",
+        "free_clearance",
+        "clearance_per_speed",
+        "clearance_spread",
+        "responsibility",
+    ];
+    const SOCIAL_FORCE_ONLY: &[&str] = &["force", "force_range", "free_force"];
+    match avoid {
+        Avoidance::Orca => !SOCIAL_FORCE_ONLY.contains(&name),
+        Avoidance::SocialForce => !ORCA_ONLY.contains(&name),
+    }
+}
 
 /// The scared profile's clearance and range relative to the regular one's.
 const SCARED: &[(f32, f32)] = &[(1.5, 1.5), (2.0, 1.5), (2.5, 2.0)];
@@ -624,6 +632,7 @@ pub fn fit(
     seed: u64,
     dt: f32,
     rounds: usize,
+    ks_weight: f64,
     progress: &dyn Fn(&str),
 ) -> (HumanModel, FitLog) {
     let mut model = HumanModel {
@@ -635,14 +644,15 @@ pub fn fit(
     let scared_of = |m: &HumanModel, (c, r): (f32, f32)| HumanParams {
         clearance: cm(m.regular.clearance * c),
         free_clearance: cm(m.regular.free_clearance * c),
+        force_range: cm(m.regular.force_range * c),
         range: cm(m.regular.range * r),
         ..m.regular
     };
     let mut trials = Vec::new();
     let mut factors = SCARED[0];
-    let mut best = objective(scenes, windows, &Walker::Human(model, None), seed, dt).0;
+    let mut best = objective(scenes, windows, &Walker::Human(model, None), seed, dt, ks_weight).0;
     let mut consider = |m: HumanModel, what: String, model: &mut HumanModel, best: &mut f64| {
-        let (j, ade, k) = objective(scenes, windows, &Walker::Human(m, None), seed, dt);
+        let (j, ade, k) = objective(scenes, windows, &Walker::Human(m, None), seed, dt, ks_weight);
         progress(&format!("{what}: {j:.4} (ADE {ade:.4} m, KS {k:.3}; best {best:.4})"));
         trials.push((what, j, ade, k));
         if j < *best {
@@ -654,7 +664,8 @@ pub fn fit(
         }
     };
     for _ in 0..rounds {
-        for (name, values, set) in KNOBS {
+        let avoid = model.regular.avoid;
+        for (name, values, set) in KNOBS.iter().filter(|k| applies(k.0, avoid)) {
             for &x in values.iter() {
                 let mut m = model;
                 set(&mut m.regular, x);
@@ -744,15 +755,36 @@ pub fn markdown(rows: &[FitRow]) -> String {
 
 /// `rpl-train fit-crowd`: fits on the training scenes (or takes `evaluate`), then writes the tables on the
 /// training scenes and on ETH held out, `model.json` and `fit.json` into `out`.
-pub fn command(
-    data: &std::path::Path,
-    out: &std::path::Path,
-    rounds: usize,
-    seed: u64,
-    evaluate: Option<HumanModel>,
-    goal: GoalKind,
-) -> Result<(), String> {
+/// What `rpl-train fit-crowd` is asked to do.
+#[derive(Clone, Debug)]
+pub struct FitOptions {
+    /// Rounds of coordinate descent.
+    pub rounds: usize,
+    /// The seed of the profiles drawn per window.
+    pub seed: u64,
+    /// Only evaluate this model (no fit).
+    pub evaluate: Option<HumanModel>,
+    pub goal: GoalKind,
+    /// The objective's weight of the KS term (1: the shipped fit's).
+    pub ks_weight: f64,
+    /// The avoidance rule fitted (its other parameters start from [`HumanModel::START`]'s).
+    pub avoid: Avoidance,
+    /// A training scene left out of the fit and reported on its own: the fit's choices validated without
+    /// looking at ETH.
+    pub hold_out: Option<String>,
+}
+
+pub fn command(data: &std::path::Path, out: &std::path::Path, options: &FitOptions) -> Result<(), String> {
     use crate::scene::registry;
+    let FitOptions {
+        rounds,
+        seed,
+        evaluate,
+        goal,
+        ks_weight,
+        avoid,
+        ref hold_out,
+    } = *options;
     let params = rpl_core::Params::PAPER;
     let dt = params.dt;
     let load = |names: &[String]| -> Result<Vec<FitScene>, String> {
@@ -761,9 +793,23 @@ pub fn command(
             .map(FitScene::new)
             .collect())
     };
-    let train_names: Vec<String> = registry::training_scenes().map(|s| s.name.to_owned()).collect();
+    let mut train_names: Vec<String> = registry::training_scenes().map(|s| s.name.to_owned()).collect();
+    if let Some(name) = hold_out {
+        let before = train_names.len();
+        train_names.retain(|n| n != name);
+        if train_names.len() == before {
+            return Err(format!(
+                "--hold-out {name}: not a training scene (one of {})",
+                registry::training_scenes().map(|s| s.name).collect::<Vec<_>>().join(", ")
+            ));
+        }
+    }
     let train = load(&train_names)?;
     let eth = load(&["eth".to_owned()])?;
+    let held = match hold_out {
+        Some(name) => Some(load(std::slice::from_ref(name))?),
+        None => None,
+    };
     let train_windows = all_windows(&train, dt, goal);
     let eth_windows = all_windows(&eth, dt, goal);
     std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
@@ -774,10 +820,11 @@ pub fn command(
             let (m, l) = fit(
                 &train,
                 &train_windows,
-                HumanModel::START,
+                HumanModel::START.avoiding(avoid),
                 seed,
                 dt,
                 rounds,
+                ks_weight,
                 &|msg: &str| {
                     bar.set_message(msg.to_owned());
                     bar.tick();
@@ -796,6 +843,10 @@ pub fn command(
         })
         .collect();
     let eth_rows = table_rows(&eth, &eth_windows, &model, seed, dt);
+    let held_rows = held.as_ref().map(|h| {
+        let windows = all_windows(h, dt, goal);
+        table_rows(h, &windows, &model, seed, dt)
+    });
     let model_json = serde_json::to_string_pretty(&model).map_err(|e| e.to_string())?;
     let mut table = format!(
         "Training scenes ({}):\n\n{}\nETH, held out:\n\n{}",
@@ -803,6 +854,9 @@ pub fn command(
         markdown(&train_rows),
         markdown(&eth_rows)
     );
+    if let (Some(name), Some(rows)) = (hold_out, &held_rows) {
+        table += &format!("\nHeld out from the fit, {name}:\n\n{}", markdown(rows));
+    }
     for (name, rows) in &per_scene {
         table += &format!("\nTraining scene {name}:\n\n{}", markdown(rows));
     }
@@ -815,6 +869,13 @@ pub fn command(
         "per_training_scene": per_scene,
         "eth": eth_rows,
     });
+    let mut fit_json = fit_json;
+    if ks_weight != 1.0 {
+        fit_json["ks_weight"] = serde_json::json!(ks_weight);
+    }
+    if let (Some(name), Some(rows)) = (hold_out, held_rows) {
+        fit_json["held_out"] = serde_json::json!({ "scene": name, "rows": rows });
+    }
     let write = |name: &str, text: &str| {
         let path = out.join(name);
         std::fs::write(&path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))

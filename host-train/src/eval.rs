@@ -9,7 +9,7 @@
 //! [`crate::rollout::UNSEEN_STEPS`]); most hits are both.
 
 use crate::planner::Planner;
-use crate::rollout::{derive, episode_spec, run_episode, EpisodeLog, NOISE};
+use crate::rollout::{derive, episode_spec, run_episode, CompanionSteps, EpisodeLog, NOISE};
 use crate::scene::EpisodeConfig;
 use crate::sim::Simulator;
 use crate::trpo::train::outcome_rates;
@@ -43,6 +43,13 @@ pub struct EvalReport {
     pub mean_time_to_goal_s: Option<f64>,
     pub d_ped_m: Option<f64>,
     pub d_com_m: Option<f64>,
+    /// Percent of SCN time (all trials' steps pooled) the robot was within 0.5-1.5 m of its walking companion
+    /// ([`crate::rollout::COMPANY`]).
+    pub company_pct: Option<f64>,
+    /// Percent of SCN time within 0.5-1.5 m and beside the walking companion (45°-135° from their walking
+    /// direction), behind them (beyond 135°); [`CompanionSteps`].
+    pub beside_pct: Option<f64>,
+    pub behind_pct: Option<f64>,
 }
 
 fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
@@ -102,6 +109,7 @@ pub struct TrialResult {
     steps: u32,
     min_pedestrian_distance: f32,
     max_companion_distance: Option<f32>,
+    companionship: Option<CompanionSteps>,
     hit_from_outside_view: Option<bool>,
     hit_from_behind: Option<bool>,
     hit_by_newcomer: Option<bool>,
@@ -115,6 +123,7 @@ impl TrialResult {
             steps: l.steps,
             min_pedestrian_distance: l.min_pedestrian_distance,
             max_companion_distance: l.max_companion_distance,
+            companionship: l.companionship,
             hit_from_outside_view: l.hit_from_outside_view,
             hit_from_behind: l.hit_from_behind,
             hit_by_newcomer: l.hit_by_newcomer,
@@ -186,7 +195,19 @@ pub fn report_of(logs: &[TrialResult], labels: &Labels<'_>, dt: f32) -> EvalRepo
                 .filter(|d| d.is_finite()),
         ),
         d_com_m: mean(logs.iter().filter_map(|l| l.max_companion_distance.map(|d| d as f64))),
+        company_pct: company_share(logs, |c| c.in_company),
+        beside_pct: company_share(logs, |c| c.beside),
+        behind_pct: company_share(logs, |c| c.behind),
     }
+}
+
+/// Percent of all trials' companion steps that `part` counts; None without a walking companion.
+fn company_share(logs: &[TrialResult], part: fn(&CompanionSteps) -> u32) -> Option<f64> {
+    let (n, total) = logs
+        .iter()
+        .filter_map(|l| l.companionship.as_ref())
+        .fold((0u64, 0u64), |(n, t), c| (n + part(c) as u64, t + c.total as u64));
+    (total > 0).then(|| 100.0 * n as f64 / total as f64)
 }
 
 /// The planner's mean wall-clock decision time per step (ms) over `logs`.
@@ -226,11 +247,11 @@ pub fn paper_rows(scn: bool) -> Vec<(&'static str, [Option<f64>; 5])> {
 pub fn markdown(r: &EvalReport) -> String {
     let f = |v: Option<f64>| v.map_or("-".to_owned(), |x| format!("{x:.1}"));
     let mut s = format!(
-        "{} trials on {} ({} mode, companion pace {}, pedestrians {}), seed {}\n\n| | RG | LC | HC | HP | HP from behind | HP unseen | HO | TO | time to goal (s) | D_ped (m) | D_com (m) |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "{} trials on {} ({} mode, companion pace {}, pedestrians {}), seed {}\n\n| | RG | LC | HC | HP | HP from behind | HP unseen | HO | TO | time to goal (s) | D_ped (m) | D_com (m) | in company (%) | beside (%) | behind (%) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         r.trials, r.scene, r.mode, r.companion_pace, r.pedestrians, r.seed
     );
     s += &format!(
-        "| this run: {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {} | {} | {} |\n",
+        "| this run: {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {} | {} | {} | {} | {} | {} |\n",
         r.planner,
         r.rg,
         r.lc,
@@ -242,11 +263,14 @@ pub fn markdown(r: &EvalReport) -> String {
         r.timeout,
         f(r.mean_time_to_goal_s),
         r.d_ped_m.map_or("-".into(), |x| format!("{x:.2}")),
-        r.d_com_m.map_or("-".into(), |x| format!("{x:.2}"))
+        r.d_com_m.map_or("-".into(), |x| format!("{x:.2}")),
+        f(r.company_pct),
+        f(r.beside_pct),
+        f(r.behind_pct)
     );
     for (name, v) in paper_rows(r.mode == "scn") {
         s += &format!(
-            "| {name} | {} | {} | {} | {} | - | - | {} | - | - | - | - |\n",
+            "| {name} | {} | {} | {} | {} | - | - | {} | - | - | - | - | - | - | - |\n",
             f(v[0]),
             f(v[1]),
             f(v[2]),

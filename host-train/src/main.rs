@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use rpl_core::observation::Layout;
 use rpl_core::q15::Q15Weights;
 use rpl_core::Params;
+use rpl_train::trpo::shielded::Filters;
 use rpl_train::planner::{self, OrcaConfig, OrcaPlanner, Planner, PolicyPlanner, ShieldedPolicy, Straight};
 use rpl_train::rollout::{self, derive, NOISE};
 use rpl_train::scene::{registry, EpisodeConfig, GroupMates, Mode};
@@ -239,6 +240,15 @@ struct TrainArgs {
     /// a warm-started policy may begin at 0.05. A new run's setting.
     #[arg(long, value_parser = sigma_value)]
     sigma_start: Option<f32>,
+    /// Train behind the robot's two safety filters (a departure from the paper, rpl_train::trpo::shielded):
+    /// none (the paper's), environment (the filtered action executed, the sampled one learned from), penalty
+    /// (and --override-penalty per unit the filters move the action) or executed (the filtered action learned
+    /// from). A new run's setting.
+    #[arg(long, value_enum)]
+    filters: Option<Filters>,
+    /// With --filters penalty: the reward lost per unit of override, |Δv_T| + |Δv_R| (default 1).
+    #[arg(long)]
+    override_penalty: Option<f32>,
 }
 
 fn sigma_value(s: &str) -> Result<f32, String> {
@@ -443,6 +453,16 @@ struct FitCrowdArgs {
     /// Only evaluate this model file (no fit): its rows beside the baselines'.
     #[arg(long, value_parser = human_model_file)]
     evaluate: Option<HumanModel>,
+    /// The objective's weight of the KS term of minimum distances against the ADE (m).
+    #[arg(long, default_value_t = 1.0)]
+    ks_weight: f64,
+    /// The avoidance rule to fit.
+    #[arg(long, value_enum, default_value = "orca")]
+    avoid: rpl_train::sim::human::Avoidance,
+    /// Leave this training scene out of the fit and report it on its own (choosing the fit's options without
+    /// looking at ETH).
+    #[arg(long)]
+    hold_out: Option<String>,
 }
 
 #[derive(clap::Args)]
@@ -543,7 +563,16 @@ fn run(cli: Cli) -> Result<(), String> {
                 .num_threads(a.threads)
                 .build()
                 .map_err(|e| e.to_string())?;
-            pool.install(|| rpl_train::crowd_fit::command(&a.data, &a.out, a.rounds, a.seed, a.evaluate, a.goal))
+            let options = rpl_train::crowd_fit::FitOptions {
+                rounds: a.rounds,
+                seed: a.seed,
+                evaluate: a.evaluate,
+                goal: a.goal,
+                ks_weight: a.ks_weight,
+                avoid: a.avoid,
+                hold_out: a.hold_out,
+            };
+            pool.install(|| rpl_train::crowd_fit::command(&a.data, &a.out, &options))
         }
     }
 }
@@ -1130,6 +1159,8 @@ fn open_run(
         select_every,
         init_policy,
         sigma_start,
+        filters,
+        override_penalty,
     } = args;
     let ppo = ppo.then(|| {
         let d = rpl_train::trpo::ppo::Ppo::default();
@@ -1169,6 +1200,11 @@ fn open_run(
                 ("--learn-sigma", learn_sigma && !t.learn_sigma),
                 ("--max-kl", max_kl.is_some_and(|v| Some(v) != t.max_kl)),
                 ("--ppo", ppo.is_some_and(|v| Some(v) != t.ppo)),
+                ("--filters", filters.is_some_and(|v| v != ck.config.filters)),
+                (
+                    "--override-penalty",
+                    override_penalty.is_some_and(|v| v != ck.config.override_penalty),
+                ),
                 ("--shards", shards.is_some_and(|v| v != ck.config.shards)),
                 ("--crowd-speed", crowd_speed.is_some_and(|v| v != ck.config.crowd_speed)),
                 ("--init-policy", init_policy.is_some()),
@@ -1214,6 +1250,11 @@ fn open_run(
                 crowd_speed: crowd_speed.unwrap_or(1.0),
                 select_every: select_every.unwrap_or(0),
                 init_policy: None,
+                filters: filters.unwrap_or_default(),
+                override_penalty: override_penalty.unwrap_or(match filters {
+                    Some(Filters::Penalty) => 1.0,
+                    _ => 0.0,
+                }),
                 trpo: TrpoConfig {
                     value_steps: value_steps.unwrap_or(1) as usize,
                     fisher_every: fisher_every.map_or(TrpoConfig::default().fisher_every, |n| n as usize),

@@ -57,6 +57,8 @@ pub struct EpisodeLog {
     pub min_pedestrian_distance: f32,
     /// The largest true distance to the walking companion (m); None for the synthesized companion.
     pub max_companion_distance: Option<f32>,
+    /// Where the robot kept itself beside its walking companion, step by step; None for the synthesized companion.
+    pub companionship: Option<CompanionSteps>,
     /// For a pedestrian hit: whether the pedestrian who hit had been outside the robot's field of view for
     /// the [`UNSEEN_STEPS`] steps before (overtaken from behind, which replayed people who do not react and
     /// walk twice the robot's speed do).
@@ -91,6 +93,56 @@ pub struct Hit {
     pub steps_unseen: Option<u32>,
     /// The companion in the robot's frame (m, rad), SCN only.
     pub companion: Option<(f32, f32)>,
+}
+
+/// How far from its walking companion the robot keeps company (m): nearer is crowding them, farther is not
+/// walking with them (the paper's humans kept 1.0 m, its robot 1.05 m; Sec. V).
+pub const COMPANY: core::ops::RangeInclusive<f32> = 0.5..=1.5;
+
+/// A companion slower than this (m/s) is standing: nobody is beside or behind them.
+pub const COMPANION_WALKING: f32 = 0.2;
+
+/// The steps of an SCN episode by where the robot was against its walking companion: within [`COMPANY`] of
+/// them, and then beside them (the robot's bearing from the companion's walking direction between 45° and
+/// 135°, either side), behind (beyond 135°) or ahead (within 45°) while the companion walks.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct CompanionSteps {
+    /// Steps with a walking companion.
+    pub total: u32,
+    /// Steps within [`COMPANY`].
+    pub in_company: u32,
+    /// Steps within [`COMPANY`], the companion walking, the robot beside / behind / ahead of them.
+    pub beside: u32,
+    pub behind: u32,
+    pub ahead: u32,
+}
+
+impl CompanionSteps {
+    /// Counts one step: the robot at `robot`, the companion at `now`, having been at `before` one step of `dt`
+    /// earlier.
+    pub fn count(&mut self, robot: Point, now: Point, before: Point, dt: f32) {
+        self.total += 1;
+        let d = robot.distance(now);
+        if !COMPANY.contains(&d) {
+            return;
+        }
+        self.in_company += 1;
+        let v = Point::new((now.x - before.x) / dt, (now.y - before.y) / dt);
+        let speed = v.x.hypot(v.y);
+        if speed < COMPANION_WALKING {
+            return;
+        }
+        // cos of the robot's bearing from the companion's walking direction.
+        let cos = ((robot.x - now.x) * v.x + (robot.y - now.y) * v.y) / (d * speed);
+        let edge = core::f32::consts::FRAC_1_SQRT_2;
+        if cos > edge {
+            self.ahead += 1;
+        } else if cos < -edge {
+            self.behind += 1;
+        } else {
+            self.beside += 1;
+        }
+    }
 }
 
 /// Steps a pedestrian must have been out of the robot's view before a hit for the hit to count as coming
@@ -130,6 +182,7 @@ pub fn run_episode_observed(
     let mut poses = vec![ep.pose()];
     let mut companion: Vec<Point> = ep.companion_position().into_iter().collect();
     let (mut total, mut min_ped, mut max_com) = (0.0f32, f32::INFINITY, None::<f32>);
+    let mut companionship = ep.companion_position().map(|_| CompanionSteps::default());
     // The last step at which each pedestrian was inside the pedestrian detector's field of view.
     let mut last_seen: HashMap<u32, u32> = HashMap::new();
     let mut planner_seconds = 0.0;
@@ -155,10 +208,15 @@ pub fn run_episode_observed(
             companion: ep.companion_position(),
             action,
         });
+        let before = ep.companion_position();
         let r = ep.step(action);
         total += r.reward;
         poses.push(ep.pose());
-        companion.extend(ep.companion_position());
+        let now = ep.companion_position();
+        companion.extend(now);
+        if let (Some(c), Some(now), Some(before)) = (companionship.as_mut(), now, before) {
+            c.count(ep.pose().position(), now, before, params.dt);
+        }
         let d = ep.true_distances();
         min_ped = min_ped.min(d.nearest_pedestrian);
         if let Some(c) = d.companion {
@@ -221,6 +279,7 @@ pub fn run_episode_observed(
         total_reward: total,
         min_pedestrian_distance: min_ped,
         max_companion_distance: max_com,
+        companionship,
         hit_from_outside_view,
         hit_from_behind,
         hit_by_newcomer,
@@ -311,5 +370,30 @@ mod tests {
         // Different seeds give different episodes.
         let c = run_batch(&sim, &config, 6, 16, 2, || Straight).unwrap();
         assert!(a.iter().zip(c.iter()).any(|(x, z)| x.poses != z.poses));
+    }
+
+    #[test]
+    fn the_robot_is_counted_beside_behind_or_ahead_of_its_walking_companion() {
+        let dt = 0.1;
+        // The companion walks +x at 1 m/s, now at the origin.
+        let (now, before) = (Point::new(0.0, 0.0), Point::new(-0.1, 0.0));
+        let mut c = CompanionSteps::default();
+        c.count(Point::new(0.0, 1.0), now, before, dt); // beside, left
+        c.count(Point::new(0.2, -1.0), now, before, dt); // beside, right
+        c.count(Point::new(-1.0, 0.2), now, before, dt); // behind
+        c.count(Point::new(1.2, 0.0), now, before, dt); // ahead
+        c.count(Point::new(0.0, 2.0), now, before, dt); // too far
+        c.count(Point::new(0.0, 0.3), now, before, dt); // too near
+        c.count(Point::new(0.0, 1.0), now, now, dt); // in company of a companion who stands
+        assert_eq!(
+            c,
+            CompanionSteps {
+                total: 7,
+                in_company: 5,
+                beside: 2,
+                behind: 1,
+                ahead: 1
+            }
+        );
     }
 }

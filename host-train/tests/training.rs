@@ -29,6 +29,8 @@ fn config(batch_steps: usize, iterations: u32) -> RunConfig {
         crowd_speed: 1.0,
         select_every: 0,
         init_policy: None,
+        filters: Default::default(),
+        override_penalty: 0.0,
     }
 }
 

@@ -54,6 +54,7 @@ impl<'s, 'a> EmulatedWorld<'s, 'a> {
             total_reward: 0.0,
             min_pedestrian_distance: self.min_pedestrian,
             max_companion_distance: None,
+            companionship: None,
             hit_from_outside_view: None,
             hit_from_behind: None,
             hit_by_newcomer: None,

@@ -31,6 +31,10 @@ pub struct HumanParams {
     pub lookahead_s: f32,
     /// From first noticing someone to responding (s).
     pub delay_s: f32,
+    /// Someone this close (m) is responded to at once, whatever the delay, and avoided wholly (responsibility 1):
+    /// a reflex, not a decision (0: none).
+    #[serde(default)]
+    pub reflex_within: f32,
     /// The distance kept between centres in a crowd (m): ORCA's sum of radii; see
     /// [`HumanParams::free_clearance`].
     pub clearance: f32,
@@ -39,12 +43,99 @@ pub struct HumanParams {
     /// 0: always `clearance`).
     #[serde(default)]
     pub free_clearance: f32,
-    /// ORCA's time horizon (s).
+    /// How much wider the clearance is per m/s of the person's preferred speed (s): people walking fast keep
+    /// a wider berth (0: the same at any speed).
+    #[serde(default)]
+    pub clearance_per_speed: f32,
+    /// People differ in the berth they keep: each person's clearances are these times a factor drawn per
+    /// person, uniform in `1 ± clearance_spread` ([`HumanModel::spread_of`]; 0: everyone alike).
+    #[serde(default)]
+    pub clearance_spread: f32,
+    /// How a person avoids someone they respond to (ORCA, the shipped fit's; or a social force).
+    #[serde(default)]
+    pub avoid: Avoidance,
+    /// The social force's strength (m²/s², Helbing & Molnár's V⁰ = 2.1) and range (m, their σ = 0.3), with
+    /// [`Avoidance::SocialForce`] (ORCA ignores both).
+    #[serde(default = "helbing_strength")]
+    pub force: f32,
+    #[serde(default = "helbing_range")]
+    pub force_range: f32,
+    /// The social force's strength with nobody else near (m²/s²): with n other people within
+    /// [`CROWDED_WITHIN`], `force + (free_force - force) / (1 + n)`, as [`HumanParams::free_clearance`] (0: always
+    /// `force`).
+    #[serde(default)]
+    pub free_force: f32,
+    /// ORCA's time horizon (s); with [`Avoidance::SocialForce`], the step Δt over which the other's walk
+    /// stretches the force's ellipse (Helbing & Molnár's 2 s).
     pub horizon: f32,
     /// The share of the avoidance this person takes (0.5: RVO2's reciprocal rule; 1: all of it).
     pub responsibility: f32,
     /// The time constant of approaching the preferred velocity (s).
     pub relax_s: f32,
+}
+
+/// The rule by which an aware person avoids.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Avoidance {
+    /// ORCA taking [`HumanParams::responsibility`] of the avoidance, keeping [`HumanParams::clearance`].
+    #[default]
+    Orca,
+    /// Helbing & Molnár's (1995) social force: a repulsion from each other person, falling off exponentially
+    /// with the semi-minor axis of an ellipse stretched along the other's walk, half as strong from behind.
+    SocialForce,
+}
+
+fn helbing_strength() -> f32 {
+    SOCIAL_FORCE_STRENGTH
+}
+
+fn helbing_range() -> f32 {
+    SOCIAL_FORCE_RANGE
+}
+
+/// Helbing & Molnár's (1995) repulsion's strength V⁰ (m²/s²), range σ (m) and step Δt (s).
+pub const SOCIAL_FORCE_STRENGTH: f32 = 2.1;
+pub const SOCIAL_FORCE_RANGE: f32 = 0.3;
+pub const SOCIAL_FORCE_STEP: f32 = 2.0;
+
+/// The social force's repulsive potential of a person at relative position `r` (from the other) walking at
+/// `vb` (Helbing & Molnár 1995, Eq. 4: an ellipse stretched along the other's step `step`).
+fn sf_potential(r: Point, vb: Point, strength: f32, range: f32, step: f32) -> f32 {
+    let s = Point::new(vb.x * step, vb.y * step);
+    let r_len = r.x.hypot(r.y);
+    let rs = (r.x - s.x).hypot(r.y - s.y);
+    let s_len = s.x.hypot(s.y);
+    let b = 0.5 * ((r_len + rs).powi(2) - s_len * s_len).max(0.0).sqrt();
+    strength * (-b / range).exp()
+}
+
+/// The social force (m/s²) on a person at `here` heading `e` (a unit vector; zero when standing) from someone
+/// at `other` walking at `other_velocity`: minus the potential's gradient (by central differences), weighted
+/// 1 when the other lies within 100° of the walking direction and 0.5 otherwise (Helbing & Molnár's c, φ).
+pub fn social_force(
+    here: Point,
+    e: Point,
+    other: Point,
+    other_velocity: Point,
+    strength: f32,
+    range: f32,
+    step: f32,
+) -> Point {
+    const H: f32 = 1e-3;
+    let r = Point::new(here.x - other.x, here.y - other.y);
+    let v = |x: f32, y: f32| sf_potential(Point::new(x, y), other_velocity, strength, range, step);
+    let gx = (v(r.x + H, r.y) - v(r.x - H, r.y)) / (2.0 * H);
+    let gy = (v(r.x, r.y + H) - v(r.x, r.y - H)) / (2.0 * H);
+    let f = Point::new(-gx, -gy);
+    let f_len = f.x.hypot(f.y);
+    // In view when the other lies within 100° of the walking direction (−f points at them).
+    let weight = if -(e.x * f.x + e.y * f.y) >= f_len * libm::cosf(100f32.to_radians()) {
+        1.0
+    } else {
+        0.5
+    };
+    Point::new(weight * f.x, weight * f.y)
 }
 
 /// A behaviour profile (HuNavSim's names).
@@ -97,8 +188,15 @@ impl HumanModel {
             range: 2.0,
             lookahead_s: 0.0,
             delay_s: 1.2,
+            reflex_within: 0.0,
             clearance: 0.4,
             free_clearance: 0.6,
+            clearance_per_speed: 0.0,
+            clearance_spread: 0.0,
+            avoid: Avoidance::Orca,
+            force: SOCIAL_FORCE_STRENGTH,
+            force_range: SOCIAL_FORCE_RANGE,
+            free_force: 0.0,
             horizon: 1.0,
             responsibility: 0.25,
             relax_s: 0.8,
@@ -108,8 +206,15 @@ impl HumanModel {
             range: 3.0,
             lookahead_s: 0.0,
             delay_s: 1.2,
+            reflex_within: 0.0,
             clearance: 0.6,
             free_clearance: 0.9,
+            clearance_per_speed: 0.0,
+            clearance_spread: 0.0,
+            avoid: Avoidance::Orca,
+            force: SOCIAL_FORCE_STRENGTH,
+            force_range: SOCIAL_FORCE_RANGE,
+            free_force: 0.0,
             horizon: 1.0,
             responsibility: 0.25,
             relax_s: 0.8,
@@ -125,8 +230,15 @@ impl HumanModel {
             range: 4.0,
             lookahead_s: 0.0,
             delay_s: 0.4,
+            reflex_within: 0.0,
             clearance: 0.5,
             free_clearance: 0.0,
+            clearance_per_speed: 0.0,
+            clearance_spread: 0.0,
+            avoid: Avoidance::Orca,
+            force: SOCIAL_FORCE_STRENGTH,
+            force_range: SOCIAL_FORCE_RANGE,
+            free_force: 0.0,
             horizon: 2.0,
             responsibility: 0.5,
             relax_s: 0.5,
@@ -136,14 +248,28 @@ impl HumanModel {
             range: 6.0,
             lookahead_s: 0.0,
             delay_s: 0.4,
+            reflex_within: 0.0,
             clearance: 1.0,
             free_clearance: 0.0,
+            clearance_per_speed: 0.0,
+            clearance_spread: 0.0,
+            avoid: Avoidance::Orca,
+            force: SOCIAL_FORCE_STRENGTH,
+            force_range: SOCIAL_FORCE_RANGE,
+            free_force: 0.0,
             horizon: 2.0,
             responsibility: 0.5,
             relax_s: 0.5,
         },
         shares: [0.6, 0.2, 0.2],
     };
+
+    /// The model with every profile avoiding by `avoid`.
+    pub fn avoiding(mut self, avoid: Avoidance) -> HumanModel {
+        self.regular.avoid = avoid;
+        self.scared.avoid = avoid;
+        self
+    }
 
     /// The parameters of `profile`; `None` for people who never give way.
     pub fn params(&self, profile: Profile) -> Option<&HumanParams> {
@@ -168,6 +294,13 @@ impl HumanModel {
         Profile::Regular
     }
 
+    /// Person `id`'s draw in [-1, 1) for [`HumanParams::clearance_spread`] in an episode with seed `seed` (a pure
+    /// function of the two, independent of [`HumanModel::profile_of`]'s draw).
+    pub fn spread_of(&self, seed: u64, id: u32) -> f32 {
+        let u = unit(mix(seed ^ 0x5DEE_CE66_D1CE_4E5B ^ (id as u64).wrapping_mul(0x9FB2_1C65_1E98_DF25)));
+        (2.0 * u - 1.0) as f32
+    }
+
     /// A model from a JSON file (as `rpl-train fit-crowd` writes it), checked.
     pub fn read(path: &std::path::Path) -> Result<HumanModel, String> {
         let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -180,20 +313,38 @@ impl HumanModel {
     /// Checks that the model can be simulated (a file read from outside).
     pub fn validate(&self) -> Result<(), String> {
         for (name, p) in [("regular", &self.regular), ("scared", &self.scared)] {
-            let positive = [p.range, p.clearance, p.horizon, p.relax_s, p.responsibility];
+            let positive = [
+                p.range,
+                p.clearance,
+                p.horizon,
+                p.relax_s,
+                p.responsibility,
+                p.force,
+                p.force_range,
+            ];
             if !positive.iter().all(|x| x.is_finite() && *x > 0.0) {
                 return Err(format!(
-                    "{name}: range, clearance, horizon, relax_s and responsibility must be positive"
+                    "{name}: range, clearance, horizon, relax_s, responsibility, force and force_range must be positive"
                 ));
             }
             if !(p.fov_deg.is_finite() && p.fov_deg > 0.0 && p.fov_deg <= 360.0) {
                 return Err(format!("{name}: fov_deg must be in (0, 360]"));
             }
-            let non_negative = [p.delay_s, p.lookahead_s, p.free_clearance];
+            let non_negative = [
+                p.delay_s,
+                p.reflex_within,
+                p.lookahead_s,
+                p.free_clearance,
+                p.clearance_per_speed,
+                p.free_force,
+            ];
             if !non_negative.iter().all(|x| x.is_finite() && *x >= 0.0) {
                 return Err(format!(
-                    "{name}: delay_s, lookahead_s and free_clearance must be at least 0"
+                    "{name}: delay_s, reflex_within, lookahead_s, free_clearance and clearance_per_speed must be at least 0"
                 ));
+            }
+            if !(p.clearance_spread.is_finite() && (0.0..1.0).contains(&p.clearance_spread)) {
+                return Err(format!("{name}: clearance_spread must be in [0, 1)"));
             }
             if p.responsibility > 1.0 {
                 return Err(format!("{name}: responsibility must be at most 1"));
@@ -254,13 +405,31 @@ impl HumanParams {
         cos >= libm::cosf(self.fov_deg.to_radians() / 2.0)
     }
 
-    /// The parameters of a person with `others` people within [`CROWDED_WITHIN`].
-    pub fn among(&self, others: usize) -> HumanParams {
-        if self.free_clearance == 0.0 {
-            return *self;
-        }
+    /// The parameters of a person whose [`HumanModel::spread_of`] draw is `u`.
+    pub fn personal(&self, u: f32) -> HumanParams {
+        let f = 1.0 + self.clearance_spread * u;
         HumanParams {
-            clearance: self.clearance + (self.free_clearance - self.clearance) / (1 + others) as f32,
+            clearance: self.clearance * f,
+            free_clearance: self.free_clearance * f,
+            ..*self
+        }
+    }
+
+    /// The parameters of a person who prefers to walk at `speed` (m/s) with `others` people within
+    /// [`CROWDED_WITHIN`]: the clearance of [`HumanParams::free_clearance`] and
+    /// [`HumanParams::clearance_per_speed`].
+    pub fn among(&self, others: usize, speed: f32) -> HumanParams {
+        let crowd = match self.free_clearance {
+            0.0 => self.clearance,
+            free => self.clearance + (free - self.clearance) / (1 + others) as f32,
+        };
+        let force = match self.free_force {
+            0.0 => self.force,
+            free => self.force + (free - self.force) / (1 + others) as f32,
+        };
+        HumanParams {
+            clearance: crowd + self.clearance_per_speed * speed,
+            force,
             ..*self
         }
     }
@@ -283,7 +452,27 @@ impl HumanParams {
             return wanted;
         }
         let speed = preferred.x.hypot(preferred.y);
-        let agent = self.orca(speed, dt);
+        if self.avoid == Avoidance::SocialForce {
+            // The walking direction is the wanted one (as the baseline social force's, `crowd_fit`).
+            let e = if speed > 0.0 {
+                Point::new(preferred.x / speed, preferred.y / speed)
+            } else {
+                Point::default()
+            };
+            let mut v = wanted;
+            for o in aware {
+                let f = social_force(here, e, o.position, o.velocity, self.force, self.force_range, self.horizon);
+                v = Point::new(v.x + f.x * dt, v.y + f.y * dt);
+            }
+            // As fast as ORCA's people may step aside.
+            let top = (1.3 * speed).max(0.5);
+            let s = v.x.hypot(v.y);
+            return if s > top { Point::new(v.x * top / s, v.y * top / s) } else { v };
+        }
+        let mut agent = self.orca(speed, dt);
+        if aware.iter().any(|n| n.position.distance(here) <= self.reflex_within) {
+            agent.responsibility = 1.0;
+        }
         let v = agent.new_velocity(here, velocity, wanted, aware, &[]);
         if v == wanted {
             return v;
@@ -350,7 +539,7 @@ impl Awareness {
         } else {
             self.steps = self.steps.saturating_add(1);
         }
-        self.steps > 0 && self.steps > p.delay_steps(dt)
+        self.steps > 0 && (self.steps > p.delay_steps(dt) || d <= p.reflex_within)
     }
 }
 

@@ -18,6 +18,9 @@ use rpl_core::observation::{Layout, OBS_DIM};
 use rpl_core::policy::{LstmState, PolicyWeights};
 use rpl_core::termination::Outcome;
 use rpl_core::Action;
+use super::shielded::{override_size, FilterStack, Filters};
+use crate::planner::View;
+use crate::sim::Sensed;
 
 /// Episodes started together; fixed, so the batch does not depend on the thread count.
 pub const WAVE: u64 = 32;
@@ -36,6 +39,8 @@ pub struct Trajectory {
     pub outcome: Outcome,
     /// Index of the scene it ran in.
     pub scene: usize,
+    /// Steps at which the robot's filters changed the sampled action ([`super::shielded`]; 0 without them).
+    pub overrides: u32,
 }
 
 impl Trajectory {
@@ -48,6 +53,7 @@ impl Trajectory {
             rewards: Vec::new(),
             outcome: Outcome::TimeOut,
             scene,
+            overrides: 0,
         }
     }
 
@@ -90,6 +96,17 @@ struct Running<'s, 'a> {
     ep: Episode<'s, 'a>,
     act_rng: ChaCha8Rng,
     traj: Trajectory,
+    /// The robot's filters, when they stand in the loop, and what the episode sensed this step (theirs too).
+    filters: Option<FilterStack>,
+    sensed: Option<Sensed>,
+}
+
+/// The robot's filters in the training loop ([`super::shielded`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct InLoop {
+    pub filters: Filters,
+    /// With [`Filters::Penalty`]: the reward lost per unit of override (|Δv_T| + |Δv_R|).
+    pub penalty: f32,
 }
 
 /// Runs episodes `ks` of iteration seed `iter_seed` with the policy `weights` and exploration noise `sigma` (per
@@ -106,6 +123,7 @@ pub fn run_episodes(
     sigma: [f32; 2],
     iter_seed: u64,
     ks: &[u64],
+    in_loop: InLoop,
 ) -> Vec<Option<Trajectory>> {
     let mut done: Vec<Option<Trajectory>> = (0..ks.len()).map(|_| None).collect();
     let mut next = 0usize;
@@ -122,6 +140,11 @@ pub fn run_episodes(
                     ep,
                     act_rng: ChaCha8Rng::seed_from_u64(derive(iter_seed, k, ACTIONS)),
                     traj: Trajectory::new(scene),
+                    filters: in_loop
+                        .filters
+                        .in_loop()
+                        .then(|| FilterStack::new(&sims[scene].params, layout)),
+                    sensed: None,
                 });
                 lstm.push(LstmState::ZERO);
             }
@@ -136,6 +159,9 @@ pub fn run_episodes(
             r.traj.obs.push(o.0);
             r.traj.states.push(sensed.state.0);
             obs.push(*o);
+            if r.filters.is_some() {
+                r.sensed = Some(sensed);
+            }
         }
         mu.resize(running.len(), Action::new(0.0, 0.0));
         crate::nn::simd::policy_steps(weights, &mut lstm, &obs, &mut mu);
@@ -145,9 +171,28 @@ pub fn run_episodes(
             let e0: f32 = StandardNormal.sample(&mut r.act_rng);
             let e1: f32 = StandardNormal.sample(&mut r.act_rng);
             let a = [mu[i].v_t + sigma[0] * e0, mu[i].v_r + sigma[1] * e1];
-            r.traj.actions.push(a);
-            let step = r.ep.step(Action::new(a[0], a[1]));
-            r.traj.rewards.push(step.reward);
+            let proposed = Action::new(a[0], a[1]);
+            let (executed, moved) = match (r.filters.as_mut(), r.sensed.as_ref()) {
+                (Some(f), Some(sensed)) => {
+                    let executed = f.filter(&View::new(&r.ep, sensed), proposed);
+                    let params = &r.ep.simulator().params;
+                    (executed, override_size(params, proposed, executed))
+                }
+                _ => (proposed, 0.0),
+            };
+            if moved > 0.0 {
+                r.traj.overrides += 1;
+            }
+            r.traj.actions.push(match in_loop.filters {
+                Filters::Executed => [executed.v_t, executed.v_r],
+                _ => a,
+            });
+            let step = r.ep.step(executed);
+            let cost = match in_loop.filters {
+                Filters::Penalty => in_loop.penalty * moved,
+                _ => 0.0,
+            };
+            r.traj.rewards.push(step.reward - cost);
             match step.outcome {
                 Some(o) => {
                     let mut r = running.swap_remove(i);
@@ -178,6 +223,7 @@ pub fn collect(
     iter_seed: u64,
     min_steps: usize,
     ranks: &dyn Ranks,
+    in_loop: InLoop,
 ) -> Result<Vec<Trajectory>, WireError> {
     let (rank, size) = (ranks.rank() as u64, ranks.size() as u64);
     // As many episodes per wave as one process runs (so no more are run past the batch), at least one per rank.
@@ -186,7 +232,7 @@ pub fn collect(
         let ks: Vec<u64> = (next + rank..next + wave_len).step_by(size as usize).collect();
         let mine: Vec<Option<Trajectory>> = ks
             .par_chunks(GROUP)
-            .flat_map_iter(|ks| run_episodes(sims, config, weights, layout, sigma, iter_seed, ks))
+            .flat_map_iter(|ks| run_episodes(sims, config, weights, layout, sigma, iter_seed, ks, in_loop))
             .collect();
         if size == 1 {
             return Ok(mine);
@@ -228,6 +274,7 @@ pub fn encode(trajs: &[Option<Trajectory>]) -> Vec<u8> {
         b.extend_from_slice(&(t.len() as u32).to_le_bytes());
         b.extend_from_slice(&(t.scene as u32).to_le_bytes());
         b.push(Outcome::ALL.iter().position(|&o| o == t.outcome).unwrap_or(0) as u8);
+        b.extend_from_slice(&t.overrides.to_le_bytes());
         let floats = t.obs.iter().flatten().chain(t.states.iter().flatten());
         for v in floats.chain(t.actions.iter().flatten()).chain(t.rewards.iter()) {
             b.extend_from_slice(&v.to_le_bytes());
@@ -267,6 +314,7 @@ pub fn decode(mut b: &[u8]) -> Result<Vec<Option<Trajectory>>, WireError> {
         let scene = u32_of(&mut b)?;
         let code = take(&mut b, 1)?[0];
         let outcome = *Outcome::ALL.get(code as usize).ok_or(WireError::Outcome(code))?;
+        let overrides = u32_of(&mut b)? as u32;
         let obs = rows::<OBS_DIM>(&mut b, n)?;
         let states = rows::<OBS_DIM>(&mut b, n + 1)?;
         let actions = rows::<2>(&mut b, n)?;
@@ -278,6 +326,7 @@ pub fn decode(mut b: &[u8]) -> Result<Vec<Option<Trajectory>>, WireError> {
             rewards,
             outcome,
             scene,
+            overrides,
         }));
     }
     if !b.is_empty() {
@@ -301,11 +350,11 @@ mod tests {
         w.flat
             .copy_from_slice(&crate::nn::init::init_policy(&params, 5, Layout::Paper));
         let ks: Vec<u64> = (3..3 + GROUP as u64 + 3).collect();
-        let together = run_episodes(&sims, &config, &w, Layout::Paper, [0.3, 0.3], 11, &ks);
+        let together = run_episodes(&sims, &config, &w, Layout::Paper, [0.3, 0.3], 11, &ks, InLoop::default());
         assert_eq!(together.len(), ks.len());
         let mut lengths = Vec::new();
         for (&k, t) in ks.iter().zip(&together) {
-            let alone = run_episodes(&sims, &config, &w, Layout::Paper, [0.3, 0.3], 11, &[k])
+            let alone = run_episodes(&sims, &config, &w, Layout::Paper, [0.3, 0.3], 11, &[k], InLoop::default())
                 .pop()
                 .flatten();
             let (t, a) = (

@@ -56,6 +56,13 @@ pub struct RunConfig {
     /// the seed's random weights ([`init_policy`]).
     #[serde(default)]
     pub init_policy: Option<String>,
+    /// Whether the robot's two safety filters stand in the training loop and how the learner takes their
+    /// overrides (a departure: [`crate::trpo::shielded`]; runs begun before it was stored had none).
+    #[serde(default)]
+    pub filters: crate::trpo::shielded::Filters,
+    /// With `filters: penalty`, the reward lost per unit of override.
+    #[serde(default)]
+    pub override_penalty: f32,
 }
 
 fn as_recorded() -> f32 {
@@ -239,6 +246,8 @@ pub mod legacy {
                     crowd_speed: 1.0,
                     select_every: 0,
                     init_policy: None,
+                    filters: Default::default(),
+                    override_penalty: 0.0,
                 },
                 iterations_done: c.iterations_done,
                 policy: c.policy,
@@ -288,6 +297,8 @@ pub mod legacy {
                     crowd_speed: 1.0,
                     select_every: 0,
                     init_policy: None,
+                    filters: Default::default(),
+                    override_penalty: 0.0,
                 },
                 iterations_done: c.iterations_done,
                 policy: c.policy,
@@ -446,6 +457,8 @@ mod tests {
             crowd_speed: 1.3,
             select_every: 25,
             init_policy: None,
+            filters: Default::default(),
+            override_penalty: 0.0,
         };
         let mut ck = Checkpoint::new(config);
         assert_eq!(ck.sigma(), [0.5, 0.5]);

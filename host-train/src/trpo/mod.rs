@@ -22,6 +22,7 @@ pub mod batch;
 pub mod checkpoint;
 pub mod ppo;
 pub mod select;
+pub mod shielded;
 pub mod train;
 
 use crate::cluster::{sum_shards_f32, Ranks};

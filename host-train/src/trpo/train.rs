@@ -101,15 +101,18 @@ pub struct IterationLog {
     /// [`crate::trpo::PolicyStep::predicted_kl`] (added 2026-12-16: logs written before lack the column; the
     /// wall-clock seconds stay the last column).
     pub predicted_kl: f64,
+    /// Percent of the batch's steps at which the robot's filters in the loop changed the sampled action
+    /// ([`crate::trpo::shielded`]; 0 without them; added 2026-12-23, before `seconds`).
+    pub override_pct: f64,
 }
 
-pub const CSV_HEADER: &str = "iteration,avg_discounted_return,episodes,steps,RG,LC,HC,HP,HO,TO,mean_kl,surrogate_gain,line_search_steps,accepted,sigma,value_loss_before,value_loss_after,value_explained_variance,predicted_kl,sigma_r,seconds";
+pub const CSV_HEADER: &str = "iteration,avg_discounted_return,episodes,steps,RG,LC,HC,HP,HO,TO,mean_kl,surrogate_gain,line_search_steps,accepted,sigma,value_loss_before,value_loss_after,value_explained_variance,predicted_kl,sigma_r,override_pct,seconds";
 
 impl IterationLog {
     pub fn csv_row(&self) -> String {
         let r = &self.rates;
         format!(
-            "{},{:.4},{},{},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.6e},{:.6e},{},{},{:.4},{:.6e},{:.6e},{:.4},{:.6e},{:.4},{:.3}",
+            "{},{:.4},{},{},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.6e},{:.6e},{},{},{:.4},{:.6e},{:.6e},{:.4},{:.6e},{:.4},{:.2},{:.3}",
             self.iteration,
             self.avg_discounted_return,
             self.episodes,
@@ -130,6 +133,7 @@ impl IterationLog {
             self.value_explained_variance,
             self.predicted_kl,
             self.sigma_r,
+            self.override_pct,
             self.seconds
         )
     }
@@ -162,6 +166,10 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>], ranks: &dyn Ranks)
         iter_seed,
         ck.config.batch_steps,
         ranks,
+        batch::InLoop {
+            filters: ck.config.filters,
+            penalty: ck.config.override_penalty,
+        },
     )
     .map_err(|e| e.to_string())?;
     // Fig. 5's quantity, on the paper's reward whatever the shaping.
@@ -244,6 +252,7 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>], ranks: &dyn Ranks)
         },
         seconds: started.elapsed().as_secs_f64(),
         predicted_kl: step.predicted_kl,
+        override_pct: 100.0 * trajs.iter().map(|t| t.overrides as f64).sum::<f64>() / steps.max(1) as f64,
     })
 }
 
