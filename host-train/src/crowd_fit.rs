@@ -256,7 +256,7 @@ pub fn simulate(scene: &FitScene, w: &Window, walker: &Walker, seed: u64, draw: 
         _ => None,
     };
     let params: Option<HumanParams> = match (walker, profile) {
-        (Walker::Human(m, _), Some(p)) => m.params(p).map(|q| q.personal(m.spread_of(seed, draw))),
+        (Walker::Human(m, _), Some(p)) => m.params(p).copied(),
         _ => None,
     };
     let mut aware: Vec<(u32, Awareness)> = Vec::new();
@@ -332,7 +332,7 @@ pub fn simulate(scene: &FitScene, w: &Window, walker: &Walker, seed: u64, draw: 
                         .filter_map(|&j| scene.tracks[j as usize].at(t))
                         .filter(|q| q.distance(here) <= crate::sim::human::CROWDED_WITHIN)
                         .count();
-                    let p = &p.among(crowded, w.speed);
+                    let p = &p.among(crowded);
                     for j in others {
                         let o = &scene.tracks[j as usize];
                         let (Some(q), Some(ov)) = (o.at(t), o.velocity_at(t, dt)) else {
@@ -576,34 +576,20 @@ const KNOBS: &[Knob] = &[
     ("range", &[0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0], |p, x| p.range = x),
     ("lookahead_s", &[0.0, 0.5, 1.0, 2.0, 3.0], |p, x| p.lookahead_s = x),
     ("delay_s", &[0.0, 0.2, 0.4, 0.8, 1.2], |p, x| p.delay_s = x),
-    ("reflex_within", &[0.0, 0.6, 0.8, 1.0, 1.5], |p, x| p.reflex_within = x),
     ("clearance", &[0.2, 0.3, 0.4, 0.5, 0.6, 0.8], |p, x| p.clearance = x),
     ("free_clearance", &[0.0, 0.6, 0.8, 1.0, 1.3], |p, x| {
         p.free_clearance = x
     }),
-    ("clearance_per_speed", &[0.0, 0.1, 0.2, 0.3, 0.4], |p, x| {
-        p.clearance_per_speed = x
-    }),
-    ("clearance_spread", &[0.0, 0.2, 0.4, 0.6], |p, x| {
-        p.clearance_spread = x
-    }),
     ("horizon", &[1.0, 2.0, 3.0, 5.0], |p, x| p.horizon = x),
     ("force", &[0.5, 1.0, 2.1, 3.0, 5.0], |p, x| p.force = x),
     ("force_range", &[0.15, 0.2, 0.3, 0.5, 0.8], |p, x| p.force_range = x),
-    ("free_force", &[0.0, 1.0, 2.0, 3.0, 5.0, 8.0], |p, x| p.free_force = x),
     ("responsibility", &[0.25, 0.5, 0.75, 1.0], |p, x| p.responsibility = x),
 ];
 
 /// Whether knob `name` changes how a person of rule `avoid` walks.
 fn applies(name: &str, avoid: Avoidance) -> bool {
-    const ORCA_ONLY: &[&str] = &[
-        "clearance",
-        "free_clearance",
-        "clearance_per_speed",
-        "clearance_spread",
-        "responsibility",
-    ];
-    const SOCIAL_FORCE_ONLY: &[&str] = &["force", "force_range", "free_force"];
+    const ORCA_ONLY: &[&str] = &["clearance", "free_clearance", "responsibility"];
+    const SOCIAL_FORCE_ONLY: &[&str] = &["force", "force_range"];
     match avoid {
         Avoidance::Orca => !SOCIAL_FORCE_ONLY.contains(&name),
         Avoidance::SocialForce => !ORCA_ONLY.contains(&name),
@@ -895,6 +881,22 @@ mod tests {
     use super::*;
 
     #[test]
+    fn holding_out_a_scene_that_is_not_a_training_scene_is_a_clear_error() {
+        let options = FitOptions {
+            rounds: 1,
+            seed: 0,
+            evaluate: None,
+            goal: GoalKind::WindowEnd,
+            ks_weight: 1.0,
+            avoid: Avoidance::Orca,
+            hold_out: Some("eth".into()),
+        };
+        let e = command(std::path::Path::new("/nonexistent"), std::path::Path::new("/nonexistent"), &options)
+            .unwrap_err();
+        assert!(e.contains("--hold-out eth: not a training scene"), "{e}");
+    }
+
+    #[test]
     fn ks_is_the_largest_gap_between_distribution_functions() {
         assert_eq!(ks(&[1.0, 2.0, 3.0], &[1.0, 2.0, 3.0]), 0.0);
         assert_eq!(ks(&[1.0, 2.0], &[3.0, 4.0]), 1.0);
@@ -951,6 +953,21 @@ mod tests {
             let (m, _) = res.min_distance.unwrap();
             assert!(m > 0.3, "{}: {m}", walker.name());
         }
+        // Human-like people avoiding by the social force, noticing everyone within 10 m at once, walk as the
+        // social-force baseline does.
+        let mut sf = HumanModel::START.avoiding(Avoidance::SocialForce);
+        sf.regular = HumanParams {
+            fov_deg: 360.0,
+            range: 10.0,
+            delay_s: 0.0,
+            relax_s: 0.5,
+            horizon: SOCIAL_FORCE_STEP,
+            ..sf.regular
+        };
+        let baseline = simulate(&scene, &w, &Walker::SocialForce, 0, 0, 0.1);
+        let human = simulate(&scene, &w, &Walker::Human(sf, Some(Profile::Regular)), 0, 0, 0.1);
+        let (b, h) = (baseline.min_distance.unwrap().0, human.min_distance.unwrap().0);
+        assert!(b > 0.3 && (b - h).abs() < 1e-3, "{b} {h}");
         // Impassive people walk through as if nobody were there.
         let imp = simulate(
             &scene,

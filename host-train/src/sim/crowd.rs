@@ -86,8 +86,6 @@ pub struct Crowd {
     /// Human-like people only: the model, each person's profile and their awareness of the robot.
     model: HumanModel,
     profiles: Vec<Profile>,
-    /// Each person's draw for the spread of clearances ([`HumanModel::spread_of`]).
-    spreads: Vec<f32>,
     aware: Vec<Awareness>,
 }
 
@@ -103,10 +101,6 @@ impl Crowd {
             model: *model,
             profiles: match human {
                 true => tracks.iter().map(|t| model.profile_of(seed, t.id)).collect(),
-                false => Vec::new(),
-            },
-            spreads: match human {
-                true => tracks.iter().map(|t| model.spread_of(seed, t.id)).collect(),
                 false => Vec::new(),
             },
             aware: vec![Awareness::default(); if human { people } else { 0 }],
@@ -189,15 +183,16 @@ impl Crowd {
             let target = Point::new(next.x + rejoin.x, next.y + rejoin.y);
             let preferred = Point::new((target.x - here.x) / dt, (target.y - here.y) / dt);
             // How crowded it is around them: the others near by their recordings (not the robot).
-            let crowd = match (p.free_clearance, p.free_force) {
-                (0.0, 0.0) => 0,
-                _ => (0..tracks.len())
-                    .filter(|&j| j != i)
-                    .filter_map(|j| tracks[j].at(step))
-                    .filter(|q| q.distance(here) <= CROWDED_WITHIN)
-                    .count(),
+            let p = match p.free_clearance {
+                0.0 => *p,
+                _ => p.among(
+                    (0..tracks.len())
+                        .filter(|&j| j != i)
+                        .filter_map(|j| tracks[j].at(step))
+                        .filter(|q| q.distance(here) <= CROWDED_WITHIN)
+                        .count(),
+                ),
             };
-            let p = p.personal(self.spreads[i]).among(crowd, preferred.x.hypot(preferred.y));
             let v = p.next_velocity(here, current, preferred, &[p.neighbour(robot, robot_velocity)], dt);
             self.offsets[i] = Point::new(here.x + v.x * dt - next.x, here.y + v.y * dt - next.y);
             return;

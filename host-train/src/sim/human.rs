@@ -31,10 +31,6 @@ pub struct HumanParams {
     pub lookahead_s: f32,
     /// From first noticing someone to responding (s).
     pub delay_s: f32,
-    /// Someone this close (m) is responded to at once, whatever the delay, and avoided wholly (responsibility 1):
-    /// a reflex, not a decision (0: none).
-    #[serde(default)]
-    pub reflex_within: f32,
     /// The distance kept between centres in a crowd (m): ORCA's sum of radii; see
     /// [`HumanParams::free_clearance`].
     pub clearance: f32,
@@ -43,14 +39,6 @@ pub struct HumanParams {
     /// 0: always `clearance`).
     #[serde(default)]
     pub free_clearance: f32,
-    /// How much wider the clearance is per m/s of the person's preferred speed (s): people walking fast keep
-    /// a wider berth (0: the same at any speed).
-    #[serde(default)]
-    pub clearance_per_speed: f32,
-    /// People differ in the berth they keep: each person's clearances are these times a factor drawn per
-    /// person, uniform in `1 ± clearance_spread` ([`HumanModel::spread_of`]; 0: everyone alike).
-    #[serde(default)]
-    pub clearance_spread: f32,
     /// How a person avoids someone they respond to (ORCA, the shipped fit's; or a social force).
     #[serde(default)]
     pub avoid: Avoidance,
@@ -60,11 +48,6 @@ pub struct HumanParams {
     pub force: f32,
     #[serde(default = "helbing_range")]
     pub force_range: f32,
-    /// The social force's strength with nobody else near (m²/s²): with n other people within
-    /// [`CROWDED_WITHIN`], `force + (free_force - force) / (1 + n)`, as [`HumanParams::free_clearance`] (0: always
-    /// `force`).
-    #[serde(default)]
-    pub free_force: f32,
     /// ORCA's time horizon (s); with [`Avoidance::SocialForce`], the step Δt over which the other's walk
     /// stretches the force's ellipse (Helbing & Molnár's 2 s).
     pub horizon: f32,
@@ -188,15 +171,11 @@ impl HumanModel {
             range: 2.0,
             lookahead_s: 0.0,
             delay_s: 1.2,
-            reflex_within: 0.0,
             clearance: 0.4,
             free_clearance: 0.6,
-            clearance_per_speed: 0.0,
-            clearance_spread: 0.0,
             avoid: Avoidance::Orca,
             force: SOCIAL_FORCE_STRENGTH,
             force_range: SOCIAL_FORCE_RANGE,
-            free_force: 0.0,
             horizon: 1.0,
             responsibility: 0.25,
             relax_s: 0.8,
@@ -206,15 +185,11 @@ impl HumanModel {
             range: 3.0,
             lookahead_s: 0.0,
             delay_s: 1.2,
-            reflex_within: 0.0,
             clearance: 0.6,
             free_clearance: 0.9,
-            clearance_per_speed: 0.0,
-            clearance_spread: 0.0,
             avoid: Avoidance::Orca,
             force: SOCIAL_FORCE_STRENGTH,
-            force_range: SOCIAL_FORCE_RANGE,
-            free_force: 0.0,
+            force_range: 0.45,
             horizon: 1.0,
             responsibility: 0.25,
             relax_s: 0.8,
@@ -230,15 +205,11 @@ impl HumanModel {
             range: 4.0,
             lookahead_s: 0.0,
             delay_s: 0.4,
-            reflex_within: 0.0,
             clearance: 0.5,
             free_clearance: 0.0,
-            clearance_per_speed: 0.0,
-            clearance_spread: 0.0,
             avoid: Avoidance::Orca,
             force: SOCIAL_FORCE_STRENGTH,
             force_range: SOCIAL_FORCE_RANGE,
-            free_force: 0.0,
             horizon: 2.0,
             responsibility: 0.5,
             relax_s: 0.5,
@@ -248,15 +219,11 @@ impl HumanModel {
             range: 6.0,
             lookahead_s: 0.0,
             delay_s: 0.4,
-            reflex_within: 0.0,
             clearance: 1.0,
             free_clearance: 0.0,
-            clearance_per_speed: 0.0,
-            clearance_spread: 0.0,
             avoid: Avoidance::Orca,
             force: SOCIAL_FORCE_STRENGTH,
             force_range: SOCIAL_FORCE_RANGE,
-            free_force: 0.0,
             horizon: 2.0,
             responsibility: 0.5,
             relax_s: 0.5,
@@ -294,13 +261,6 @@ impl HumanModel {
         Profile::Regular
     }
 
-    /// Person `id`'s draw in [-1, 1) for [`HumanParams::clearance_spread`] in an episode with seed `seed` (a pure
-    /// function of the two, independent of [`HumanModel::profile_of`]'s draw).
-    pub fn spread_of(&self, seed: u64, id: u32) -> f32 {
-        let u = unit(mix(seed ^ 0x5DEE_CE66_D1CE_4E5B ^ (id as u64).wrapping_mul(0x9FB2_1C65_1E98_DF25)));
-        (2.0 * u - 1.0) as f32
-    }
-
     /// A model from a JSON file (as `rpl-train fit-crowd` writes it), checked.
     pub fn read(path: &std::path::Path) -> Result<HumanModel, String> {
         let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -330,21 +290,11 @@ impl HumanModel {
             if !(p.fov_deg.is_finite() && p.fov_deg > 0.0 && p.fov_deg <= 360.0) {
                 return Err(format!("{name}: fov_deg must be in (0, 360]"));
             }
-            let non_negative = [
-                p.delay_s,
-                p.reflex_within,
-                p.lookahead_s,
-                p.free_clearance,
-                p.clearance_per_speed,
-                p.free_force,
-            ];
+            let non_negative = [p.delay_s, p.lookahead_s, p.free_clearance];
             if !non_negative.iter().all(|x| x.is_finite() && *x >= 0.0) {
                 return Err(format!(
-                    "{name}: delay_s, reflex_within, lookahead_s, free_clearance and clearance_per_speed must be at least 0"
+                    "{name}: delay_s, lookahead_s and free_clearance must be at least 0"
                 ));
-            }
-            if !(p.clearance_spread.is_finite() && (0.0..1.0).contains(&p.clearance_spread)) {
-                return Err(format!("{name}: clearance_spread must be in [0, 1)"));
             }
             if p.responsibility > 1.0 {
                 return Err(format!("{name}: responsibility must be at most 1"));
@@ -405,31 +355,13 @@ impl HumanParams {
         cos >= libm::cosf(self.fov_deg.to_radians() / 2.0)
     }
 
-    /// The parameters of a person whose [`HumanModel::spread_of`] draw is `u`.
-    pub fn personal(&self, u: f32) -> HumanParams {
-        let f = 1.0 + self.clearance_spread * u;
-        HumanParams {
-            clearance: self.clearance * f,
-            free_clearance: self.free_clearance * f,
-            ..*self
+    /// The parameters of a person with `others` people within [`CROWDED_WITHIN`].
+    pub fn among(&self, others: usize) -> HumanParams {
+        if self.free_clearance == 0.0 {
+            return *self;
         }
-    }
-
-    /// The parameters of a person who prefers to walk at `speed` (m/s) with `others` people within
-    /// [`CROWDED_WITHIN`]: the clearance of [`HumanParams::free_clearance`] and
-    /// [`HumanParams::clearance_per_speed`].
-    pub fn among(&self, others: usize, speed: f32) -> HumanParams {
-        let crowd = match self.free_clearance {
-            0.0 => self.clearance,
-            free => self.clearance + (free - self.clearance) / (1 + others) as f32,
-        };
-        let force = match self.free_force {
-            0.0 => self.force,
-            free => self.force + (free - self.force) / (1 + others) as f32,
-        };
         HumanParams {
-            clearance: crowd + self.clearance_per_speed * speed,
-            force,
+            clearance: self.clearance + (self.free_clearance - self.clearance) / (1 + others) as f32,
             ..*self
         }
     }
@@ -469,10 +401,7 @@ impl HumanParams {
             let s = v.x.hypot(v.y);
             return if s > top { Point::new(v.x * top / s, v.y * top / s) } else { v };
         }
-        let mut agent = self.orca(speed, dt);
-        if aware.iter().any(|n| n.position.distance(here) <= self.reflex_within) {
-            agent.responsibility = 1.0;
-        }
+        let agent = self.orca(speed, dt);
         let v = agent.new_velocity(here, velocity, wanted, aware, &[]);
         if v == wanted {
             return v;
@@ -539,7 +468,7 @@ impl Awareness {
         } else {
             self.steps = self.steps.saturating_add(1);
         }
-        self.steps > 0 && (self.steps > p.delay_steps(dt) || d <= p.reflex_within)
+        self.steps > 0 && self.steps > p.delay_steps(dt)
     }
 }
 

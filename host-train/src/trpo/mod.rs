@@ -969,6 +969,7 @@ mod tests {
                 rewards: vec![0.0; len],
                 outcome: Outcome::TimeOut,
                 scene: 0,
+                overrides: 0,
             })
             .collect()
     }
@@ -1074,6 +1075,7 @@ mod tests {
             rewards: vec![-1.0, 10.0],
             outcome: Outcome::ReachedGoal,
             scene: 0,
+            overrides: 0,
         };
         let (adv, ret) = gae(&t, &[1.0, 2.0, 100.0], 0.5, 0.5);
         // δ1 = 10 + 0 - 2 = 8, δ0 = -1 + 0.5·2 - 1 = -1; A0 = -1 + 0.25·8 = 1.

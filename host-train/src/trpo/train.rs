@@ -522,6 +522,7 @@ mod tests {
             rewards: vec![-1.0, 0.0, 10.0],
             outcome: Outcome::ReachedGoal,
             scene: 0,
+            overrides: 0,
         };
         let mut shaped = t.clone();
         shape_progress(&mut shaped, 100.0, 1.0);
