@@ -198,6 +198,11 @@ struct TrainArgs {
     /// paper's reward). A new run's setting.
     #[arg(long, value_parser = finite_non_negative)]
     progress_shaping: Option<f32>,
+    /// W of the companion term: every step costs W per metre the robot is outside 0.5-1.5 m of its walking
+    /// companion (default 0, the paper's reward; rpl_train::trpo::TrpoConfig::companion_term). A new run's
+    /// setting.
+    #[arg(long, value_parser = finite_non_negative)]
+    companion_term: Option<f32>,
     /// Learn a state-independent log σ per action component (from 0.5) instead of the paper's schedule
     /// (rpl_train::trpo::TrpoConfig::learn_sigma). A new run's setting.
     #[arg(long)]
@@ -1147,6 +1152,7 @@ fn open_run(
         fisher_every,
         likelihood,
         progress_shaping,
+        companion_term,
         observation,
         learn_sigma,
         max_kl,
@@ -1195,6 +1201,10 @@ fn open_run(
                 (
                     "--progress-shaping",
                     progress_shaping.is_some_and(|v| v != t.progress_shaping),
+                ),
+                (
+                    "--companion-term",
+                    companion_term.is_some_and(|v| v != t.companion_term),
                 ),
                 ("--observation", observation.is_some_and(|v| v != ck.config.observation)),
                 ("--learn-sigma", learn_sigma && !t.learn_sigma),
@@ -1260,6 +1270,7 @@ fn open_run(
                     fisher_every: fisher_every.map_or(TrpoConfig::default().fisher_every, |n| n as usize),
                     likelihood: likelihood.unwrap_or_default(),
                     progress_shaping: progress_shaping.unwrap_or(0.0),
+                    companion_term: companion_term.unwrap_or(0.0),
                     learn_sigma,
                     max_kl,
                     ppo,

@@ -179,6 +179,11 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>], ranks: &dyn Ranks)
             shape_progress(t, cfg.progress_shaping, cfg.gamma);
         }
     }
+    if cfg.companion_term != 0.0 {
+        for t in &mut trajs {
+            keep_company(t, cfg.companion_term);
+        }
+    }
 
     // The batch in shards (crate::cluster); this process computes its own.
     let lengths: Vec<usize> = trajs.iter().map(Trajectory::len).collect();
@@ -320,6 +325,16 @@ pub fn shape_progress(t: &mut Trajectory, w: f32, gamma: f32) {
             phi(&t.states[i + 1])
         };
         t.rewards[i] += gamma * next - phi(&t.states[i]);
+    }
+}
+
+/// Takes the companion term off every reward: `w` times how far the state after the step puts the walking
+/// companion outside [`crate::rollout::COMPANY`] (see [`super::TrpoConfig::companion_term`]).
+pub fn keep_company(t: &mut Trajectory, w: f32) {
+    let (near, far) = (*crate::rollout::COMPANY.start(), *crate::rollout::COMPANY.end());
+    for (r, s) in t.rewards.iter_mut().zip(&t.states[1..]) {
+        let d = s[index::COM_D];
+        *r -= w * ((d - far).max(0.0) + (near - d).max(0.0));
     }
 }
 
@@ -535,5 +550,25 @@ mod tests {
         shape_progress(&mut cut, 100.0, 1.0);
         let gained: f32 = cut.rewards.iter().sum::<f32>() - 9.0;
         assert!((gained - 230.0).abs() < 1e-3, "{gained}");
+    }
+
+    #[test]
+    fn the_companion_term_costs_the_distance_outside_the_band_after_each_step() {
+        let mut s = [[0.0f32; OBS_DIM]; 4];
+        for (k, d) in [1.0, 1.9, 1.2, 0.3].into_iter().enumerate() {
+            s[k][index::COM_D] = d;
+        }
+        let mut t = Trajectory {
+            obs: s[..3].to_vec(),
+            states: s.to_vec(),
+            actions: vec![[0.0; 2]; 3],
+            rewards: vec![0.0; 3],
+            outcome: Outcome::ReachedGoal,
+            scene: 0,
+            overrides: 0,
+        };
+        keep_company(&mut t, 10.0);
+        let want = [-4.0, 0.0, -2.0];
+        assert!(t.rewards.iter().zip(want).all(|(r, w)| (r - w).abs() < 1e-5), "{:?}", t.rewards);
     }
 }
