@@ -14,7 +14,8 @@ fn bench(c: &mut Criterion) {
     // With the crowd data, the held-out ETH scene too (its map has many more wall segments).
     if let Some(dir) = std::env::var_os("RPL_DATA_DIR") {
         let def = rpl_train::scene::registry::find("eth").expect("registered");
-        match def.load(std::path::Path::new(&dir), &params) {
+        let dir = rpl_train::data::resolve_for_tests(std::path::Path::new(&dir));
+        match def.load(&dir, &params) {
             // Replayed people beside human-like ones (sim::human), side by side in one run.
             Ok((eth, _)) => {
                 bench_scene(c, "eth", &eth, Pedestrians::Replay);

@@ -309,7 +309,15 @@ pub fn simulate(scene: &FitScene, w: &Window, walker: &Walker, seed: u64, draw: 
                     if here.distance(p) > 10.0 {
                         continue;
                     }
-                    let f = social_force(here, e, p, ov, SOCIAL_FORCE_STRENGTH, SOCIAL_FORCE_RANGE, SOCIAL_FORCE_STEP);
+                    let f = social_force(
+                        here,
+                        e,
+                        p,
+                        ov,
+                        SOCIAL_FORCE_STRENGTH,
+                        SOCIAL_FORCE_RANGE,
+                        SOCIAL_FORCE_STEP,
+                    );
                     a = Point::new(a.x + f.x, a.y + f.y);
                 }
                 let mut nv = Point::new(v.x + a.x * dt, v.y + a.y * dt);
@@ -611,6 +619,7 @@ pub struct FitLog {
 /// Fits the model on `windows` (the training scenes'), starting from `start`: per round, coordinate descent
 /// over the regular profile's parameters, then a grid over the impassive and scared shares and the scared
 /// profile's factors, each trial scored by the objective (per scene, ADE plus the KS of minimum distances) with the profiles drawn.
+#[allow(clippy::too_many_arguments)]
 pub fn fit(
     scenes: &[FitScene],
     windows: &[(usize, Window)],
@@ -786,7 +795,10 @@ pub fn command(data: &std::path::Path, out: &std::path::Path, options: &FitOptio
         if train_names.len() == before {
             return Err(format!(
                 "--hold-out {name}: not a training scene (one of {})",
-                registry::training_scenes().map(|s| s.name).collect::<Vec<_>>().join(", ")
+                registry::training_scenes()
+                    .map(|s| s.name)
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ));
         }
     }
@@ -891,8 +903,12 @@ mod tests {
             avoid: Avoidance::Orca,
             hold_out: Some("eth".into()),
         };
-        let e = command(std::path::Path::new("/nonexistent"), std::path::Path::new("/nonexistent"), &options)
-            .unwrap_err();
+        let e = command(
+            std::path::Path::new("/nonexistent"),
+            std::path::Path::new("/nonexistent"),
+            &options,
+        )
+        .unwrap_err();
         assert!(e.contains("--hold-out eth: not a training scene"), "{e}");
     }
 

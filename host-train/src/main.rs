@@ -4,7 +4,6 @@ use clap::{Parser, Subcommand, ValueEnum};
 use rpl_core::observation::Layout;
 use rpl_core::q15::Q15Weights;
 use rpl_core::Params;
-use rpl_train::trpo::shielded::Filters;
 use rpl_train::planner::{self, OrcaConfig, OrcaPlanner, Planner, PolicyPlanner, ShieldedPolicy, Straight};
 use rpl_train::rollout::{self, derive, NOISE};
 use rpl_train::scene::{registry, EpisodeConfig, GroupMates, Mode};
@@ -13,6 +12,7 @@ use rpl_train::sim::companion::CompanionPace;
 use rpl_train::sim::crowd::Pedestrians;
 use rpl_train::sim::human::HumanModel;
 use rpl_train::sim::Simulator;
+use rpl_train::trpo::shielded::Filters;
 use std::path::PathBuf;
 
 /// Prints a line to standard output; a closed pipe (`| head`) ends the program quietly instead of panicking.

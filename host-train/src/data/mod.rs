@@ -44,11 +44,12 @@ impl DataError {
 pub const DATA_DIR_VAR: &str = "RPL_DATA_DIR";
 
 /// The data directory for tests that need the crowd data: `RPL_DATA_DIR`, or None (the test is skipped, with
-/// a message) when it is unset, except under CI (`CI` set), where a missing directory fails the test.
+/// a message) when it is unset, except under CI (`CI` set), where a missing directory fails the test. A relative
+/// value is taken from the workspace's root ([`resolve_for_tests`]).
 pub fn data_dir_for_tests() -> Option<std::path::PathBuf> {
     match std::env::var_os(DATA_DIR_VAR) {
         Some(d) => {
-            let d = std::path::PathBuf::from(d);
+            let d = resolve_for_tests(std::path::Path::new(&d));
             assert!(d.is_dir(), "{DATA_DIR_VAR}={} is not a directory", d.display());
             Some(d)
         }
@@ -60,6 +61,17 @@ pub fn data_dir_for_tests() -> Option<std::path::PathBuf> {
             None
         }
     }
+}
+
+/// `RPL_DATA_DIR` as the shell that ran `cargo test` from the workspace's root meant it: cargo runs each test
+/// binary in its own package's folder, so a relative value is joined to the workspace's root (the folder above
+/// this package's), an absolute one kept.
+pub fn resolve_for_tests(value: &Path) -> std::path::PathBuf {
+    if value.is_absolute() {
+        return value.to_path_buf();
+    }
+    let package = Path::new(env!("CARGO_MANIFEST_DIR"));
+    package.parent().unwrap_or(package).join(value)
 }
 
 pub(crate) fn read_text(path: &Path) -> Result<String, DataError> {
@@ -133,6 +145,17 @@ pub fn resample(id: u32, samples: &[Sample], dt: f64) -> Option<Track> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_relative_data_directory_is_taken_from_the_workspace_root() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+        assert_eq!(
+            resolve_for_tests(Path::new("../shared/datasets")),
+            root.join("../shared/datasets")
+        );
+        assert!(root.join("Cargo.toml").is_file() && root.join("host-train").is_dir());
+        assert_eq!(resolve_for_tests(Path::new("/data/crowds")), Path::new("/data/crowds"));
+    }
 
     #[test]
     fn resampling_is_linear_between_annotations() {

@@ -393,13 +393,25 @@ impl HumanParams {
             };
             let mut v = wanted;
             for o in aware {
-                let f = social_force(here, e, o.position, o.velocity, self.force, self.force_range, self.horizon);
+                let f = social_force(
+                    here,
+                    e,
+                    o.position,
+                    o.velocity,
+                    self.force,
+                    self.force_range,
+                    self.horizon,
+                );
                 v = Point::new(v.x + f.x * dt, v.y + f.y * dt);
             }
             // As fast as ORCA's people may step aside.
             let top = (1.3 * speed).max(0.5);
             let s = v.x.hypot(v.y);
-            return if s > top { Point::new(v.x * top / s, v.y * top / s) } else { v };
+            return if s > top {
+                Point::new(v.x * top / s, v.y * top / s)
+            } else {
+                v
+            };
         }
         let agent = self.orca(speed, dt);
         let v = agent.new_velocity(here, velocity, wanted, aware, &[]);

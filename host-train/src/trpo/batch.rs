@@ -5,10 +5,13 @@
 //! and are kept in index order until the batch holds at least the requested number of steps, so the batch
 //! is the same on any number of threads.
 
+use super::shielded::{override_size, FilterStack, Filters};
 use crate::cluster::Ranks;
 use crate::nn::simd::STEP_BATCH;
+use crate::planner::View;
 use crate::rollout::{derive, index_prefix, ACTIONS, NOISE, SETUP};
 use crate::scene::EpisodeConfig;
+use crate::sim::Sensed;
 use crate::sim::{Episode, Simulator};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -18,9 +21,6 @@ use rpl_core::observation::{Layout, OBS_DIM};
 use rpl_core::policy::{LstmState, PolicyWeights};
 use rpl_core::termination::Outcome;
 use rpl_core::Action;
-use super::shielded::{override_size, FilterStack, Filters};
-use crate::planner::View;
-use crate::sim::Sensed;
 
 /// Episodes started together; fixed, so the batch does not depend on the thread count.
 pub const WAVE: u64 = 32;
@@ -398,13 +398,31 @@ mod tests {
         w.flat
             .copy_from_slice(&crate::nn::init::init_policy(&params, 5, Layout::Paper));
         let ks: Vec<u64> = (3..3 + GROUP as u64 + 3).collect();
-        let together = run_episodes(&sims, &config, &w, Layout::Paper, [0.3, 0.3], 11, &ks, InLoop::default());
+        let together = run_episodes(
+            &sims,
+            &config,
+            &w,
+            Layout::Paper,
+            [0.3, 0.3],
+            11,
+            &ks,
+            InLoop::default(),
+        );
         assert_eq!(together.len(), ks.len());
         let mut lengths = Vec::new();
         for (&k, t) in ks.iter().zip(&together) {
-            let alone = run_episodes(&sims, &config, &w, Layout::Paper, [0.3, 0.3], 11, &[k], InLoop::default())
-                .pop()
-                .flatten();
+            let alone = run_episodes(
+                &sims,
+                &config,
+                &w,
+                Layout::Paper,
+                [0.3, 0.3],
+                11,
+                &[k],
+                InLoop::default(),
+            )
+            .pop()
+            .flatten();
             let (t, a) = (
                 t.as_ref().expect("corridor episodes start"),
                 alone.expect("corridor episodes start"),

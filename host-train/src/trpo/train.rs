@@ -569,6 +569,10 @@ mod tests {
         };
         keep_company(&mut t, 10.0);
         let want = [-4.0, 0.0, -2.0];
-        assert!(t.rewards.iter().zip(want).all(|(r, w)| (r - w).abs() < 1e-5), "{:?}", t.rewards);
+        assert!(
+            t.rewards.iter().zip(want).all(|(r, w)| (r - w).abs() < 1e-5),
+            "{:?}",
+            t.rewards
+        );
     }
 }
