@@ -82,7 +82,7 @@ pub use termination::{Outcome, TrueDistances};
 /// `eval`, and the firmware build (`policies/distil-seed0.rplw`, the paper's observation and network). Made by
 /// `rpl-train imitate` (DAgger, a departure from the paper) from two teachers: the earlier shipped PO-TRPO policy
 /// (`policies/mixed-seed0.rplw`) on the paper's public training scenes and ORCA with the robot's own sensor in the
-/// corridor (README, "The shipped policy"). `rpl-robot run` and `rpl-train sim` drive it behind [`shield`] (the
+/// corridor (docs/results.md, "The shipped policy"). `rpl-robot run` and `rpl-train sim` drive it behind [`shield`] (the
 /// firmware runs the network alone). It lives here, beside the `.rplw` format, because the trainer and the
 /// robot share rpl-core and nothing else. The paper's own run stays in `policies/paper-seed0.rplw`. An unused
 /// `static` costs the firmware no flash (the linker drops it).

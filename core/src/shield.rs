@@ -1,4 +1,4 @@
-//! The safety filter around the learned policy (a departure from the paper; README, "The shipped policy"):
+//! The safety filter around the learned policy (a departure from the paper; docs/results.md, "The shipped policy"):
 //! the policy's command, as a velocity, is ORCA's preferred velocity ([`crate::orca`]); where no tracked person,
 //! no obstacle point of the policy's own observation and, in SCN, no tether to the companion forbids it within
 //! ORCA's horizons, the command goes to the motors unchanged, otherwise ORCA's nearest allowed velocity does, as

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The README's ETH table of baselines and the ceiling ladder: every planner, both companion modes, both kinds
+# docs/results.md's ETH table of baselines and the ceiling ladder: every planner, both companion modes, both kinds
 # of pedestrians, 300 trials, seed 0 (the same trials for every row). One JSON report per row into OUT.
 # Usage: docs/baselines/eth.sh OUT [DATA]   (about 35 minutes on 2 cores; the search rows take most of it)
 # CROWDS="reactive" docs/baselines/eth.sh OUT runs only the rows with people who react (default: replay reactive).

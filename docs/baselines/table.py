@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
-"""Prints the README's ETH table rows from the JSON reports of docs/baselines/eth.sh: OUT CROWD MODE.
-The decision-time column is left out (the README's comes from separate single-thread runs)."""
+"""Prints docs/results.md's ETH table rows from the JSON reports of docs/baselines/eth.sh: OUT CROWD MODE.
+The decision-time column is left out (docs/results.md's comes from separate single-thread runs)."""
 import json, sys
 
 out, crowd, mode = sys.argv[1:4]

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The scaling model of README "Training on a cluster": seconds per PO-TRPO iteration on N MPI ranks, from
+"""The scaling model of docs/cluster.md: seconds per PO-TRPO iteration on N MPI ranks, from
 what was measured on one machine and two assumed networks.
 
 Measured (Intel Xeon, 2 vCPUs, AVX-512, 2026-12-16):

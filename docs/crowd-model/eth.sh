@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The README's rows of the human-like world (`--pedestrians human`) on held-out ETH: the floor, both ORCAs, the
+# docs/results.md's rows of the human-like world (`--pedestrians human`) on held-out ETH: the floor, both ORCAs, the
 # ceiling, the shipped robot and the filters alone (straight and ORCA with the robot's sensor behind them), both companion modes, 300 trials, seed 0; then how the floor, ORCA and the
 # shipped robot move when a choice the data cannot settle changes (docs/crowd-model/variants/*.json).
 # One JSON report per row into OUT. Usage: docs/crowd-model/eth.sh OUT [DATA]

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The README's tables of the human-like world from docs/crowd-model/eth.sh OUT: the planners' rows per mode,
+"""docs/results.md's tables of the human-like world from docs/crowd-model/eth.sh OUT: the planners' rows per mode,
 then how RG / HP move with each variant of a choice the data cannot settle. Usage: table.py OUT"""
 import json, os, sys
 

@@ -1,5 +1,5 @@
 //! The machine a figure was measured on: the CPU's name, its vector features and the trainer's measured matrix
-//! product rate, so that every speed the README quotes says where it came from (the CPU class changes between
+//! product rate, so that every speed docs/performance.md quotes says where it came from (the CPU class changes between
 //! machines, and with it the speed of the same code).
 
 use crate::nn::gemm::{gemm, Mat};

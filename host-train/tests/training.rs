@@ -325,7 +325,7 @@ fn success_rate(policy: &[f32], sim: &Simulator<'_>) -> f64 {
 }
 
 /// Seeds 4, 5 and 6: at least two of the three short runs raise the corridor's success rate by 25 points. One
-/// run alone fails in about one seed of four (seeds 1-12, README: 3 of 12 with the trainer's arithmetic since
+/// run alone fails in about one seed of four (seeds 1-12, docs/results.md: 3 of 12 with the trainer's arithmetic since
 /// session 12, seed 4 among them), so one fixed seed tested the arithmetic's luck more than the learning.
 #[test]
 fn short_runs_raise_the_success_rate_clearly() {

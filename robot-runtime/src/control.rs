@@ -103,7 +103,7 @@ pub struct Setup {
     pub timeouts: Timeouts,
 }
 
-/// What stands between the policy's command and the motors (a departure from the paper; README, "The shipped
+/// What stands between the policy's command and the motors (a departure from the paper; docs/results.md, "The shipped
 /// policy").
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Filter {

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Training and evaluation over MPI (README, "Training on a cluster"): the same bits on 1, 2 and 3 processes, a
+# Training and evaluation over MPI (docs/cluster.md): the same bits on 1, 2 and 3 processes, a
 # run resumed on another number, and clear errors that keep the last checkpoint good.
 # Usage: tests/mpi/check.sh RPL_TRAIN [PLAIN_RPL_TRAIN]   (RPL_TRAIN built with --features mpi; needs Open MPI's
 # mpirun; PLAIN_RPL_TRAIN, a build without the feature, is checked to refuse running under mpirun)

@@ -53,7 +53,7 @@ impl Ranks for OneProcess {
 }
 
 /// One process that counts the collective operations a run asks for (what a cluster would send): for
-/// `rpl-train bench` and the scaling model of the README.
+/// `rpl-train bench` and the scaling model of docs/cluster.md.
 #[derive(Debug, Default)]
 pub struct Counted {
     /// Shard sums asked for, and their lengths added up.

@@ -164,7 +164,7 @@ impl HumanModel {
     /// The model fitted on the six training scenes (`rpl-train fit-crowd --data ../shared/datasets --out DIR`,
     /// from [`HumanModel::START`]; the same numbers as `docs/crowd-model/model.json`, tested; the fit's tables in
     /// `docs/crowd-model.md`). The delay sits at the upper edge of the fit's grid. These are how people avoid
-    /// each other; how they would avoid a robot the recordings cannot say (README).
+    /// each other; how they would avoid a robot the recordings cannot say (`docs/crowd-model.md`).
     pub const FITTED: HumanModel = HumanModel {
         regular: HumanParams {
             fov_deg: 360.0,

@@ -339,107 +339,89 @@ pub fn decode(mut b: &[u8]) -> Result<Vec<Option<Trajectory>>, WireError> {
 mod tests {
     use super::*;
 
-    /// Episodes stepped together (with places refilled as they end) are each the episode run alone, bit for bit.
+    /// Calls `f` with the corridor's simulator, the default episodes and a seed's random policy.
+    fn in_the_corridor(f: impl FnOnce(&[Simulator<'_>], &EpisodeConfig, &PolicyWeights)) {
+        let params = rpl_core::Params::PAPER;
+        let mut w = Box::new(PolicyWeights::zeroed());
+        w.flat
+            .copy_from_slice(&crate::nn::init::init_policy(&params, 5, Layout::Paper));
+        let scene = crate::scene::corridor::scene(&params);
+        f(&[Simulator::new(&scene, params)], &EpisodeConfig::default(), &w)
+    }
+
     /// The robot's filters in the loop: what is executed is filtered (some steps overridden, the episodes change),
     /// what is learned from is the sampled action (`environment`, `penalty`) or the executed one (`executed`), and
     /// the penalty is taken off the rewards at the overridden steps only.
     #[test]
     fn the_filters_in_the_loop_change_what_is_executed_and_the_treatment_what_is_learned() {
-        let params = rpl_core::Params::PAPER;
-        let scene = crate::scene::corridor::scene(&params);
-        let sims = [Simulator::new(&scene, params)];
-        let config = EpisodeConfig::default();
-        let mut w = Box::new(PolicyWeights::zeroed());
-        w.flat
-            .copy_from_slice(&crate::nn::init::init_policy(&params, 5, Layout::Paper));
-        let ks: Vec<u64> = (0..8).collect();
-        let run = |filters, penalty| {
-            let in_loop = InLoop { filters, penalty };
-            run_episodes(&sims, &config, &w, Layout::Paper, [0.3, 0.3], 11, &ks, in_loop)
-                .into_iter()
-                .map(|t| t.expect("corridor episodes start"))
-                .collect::<Vec<_>>()
-        };
-        let bare = run(Filters::None, 0.0);
-        let env = run(Filters::Environment, 0.0);
-        let pen = run(Filters::Penalty, 2.0);
-        let exe = run(Filters::Executed, 0.0);
-        assert!(bare.iter().all(|t| t.overrides == 0));
-        assert!(env.iter().map(|t| t.overrides).sum::<u32>() > 0);
-        // The same sampled first action; the episodes part once the filters override.
-        for (b, e) in bare.iter().zip(&env) {
-            assert_eq!(b.actions[0], e.actions[0]);
-        }
-        assert!(bare.iter().zip(&env).any(|(b, e)| b.actions != e.actions));
-        for (e, p) in env.iter().zip(&pen) {
-            // The same episodes (the penalty changes no action), cheaper by the penalty where overridden.
-            assert_eq!((&e.actions, e.overrides), (&p.actions, p.overrides));
-            let lost: Vec<bool> = e.rewards.iter().zip(&p.rewards).map(|(a, b)| b < a).collect();
-            assert_eq!(lost.iter().filter(|&&l| l).count() as u32, e.overrides);
-        }
-        // Executed: the recorded actions are what the filters let through, within the limits.
-        for (e, x) in env.iter().zip(&exe) {
-            assert_eq!(e.overrides, x.overrides);
-            assert!(x
-                .actions
-                .iter()
-                .all(|a| (0.0..=params.v_t_max).contains(&a[0]) && a[1].abs() <= params.v_r_max + 1e-6));
-        }
-        assert!(env.iter().zip(&exe).any(|(e, x)| e.actions != x.actions));
+        in_the_corridor(|sims, config, w| {
+            let ks: Vec<u64> = (0..8).collect();
+            let run = |filters, penalty| {
+                let in_loop = InLoop { filters, penalty };
+                run_episodes(sims, config, w, Layout::Paper, [0.3, 0.3], 11, &ks, in_loop)
+                    .into_iter()
+                    .map(|t| t.expect("corridor episodes start"))
+                    .collect::<Vec<_>>()
+            };
+            let bare = run(Filters::None, 0.0);
+            let env = run(Filters::Environment, 0.0);
+            let pen = run(Filters::Penalty, 2.0);
+            let exe = run(Filters::Executed, 0.0);
+            assert!(bare.iter().all(|t| t.overrides == 0));
+            assert!(env.iter().map(|t| t.overrides).sum::<u32>() > 0);
+            // The same sampled first action; the episodes part once the filters override.
+            for (b, e) in bare.iter().zip(&env) {
+                assert_eq!(b.actions[0], e.actions[0]);
+            }
+            assert!(bare.iter().zip(&env).any(|(b, e)| b.actions != e.actions));
+            for (e, p) in env.iter().zip(&pen) {
+                // The same episodes (the penalty changes no action), cheaper by the penalty where overridden.
+                assert_eq!((&e.actions, e.overrides), (&p.actions, p.overrides));
+                let lost: Vec<bool> = e.rewards.iter().zip(&p.rewards).map(|(a, b)| b < a).collect();
+                assert_eq!(lost.iter().filter(|&&l| l).count() as u32, e.overrides);
+            }
+            // Executed: the recorded actions are what the filters let through, within the limits.
+            for (e, x) in env.iter().zip(&exe) {
+                assert_eq!(e.overrides, x.overrides);
+                assert!(x
+                    .actions
+                    .iter()
+                    .all(|a| (0.0..=sims[0].params.v_t_max).contains(&a[0])
+                        && a[1].abs() <= sims[0].params.v_r_max + 1e-6));
+            }
+            assert!(env.iter().zip(&exe).any(|(e, x)| e.actions != x.actions));
+        });
     }
 
+    /// Episodes stepped together (with places refilled as they end) are each the episode run alone, bit for bit.
     #[test]
     fn episodes_run_together_are_each_the_episode_run_alone() {
-        let params = rpl_core::Params::PAPER;
-        let scene = crate::scene::corridor::scene(&params);
-        let sims = [Simulator::new(&scene, params)];
-        let config = EpisodeConfig::default();
-        let mut w = Box::new(PolicyWeights::zeroed());
-        w.flat
-            .copy_from_slice(&crate::nn::init::init_policy(&params, 5, Layout::Paper));
-        let ks: Vec<u64> = (3..3 + GROUP as u64 + 3).collect();
-        let together = run_episodes(
-            &sims,
-            &config,
-            &w,
-            Layout::Paper,
-            [0.3, 0.3],
-            11,
-            &ks,
-            InLoop::default(),
-        );
-        assert_eq!(together.len(), ks.len());
-        let mut lengths = Vec::new();
-        for (&k, t) in ks.iter().zip(&together) {
-            let alone = run_episodes(
-                &sims,
-                &config,
-                &w,
-                Layout::Paper,
-                [0.3, 0.3],
-                11,
-                &[k],
-                InLoop::default(),
-            )
-            .pop()
-            .flatten();
-            let (t, a) = (
-                t.as_ref().expect("corridor episodes start"),
-                alone.expect("corridor episodes start"),
-            );
-            let bits = |v: &[[f32; 2]]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
-            assert_eq!(bits(&t.actions), bits(&a.actions), "episode {k}");
-            assert_eq!(
-                (&t.obs, &t.states, &t.rewards),
-                (&a.obs, &a.states, &a.rewards),
-                "episode {k}"
-            );
-            assert_eq!((t.outcome, t.scene), (a.outcome, a.scene));
-            lengths.push(t.len());
-        }
-        // Episodes of different lengths, so places were refilled while others ran.
-        lengths.sort();
-        assert!(lengths[0] < lengths[lengths.len() - 1], "{lengths:?}");
+        in_the_corridor(|sims, config, w| {
+            let ks: Vec<u64> = (3..3 + GROUP as u64 + 3).collect();
+            let run = |ks: &[u64]| run_episodes(sims, config, w, Layout::Paper, [0.3, 0.3], 11, ks, InLoop::default());
+            let together = run(&ks);
+            assert_eq!(together.len(), ks.len());
+            let mut lengths = Vec::new();
+            for (&k, t) in ks.iter().zip(&together) {
+                let alone = run(&[k]).pop().flatten();
+                let (t, a) = (
+                    t.as_ref().expect("corridor episodes start"),
+                    alone.expect("corridor episodes start"),
+                );
+                let bits = |v: &[[f32; 2]]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&t.actions), bits(&a.actions), "episode {k}");
+                assert_eq!(
+                    (&t.obs, &t.states, &t.rewards),
+                    (&a.obs, &a.states, &a.rewards),
+                    "episode {k}"
+                );
+                assert_eq!((t.outcome, t.scene), (a.outcome, a.scene));
+                lengths.push(t.len());
+            }
+            // Episodes of different lengths, so places were refilled while others ran.
+            lengths.sort();
+            assert!(lengths[0] < lengths[lengths.len() - 1], "{lengths:?}");
+        });
     }
 
     #[test]
