@@ -573,36 +573,68 @@ fn objective(
     (j / scenes.len().max(1) as f64, pooled.ade_m, pooled.ks_min_distance)
 }
 
-/// One parameter of the regular profile, the values the fit tries, and how to set it.
-type Knob = (&'static str, &'static [f32], fn(&mut HumanParams, f32));
+/// One parameter of the regular profile, the values the fit tries, how to set it, and the one avoidance rule
+/// it belongs to (None: it shapes either).
+type Knob = (
+    &'static str,
+    &'static [f32],
+    fn(&mut HumanParams, f32),
+    Option<Avoidance>,
+);
 
 const KNOBS: &[Knob] = &[
-    ("relax_s", &[0.2, 0.3, 0.5, 0.8, 1.2, 2.0, 3.0], |p, x| p.relax_s = x),
-    ("fov_deg", &[90.0, 120.0, 160.0, 200.0, 240.0, 360.0], |p, x| {
-        p.fov_deg = x
-    }),
-    ("range", &[0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0], |p, x| p.range = x),
-    ("lookahead_s", &[0.0, 0.5, 1.0, 2.0, 3.0], |p, x| p.lookahead_s = x),
-    ("delay_s", &[0.0, 0.2, 0.4, 0.8, 1.2], |p, x| p.delay_s = x),
-    ("clearance", &[0.2, 0.3, 0.4, 0.5, 0.6, 0.8], |p, x| p.clearance = x),
-    ("free_clearance", &[0.0, 0.6, 0.8, 1.0, 1.3], |p, x| {
-        p.free_clearance = x
-    }),
-    ("horizon", &[1.0, 2.0, 3.0, 5.0], |p, x| p.horizon = x),
-    ("force", &[0.5, 1.0, 2.1, 3.0, 5.0], |p, x| p.force = x),
-    ("force_range", &[0.15, 0.2, 0.3, 0.5, 0.8], |p, x| p.force_range = x),
-    ("responsibility", &[0.25, 0.5, 0.75, 1.0], |p, x| p.responsibility = x),
+    (
+        "relax_s",
+        &[0.2, 0.3, 0.5, 0.8, 1.2, 2.0, 3.0],
+        |p, x| p.relax_s = x,
+        None,
+    ),
+    (
+        "fov_deg",
+        &[90.0, 120.0, 160.0, 200.0, 240.0, 360.0],
+        |p, x| p.fov_deg = x,
+        None,
+    ),
+    ("range", &[0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0], |p, x| p.range = x, None),
+    (
+        "lookahead_s",
+        &[0.0, 0.5, 1.0, 2.0, 3.0],
+        |p, x| p.lookahead_s = x,
+        None,
+    ),
+    ("delay_s", &[0.0, 0.2, 0.4, 0.8, 1.2], |p, x| p.delay_s = x, None),
+    (
+        "clearance",
+        &[0.2, 0.3, 0.4, 0.5, 0.6, 0.8],
+        |p, x| p.clearance = x,
+        Some(Avoidance::Orca),
+    ),
+    (
+        "free_clearance",
+        &[0.0, 0.6, 0.8, 1.0, 1.3],
+        |p, x| p.free_clearance = x,
+        Some(Avoidance::Orca),
+    ),
+    ("horizon", &[1.0, 2.0, 3.0, 5.0], |p, x| p.horizon = x, None),
+    (
+        "force",
+        &[0.5, 1.0, 2.1, 3.0, 5.0],
+        |p, x| p.force = x,
+        Some(Avoidance::SocialForce),
+    ),
+    (
+        "force_range",
+        &[0.15, 0.2, 0.3, 0.5, 0.8],
+        |p, x| p.force_range = x,
+        Some(Avoidance::SocialForce),
+    ),
+    (
+        "responsibility",
+        &[0.25, 0.5, 0.75, 1.0],
+        |p, x| p.responsibility = x,
+        Some(Avoidance::Orca),
+    ),
 ];
-
-/// Whether knob `name` changes how a person of rule `avoid` walks.
-fn applies(name: &str, avoid: Avoidance) -> bool {
-    const ORCA_ONLY: &[&str] = &["clearance", "free_clearance", "responsibility"];
-    const SOCIAL_FORCE_ONLY: &[&str] = &["force", "force_range"];
-    match avoid {
-        Avoidance::Orca => !SOCIAL_FORCE_ONLY.contains(&name),
-        Avoidance::SocialForce => !ORCA_ONLY.contains(&name),
-    }
-}
 
 /// The scared profile's clearance and range relative to the regular one's.
 const SCARED: &[(f32, f32)] = &[(1.5, 1.5), (2.0, 1.5), (2.5, 2.0)];
@@ -660,7 +692,7 @@ pub fn fit(
     };
     for _ in 0..rounds {
         let avoid = model.regular.avoid;
-        for (name, values, set) in KNOBS.iter().filter(|k| applies(k.0, avoid)) {
+        for (name, values, set, _) in KNOBS.iter().filter(|k| k.3.is_none_or(|rule| rule == avoid)) {
             for &x in values.iter() {
                 let mut m = model;
                 set(&mut m.regular, x);

@@ -121,6 +121,12 @@ pub fn social_force(
     Point::new(weight * f.x, weight * f.y)
 }
 
+/// How fast a person who prefers `speed` (m/s) may walk to step aside: up to 1.3 times it, at least 0.5 m/s
+/// (either rule).
+fn step_aside_speed(speed: f32) -> f32 {
+    (1.3 * speed).max(0.5)
+}
+
 /// A behaviour profile (HuNavSim's names).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -404,8 +410,7 @@ impl HumanParams {
                 );
                 v = Point::new(v.x + f.x * dt, v.y + f.y * dt);
             }
-            // As fast as ORCA's people may step aside.
-            let top = (1.3 * speed).max(0.5);
+            let top = step_aside_speed(speed);
             let s = v.x.hypot(v.y);
             return if s > top {
                 Point::new(v.x * top / s, v.y * top / s)
@@ -432,8 +437,7 @@ impl HumanParams {
             neighbour_distance: self.range,
             margin: 0.0,
             responsibility: self.responsibility,
-            // Room to step aside: up to 1.3 times the preferred speed, at least 0.5 m/s.
-            max_speed: (1.3 * speed).max(0.5),
+            max_speed: step_aside_speed(speed),
             ..Orca::new(0.0, dt)
         }
     }
