@@ -7,7 +7,7 @@ Runs `rpl-train bench --json` (building it with cargo unless --rpl-train names a
 PyTorch with the same shapes and thread count, and prints both side by side with the machine's name. The pair
 runs --rounds times, one after the other, and each figure is the best over the rounds (the shortest time, the
 highest rate): a shared cloud host's speed drifts over minutes (the same build's (a) ran 0.16-0.27 s within
-ten minutes on the AMD EPYC of session 17), and alternating the two keeps either from getting the host's good
+ten minutes on the AMD EPYC of 2026-12-22), and alternating the two keeps either from getting the host's good
 minutes alone. Each round's (a) ratio is printed too.
 The network is rpl-core's policy: 27 -> 256 -> 64 (tanh), an LSTM of 64 units, a linear head to 2 outputs
 (host-train/src/bench.rs):

@@ -90,7 +90,7 @@ pub fn gemm_gflops(n: usize) -> f64 {
 /// serves every allocation over 32 MB (its largest mmap threshold) with a fresh mmap and returns it on free,
 /// so each training iteration's batch-sized buffers (51 MB per 256 floats a row over 50,000 rows) came back as
 /// new pages to fault in and zero: about 7% of an iteration's samples were page faults and page clearing
-/// (`perf record` of `rpl-train train --batch-steps 50000`, AMD EPYC, session 17). With mmap off and the
+/// (`perf record` of `rpl-train train --batch-steps 50000`, AMD EPYC, 2026-12-22). With mmap off and the
 /// heap never trimmed, `rpl-train bench` ran (c) in 1.41-1.53 s against 1.54-1.58 s, three rounds interleaved
 /// (the same bits: where memory lies changes no arithmetic). The cost: the process keeps its peak heap until
 /// it ends.

@@ -121,12 +121,12 @@ struct WorldArgs {
     #[arg(long, value_parser = human_model_file)]
     human_model: Option<HumanModel>,
     /// The simulator's model of the robot's tracker: `ideal` sees everyone in the detector's view and range;
-    /// `occluding` also hides a pedestrian wholly behind a nearer person (research, session 9); `all-around` sees
-    /// everyone within the detector's range all around, as a second laser facing back would (research, session 10).
+    /// `occluding` also hides a pedestrian wholly behind a nearer person (research); `all-around` sees
+    /// everyone within the detector's range all around, as a second laser facing back would (research).
     #[arg(long, value_enum, default_value = "ideal")]
     tracker_model: rpl_train::sim::tracker::TrackerModel,
     /// The simulator's robot base: `ideal` (velocities change at once, the paper's) or `kobuki` (within the
-    /// Kobuki's acceleration limits, as on the robot; research, session 9).
+    /// Kobuki's acceleration limits, as on the robot; research).
     #[arg(long, value_enum, default_value = "ideal")]
     base: rpl_train::sim::base::BaseModel,
 }

@@ -169,7 +169,7 @@ pub struct OrcaConfig {
 /// senses it, on the side the robot is on, moving with it. Why: the paper's ORCA heads for the goal and leaves
 /// keeping the companion to chance; in SCN on replayed crowds the people who followed the replaced person
 /// overtake the slowed pair in its lane, and a robot a little to its side is out of more of their way
-/// (docs/baselines.md, session 13).
+/// (docs/baselines.md, 2026-12-17).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Beside {
     /// To the companion's side, across its direction of travel (m).

@@ -8,7 +8,7 @@
 //!   upper bound.
 //! - [`Foresight::TrueFutureView`]: the true future of the people the robot's tracker reports now (and the
 //!   companion's), nothing of anyone else: what a perfect predictor given the robot's sensor reaches, the
-//!   bound of prediction with this sensor (session 14).
+//!   bound of prediction with this sensor (2026-12-17).
 //! - [`Foresight::ConstantVelocityAll`]: everyone all around, measured as the paper gives ORCA (noisy
 //!   positions, velocities), predicted at constant velocity.
 //! - [`Foresight::ConstantVelocityView`]: only the people the robot's own tracker reports (its field of view

@@ -236,7 +236,7 @@ fn a_sharded_run_is_the_same_on_any_thread_count() {
 }
 
 /// Shards with no rows in the Fisher's share, or none at all (more shards than a small batch has every tenth
-/// trajectory, or trajectories), train like any other: their sums are zero. Until session 17 a product over no
+/// trajectory, or trajectories), train like any other: their sums are zero. Until 2026-12-22 a product over no
 /// rows panicked (`rpl-train train --batch-steps 1000 --shards 16`).
 #[test]
 fn a_run_with_empty_shards_trains() {
@@ -326,7 +326,7 @@ fn success_rate(policy: &[f32], sim: &Simulator<'_>) -> f64 {
 
 /// Seeds 4, 5 and 6: at least two of the three short runs raise the corridor's success rate by 25 points. One
 /// run alone fails in about one seed of four (seeds 1-12, docs/results.md: 3 of 12 with the trainer's arithmetic since
-/// session 12, seed 4 among them), so one fixed seed tested the arithmetic's luck more than the learning.
+/// 2026-12-17, seed 4 among them), so one fixed seed tested the arithmetic's luck more than the learning.
 #[test]
 fn short_runs_raise_the_success_rate_clearly() {
     let params = Params::PAPER;

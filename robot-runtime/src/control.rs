@@ -118,7 +118,7 @@ pub enum Filter {
     Search,
     /// Both, ORCA's first: the policy's command through the shield, the shield's command through the search
     /// (in the simulator, `rpl-train eval --planner policy-orca-search`, the best or level with the best of the
-    /// two alone in every cell but replayed ETH SCN; `docs/ablations.md`, session 9).
+    /// two alone in every cell but replayed ETH SCN; `docs/ablations.md`, "The robot's perception on the emulated devices").
     OrcaSearch,
 }
 
@@ -428,7 +428,7 @@ impl Controller {
     ) -> Action {
         let (people, companion) = self.people_and_companion(companion);
         // The rollouts move within the Kobuki's acceleration limits from the velocity last commanded: without
-        // them the search counted on stopping or swerving at once (session 9, `docs/ablations.md`).
+        // them the search counted on stopping or swerving at once (`docs/ablations.md`, "The robot's perception on the emulated devices").
         let world = search::RobotWorld::new(&self.params, odom, goal, &people, companion, obstacles, 0.0)
             .with_companion_margin(search::COMPANION_MARGIN)
             .with_acceleration(crate::kobuki::ACCELERATION);
@@ -440,7 +440,7 @@ impl Controller {
     /// every track moved on at its velocity by its scan's age. UWB names the companion; the laser places it:
     /// the DWM1001's fixes scatter by 0.1-0.2 m between periods (two tags' noise and the frame alignment) where
     /// the leg tracker's filtered position is within a few cm, and behind its companion the search filter took
-    /// the UWB scatter for room and ran into them (`docs/ablations.md`, session 9).
+    /// the UWB scatter for room and ran into them (`docs/ablations.md`, "The robot's perception on the emulated devices").
     fn people_and_companion(&self, companion: Option<Point>) -> (Vec<Tracked>, Option<Tracked>) {
         if let Some(Truth::People(people, companion) | Truth::Everything(people, companion)) = &self.truth {
             return (people.clone(), *companion);

@@ -39,7 +39,7 @@ const HIDDEN_LEG: f32 = 0.1;
 /// How much farther than a leg the return beside it must be (or no return at all) on at least one side: a leg
 /// stands in front of its background. Without this test, a wall seen at a grazing angle, where neighbouring
 /// returns lie about [`JUMP`] apart, breaks into leg-sized pieces; on the emulated runtime 37-70% of the tracks
-/// were such ghosts (`docs/ablations.md`, session 9). A wall's pieces are at most a little over `JUMP` from
+/// were such ghosts (`docs/ablations.md`, "The robot's perception on the emulated devices"). A wall's pieces are at most a little over `JUMP` from
 /// their neighbours; a leg in front of a wall 0.3 m behind it is lost (a person with their back to a wall).
 const BACKGROUND: f32 = 0.3;
 
@@ -88,7 +88,7 @@ pub fn detect_people(points: &[Polar]) -> Vec<Point> {
         // The returns lie on the leg's near side: for a circle of radius r = width / 2 whose front half is
         // seen, their mean lies r·π/4 nearer than its centre along the bearing (mean of r·cos θ over returns
         // evenly spaced across it). Without this a person is placed ~5 cm too near and, seen from one side
-        // with one leg hidden, ~10 cm off (session 9's companion error, `docs/ablations.md`).
+        // with one leg hidden, ~10 cm off (the companion error in `docs/ablations.md`, "The robot's perception on the emulated devices").
         let width = first.distance(last);
         let c = farther(surface, core::f32::consts::FRAC_PI_8 * width);
         let in_front = background(a, a.checked_sub(1)) || background(b - 1, Some(b));
@@ -119,7 +119,7 @@ pub fn detect_people(points: &[Polar]) -> Vec<Point> {
     // A leg without a partner: the other is hidden, most often behind it on the line of sight (a person seen
     // from the side as they pass). Their centre lies between the two: half a stride's width farther along
     // the bearing. Taken at the leg, a passing person seemed to step 0.1 m towards the robot and the
-    // tracker gave them a velocity towards it (`docs/ablations.md`, session 9).
+    // tracker gave them a velocity towards it (`docs/ablations.md`, "The robot's perception on the emulated devices").
     people.extend(
         legs.iter()
             .zip(&used)

@@ -77,7 +77,7 @@ fn the_same_scenario_twice_gives_identical_topics_and_replays_bit_for_bit() {
 #[test]
 fn the_runtimes_filters_collide_less_often_in_the_corridor_and_are_recorded() {
     // The same 40 SCN episodes (seed 7) behind each filter and without one: the episodes that end in a hit
-    // (`FILTERS="none orca search orca-search" SEED=7 docs/ablations/session8/rig.sh corridor scn 40` counts
+    // (`FILTERS="none orca search orca-search" SEED=7 docs/ablations/safety-filter/rig.sh corridor scn 40` counts
     // the same: none 13, orca 1, search 2, orca-search 1).
     let hits = |filter: Filter| -> usize {
         (0..40)
@@ -166,7 +166,7 @@ fn the_committed_emulated_runs_replay_bit_for_bit() {
 fn the_runtimes_tracks_follow_the_emulated_people_velocities() {
     // Six corridor solo episodes (seed 3): every confirmed track near a true person, past its first 5 scans.
     // Median velocity error 0.025 m/s (p75 0.066); 0.126 (p75 0.222) while the tracker placed a scan's people
-    // from the tick's pose instead of the pose at the scan (session 10).
+    // from the tick's pose instead of the pose at the scan (2026-12-16).
     let mut errors: Vec<f32> = (0..6)
         .flat_map(|k| {
             let s = Scenario {

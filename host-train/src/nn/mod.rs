@@ -24,7 +24,7 @@ const ROWS: usize = 512;
 /// Rows per parallel block of a layer: a multiple of every tile's height (12, 6, 4), and few enough that a
 /// block of 256 outputs (120 KB) stays in a core's L2 between its product and its tanh. (512 rows, as
 /// `ROWS`, ran the 27 → 256 layer at 50 GFLOP/s against 69, `cargo bench -p rpl-train --bench gemm_shapes`, AMD
-/// EPYC, AVX2, session 15; 60 and 240 rows were within the noise of 120.)
+/// EPYC, AVX2, 2026-12-17; 60 and 240 rows were within the noise of 120.)
 const LAYER_ROWS: usize = 120;
 
 /// y (rows × out) = x (rows × in) · W (in × out, input-major as in rpl-core) + b.

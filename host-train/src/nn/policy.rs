@@ -591,7 +591,7 @@ fn tangent_here(p: &[f32], pack: &Packed, cache: &Cache, v: &[f32]) -> Vec<f32> 
 /// Runs `f` on one of rayon's threads. A pass is hundreds of small parallel steps (one or two per time step);
 /// from a thread outside the pool each would be handed to the pool and waited for, while from one of its
 /// threads each splits in place and the other threads steal its halves. Forward + backward of `rpl-train
-/// bench`'s (a), interleaved on the AMD EPYC of session 17 (a noisy host): median 0.177 s against 0.182 s over
+/// bench`'s (a), interleaved on the AMD EPYC of 2026-12-22 (a noisy host): median 0.177 s against 0.182 s over
 /// 20 rounds, 0.163 s against 0.170 s over 12.
 fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     rayon::scope(|_| f())

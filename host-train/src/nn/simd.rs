@@ -7,7 +7,7 @@
 //! fused multiply-add (Rust never contracts `a * b + c` on its own). Every version therefore gives the bits
 //! of the baseline, which are the robot's (tested below against rpl-core called directly).
 //!
-//! Until session 12 the `multiversion` crate chose the version; it deliberately skips AVX-512 on CPUs where
+//! Until 2026-12-17 the `multiversion` crate chose the version; it deliberately skips AVX-512 on CPUs where
 //! AVX-512 lowers the clock (it requires the Ice Lake extensions), so on a Skylake-SP Xeon these kernels ran
 //! in AVX2 while the matrix products ran in AVX-512 anyway. The choice is now this module's, the same for both.
 
@@ -97,7 +97,7 @@ widest! {
     /// v = tanh(v) element by element: rpl-core's tanh, 32 elements at a time, four vectors' independent chains
     /// in one block for the out-of-order core to overlap (one vector per loop turn waits on its ~30 dependent
     /// operations; the 27 → 256 layer with its tanh ran 17% faster, `cargo bench -p rpl-train --bench
-    /// gemm_shapes`, AMD EPYC, session 15).
+    /// gemm_shapes`, AMD EPYC, 2026-12-17).
     pub fn tanh(v: &mut [f32]) {
         let (arrays, rest) = v.as_chunks_mut::<32>();
         for c in arrays {

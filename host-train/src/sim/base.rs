@@ -9,7 +9,7 @@ pub enum BaseModel {
     #[default]
     Ideal,
     /// Within the Kobuki's acceleration limits (`rpl_core::kinematics::KOBUKI_ACCELERATION`), as the emulated
-    /// and the real base (a research option, session 9).
+    /// and the real base (a research option).
     Kobuki,
 }
 

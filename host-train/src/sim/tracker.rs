@@ -18,7 +18,7 @@ use rpl_core::{wrap_angle, Point, Polar};
 /// What the model leaves out of the robot's view beside the field of view and range.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
 pub enum TrackerModel {
-    /// Everyone in the field of view and range is measured (the model of sessions 1-9).
+    /// Everyone in the field of view and range is measured (the model of 2026-12-13 to 2026-12-16).
     #[default]
     Ideal,
     /// As Ideal, but a pedestrian wholly hidden behind a nearer person (a pedestrian or the companion) is not
@@ -26,7 +26,7 @@ pub enum TrackerModel {
     /// 9; the companion, located by UWB, is always measured).
     Occluding,
     /// Everyone within the detector's range all around, as a second laser facing back would add (a research
-    /// option, session 10: what the robot's blind 120° behind it costs).
+    /// option, 2026-12-16: what the robot's blind 120° behind it costs).
     AllAround,
 }
 

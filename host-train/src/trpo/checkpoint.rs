@@ -395,7 +395,7 @@ impl Checkpoint {
         } else if let Some(rest) = body.strip_prefix(CHECKPOINT_MAGIC_V2) {
             postcard::from_bytes::<legacy::CheckpointV2>(rest).map_err(not)?.into()
         } else {
-            // Written before the format had a magic (session 1's runs): no value_steps, which was one.
+            // Written before the format had a magic (the runs of 2026-12-13): no value_steps, which was one.
             postcard::from_bytes::<legacy::CheckpointV1>(body).map_err(not)?.into()
         };
         if ck.policy.len() != N_PARAMS || ck.value.len() != value::layout::N_PARAMS {

@@ -76,7 +76,7 @@ pub struct TrpoConfig {
     pub learn_sigma: bool,
     /// A cap on the policy's KL bound (None: the paper's `kl_times_sigma / σ` alone, which grows to 0.2 at
     /// σ = 0.05). A departure from the paper: with the paper's bound every late step moves to KL ≈ 0.16 and a
-    /// long run drifts away from its peak (docs/ablations.md, session 5).
+    /// long run drifts away from its peak (`docs/ablations.md`, "The trust region at low σ, and a cap on it").
     #[serde(default)]
     pub max_kl: Option<f32>,
     /// PPO's clipped surrogate as the policy step instead of the trust region ([`ppo`]; None: the paper's

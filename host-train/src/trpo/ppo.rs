@@ -9,7 +9,7 @@
 //! 1.5 times a target, here the trust region's own bound (`kl_times_sigma / σ`, capped by `--max-kl`), so that
 //! no step is larger than PO-TRPO's would be. (The first version took the ratio against the minibatch's own
 //! current policy, always 1: an unclipped policy gradient whose steps reached KL 0.3-5 per iteration, against
-//! PO-TRPO's 0.02-0.03; `docs/ablations.md`, session 11.)
+//! PO-TRPO's 0.02-0.03; `docs/ablations.md`, "PPO in place of the trust region".)
 //!
 //! Decisions: the groups are drawn per epoch by a hash of (seed, epoch, trajectory index), so a run is the
 //! same on any number of threads and processes; Adam's moments start afresh each iteration, so a checkpoint
@@ -35,7 +35,7 @@ pub struct Ppo {
     pub max_grad_norm: f32,
     /// Scale Adam's step size with σ (`learning_rate` · σ / σ_start): an Adam step moves the means by about
     /// the same amount whatever σ, so its KL grows as 1/σ², and without this the passes stopped early in 58-109
-    /// of 150 iterations after steps of KL up to 1-5 (session 11); with the step size following σ its KL stays
+    /// of 150 iterations after steps of KL up to 1-5 (2026-12-16); with the step size following σ its KL stays
     /// level.
     #[serde(default)]
     pub learning_rate_follows_sigma: bool,

@@ -7,7 +7,7 @@
 //! 512 + k/512 terms, not with k. The tiles that compute it run in AVX-512 lanes, AVX2 + FMA lanes or
 //! scalar `f32::mul_add`, chosen at run time ([`Isa::best`]); all three give the same bits (tested below), so
 //! a training run gives the same bits on any x86_64 machine and on 1 or 16 threads: the threads split C, never
-//! a sum. (Before session 12 the trainer used matrixmultiply, whose kernels, and so whose bits for long sums,
+//! a sum. (Before 2026-12-17 the trainer used matrixmultiply, whose kernels, and so whose bits for long sums,
 //! depend on the CPU; its products over k <= 256 had these same bits, its weight gradients did not.)
 //!
 //! Two loops around the tiles, both BLIS-like in miniature:
@@ -21,7 +21,7 @@
 //!   gradients so, each block beside the time step after the one that finished its rows, while they are in
 //!   cache.
 //!
-//! Why not matrixmultiply (used here until session 12): it packs both operands on every call, which on the
+//! Why not matrixmultiply (used here until 2026-12-17): it packs both operands on every call, which on the
 //! trainer's shapes (k = 27-256, n = 2-256; 200 recurrent steps of 250 rows) cost as much as the arithmetic:
 //! measured on an Intel Xeon (Skylake-SP, AVX-512), the products of one forward and backward pass ran at
 //! 15-25 GFLOP/s of its 50 on 1024³.

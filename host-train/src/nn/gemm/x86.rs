@@ -8,7 +8,7 @@ use std::arch::x86_64::*;
 
 // The two tiles below are one algorithm written twice on purpose: one tile generic over a trait of lane
 // operations gave the same bits and the same AVX-512 speed, but its AVX2 build ran (a) of `rpl-train bench` in
-// 0.64-0.65 s against 0.44-0.58 s for this one (Skylake-SP Xeon, three interleaved runs, session 12).
+// 0.64-0.65 s against 0.44-0.58 s for this one (Skylake-SP Xeon, three interleaved runs, 2026-12-17).
 
 pub const NR512: usize = 32;
 pub const MR512: usize = 12;
@@ -165,7 +165,7 @@ unsafe fn tile256<const MR: usize>(
         End::Write { c, rs, alpha, beta } => {
             let (va, vb) = (_mm256_set1_ps(alpha), _mm256_set1_ps(beta));
             // A whole tile's width with plain loads and stores: masked 256-bit stores are slow on AMD cores
-            // (microcoded on AMD's Jaguar, LLVM review D66801). On the AMD EPYC (Zen 3) of session 15, 43% of
+            // (microcoded on AMD's Jaguar, LLVM review D66801). On the AMD EPYC (Zen 3) of 2026-12-17, 43% of
             // this function's samples fell outside its 6-row inner loop (10% on the masked moves themselves),
             // 18% after; plain stores ran the trainer's 27 → 256 and 64 → 256 layers 33% and 44% faster
             // (`cargo bench -p rpl-train --bench gemm_shapes`).

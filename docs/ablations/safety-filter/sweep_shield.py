@@ -2,7 +2,7 @@
 """The shield's ORCA settings on the training scenes only (ETH stays a test set): for each setting, the shielded
 shipped policy (`--planner policy-orca`) scored as docs/ablations/choose.py scores a policy (the 24 training
 cells, TRIALS trials each, seed 0; mean RG minus mean HP).
-Usage: docs/ablations/session8/sweep_shield.py DATA TRIALS "ORCA OPTIONS"... (needs target/release/rpl-train)."""
+Usage: docs/ablations/safety-filter/sweep_shield.py DATA TRIALS "ORCA OPTIONS"... (needs target/release/rpl-train)."""
 import os, sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))

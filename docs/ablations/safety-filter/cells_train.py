@@ -1,5 +1,5 @@
 """Per training cell (100 trials, seed 0): the shielded shipped policy, ORCA with the robot sensor, the network alone
-(RG/HP/LC/HO/TO). Usage: docs/ablations/session8/cells_train.py DATA (needs target/release/rpl-train)."""
+(RG/HP/LC/HO/TO). Usage: docs/ablations/safety-filter/cells_train.py DATA (needs target/release/rpl-train)."""
 import json, subprocess, sys
 scenes = ["hotel", "zara01", "zara02", "zara03", "students001", "students003"]
 plans = {"shield": ["--planner","policy-orca"], "orca-robot": ["--planner","orca","--orca-sensing","robot"], "policy": ["--planner","policy"]}

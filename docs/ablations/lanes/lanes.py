@@ -3,7 +3,7 @@ people the robot cannot see). For every third sample of a moving person (speed >
 obsmat.txt: is there a sample of another moving person, from LO to HI seconds earlier, within R m and heading
 the same way (cosine of the velocities > 0.7)? A window far in the past is the base rate of a crowded place.
 
-python3 docs/ablations/session15/lanes.py ../shared/datasets/eth/seq_hotel/obsmat.txt 0.04
+python3 docs/ablations/lanes/lanes.py ../shared/datasets/eth/seq_hotel/obsmat.txt 0.04
 (the second argument: seconds per frame, 0.4/6 for ETH, 1/25 for Hotel; see ../shared/datasets/README.md)
 """
 import sys

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Training-scene RG and HP (stochastic policy, % of episodes; 25-iteration running mean) per iteration of runs, as
-one SVG: curves.py OUT.svg LABEL=RUN/log.csv ...  (docs/ablations.md, session 5)."""
+one SVG: curves.py OUT.svg LABEL=RUN/log.csv ...  (docs/ablations.md, 2026-12-16)."""
 import csv, sys
 
 out, runs = sys.argv[1], [a.split("=", 1) for a in sys.argv[2:]]
