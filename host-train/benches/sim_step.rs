@@ -3,8 +3,9 @@
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use rpl_core::Params;
 use rpl_train::planner::{Planner, Straight, View};
-use rpl_train::rollout::{derive, episode_spec, NOISE};
+use rpl_train::rollout::{episode_spec, NOISE};
 use rpl_train::scene::{corridor, EpisodeConfig};
+use rpl_train::seed::derive;
 use rpl_train::sim::crowd::Pedestrians;
 use rpl_train::sim::{Episode, Simulator};
 

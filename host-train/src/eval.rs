@@ -9,10 +9,10 @@
 //! [`crate::rollout::UNSEEN_STEPS`]); most hits are both.
 
 use crate::planner::Planner;
-use crate::rollout::{derive, episode_spec, run_episode, CompanionSteps, EpisodeLog, NOISE};
+use crate::rollout::{episode_spec, outcome_rates, run_episode, CompanionSteps, EpisodeLog, NOISE};
 use crate::scene::EpisodeConfig;
+use crate::seed::derive;
 use crate::sim::Simulator;
-use crate::trpo::train::outcome_rates;
 use rayon::prelude::*;
 use rpl_core::termination::Outcome;
 

@@ -14,14 +14,15 @@
 use crate::nn::policy::{self as net, Packed};
 use crate::nn::Adam;
 use crate::planner::{Planner, View};
-use crate::rollout::{derive, index_prefix};
+use crate::rollout::index_prefix;
+use crate::rollout::outcome_rates;
 use crate::scene::{EpisodeConfig, Mode};
+use crate::seed::derive;
 use crate::sim::companion::CompanionPace;
 use crate::sim::crowd::Pedestrians;
 use crate::sim::Simulator;
 use crate::trpo::batch::start_episode;
 use crate::trpo::select::{self, Best};
-use crate::trpo::train::outcome_rates;
 use crate::trpo::{packed_rows, ActionBounds};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;

@@ -16,7 +16,8 @@
 //! - [`search`]: the ceiling ladder: receding-horizon search planners from the true future to the robot's view.
 //! - [`sweep`]: the sweep on the training scenes that chooses the ORCA baseline's defaults.
 //! - [`record`]: episodes as MCAP files (Foxglove topics).
-//! - [`rollout`]: running whole episodes, deterministic for a seed.
+//! - [`rollout`]: running whole episodes, deterministic for a seed; their outcome rates.
+//! - [`seed`]: the seed of each random stream, from a run's seed, an index and a purpose.
 //! - [`trpo`]: PO-TRPO (Algorithm 2): batches, GAE, the policy and value trust-region steps, training runs.
 //! - [`plot`]: episodes drawn like the paper's Fig. 4.
 
@@ -35,6 +36,7 @@ pub mod record;
 pub mod rollout;
 pub mod scene;
 pub mod search;
+pub mod seed;
 pub mod sim;
 pub mod sweep;
 pub mod track;

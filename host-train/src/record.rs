@@ -119,8 +119,9 @@ pub fn record_episode<W: Write + Seek>(
 mod tests {
     use super::*;
     use crate::planner::Straight;
-    use crate::rollout::{derive, episode_spec, NOISE};
+    use crate::rollout::{episode_spec, NOISE};
     use crate::scene::{corridor, EpisodeConfig};
+    use crate::seed::derive;
     use rpl_core::Params;
 
     #[test]

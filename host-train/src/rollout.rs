@@ -1,11 +1,12 @@
 //! Running whole episodes, deterministic for a seed.
 //!
 //! Episode k of a run with seed S draws its setup from seed `derive(S, k, SETUP)` and its sensor noise from
-//! `derive(S, k, NOISE)` (splitmix64 of the three), so trial k is the same episode for every planner and on
+//! `derive(S, k, NOISE)` ([`crate::seed::derive`]), so trial k is the same episode for every planner and on
 //! any number of threads.
 
 use crate::planner::{Planner, View};
 use crate::scene::{EpisodeConfig, EpisodeSpec, Scene};
+use crate::seed::derive;
 use crate::sim::{Episode, Simulator};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -16,18 +17,6 @@ use std::collections::HashMap;
 pub const SETUP: u64 = 1;
 pub const NOISE: u64 = 2;
 pub const ACTIONS: u64 = 3;
-
-/// A well-mixed seed for stream `purpose` of episode `k` of a run with seed `seed` (splitmix64).
-pub fn derive(seed: u64, k: u64, purpose: u64) -> u64 {
-    let mut z = seed ^ k.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ purpose.wrapping_mul(0xD1B5_4A32_D192_ED03);
-    for _ in 0..2 {
-        z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-    }
-    z
-}
 
 /// Episode k's spec.
 pub fn episode_spec(
@@ -343,6 +332,20 @@ where
             .collect()
     }))
 }
+
+/// Percent of each outcome in the order of [`OUTCOME_ORDER`].
+pub fn outcome_rates(outcomes: impl Iterator<Item = Outcome>) -> [f64; 6] {
+    let mut counts = [0usize; 6];
+    let mut n = 0usize;
+    for o in outcomes {
+        counts[OUTCOME_ORDER.iter().position(|&x| x == o).unwrap_or(5)] += 1;
+        n += 1;
+    }
+    counts.map(|c| if n > 0 { 100.0 * c as f64 / n as f64 } else { 0.0 })
+}
+
+/// The order of the rates in logs and reports: RG, LC, HC, HP, HO, TO.
+pub const OUTCOME_ORDER: [Outcome; 6] = Outcome::ALL;
 
 #[cfg(test)]
 mod tests {

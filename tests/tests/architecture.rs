@@ -1,4 +1,4 @@
-//! docs/ARCHITECTURE.md's rule inside each crate: the files' `use crate::...` references form no circle, so
+//! docs/ARCHITECTURE.md's rule inside each crate: the files' `crate::...` and `super::...` references form no circle, so
 //! every module builds on the ones below it and can be read after them. (The crate graph's arrows are checked by
 //! `.ci/run` with `cargo tree`.) Doc comments may point anywhere; code may not.
 
@@ -38,7 +38,8 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
-/// The modules each file's code (comments and `#[cfg(test)]` modules left out) names through `crate::`.
+/// The modules each file's code (comments and `#[cfg(test)]` modules left out) names through `crate::` or
+/// `super::`.
 fn module_graph(root: &Path) -> BTreeMap<String, BTreeSet<String>> {
     let mut files = Vec::new();
     rust_files(root, &mut files);
@@ -55,14 +56,26 @@ fn module_graph(root: &Path) -> BTreeMap<String, BTreeSet<String>> {
     for (module, source) in &sources {
         let code = source.split("#[cfg(test)]").next().unwrap_or("");
         let mut uses = BTreeSet::new();
+        // `super::` in a file's module names a sibling: from `trpo::train`, `super::select` is `trpo::select`.
+        let parent: Vec<&str> = {
+            let mut p: Vec<&str> = module.split("::").filter(|s| !s.is_empty()).collect();
+            p.pop();
+            p
+        };
         for line in code.lines().filter(|l| !l.trim_start().starts_with("//")) {
-            for (at, _) in line.match_indices("crate::") {
-                let path: Vec<&str> = line[at + 7..]
+            let named = line.match_indices("crate::").map(|(at, _)| (Vec::new(), at + 7)).chain(
+                line.match_indices("super::")
+                    .filter(|(at, _)| {
+                        *at == 0 || !line[..*at].ends_with(|c: char| c.is_alphanumeric() || c == '_' || c == ':')
+                    })
+                    .map(|(at, _)| (parent.clone(), at + 7)),
+            );
+            for (base, from) in named {
+                let rest = line[from..]
                     .split(|c: char| !(c.is_ascii_alphanumeric() || c == '_' || c == ':'))
                     .next()
-                    .unwrap_or("")
-                    .split("::")
-                    .collect();
+                    .unwrap_or("");
+                let path: Vec<&str> = base.iter().copied().chain(rest.split("::")).collect();
                 // The longest prefix that is a module of this crate.
                 if let Some(target) = (1..=path.len())
                     .rev()

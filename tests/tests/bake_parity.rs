@@ -5,8 +5,9 @@ use rpl_core::q15::{self, Q15State, Q15Weights};
 use rpl_core::{rplw, Observation, Params};
 use rpl_tests::{baked, baked_q15, FIXTURE};
 use rpl_train::planner::{Planner, Straight, View};
-use rpl_train::rollout::{derive, episode_spec, NOISE};
+use rpl_train::rollout::{episode_spec, NOISE};
 use rpl_train::scene::{corridor, EpisodeConfig};
+use rpl_train::seed::derive;
 use rpl_train::sim::{Episode, Simulator};
 
 /// The observations of a few corridor episodes driven by the straight planner.

@@ -2,7 +2,7 @@
 //! networks. The draws are keyed by the run's seed alone ([`derive()`]), so a seed fixes iteration 0.
 
 use super::value;
-use crate::rollout::derive;
+use crate::seed::derive;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Uniform};

@@ -19,7 +19,7 @@
 
 use super::{ActionBounds, Batch, Likelihood, PolicyShard, PolicyStep, TrpoConfig};
 use crate::nn::{policy, Adam};
-use crate::rollout::derive;
+use crate::seed::derive;
 use rayon::prelude::*;
 use rpl_core::policy::N_PARAMS;
 use std::sync::{Mutex, MutexGuard};

@@ -7,10 +7,10 @@
 
 use crate::eval::run_trials;
 use crate::planner::PolicyPlanner;
+use crate::rollout::outcome_rates;
 use crate::scene::{EpisodeConfig, Mode};
 use crate::sim::crowd::Pedestrians;
 use crate::sim::Simulator;
-use crate::trpo::train::outcome_rates;
 use rpl_core::observation::Layout;
 use rpl_core::policy::PolicyWeights;
 

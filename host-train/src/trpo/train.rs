@@ -15,13 +15,13 @@ use super::{gae, policy_step, value_steps, ActionBounds, Batch, Exploration, Sha
 use crate::cluster::{Ranks, Shards};
 use crate::nn::value;
 use crate::planner::save_policy;
-use crate::rollout::derive;
+use crate::rollout::outcome_rates;
 use crate::scene::{registry, EpisodeConfig, Scene};
+use crate::seed::derive;
 use crate::sim::Simulator;
 use rpl_core::observation::{index, OBS_DIM};
 use rpl_core::policy::{layout, normalise, PolicyWeights};
 use rpl_core::rplw::Metadata;
-use rpl_core::termination::Outcome;
 use std::path::{Path, PathBuf};
 
 /// Trains the run in `run` from its checkpoint's iteration up to `ck.config.iterations`, saving every file of
@@ -375,20 +375,6 @@ pub fn average_discounted_return(trajs: &[Trajectory], gamma: f32) -> f64 {
     total / trajs.len() as f64
 }
 
-/// Percent of each outcome in the order of [`OUTCOME_ORDER`].
-pub fn outcome_rates(outcomes: impl Iterator<Item = Outcome>) -> [f64; 6] {
-    let mut counts = [0usize; 6];
-    let mut n = 0usize;
-    for o in outcomes {
-        counts[OUTCOME_ORDER.iter().position(|&x| x == o).unwrap_or(5)] += 1;
-        n += 1;
-    }
-    counts.map(|c| if n > 0 { 100.0 * c as f64 / n as f64 } else { 0.0 })
-}
-
-/// The order of the rates in logs and reports: RG, LC, HC, HP, HO, TO.
-pub const OUTCOME_ORDER: [Outcome; 6] = Outcome::ALL;
-
 /// The files of a run directory.
 pub struct RunDir {
     pub dir: PathBuf,
@@ -522,6 +508,7 @@ impl RunDir {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rpl_core::termination::Outcome;
 
     #[test]
     fn progress_shaping_telescopes() {
