@@ -6,10 +6,11 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::fs;
 use std::path::{Path, PathBuf};
 
-const CRATES: [&str; 5] = [
+const CRATES: [&str; 6] = [
     "core/src",
     "core/record/src",
     "host-train/src",
+    "host-train/src/cli",
     "robot-runtime/src",
     "tools/src",
 ];
@@ -27,11 +28,14 @@ fn module_of(root: &Path, file: &Path) -> String {
     parts.join("::")
 }
 
+/// The crate's source files; a folder below with a `main.rs` is a binary crate of its own (`host-train/src/cli`).
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     for entry in fs::read_dir(dir).expect("a source directory").flatten() {
         let path = entry.path();
         if path.is_dir() {
-            rust_files(&path, out);
+            if !path.join("main.rs").exists() {
+                rust_files(&path, out);
+            }
         } else if path.extension().is_some_and(|e| e == "rs") {
             out.push(path);
         }

@@ -1,0 +1,186 @@
+//! `rpl-train imitate`: DAgger from a planner, a warm start for `train --init-policy`.
+
+use crate::observation_layout;
+use crate::planners::{make_planner, planner_setup, PlannerKind, PlannerOptions, ValueEnumName};
+use crate::train::RunEpisodeArgs;
+use clap::ValueEnum;
+use rpl_core::observation::Layout;
+use rpl_core::Params;
+use rpl_train::planner::{self, Planner};
+use rpl_train::scene::registry;
+use rpl_train::sim::Simulator;
+use std::path::PathBuf;
+
+pub fn scene_expert(s: &str) -> Result<(String, PlannerKind), String> {
+    let (scene, planner) = s.split_once('=').ok_or_else(|| format!("'{s}' is not SCENE=PLANNER"))?;
+    let kind = PlannerKind::from_str(planner, false)?;
+    Ok((scene.to_owned(), kind))
+}
+
+/// The options of `rpl-train imitate`.
+#[derive(clap::Args)]
+pub struct ImitateArgs {
+    /// The crowd data directory (not needed for --scenes corridor).
+    #[arg(long, env = "RPL_DATA_DIR")]
+    pub data: Option<PathBuf>,
+    /// The run directory to create (config.json, log.csv, policy.rplw).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Training scenes, comma-separated (default: the paper's public ones; `corridor` needs no data).
+    #[arg(long, value_delimiter = ',')]
+    pub scenes: Option<Vec<String>>,
+    /// The planner to imitate (--orca-sensing robot: ORCA given the robot's own tracker; policy: --policy F).
+    #[arg(long, value_enum, default_value = "orca")]
+    pub expert: PlannerKind,
+    /// Another expert in one scene or one mode, SCENE=PLANNER or scn|solo=PLANNER (repeatable; e.g. corridor=orca,
+    /// scn=orca), with the same planner options; a scene's expert before a mode's.
+    #[arg(long, value_parser = scene_expert)]
+    pub expert_in: Vec<(String, PlannerKind)>,
+    #[command(flatten)]
+    pub planner_options: PlannerOptions,
+    #[command(flatten)]
+    pub episodes: RunEpisodeArgs,
+    #[arg(long, value_parser = observation_layout, default_value = "paper")]
+    pub observation: Layout,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// DAgger rounds (round 0: the expert drives; later ones: the policy fitted so far).
+    #[arg(long, default_value_t = 6)]
+    pub rounds: u32,
+    #[arg(long, default_value_t = 50_000)]
+    pub steps_per_round: usize,
+    /// Passes over every step so far after each round.
+    #[arg(long, default_value_t = 10)]
+    pub epochs: u32,
+    /// Episodes per gradient step.
+    #[arg(long, default_value_t = 16)]
+    pub minibatch: usize,
+    #[arg(long, default_value_t = 1e-3)]
+    pub learning_rate: f32,
+    /// Worker threads (0: one per core). The run is the same for any number.
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+}
+
+pub fn imitate(args: ImitateArgs) -> Result<(), String> {
+    use rpl_train::imitate::{self, ImitateConfig, CSV_HEADER};
+    let ImitateArgs {
+        data,
+        out,
+        scenes,
+        expert,
+        expert_in,
+        planner_options: PlannerOptions { policy, orca, search },
+        episodes,
+        observation,
+        seed,
+        rounds,
+        steps_per_round,
+        epochs,
+        minibatch,
+        learning_rate,
+        threads,
+    } = args;
+    let kinds = || std::iter::once(expert).chain(expert_in.iter().map(|(_, k)| *k));
+    let wants_policy = kinds().any(PlannerKind::takes_policy);
+    let params = Params::PAPER;
+    // A policy expert: --policy's file, or the built-in policy (as for sim and eval).
+    let expert_policy = if wants_policy {
+        planner_setup(PlannerKind::Policy, policy.as_ref())?.0
+    } else {
+        None
+    };
+    let scenes = scenes.unwrap_or_else(|| registry::training_scenes().map(|s| s.name.to_owned()).collect());
+    let loaded = registry::load_scenes(&scenes, &params, data.as_deref())?;
+    let sims: Vec<Simulator<'_>> = loaded.iter().map(|s| Simulator::new(s, params)).collect();
+    let sensing =
+        if kinds().any(|k| k == PlannerKind::Orca || k.shields()) && orca.sensing == planner::OrcaSensing::Robot {
+            " --orca-sensing robot"
+        } else {
+            ""
+        };
+    let policy_file = match (&policy, wants_policy) {
+        (Some(path), true) => format!(" --policy {}", path.display()),
+        (None, true) => " (the built-in policy)".to_owned(),
+        _ => String::new(),
+    };
+    let elsewhere: String = expert_in
+        .iter()
+        .map(|(s, k)| format!(" --expert-in {s}={}", k.name()))
+        .collect();
+    let config = ImitateConfig {
+        seed,
+        rounds,
+        steps_per_round,
+        epochs,
+        minibatch,
+        learning_rate,
+        observation,
+        mode: episodes.mode.unwrap_or_default(),
+        pace: episodes.pace.unwrap_or_default(),
+        pedestrians: episodes.pedestrians.unwrap_or_default(),
+        expert: format!("{}{elsewhere}{sensing}{policy_file}", expert.name()),
+        scenes,
+    };
+    if out.join("log.csv").exists() {
+        return Err(format!("{} already holds an imitation run", out.display()));
+    }
+    std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let json = serde_json::to_string_pretty(&config).map_err(|e| e.to_string())?;
+    std::fs::write(out.join("config.json"), json).map_err(|e| format!("cannot write config.json: {e}"))?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| e.to_string())?;
+    let bar = indicatif::ProgressBar::new(rounds as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} rounds, eta {eta} {msg}")
+            .map_err(|e| e.to_string())?,
+    );
+    let one = |kind| make_planner(kind, expert_policy.as_ref(), &params, orca, search);
+    let make = || -> Box<dyn Planner> {
+        if expert_in.is_empty() {
+            one(expert)
+        } else {
+            Box::new(imitate::SceneExperts {
+                default: one(expert),
+                by_scene: expert_in.iter().map(|(s, k)| (s.clone(), one(*k))).collect(),
+            })
+        }
+    };
+    let mut p = rpl_train::nn::init::init_policy(&params, seed, observation);
+    let mut rows = vec![CSV_HEADER.to_owned()];
+    let datasets = config.scenes.join(",");
+    let note = format!("rpl-train imitate --expert {} (DAgger)", config.expert);
+    pool.install(|| {
+        imitate::imitate(&config, &sims, &mut p, &make, |log, weights| {
+            rows.push(log.csv_row());
+            let mut csv = rows.join("\n");
+            csv.push('\n');
+            rpl_train::trpo::checkpoint::write_atomically(&out.join("log.csv"), csv.as_bytes())
+                .map_err(|e| format!("cannot write log.csv: {e}"))?;
+            let meta = rpl_core::rplw::Metadata {
+                seed,
+                iteration: log.round,
+                sigma: 0.0,
+                datasets: &datasets,
+                note: &note,
+            };
+            planner::save_policy(&out.join("policy.rplw"), weights, observation, &params, &meta)
+                .map_err(|e| format!("cannot write policy.rplw: {e}"))?;
+            bar.set_message(format!(
+                "{} drove: RG {:.1}% HP {:.1}%; loss {:.4}; fitted policy's score {:.1} (RG {:.1} HP {:.1})",
+                log.driver, log.rates[0], log.rates[3], log.loss, log.score.score, log.score.rg, log.score.hp
+            ));
+            bar.inc(1);
+            Ok(())
+        })
+    })?;
+    bar.finish();
+    eprintln!(
+        "imitation run in {}: policy {}",
+        out.display(),
+        out.join("policy.rplw").display()
+    );
+    Ok(())
+}
