@@ -299,3 +299,42 @@ pub fn decode<'a>(bytes: &'a [u8], weights: &mut PolicyWeights) -> Result<RplwIn
 pub fn crc32(bytes: &[u8]) -> u32 {
     CRC.checksum(bytes)
 }
+
+/// A decoded policy file that owns its weights: what the trainer's and the robot's loaders hold (the `alloc`
+/// feature; the firmware runs over static weights instead).
+#[cfg(feature = "alloc")]
+pub struct Policy {
+    pub weights: alloc::boxed::Box<PolicyWeights>,
+    /// The observation the policy takes.
+    pub layout: Layout,
+    /// The Params the policy was trained with (the robot's only source of ranges, fields of view, limits).
+    pub params: Params,
+    pub seed: u64,
+    pub iteration: u32,
+    pub sigma: f32,
+    pub datasets: alloc::string::String,
+    pub note: alloc::string::String,
+    /// The file's CRC-32 (verified), which recordings name.
+    pub checksum: u32,
+}
+
+#[cfg(feature = "alloc")]
+impl Policy {
+    /// Decodes a `.rplw` file; a damaged or foreign file is an error, never a half-loaded policy.
+    pub fn decode(bytes: &[u8]) -> Result<Policy, RplwError> {
+        use alloc::borrow::ToOwned;
+        let mut weights = alloc::boxed::Box::new(PolicyWeights::zeroed());
+        let info = decode(bytes, &mut weights)?;
+        Ok(Policy {
+            layout: info.layout,
+            params: info.params,
+            seed: info.meta.seed,
+            iteration: info.meta.iteration,
+            sigma: info.meta.sigma,
+            datasets: info.meta.datasets.to_owned(),
+            note: info.meta.note.to_owned(),
+            checksum: info.checksum,
+            weights,
+        })
+    }
+}

@@ -6,7 +6,7 @@ use crate::world::ObstacleMap;
 use rpl_core::observation::Layout;
 use rpl_core::policy::{Inference, LstmState, PolicyWeights};
 use rpl_core::q15::Q15Weights;
-use rpl_core::rplw::{self, RplwError};
+use rpl_core::rplw::{self, Policy, RplwError};
 use rpl_core::shield::{self, Shield};
 use rpl_core::tracking::Tracked;
 use rpl_core::{Action, Params, Point, Pose};
@@ -506,26 +506,13 @@ pub enum PolicyFileError {
     Format { path: PathBuf, source: RplwError },
 }
 
-/// A policy file's contents.
-pub struct LoadedPolicy {
-    pub weights: Box<PolicyWeights>,
-    pub layout: Layout,
-    pub params: Params,
-    pub seed: u64,
-    pub iteration: u32,
-    pub sigma: f32,
-    pub datasets: String,
-    pub note: String,
-    pub checksum: u32,
-}
-
 /// Reads and checks a `.rplw` file.
-pub fn load_policy(path: &Path) -> Result<LoadedPolicy, PolicyFileError> {
+pub fn load_policy(path: &Path) -> Result<Policy, PolicyFileError> {
     let bytes = std::fs::read(path).map_err(|source| PolicyFileError::Io {
         path: path.into(),
         source,
     })?;
-    decode_policy(&bytes).map_err(|source| PolicyFileError::Format {
+    Policy::decode(&bytes).map_err(|source| PolicyFileError::Format {
         path: path.into(),
         source,
     })
@@ -533,24 +520,8 @@ pub fn load_policy(path: &Path) -> Result<LoadedPolicy, PolicyFileError> {
 
 /// The policy `rpl-robot` runs unless told otherwise ([`rpl_core::SHIPPED_POLICY`]), which `rpl-train sim`
 /// and `eval` run when `--policy` is not given.
-pub fn builtin_policy() -> Result<LoadedPolicy, RplwError> {
-    decode_policy(rpl_core::SHIPPED_POLICY)
-}
-
-fn decode_policy(bytes: &[u8]) -> Result<LoadedPolicy, RplwError> {
-    let mut weights = Box::new(PolicyWeights::zeroed());
-    let info = rplw::decode(bytes, &mut weights)?;
-    Ok(LoadedPolicy {
-        weights,
-        layout: info.layout,
-        params: info.params,
-        seed: info.meta.seed,
-        iteration: info.meta.iteration,
-        sigma: info.meta.sigma,
-        datasets: info.meta.datasets.to_owned(),
-        note: info.meta.note.to_owned(),
-        checksum: info.checksum,
-    })
+pub fn builtin_policy() -> Result<Policy, RplwError> {
+    Policy::decode(rpl_core::SHIPPED_POLICY)
 }
 
 /// Writes a `.rplw` file atomically (a temporary file renamed into place).

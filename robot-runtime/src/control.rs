@@ -29,7 +29,6 @@ use crate::perception::{self, Tracker};
 use crate::uwb::{ListenerDecoder, ShellLine};
 use rpl_core::observation::{nearest_pedestrians, Layout, Observation, ObstacleFeatures, PedestrianSlots};
 use rpl_core::policy::{self, LstmState, PolicyWeights};
-use rpl_core::rplw;
 use rpl_core::search;
 use rpl_core::shield::{self, Shield};
 use rpl_core::tracking::Tracked;
@@ -141,29 +140,8 @@ const PERIOD: f32 = 0.1;
 /// The laser track within this distance (m) of the companion's UWB position is the companion's own.
 const COMPANION_GATE: f32 = 0.6;
 
-/// A policy as its `.rplw` file gives it: the weights, the observation they take, and the Params the policy was
-/// trained with (the robot's only source of Params: ranges, fields of view, limits, goal radius).
-pub struct Policy {
-    pub weights: Box<PolicyWeights>,
-    pub layout: Layout,
-    pub params: Params,
-    /// The file's CRC-32 (verified), which recordings name.
-    pub checksum: u32,
-}
-
-impl Policy {
-    /// Decodes a `.rplw` file; a damaged or foreign file is an error, never a half-loaded policy.
-    pub fn decode(bytes: &[u8]) -> Result<Policy, rplw::RplwError> {
-        let mut weights = Box::new(PolicyWeights::zeroed());
-        let info = rplw::decode(bytes, &mut weights)?;
-        Ok(Policy {
-            weights,
-            layout: info.layout,
-            params: info.params,
-            checksum: info.checksum,
-        })
-    }
-}
+/// A policy as its `.rplw` file gives it (the one type of rpl-core, shared with the trainer).
+pub use rpl_core::rplw::Policy;
 
 /// What one tick decided.
 #[derive(Clone, Debug)]
@@ -729,6 +707,11 @@ mod tests {
             weights: Box::new(PolicyWeights::pseudorandom(1, 0.1)),
             layout: Layout::Paper,
             params: Params::PAPER,
+            seed: 1,
+            iteration: 0,
+            sigma: 0.0,
+            datasets: String::new(),
+            note: String::new(),
             checksum: 0,
         }
     }

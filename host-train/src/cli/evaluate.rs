@@ -141,7 +141,7 @@ pub fn eval(args: EvalArgs) -> Result<(), String> {
     if mode == Mode::Mixed {
         return Err("--mode is scn or solo for an evaluation (Tables II and III)".into());
     }
-    let (weights, params) = planner_setup(planner, policy.as_ref())?;
+    let (loaded, params) = planner_setup(planner, policy.as_ref())?;
     let scene = registry::load_scene(&scene, &params, data.as_deref())?;
     let sim = Simulator::new(&scene, params);
     let config = world.config(mode);
@@ -161,7 +161,7 @@ pub fn eval(args: EvalArgs) -> Result<(), String> {
         indicatif::ProgressBar::hidden()
     };
     let tick = || bar.inc(1);
-    let make = || make_planner(planner, weights.as_ref(), &params, orca, search);
+    let make = || make_planner(planner, loaded.as_ref(), &params, orca, search);
     let logs = pool.install(|| rpl_train::eval::run_trial_range(&sim, &config, seed, share, make, &tick));
     bar.finish_and_clear();
     let mine: Vec<TrialResult> = logs.iter().map(TrialResult::of).collect();
@@ -179,7 +179,7 @@ pub fn eval(args: EvalArgs) -> Result<(), String> {
     }
     let mode_name = if mode == Mode::Scn { "scn" } else { "solo" };
     let name_of = |v: &dyn ValueEnumName| v.name();
-    let planner_name = make_planner(planner, weights.as_ref(), &params, orca, search).name();
+    let planner_name = make_planner(planner, loaded.as_ref(), &params, orca, search).name();
     let labels = rpl_train::eval::Labels {
         scene: &scene.name,
         planner: planner_name,
@@ -287,8 +287,8 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         record,
         json,
     } = args;
-    let (weights, params) = planner_setup(planner, policy.as_ref())?;
-    let mut planner = make_planner(planner, weights.as_ref(), &params, orca, search);
+    let (loaded, params) = planner_setup(planner, policy.as_ref())?;
+    let mut planner = make_planner(planner, loaded.as_ref(), &params, orca, search);
     let scene = registry::load_scene(&scene, &params, data.as_deref())?;
     let sim = Simulator::new(&scene, params);
     let config = world.config(mode);

@@ -2,8 +2,8 @@
 
 use crate::human_model_file;
 use clap::ValueEnum;
-use rpl_core::observation::Layout;
 use rpl_core::q15::Q15Weights;
+use rpl_core::rplw::Policy;
 use rpl_core::Params;
 use rpl_train::planner::{self, OrcaConfig, OrcaPlanner, Planner, PolicyPlanner, ShieldedPolicy, Straight};
 use rpl_train::scene::{EpisodeConfig, GroupMates, Mode};
@@ -145,12 +145,9 @@ pub struct SearchOptions {
     pub search_knows: Knows,
 }
 
-/// A policy's weights and the observation it takes.
-pub type PolicyOf = (Box<rpl_core::PolicyWeights>, Layout);
-
 /// The policy (for --planner policy) and the parameters to simulate with: a policy runs with the
 /// parameters it was trained with, the other planners with the paper's.
-pub fn planner_setup(kind: PlannerKind, policy: Option<&PathBuf>) -> Result<(Option<PolicyOf>, Params), String> {
+pub fn planner_setup(kind: PlannerKind, policy: Option<&PathBuf>) -> Result<(Option<Policy>, Params), String> {
     if !kind.takes_policy() {
         return Ok((None, Params::PAPER));
     }
@@ -158,44 +155,47 @@ pub fn planner_setup(kind: PlannerKind, policy: Option<&PathBuf>) -> Result<(Opt
         Some(path) => planner::load_policy(path).map_err(|e| e.to_string())?,
         None => planner::builtin_policy().map_err(|e| format!("the built-in policy: {e}"))?,
     };
-    Ok((Some((p.weights, p.layout)), p.params))
+    let params = p.params;
+    Ok((Some(p), params))
 }
 
 pub fn make_planner(
     kind: PlannerKind,
-    policy: Option<&PolicyOf>,
+    policy: Option<&Policy>,
     params: &Params,
     orca: OrcaConfig,
     search: SearchOptions,
 ) -> Box<dyn Planner> {
     match (kind, policy) {
-        (PlannerKind::Policy, Some((w, layout))) => Box::new(PolicyPlanner::new(w.clone(), *layout)),
-        (PlannerKind::PolicyQ15, Some((w, layout))) => {
-            Box::new(PolicyPlanner::new(Box::new(Q15Weights::quantize(w)), *layout))
+        (PlannerKind::Policy, Some(p)) => Box::new(PolicyPlanner::new(p.weights.clone(), p.layout)),
+        (PlannerKind::PolicyQ15, Some(p)) => {
+            Box::new(PolicyPlanner::new(Box::new(Q15Weights::quantize(&p.weights)), p.layout))
         }
         (PlannerKind::Orca, _) => Box::new(OrcaPlanner::new(params, orca)),
-        (PlannerKind::PolicyOrca, Some((w, layout))) => Box::new(ShieldedPolicy::new(
-            PolicyPlanner::new(w.clone(), *layout),
+        (PlannerKind::PolicyOrca, Some(p)) => Box::new(ShieldedPolicy::new(
+            PolicyPlanner::new(p.weights.clone(), p.layout),
             params,
             orca,
         )),
-        (PlannerKind::PolicySearch, Some((w, layout))) => Box::new(GuardedPolicy::new(
-            PolicyPlanner::new(w.clone(), *layout),
+        (PlannerKind::PolicySearch, Some(p)) => Box::new(GuardedPolicy::new(
+            PolicyPlanner::new(p.weights.clone(), p.layout),
             search.search_margin,
             search.search_knows,
         )),
-        (PlannerKind::PolicySearchOrca, Some((w, layout))) => Box::new(ShieldedPolicy::new(
+        (PlannerKind::PolicySearchOrca, Some(p)) => Box::new(ShieldedPolicy::new(
             GuardedPolicy::new(
-                PolicyPlanner::new(w.clone(), *layout),
+                PolicyPlanner::new(p.weights.clone(), p.layout),
                 search.search_margin,
                 search.search_knows,
             ),
             params,
             orca,
         )),
-        (PlannerKind::PolicyOrcaSearch, Some((w, layout))) => Box::new(GuardedPolicy::as_on_the_robot(
-            ShieldedPolicy::new(PolicyPlanner::new(w.clone(), *layout), params, orca),
-        )),
+        (PlannerKind::PolicyOrcaSearch, Some(p)) => Box::new(GuardedPolicy::as_on_the_robot(ShieldedPolicy::new(
+            PolicyPlanner::new(p.weights.clone(), p.layout),
+            params,
+            orca,
+        ))),
         (PlannerKind::StraightOrcaSearch, _) => Box::new(GuardedPolicy::as_on_the_robot(ShieldedPolicy::new(
             Straight, params, orca,
         ))),
