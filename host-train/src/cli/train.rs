@@ -81,6 +81,10 @@ pub struct TrainArgs {
     /// setting.
     #[arg(long, value_parser = finite_non_negative)]
     pub companion_term: Option<f32>,
+    /// The companion term's far edge (m; default 1.5): the band it keeps the robot in runs from 0.5 m to this.
+    /// A new run's setting.
+    #[arg(long, requires = "companion_term", value_parser = finite_positive)]
+    pub companion_far: Option<f32>,
     /// Learn a state-independent log σ per action component (from 0.5) instead of the paper's schedule
     /// (rpl_train::trpo::TrpoConfig::learn_sigma). A new run's setting.
     #[arg(long)]
@@ -251,6 +255,7 @@ impl TrainArgs {
         set!(t.likelihood, self.likelihood);
         set!(t.progress_shaping, self.progress_shaping);
         set!(t.companion_term, self.companion_term);
+        set!(t.companion_far, self.companion_far);
         set!(t.sigma_start, self.sigma_start);
         t.learn_sigma |= self.learn_sigma;
         if self.max_kl.is_some() {

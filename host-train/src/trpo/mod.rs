@@ -64,11 +64,15 @@ pub struct TrpoConfig {
     pub progress_shaping: f32,
     /// W of the companion term (per metre and step; 0: none, the paper's reward, which only ends an episode
     /// whose companion strays 2 m away): every step's reward loses W times how far the robot is outside the
-    /// 0.5-1.5 m band around its walking companion after the step ([`crate::rollout::COMPANY`]; the true
+    /// band from 0.5 m to [`TrpoConfig::companion_far`] around its walking companion after the step (the true
     /// state's companion distance; the synthesized companion of solo episodes is at 0.8 m, never outside). A
     /// departure from the paper. `log.csv`'s return stays the paper's.
     #[serde(default)]
     pub companion_term: f32,
+    /// The companion term's far edge (m; default 1.5, the far edge of [`crate::rollout::COMPANY`]; runs begun
+    /// before it was stored used 1.5).
+    #[serde(default = "company_far")]
+    pub companion_far: f32,
     /// Learn a state-independent log σ per action component with the policy (in the same trust region,
     /// starting at `sigma_start`) instead of the paper's schedule (Sec. V: 0.5 → 0.05 over 100 iterations).
     /// A departure from the paper; the KL bound is then `kl_times_sigma` / the mean σ.
@@ -176,6 +180,10 @@ impl Likelihood {
     }
 }
 
+fn company_far() -> f32 {
+    *crate::rollout::COMPANY.end()
+}
+
 impl Default for TrpoConfig {
     fn default() -> Self {
         TrpoConfig {
@@ -195,6 +203,7 @@ impl Default for TrpoConfig {
             likelihood: Likelihood::Gaussian,
             progress_shaping: 0.0,
             companion_term: 0.0,
+            companion_far: company_far(),
             learn_sigma: false,
             max_kl: None,
             ppo: None,

@@ -181,7 +181,7 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>], ranks: &dyn Ranks)
     }
     if cfg.companion_term != 0.0 {
         for t in &mut trajs {
-            keep_company(t, cfg.companion_term);
+            keep_company(t, cfg.companion_term, cfg.companion_far);
         }
     }
 
@@ -330,8 +330,8 @@ pub fn shape_progress(t: &mut Trajectory, w: f32, gamma: f32) {
 
 /// Takes the companion term off every reward: `w` times how far the state after the step puts the walking
 /// companion outside [`crate::rollout::COMPANY`] (see [`super::TrpoConfig::companion_term`]).
-pub fn keep_company(t: &mut Trajectory, w: f32) {
-    let (near, far) = (*crate::rollout::COMPANY.start(), *crate::rollout::COMPANY.end());
+pub fn keep_company(t: &mut Trajectory, w: f32, far: f32) {
+    let near = *crate::rollout::COMPANY.start();
     for (r, s) in t.rewards.iter_mut().zip(&t.states[1..]) {
         let d = s[index::COM_D];
         *r -= w * ((d - far).max(0.0) + (near - d).max(0.0));
@@ -554,8 +554,16 @@ mod tests {
             scene: 0,
             overrides: 0,
         };
-        keep_company(&mut t, 10.0);
+        let mut tight = t.clone();
+        keep_company(&mut t, 10.0, 1.5);
+        keep_company(&mut tight, 10.0, 1.0);
         let want = [-4.0, 0.0, -2.0];
+        let want_tight = [-9.0, -2.0, -2.0];
+        assert!(
+            tight.rewards.iter().zip(want_tight).all(|(r, w)| (r - w).abs() < 1e-5),
+            "{:?}",
+            tight.rewards
+        );
         assert!(
             t.rewards.iter().zip(want).all(|(r, w)| (r - w).abs() < 1e-5),
             "{:?}",
