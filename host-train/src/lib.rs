@@ -21,6 +21,11 @@
 //! - [`trpo`]: PO-TRPO (Algorithm 2): batches, GAE, the policy and value trust-region steps, training runs.
 //! - [`plot`]: episodes drawn like the paper's Fig. 4.
 
+/// The help heading of every research option (a departure from the paper or a lab switch): such an option is
+/// declared `#[arg(hide_short_help = true, help_heading = RESEARCH_HELP, ...)]`, so `rpl-train CMD --help` shows
+/// the options an operator or a researcher reproducing the paper needs and `--help-all` shows every option.
+pub const RESEARCH_HELP: &str = "Research options (shown by --help-all)";
+
 pub mod cluster;
 pub mod crowd_fit;
 pub mod data;

@@ -129,7 +129,7 @@ pub enum OrcaSensing {
     #[default]
     All,
     /// Only what the robot's own laser tracker reports: its field of view, range, noise and filter
-    /// ([`crate::sim::tracker`]), and the companion by UWB.
+    /// (`rpl_train::sim::tracker`), and the companion by UWB.
     Robot,
 }
 
@@ -137,30 +137,30 @@ pub enum OrcaSensing {
 #[derive(Clone, Copy, Debug, PartialEq, clap::Args, serde::Serialize)]
 pub struct OrcaConfig {
     /// ORCA: what the robot is told about the people.
-    #[arg(long = "orca-sensing", value_enum, default_value_t = OrcaConfig::DEFAULT.sensing)]
+    #[arg(hide_short_help = true, help_heading = crate::RESEARCH_HELP, long = "orca-sensing", value_enum, default_value_t = OrcaConfig::DEFAULT.sensing)]
     pub sensing: OrcaSensing,
     /// ORCA: the robot's radius (m).
-    #[arg(long = "orca-radius", default_value_t = OrcaConfig::DEFAULT.radius)]
+    #[arg(hide_short_help = true, help_heading = crate::RESEARCH_HELP, long = "orca-radius", default_value_t = OrcaConfig::DEFAULT.radius)]
     pub radius: f32,
     /// ORCA: every person's radius (m).
-    #[arg(long = "orca-person-radius", default_value_t = OrcaConfig::DEFAULT.person_radius)]
+    #[arg(hide_short_help = true, help_heading = crate::RESEARCH_HELP, long = "orca-person-radius", default_value_t = OrcaConfig::DEFAULT.person_radius)]
     pub person_radius: f32,
     /// ORCA: safety margin added to the radii, against people and walls (m).
-    #[arg(long = "orca-margin", default_value_t = OrcaConfig::DEFAULT.margin)]
+    #[arg(hide_short_help = true, help_heading = crate::RESEARCH_HELP, long = "orca-margin", default_value_t = OrcaConfig::DEFAULT.margin)]
     pub margin: f32,
     /// ORCA: time horizon for people (s).
-    #[arg(long = "orca-horizon", default_value_t = OrcaConfig::DEFAULT.time_horizon)]
+    #[arg(hide_short_help = true, help_heading = crate::RESEARCH_HELP, long = "orca-horizon", default_value_t = OrcaConfig::DEFAULT.time_horizon)]
     pub time_horizon: f32,
     /// ORCA: time horizon for walls (s).
-    #[arg(long = "orca-horizon-obstacles", default_value_t = OrcaConfig::DEFAULT.time_horizon_obstacles)]
+    #[arg(hide_short_help = true, help_heading = crate::RESEARCH_HELP, long = "orca-horizon-obstacles", default_value_t = OrcaConfig::DEFAULT.time_horizon_obstacles)]
     pub time_horizon_obstacles: f32,
     /// ORCA: people farther than this are ignored (m).
-    #[arg(long = "orca-neighbour-distance", default_value_t = OrcaConfig::DEFAULT.neighbour_distance)]
+    #[arg(hide_short_help = true, help_heading = crate::RESEARCH_HELP, long = "orca-neighbour-distance", default_value_t = OrcaConfig::DEFAULT.neighbour_distance)]
     pub neighbour_distance: f32,
     /// ORCA in SCN: head for a place beside the companion, LATERAL m to its side (the robot's) and AHEAD m
     /// ahead of it, instead of for the goal, until within 2 m of the goal (a departure from the paper's
-    /// baseline, [`Beside`]; e.g. 0.8,0.5).
-    #[arg(long = "orca-beside", value_name = "LATERAL,AHEAD", value_parser = Beside::parse)]
+    /// baseline, `Beside`; e.g. 0.8,0.5).
+    #[arg(hide_short_help = true, help_heading = crate::RESEARCH_HELP, long = "orca-beside", value_name = "LATERAL,AHEAD", value_parser = Beside::parse)]
     #[serde(skip_serializing_if = "Option::is_none")]
     pub beside: Option<Beside>,
 }

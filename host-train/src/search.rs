@@ -330,7 +330,7 @@ pub struct GuardedPolicy<P: Planner = PolicyPlanner> {
 pub enum Knows {
     /// The exact map: every wall segment, the walking distance to the goal around them, the episode's cap.
     Map,
-    /// What the robot's runtime has ([`RobotWorld`]): the obstacle points of the policy's own laser features
+    /// What the robot's runtime has (rpl-core's `RobotWorld`): the obstacle points of the policy's own laser features
     /// (Eq. 15), each taken as a straight wall square to the line of sight, the straight line to the goal, no cap.
     Robot,
 }

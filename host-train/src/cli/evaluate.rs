@@ -12,11 +12,17 @@ use rpl_train::sim::human::HumanModel;
 use rpl_train::sim::Simulator;
 use std::path::PathBuf;
 
+/// The scene names `--scene` takes: the embedded corridor and the recorded scenes of the registry.
+fn scene_names() -> clap::builder::PossibleValuesParser {
+    clap::builder::PossibleValuesParser::new(std::iter::once("corridor").chain(registry::SCENES.iter().map(|d| d.name)))
+}
+
 #[derive(clap::Args)]
 pub struct EvalArgs {
     #[arg(long, env = "RPL_DATA_DIR")]
     pub data: Option<PathBuf>,
-    #[arg(long, default_value = "eth")]
+    /// The scene (the held-out ETH by default; every recorded scene needs --data).
+    #[arg(long, default_value = "eth", value_parser = scene_names())]
     pub scene: String,
     #[arg(long, value_enum)]
     pub planner: PlannerKind,
@@ -94,7 +100,8 @@ pub struct FitCrowdArgs {
 
 #[derive(clap::Args)]
 pub struct SimArgs {
-    #[arg(long, default_value = "corridor")]
+    /// The scene: the embedded corridor (no data needed) or a recorded one (with --data).
+    #[arg(long, default_value = "corridor", value_parser = scene_names())]
     pub scene: String,
     /// The crowd data directory (for the recorded scenes).
     #[arg(long, env = "RPL_DATA_DIR")]

@@ -31,11 +31,18 @@ use train::{train, TrainArgs};
 #[command(
     name = "rpl-train",
     version,
-    about = "RPL simulator, training and evaluation (Role Playing Learning, Sec. IV-V)"
+    about = "RPL simulator, training and evaluation (Role Playing Learning, Sec. IV-V)",
+    disable_help_flag = true
 )]
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Print help (--help-all: with the research options too)
+    #[arg(short, long, global = true, action = clap::ArgAction::HelpShort)]
+    help: Option<bool>,
+    /// Print help with the research options: the departures from the paper and the lab's switches
+    #[arg(long, global = true, hide_short_help = true, action = clap::ArgAction::HelpLong)]
+    help_all: Option<bool>,
 }
 
 fn finite_positive(s: &str) -> Result<f32, String> {

@@ -80,10 +80,10 @@ impl PlannerKind {
 /// How an episode's world behaves, beside its companion mode.
 #[derive(clap::Args)]
 pub struct WorldArgs {
-    #[arg(long, value_enum, default_value = "capped-at-robot-limit")]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long, value_enum, default_value = "capped-at-robot-limit")]
     pub pace: CompanionPace,
     /// The replayed person's group mates (ETH, Hotel): leave the scene or stay as pedestrians.
-    #[arg(long, value_enum, default_value = "leave")]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long, value_enum, default_value = "leave")]
     pub group_mates: GroupMates,
     /// Pedestrians replayed as recorded (the paper's), reacting to the robot all around (rpl_train::sim::crowd,
     /// the optimistic bound), `human`: reacting as recorded people do (rpl_train::sim::human), or `mixed` /
@@ -92,16 +92,16 @@ pub struct WorldArgs {
     pub pedestrians: Pedestrians,
     /// The human-like people's model as JSON (`rpl-train fit-crowd` writes one; default: the fitted model
     /// built in, `docs/crowd-model.md`).
-    #[arg(long, value_parser = human_model_file)]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long, value_parser = human_model_file)]
     pub human_model: Option<HumanModel>,
     /// The simulator's model of the robot's tracker: `ideal` sees everyone in the detector's view and range;
     /// `occluding` also hides a pedestrian wholly behind a nearer person (research); `all-around` sees
     /// everyone within the detector's range all around, as a second laser facing back would (research).
-    #[arg(long, value_enum, default_value = "ideal")]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long, value_enum, default_value = "ideal")]
     pub tracker_model: rpl_train::sim::tracker::TrackerModel,
     /// The simulator's robot base: `ideal` (velocities change at once, the paper's) or `kobuki` (within the
     /// Kobuki's acceleration limits, as on the robot; research).
-    #[arg(long, value_enum, default_value = "ideal")]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long, value_enum, default_value = "ideal")]
     pub base: rpl_train::sim::base::BaseModel,
 }
 
@@ -137,11 +137,11 @@ pub struct PlannerOptions {
 pub struct SearchOptions {
     /// The search planners' margin beyond the collision distance from predicted people (m; not used by
     /// search-true-future).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long, default_value_t = 0.0)]
     pub search_margin: f32,
     /// What policy-search's search knows beside the people: the exact map (walls, the walking distance to the
     /// goal) or only what the robot has (its laser's obstacle points, the straight-line distance).
-    #[arg(long, value_enum, default_value = "map")]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long, value_enum, default_value = "map")]
     pub search_knows: Knows,
 }
 

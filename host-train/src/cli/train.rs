@@ -18,7 +18,7 @@ pub struct RunEpisodeArgs {
     #[arg(long, value_enum)]
     pub mode: Option<Mode>,
     /// The companion's pace (default capped-at-robot-limit).
-    #[arg(long, value_enum)]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long, value_enum)]
     pub pace: Option<CompanionPace>,
     /// Pedestrians replayed as recorded (the paper's, the default), reacting to the robot all around
     /// (rpl_train::sim::crowd), `human`: reacting as recorded people do (rpl_train::sim::human, the fitted model),
@@ -46,7 +46,7 @@ pub struct TrainArgs {
     #[arg(long)]
     pub iterations: Option<u32>,
     /// Steps per iteration's batch (default 50,000, the paper's). A new run's setting.
-    #[arg(long)]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long)]
     pub batch_steps: Option<usize>,
     /// The seed that fixes the whole run (default 0). A new run's setting.
     #[arg(long)]
@@ -58,54 +58,54 @@ pub struct TrainArgs {
     pub episodes: RunEpisodeArgs,
     /// Value-network trust-region steps per iteration, each under ε₁ (default 1, the paper's). A new
     /// run's setting: a resumed run keeps its own.
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100))]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long, value_parser = clap::value_parser!(u32).range(1..=100))]
     pub value_steps: Option<u32>,
     /// The Fisher-vector products on every N-th trajectory (default 10, rllab's 10%; 1: the whole batch). A
     /// new run's setting.
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long, value_parser = clap::value_parser!(u32).range(1..=1000))]
     pub fisher_every: Option<u32>,
     /// The probability of a sampled action: `gaussian` (the paper's) or `censored` (a clamped sample's is
     /// the mass beyond the limit; rpl_train::trpo::Likelihood). A new run's setting.
-    #[arg(long, value_enum)]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long, value_enum)]
     pub likelihood: Option<rpl_train::trpo::Likelihood>,
     /// The policy's observation: `paper` (Eq. 11's 21 values, the default) or `motion` (with each
     /// pedestrian slot's velocity, slots kept per tracked person; rpl_core::observation). A new run's setting.
-    #[arg(long, value_parser = observation_layout)]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long, value_parser = observation_layout)]
     pub observation: Option<Layout>,
     /// W of the potential-based progress shaping γΦ(s') − Φ(s), Φ = −W·d_g (per metre; default 0, the
     /// paper's reward). A new run's setting.
-    #[arg(long, value_parser = finite_non_negative)]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long, value_parser = finite_non_negative)]
     pub progress_shaping: Option<f32>,
     /// W of the companion term: every step costs W per metre the robot is outside 0.5-1.5 m of its walking
     /// companion (default 0, the paper's reward; rpl_train::trpo::TrpoConfig::companion_term). A new run's
     /// setting.
-    #[arg(long, value_parser = finite_non_negative)]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long, value_parser = finite_non_negative)]
     pub companion_term: Option<f32>,
     /// The companion term's far edge (m; default 1.5): the band it keeps the robot in runs from 0.5 m to this.
     /// A new run's setting.
-    #[arg(long, requires = "companion_term", value_parser = finite_positive)]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long, requires = "companion_term", value_parser = finite_positive)]
     pub companion_far: Option<f32>,
     /// Learn a state-independent log σ per action component (from 0.5) instead of the paper's schedule
     /// (rpl_train::trpo::TrpoConfig::learn_sigma). A new run's setting.
-    #[arg(long)]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long)]
     pub learn_sigma: bool,
     /// Cap the policy step's KL bound at E (default: none, the paper's 0.01/σ, which reaches 0.2 at σ = 0.05;
     /// rpl_train::trpo::TrpoConfig::max_kl). A new run's setting.
-    #[arg(long, value_parser = finite_positive)]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long, value_parser = finite_positive)]
     pub max_kl: Option<f32>,
     /// The policy step: PPO's clipped surrogate with Adam (rpl_train::trpo::ppo; a departure from the paper)
     /// instead of PO-TRPO's trust region. A new run's setting.
-    #[arg(long)]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long)]
     pub ppo: bool,
     /// With --ppo: Adam's step size (default 3e-4). A new run's setting.
-    #[arg(long, requires = "ppo", value_parser = finite_positive)]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long, requires = "ppo", value_parser = finite_positive)]
     pub ppo_learning_rate: Option<f32>,
     /// With --ppo: passes over the batch per iteration (default 4). A new run's setting.
-    #[arg(long, requires = "ppo", value_parser = clap::value_parser!(u32).range(1..=100))]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long, requires = "ppo", value_parser = clap::value_parser!(u32).range(1..=100))]
     pub ppo_epochs: Option<u32>,
     /// With --ppo: Adam's step size follows σ (LR · σ / σ_start; rpl_train::trpo::ppo::Ppo). A new run's
     /// setting.
-    #[arg(long, requires = "ppo")]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long, requires = "ppo")]
     pub ppo_lr_follows_sigma: bool,
     /// Shards every sum over the batch is taken over (rpl_train::cluster): the run gives the same bits on any
     /// number of MPI processes up to N (default 1: the trainer's arithmetic before shards). A new run's setting.
@@ -113,28 +113,28 @@ pub struct TrainArgs {
     pub shards: Option<u32>,
     /// Replay the training scenes' people F times as fast along their recorded paths (default 1, as
     /// recorded; a departure from the paper: rpl_train::scene::Scene::with_crowd_speed). A new run's setting.
-    #[arg(long, value_parser = crowd_speed_factor)]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long, value_parser = crowd_speed_factor)]
     pub crowd_speed: Option<f32>,
     /// Every K iterations, score the policy on the training scenes (rpl_train::trpo::select) and keep the best
     /// so far as RUN/best-policy.rplw with RUN/best.json (default: never). It does not change the run.
-    #[arg(long)]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long)]
     pub select_every: Option<u32>,
     /// Start the policy from this .rplw file (e.g. `rpl-train imitate`'s) instead of random weights (a
     /// departure from the paper); its observation layout and parameters must be the run's. A new run's setting.
-    #[arg(long)]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long)]
     pub init_policy: Option<PathBuf>,
     /// The exploration σ at iteration 0 (default 0.5, the paper's), falling linearly to 0.05 at iteration 100;
     /// a warm-started policy may begin at 0.05. A new run's setting.
-    #[arg(long, value_parser = sigma_value)]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long, value_parser = sigma_value)]
     pub sigma_start: Option<f32>,
     /// Train behind the robot's two safety filters (a departure from the paper, rpl_train::trpo::shielded):
     /// none (the paper's), environment (the filtered action executed, the sampled one learned from), penalty
     /// (and --override-penalty per unit the filters move the action) or executed (the filtered action learned
     /// from). A new run's setting.
-    #[arg(long, value_enum)]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long, value_enum)]
     pub filters: Option<Filters>,
     /// With --filters penalty: the reward lost per unit of override, |Δv_T| + |Δv_R| (default 1).
-    #[arg(long)]
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long)]
     pub override_penalty: Option<f32>,
 }
 

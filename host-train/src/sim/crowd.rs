@@ -35,7 +35,7 @@ pub enum Pedestrians {
     /// Each episode draws one of the two with equal odds (a training curriculum: a policy that meets only
     /// people who react learns that everyone gives way).
     Mixed,
-    /// Reacting as recorded people do ([`super::human`]): in view, late, by profile, then rejoining their paths.
+    /// Reacting as recorded people do (`rpl_train::sim::human`): in view, late, by profile, then rejoining their paths.
     Human,
     /// Each episode draws replayed or human-like people with equal odds.
     MixedHuman,

@@ -61,7 +61,7 @@ pub struct HumanParams {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum Avoidance {
-    /// ORCA taking [`HumanParams::responsibility`] of the avoidance, keeping [`HumanParams::clearance`].
+    /// ORCA taking `responsibility` of the avoidance, keeping `clearance` (HumanParams).
     #[default]
     Orca,
     /// Helbing & Molnár's (1995) social force: a repulsion from each other person, falling off exponentially
