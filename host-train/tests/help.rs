@@ -9,7 +9,11 @@ fn help(args: &[&str]) -> String {
         .args(args)
         .output()
         .expect("rpl-train runs");
-    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     String::from_utf8(out.stdout).expect("UTF-8 help")
 }
 
@@ -39,8 +43,15 @@ fn the_default_help_is_short_and_the_research_options_are_one_flag_away() {
     for cmd in [&["sim"][..], &["eval"], &["train"]] {
         let short = help(&[cmd, &["--help"]].concat());
         let all = help(&[cmd, &["--help-all"]].concat());
-        assert!(options(&short) <= 12, "{cmd:?} --help lists {} options:\n{short}", options(&short));
-        assert!(options(&all) > options(&short) + 5, "{cmd:?}: --help-all adds the research options");
+        assert!(
+            options(&short) <= 12,
+            "{cmd:?} --help lists {} options:\n{short}",
+            options(&short)
+        );
+        assert!(
+            options(&all) > options(&short) + 5,
+            "{cmd:?}: --help-all adds the research options"
+        );
         assert!(all.contains(rpl_train::RESEARCH_HELP) && !short.contains(rpl_train::RESEARCH_HELP));
     }
     // A research option is still there, under its heading.
