@@ -1,5 +1,9 @@
-//! Throwaway diagnostic: the companion distance over time, network behind both filters vs straight behind both.
-use rpl_core::Params;
+//! Where the gap to the walking companion opens: over 300 ETH SCN trials (evaluation seed 0), the mean distance to
+//! the companion and the robot's speed at a few steps, for a policy behind both filters, the policy alone, and the
+//! straight planner behind both filters (`docs/shielded.md`, "The companion").
+//!
+//! `cargo run --release -p rpl-train --example companion_gap -- DATA POLICY.rplw [human|replay]`
+
 use rpl_train::planner::{self, OrcaConfig, OrcaSensing, Planner, PolicyPlanner, ShieldedPolicy, Straight};
 use rpl_train::rollout::{episode_spec, run_episode, NOISE};
 use rpl_train::scene::{registry, EpisodeConfig, Mode};
@@ -7,49 +11,54 @@ use rpl_train::search::GuardedPolicy;
 use rpl_train::seed::derive;
 use rpl_train::sim::crowd::Pedestrians;
 use rpl_train::sim::Simulator;
+use std::process::ExitCode;
 
-fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let data = std::path::PathBuf::from(&args[1]);
-    let policy = planner::load_policy(std::path::Path::new(&args[2])).unwrap();
-    let peds = if args.get(3).map(String::as_str) == Some("replay") {
-        Pedestrians::Replay
-    } else {
-        Pedestrians::Human
+const MARKS: [usize; 9] = [0, 5, 10, 20, 30, 50, 100, 150, 200];
+
+fn run(args: &[String]) -> Result<(), String> {
+    let [data, policy, rest @ ..] = args else {
+        return Err("usage: companion_gap DATA POLICY.rplw [human|replay]".into());
     };
-    let params: Params = policy.params;
-    let scene = registry::load_scene("eth", &params, Some(&data)).unwrap();
+    let policy = planner::load_policy(std::path::Path::new(policy)).map_err(|e| e.to_string())?;
+    let pedestrians = match rest.first().map(String::as_str) {
+        None | Some("human") => Pedestrians::Human,
+        Some("replay") => Pedestrians::Replay,
+        Some(other) => return Err(format!("{other}: human or replay")),
+    };
+    let params = policy.params;
+    let scene = registry::load_scene("eth", &params, Some(std::path::Path::new(data)))?;
     let sim = Simulator::new(&scene, params);
     let config = EpisodeConfig {
         mode: Mode::Scn,
-        pedestrians: peds,
+        pedestrians,
         ..Default::default()
     };
     let orca = OrcaConfig {
         sensing: OrcaSensing::Robot,
         ..OrcaConfig::DEFAULT
     };
-    let marks = [0usize, 5, 10, 20, 30, 50, 100, 150, 200];
-    for name in ["network", "network-alone", "straight"] {
-        let mut sums = vec![(0.0f64, 0usize); marks.len()];
-        let mut speed = vec![(0.0f64, 0usize); marks.len()];
-        let mut first_over = (0.0f64, 0usize);
+    for name in [
+        "network behind both filters",
+        "network alone",
+        "straight behind both filters",
+    ] {
+        let (mut distance, mut speed) = ([(0.0f64, 0usize); MARKS.len()], [(0.0f64, 0usize); MARKS.len()]);
+        let mut past = Vec::new();
         for k in 0..300u64 {
             let Some(spec) = episode_spec(&scene, &sim, &config, 0, k) else {
                 continue;
             };
-            let mut p: Box<dyn Planner> = if name == "network-alone" {
-                Box::new(PolicyPlanner::new(policy.weights.clone(), policy.layout))
-            } else if name == "network" {
-                Box::new(GuardedPolicy::as_on_the_robot(ShieldedPolicy::new(
-                    PolicyPlanner::new(policy.weights.clone(), policy.layout),
+            let network = || PolicyPlanner::new(policy.weights.clone(), policy.layout);
+            let mut p: Box<dyn Planner> = match name {
+                "network alone" => Box::new(network()),
+                "network behind both filters" => Box::new(GuardedPolicy::as_on_the_robot(ShieldedPolicy::new(
+                    network(),
                     &params,
                     orca,
-                )))
-            } else {
-                Box::new(GuardedPolicy::as_on_the_robot(ShieldedPolicy::new(
+                ))),
+                _ => Box::new(GuardedPolicy::as_on_the_robot(ShieldedPolicy::new(
                     Straight, &params, orca,
-                )))
+                ))),
             };
             let log = run_episode(&sim, spec, derive(0, k, NOISE), p.as_mut());
             let d: Vec<f32> = log
@@ -58,39 +67,43 @@ fn main() {
                 .zip(&log.companion)
                 .map(|(a, c)| a.position().distance(*c))
                 .collect();
-            for (i, &m) in marks.iter().enumerate() {
-                if m < d.len() {
-                    sums[i].0 += d[m] as f64;
-                    sums[i].1 += 1;
+            for (i, &m) in MARKS.iter().enumerate() {
+                if let Some(x) = d.get(m) {
+                    distance[i] = (distance[i].0 + *x as f64, distance[i].1 + 1);
                 }
-                if m + 1 < log.poses.len() {
-                    speed[i].0 += (log.poses[m + 1].position().distance(log.poses[m].position()) / 0.1) as f64;
-                    speed[i].1 += 1;
+                if let (Some(a), Some(b)) = (log.poses.get(m), log.poses.get(m + 1)) {
+                    let v = b.position().distance(a.position()) / params.dt;
+                    speed[i] = (speed[i].0 + v as f64, speed[i].1 + 1);
                 }
             }
             if let Some(t) = d.iter().position(|&x| x > 1.5) {
-                first_over.0 += t as f64 * 0.1;
-                first_over.1 += 1;
+                past.push(t as f32 * params.dt);
             }
         }
-        println!("{name}: mean companion distance at step {:?}", marks);
-        println!(
-            "  {:?}",
-            sums.iter()
-                .map(|(s, n)| format!("{:.2} (n{n})", s / *n as f64))
+        let mean = |s: &[(f64, usize)]| {
+            s.iter()
+                .map(|(x, n)| format!("{:.2}", x / (*n).max(1) as f64))
                 .collect::<Vec<_>>()
-        );
+        };
+        println!("{name}, at steps {MARKS:?}:");
+        println!("  companion distance (m) {:?}", mean(&distance));
+        println!("  robot speed (m/s)      {:?}", mean(&speed));
+        let first = past.iter().sum::<f32>() / past.len().max(1) as f32;
         println!(
-            "  robot speed {:?}",
-            speed
-                .iter()
-                .map(|(s, n)| format!("{:.2}", s / *n as f64))
-                .collect::<Vec<_>>()
+            "  trials ever beyond 1.5 m: {} of 300, first at {first:.1} s on average",
+            past.len()
         );
-        println!(
-            "  trials passing 1.5 m: {}, mean first time {:.1} s",
-            first_over.1,
-            first_over.0 / first_over.1.max(1) as f64
-        );
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
     }
 }
