@@ -1,5 +1,5 @@
-//! Tests on the real crowd data. They read the data directory from RPL_DATA_DIR; without it they are
-//! skipped with a message, and under CI (CI set) a missing directory is a failure.
+//! Tests on the real crowd data, each ignored by default (`cargo test` counts them as ignored); with the data,
+//! `RPL_DATA_DIR=DIR cargo test --workspace --release -- --include-ignored` runs them.
 use rpl_core::{Params, Point};
 use rpl_train::data::maps::{self, Homography};
 use rpl_train::planner::Straight;
@@ -9,19 +9,20 @@ use rpl_train::scene::{EpisodeConfig, Scene, SceneKind};
 use rpl_train::sim::Simulator;
 use std::path::PathBuf;
 
-fn data_dir() -> Option<PathBuf> {
+fn data_dir() -> PathBuf {
     rpl_train::data::data_dir_for_tests()
 }
 
-fn load(name: &str) -> Option<(Scene, SceneSummary)> {
-    let data = data_dir()?;
+fn load(name: &str) -> (Scene, SceneSummary) {
+    let data = data_dir();
     let def = registry::find(name).expect("registered");
     let (scene, report) = def.load(&data, &Params::PAPER).expect("loads");
     let summary = SceneSummary::of(def, &scene, &report, Params::PAPER.dt);
-    Some((scene, summary))
+    (scene, summary)
 }
 
 #[test]
+#[ignore = "needs the crowd data: RPL_DATA_DIR=DIR cargo test ... -- --include-ignored"]
 fn trajectory_counts_per_scene() {
     let expected = [
         ("eth", 360, 360),
@@ -33,7 +34,7 @@ fn trajectory_counts_per_scene() {
         ("students003", 434, 434),
     ];
     for (name, in_file, loaded) in expected {
-        let Some((_, s)) = load(name) else { return };
+        let (_, s) = load(name);
         assert_eq!((s.people_in_file, s.trajectories), (in_file, loaded), "{name}");
         assert!(
             s.companion_eligible > 0 && s.companion_eligible < s.trajectories,
@@ -44,9 +45,10 @@ fn trajectory_counts_per_scene() {
 }
 
 #[test]
+#[ignore = "needs the crowd data: RPL_DATA_DIR=DIR cargo test ... -- --include-ignored"]
 fn eth_check_point_and_time_base() {
-    let Some(data) = data_dir() else { return };
-    let Some((scene, summary)) = load("eth") else { return };
+    let data = data_dir();
+    let (scene, summary) = load("eth");
     // Frame 780, id 1 is at (8.457, 3.588) m: t = 780 · 0.4 / 6 = 52 s, step 520.
     let t = scene.tracks().iter().find(|t| t.id == 1).expect("id 1");
     let p = t.at(520).expect("present at frame 780");
@@ -67,6 +69,7 @@ fn eth_check_point_and_time_base() {
 }
 
 #[test]
+#[ignore = "needs the crowd data: RPL_DATA_DIR=DIR cargo test ... -- --include-ignored"]
 fn maps_and_trajectories_are_aligned() {
     for (name, limit) in [
         ("eth", 0.01),
@@ -75,7 +78,7 @@ fn maps_and_trajectories_are_aligned() {
         ("zara02", 0.01),
         ("students003", 0.01),
     ] {
-        let Some((scene, s)) = load(name) else { return };
+        let (scene, s) = load(name);
         assert!(
             s.samples_on_obstacles < limit,
             "{name}: {:.3}% of samples on obstacles",
@@ -87,8 +90,9 @@ fn maps_and_trajectories_are_aligned() {
 }
 
 #[test]
+#[ignore = "needs the crowd data: RPL_DATA_DIR=DIR cargo test ... -- --include-ignored"]
 fn episodes_do_not_depend_on_the_thread_count() {
-    let Some((scene, _)) = load("eth") else { return };
+    let (scene, _) = load("eth");
     let params = Params::PAPER;
     let sim = Simulator::new(&scene, params);
     let config = EpisodeConfig::default();
@@ -105,10 +109,11 @@ fn episodes_do_not_depend_on_the_thread_count() {
 }
 
 #[test]
+#[ignore = "needs the crowd data: RPL_DATA_DIR=DIR cargo test ... -- --include-ignored"]
 fn human_like_people_do_not_depend_on_the_thread_count_and_some_give_way() {
     use rpl_train::sim::crowd::Pedestrians;
     use rpl_train::sim::human::HumanModel;
-    let Some((scene, _)) = load("eth") else { return };
+    let (scene, _) = load("eth");
     let sim = Simulator::new(&scene, Params::PAPER);
     // The guesses the fit starts from (people who notice within 4 m): more of them give way than the fitted.
     for human in [HumanModel::FITTED, HumanModel::START] {
@@ -139,10 +144,11 @@ fn human_like_people_do_not_depend_on_the_thread_count_and_some_give_way() {
 /// The fit's protocol on held-out ETH: the fitted model predicts the recordings better than constant
 /// velocity, plain ORCA and social force on ADE (its table: docs/crowd-model.md).
 #[test]
+#[ignore = "needs the crowd data: RPL_DATA_DIR=DIR cargo test ... -- --include-ignored"]
 fn the_fitted_crowd_beats_the_baselines_on_eth_ade() {
     use rpl_train::crowd_fit::{all_windows, table_rows, FitScene, GoalKind};
     use rpl_train::sim::human::HumanModel;
-    let Some((scene, _)) = load("eth") else { return };
+    let (scene, _) = load("eth");
     let scenes = vec![FitScene::new(&scene)];
     let windows = all_windows(&scenes, 0.1, GoalKind::WindowEnd);
     assert!(windows.len() > 500, "{}", windows.len());
@@ -163,9 +169,10 @@ fn the_fitted_crowd_beats_the_baselines_on_eth_ade() {
 /// The measurement behind the decision that a replayed person's group mates leave the scene
 /// (`rpl_train::scene`): at the person's first step, how far are the mates who are present?
 #[test]
+#[ignore = "needs the crowd data: RPL_DATA_DIR=DIR cargo test ... -- --include-ignored"]
 fn group_mates_start_beside_the_replayed_person() {
     for name in ["eth", "hotel"] {
-        let Some((scene, _)) = load(name) else { return };
+        let (scene, _) = load(name);
         let SceneKind::Recorded { tracks, groups, .. } = &scene.kind else {
             panic!("recorded")
         };
@@ -197,9 +204,10 @@ fn group_mates_start_beside_the_replayed_person() {
 /// annotation's step (rounded inwards when it is off the grid) and ends at the last one's, and where that
 /// annotation is on the grid the track's sample is its position.
 #[test]
+#[ignore = "needs the crowd data: RPL_DATA_DIR=DIR cargo test ... -- --include-ignored"]
 fn every_track_keeps_its_first_and_last_sample() {
     use std::collections::BTreeMap;
-    let Some(data) = data_dir() else { return };
+    let data = data_dir();
     for (name, file, frame_seconds) in [
         (
             "eth",
@@ -212,7 +220,7 @@ fn every_track_keeps_its_first_and_last_sample() {
             rpl_train::data::ewap::HOTEL_FRAME_SECONDS,
         ),
     ] {
-        let Some((scene, _)) = load(name) else { return };
+        let (scene, _) = load(name);
         let text = std::fs::read_to_string(data.join(file)).unwrap();
         // Per id: (first frame, its position), (last frame, its position).
         type Annotation = (f64, Point);

@@ -122,10 +122,9 @@ fn another_seed_is_another_run() {
 }
 
 #[test]
+#[ignore = "needs the crowd data: RPL_DATA_DIR=DIR cargo test ... -- --include-ignored"]
 fn an_emulated_eth_run_follows_the_recorded_crowd() {
-    let Some(dir) = rpl_train::data::data_dir_for_tests() else {
-        return;
-    };
+    let dir = rpl_train::data::data_dir_for_tests();
     let s = scenario("eth", Some(&dir), Mode::Scn, 1, 2);
     let (report, bytes) = recorded(&s);
     assert!(report.ticks > 20, "{report:?}");

@@ -43,24 +43,16 @@ impl DataError {
 /// The environment variable that gives the crowd data directory (the CLIs' `--data` default, and the tests').
 pub const DATA_DIR_VAR: &str = "RPL_DATA_DIR";
 
-/// The data directory for tests that need the crowd data: `RPL_DATA_DIR`, or None (the test is skipped, with
-/// a message) when it is unset, except under CI (`CI` set), where a missing directory fails the test. A relative
-/// value is taken from the workspace's root ([`resolve_for_tests`]).
-pub fn data_dir_for_tests() -> Option<std::path::PathBuf> {
-    match std::env::var_os(DATA_DIR_VAR) {
-        Some(d) => {
-            let d = resolve_for_tests(std::path::Path::new(&d));
-            assert!(d.is_dir(), "{DATA_DIR_VAR}={} is not a directory", d.display());
-            Some(d)
-        }
-        None if std::env::var_os("CI").is_some() => {
-            panic!("CI is set but {DATA_DIR_VAR} is not: the data tests cannot run")
-        }
-        None => {
-            eprintln!("skipped: set {DATA_DIR_VAR} to the crowd data directory to run this test");
-            None
-        }
-    }
+/// The data directory for tests that need the crowd data (each `#[ignore]`d by default, so that `cargo test` counts it as ignored in every summary instead of passing it unseen): `RPL_DATA_DIR`, a
+/// relative value taken from the workspace's root ([`resolve_for_tests`]). Run without it (`--include-ignored`
+/// and no data), such a test fails saying so.
+pub fn data_dir_for_tests() -> std::path::PathBuf {
+    let Some(d) = std::env::var_os(DATA_DIR_VAR) else {
+        panic!("this test needs the crowd data: set {DATA_DIR_VAR} to its directory (e.g. ../shared/datasets)")
+    };
+    let d = resolve_for_tests(std::path::Path::new(&d));
+    assert!(d.is_dir(), "{DATA_DIR_VAR}={} is not a directory", d.display());
+    d
 }
 
 /// `RPL_DATA_DIR` as the shell that ran `cargo test` from the workspace's root meant it: cargo runs each test
