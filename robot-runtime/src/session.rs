@@ -318,11 +318,23 @@ pub struct ReplayReport {
 pub fn replay(recording: &[u8]) -> Result<ReplayReport, SessionError> {
     let summary = mcap::Summary::read(recording)?
         .ok_or_else(|| SessionError::NotARun("no summary (an unfinished file?)".into()))?;
+    let named = |name: &str| summary.metadata_indexes.iter().any(|m| m.name == name);
     let setup_meta = summary
         .metadata_indexes
         .iter()
         .find(|m| m.name == "rpl.setup")
-        .ok_or_else(|| SessionError::NotARun("no rpl.setup metadata".into()))?;
+        .ok_or_else(|| {
+            SessionError::NotARun(if named("rpl.episode") {
+                "a simulator episode (rpl-train sim --record), not a robot run: open it in Foxglove, or inspect it \
+                 with `rpl-tools mcap info`; `rpl-robot replay` reads what `rpl-robot run --record` and \
+                 `rpl-tools sim --record` write"
+                    .into()
+            } else {
+                "no rpl.setup metadata: `rpl-robot replay` reads what `rpl-robot run --record` and `rpl-tools sim \
+                 --record` write"
+                    .into()
+            })
+        })?;
     let meta = mcap::read::metadata(recording, setup_meta)?;
     let policy_index = summary
         .attachment_indexes

@@ -43,3 +43,25 @@ fn truncated_and_corrupted_recordings_are_errors() {
         Ok(r) => assert!(r.ticks > 0),
     }
 }
+
+/// A simulator episode's recording (`rpl-train sim --record`) is refused by the robot's replay with what the file
+/// is and which commands write what replay reads.
+#[test]
+fn a_simulator_episode_is_not_replayed_and_the_error_says_what_it_is() {
+    use rpl_train::rollout::episode_spec;
+    use rpl_train::scene::{corridor, EpisodeConfig};
+    let params = rpl_core::Params::PAPER;
+    let scene = corridor::scene(&params);
+    let sim = rpl_train::sim::Simulator::new(&scene, params);
+    let spec = episode_spec(&scene, &sim, &EpisodeConfig::default(), 1, 0).expect("a corridor episode");
+    let mut buf = std::io::Cursor::new(Vec::new());
+    rpl_train::record::record_episode(&sim, spec, 7, &mut rpl_train::planner::Straight, &mut buf, "test")
+        .expect("recorded");
+    let e = rpl_runtime::session::replay(&buf.into_inner())
+        .expect_err("not a robot run")
+        .to_string();
+    assert!(
+        e.contains("a simulator episode (rpl-train sim --record)") && e.contains("rpl-robot run --record"),
+        "{e}"
+    );
+}
