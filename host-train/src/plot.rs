@@ -1,6 +1,6 @@
 //! Episodes drawn like the paper's Fig. 4, as SVG: the map's obstacles (grey), the robot's trajectory
 //! (black), its companion (orange), the pedestrians during the episode (blue), the goal (red) with its
-//! 0.8 m radius, and where each ended.
+//! 0.8 m radius, and where each ended; a legend and a 1 m scale bar below.
 //!
 //! Written directly as SVG rather than through a plotting crate: the picture has no axes to lay out, and
 //! SVG text is rendered by the viewer, so no font files are needed on the machine that draws it.
@@ -12,6 +12,12 @@ use std::fmt::Write;
 
 /// Pixels per metre.
 const SCALE: f32 = 60.0;
+
+/// A map no larger than this (m, each side) is drawn whole (the corridor); a larger one around the episode.
+const WHOLE_MAP: f32 = 20.0;
+
+/// The strip below the map for the legend and the scale bar (px).
+const LEGEND: f32 = 30.0;
 
 struct Frame {
     lo: Point,
@@ -50,17 +56,27 @@ pub fn episode_svg(scene: &Scene, log: &EpisodeLog, title: &str) -> String {
     let margin = 2.0;
     let g_lo = scene.grid.origin;
     let g_hi = scene.grid.max_corner();
-    let f = Frame {
-        lo: Point::new(
-            (lo.x - margin).max(g_lo.x.min(lo.x)),
-            (lo.y - margin).max(g_lo.y.min(lo.y)),
-        ),
-        hi: Point::new(
-            (hi.x + margin).min(g_hi.x.max(hi.x)),
-            (hi.y + margin).min(g_hi.y.max(hi.y)),
-        ),
+    let whole = g_hi.x - g_lo.x <= WHOLE_MAP && g_hi.y - g_lo.y <= WHOLE_MAP;
+    let f = if whole {
+        Frame {
+            lo: Point::new(g_lo.x.min(lo.x), g_lo.y.min(lo.y)),
+            hi: Point::new(g_hi.x.max(hi.x), g_hi.y.max(hi.y)),
+        }
+    } else {
+        Frame {
+            lo: Point::new(
+                (lo.x - margin).max(g_lo.x.min(lo.x)),
+                (lo.y - margin).max(g_lo.y.min(lo.y)),
+            ),
+            hi: Point::new(
+                (hi.x + margin).min(g_hi.x.max(hi.x)),
+                (hi.y + margin).min(g_hi.y.max(hi.y)),
+            ),
+        }
     };
-    let (w, h) = ((f.hi.x - f.lo.x) * SCALE, (f.hi.y - f.lo.y) * SCALE + 30.0);
+    let map_h = (f.hi.y - f.lo.y) * SCALE;
+    // At least wide enough for the legend.
+    let (w, h) = (((f.hi.x - f.lo.x) * SCALE).max(560.0), map_h + 30.0 + LEGEND);
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -185,8 +201,55 @@ pub fn episode_svg(scene: &Scene, log: &EpisodeLog, title: &str) -> String {
         f.x(tip),
         f.y(tip)
     );
+    legend(&mut s, map_h);
     let _ = writeln!(s, "</svg>");
     s
+}
+
+/// The legend and a 1 m scale bar in the strip below the map.
+fn legend(s: &mut String, map_h: f32) {
+    let y = map_h + LEGEND / 2.0 + 2.0;
+    let mut x = 8.0;
+    let items = [
+        ("#000000", "robot"),
+        ("#f0a000", "companion"),
+        ("#3b6fd4", "pedestrians"),
+        ("#e33333", "goal (0.8 m)"),
+        ("#888888", "obstacles"),
+    ];
+    for (colour, label) in items {
+        let _ = writeln!(
+            s,
+            r#"<line x1="{x:.0}" y1="{y:.0}" x2="{:.0}" y2="{y:.0}" stroke="{colour}" stroke-width="4"/>"#,
+            x + 18.0
+        );
+        let _ = writeln!(
+            s,
+            r#"<text x="{:.0}" y="{:.0}" font-family="sans-serif" font-size="12">{label}</text>"#,
+            x + 22.0,
+            y + 4.0
+        );
+        x += 30.0 + 7.0 * label.len() as f32;
+    }
+    let _ = writeln!(
+        s,
+        r#"<line x1="{x:.0}" y1="{y:.0}" x2="{:.0}" y2="{y:.0}" stroke="black" stroke-width="2"/>"#,
+        x + SCALE
+    );
+    for end in [x, x + SCALE] {
+        let _ = writeln!(
+            s,
+            r#"<line x1="{end:.0}" y1="{:.0}" x2="{end:.0}" y2="{:.0}" stroke="black" stroke-width="2"/>"#,
+            y - 4.0,
+            y + 4.0
+        );
+    }
+    let _ = writeln!(
+        s,
+        r#"<text x="{:.0}" y="{:.0}" font-family="sans-serif" font-size="12">1 m</text>"#,
+        x + SCALE + 6.0,
+        y + 4.0
+    );
 }
 
 fn escape(t: &str) -> String {
