@@ -201,13 +201,17 @@ pub fn episode_svg(scene: &Scene, log: &EpisodeLog, title: &str) -> String {
         f.x(tip),
         f.y(tip)
     );
-    legend(&mut s, map_h);
+    legend(&mut s, map_h, w);
     let _ = writeln!(s, "</svg>");
     s
 }
 
-/// The legend and a 1 m scale bar in the strip below the map.
-fn legend(s: &mut String, map_h: f32) {
+/// The legend and a 1 m scale bar in the strip below the map (over what was drawn beyond the frame).
+fn legend(s: &mut String, map_h: f32, w: f32) {
+    let _ = writeln!(
+        s,
+        r#"<rect x="0" y="{map_h:.0}" width="{w:.0}" height="{LEGEND:.0}" fill="white"/>"#
+    );
     let y = map_h + LEGEND / 2.0 + 2.0;
     let mut x = 8.0;
     let items = [
