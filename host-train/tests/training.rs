@@ -18,19 +18,7 @@ fn config(batch_steps: usize, iterations: u32) -> RunConfig {
         seed: 4,
         iterations,
         batch_steps,
-        scenes: vec!["corridor".into()],
-        mode: Mode::Mixed,
-        pace: CompanionPace::CappedAtRobotLimit,
-        pedestrians: Default::default(),
-        observation: Default::default(),
-        params: Params::PAPER,
-        trpo: Default::default(),
-        shards: 1,
-        crowd_speed: 1.0,
-        select_every: 0,
-        init_policy: None,
-        filters: Default::default(),
-        override_penalty: 0.0,
+        ..RunConfig::paper(vec!["corridor".into()])
     }
 }
 

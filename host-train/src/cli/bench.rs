@@ -77,20 +77,7 @@ pub fn run(data: Option<&PathBuf>, threads: usize, json: bool) -> Result<(), Str
     let config = RunConfig {
         seed: 1,
         iterations: 1,
-        batch_steps: 50_000,
-        scenes: names.clone(),
-        mode: rpl_train::scene::Mode::Mixed,
-        pace: rpl_train::sim::companion::CompanionPace::CappedAtRobotLimit,
-        pedestrians: Default::default(),
-        observation: Default::default(),
-        params: Params::PAPER,
-        trpo: Default::default(),
-        shards: 1,
-        crowd_speed: 1.0,
-        select_every: 0,
-        init_policy: None,
-        filters: Default::default(),
-        override_penalty: 0.0,
+        ..RunConfig::paper(names.clone())
     };
     let ck = Checkpoint::new(config);
     let mut weights = Box::new(rpl_core::PolicyWeights::zeroed());

@@ -2,7 +2,6 @@
 
 use crate::{finite_non_negative, finite_positive, observation_layout};
 use rpl_core::observation::Layout;
-use rpl_core::Params;
 use rpl_train::planner;
 use rpl_train::scene::{registry, Mode};
 use rpl_train::sim::companion::CompanionPace;
@@ -318,25 +317,11 @@ pub fn differing_settings(a: &RunConfig, b: &RunConfig) -> Vec<String> {
     out
 }
 
-/// A new run's settings where no option says otherwise.
+/// A new run's settings where no option says otherwise: the paper's, on its public training scenes.
 fn defaults() -> RunConfig {
     RunConfig {
-        seed: 0,
-        iterations: 1200,
-        batch_steps: 50_000,
-        scenes: registry::training_scenes().map(|s| s.name.to_owned()).collect(),
-        mode: Mode::Mixed,
-        pace: CompanionPace::default(),
-        pedestrians: Pedestrians::default(),
-        observation: Layout::default(),
-        params: Params::PAPER,
-        trpo: rpl_train::trpo::TrpoConfig::default(),
         shards: DEFAULT_SHARDS,
-        crowd_speed: 1.0,
-        select_every: 0,
-        init_policy: None,
-        filters: Filters::default(),
-        override_penalty: 0.0,
+        ..RunConfig::paper(registry::training_scenes().map(|s| s.name.to_owned()).collect())
     }
 }
 

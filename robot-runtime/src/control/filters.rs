@@ -25,6 +25,18 @@ impl Truth {
     pub const MATCH: f32 = 0.5;
 }
 
+/// What the filters decide from at a tick, in the odometry frame.
+pub(super) struct Situation<'a> {
+    pub(super) params: &'a Params,
+    /// The command of the tick before (the robot moves at it).
+    pub(super) last: Action,
+    pub(super) people: &'a People,
+    pub(super) odom: Pose,
+    /// The companion's UWB position.
+    pub(super) companion: Option<Point>,
+    pub(super) obstacles: &'a ObstacleFeatures,
+}
+
 pub(super) struct Filters {
     /// The ORCA filter (used with [`super::Filter::Orca`] and [`super::Filter::OrcaSearch`]).
     shield: Shield,
@@ -42,50 +54,29 @@ impl Filters {
 
     /// `wanted` behind the shield, everything in the odometry frame: the tracked pedestrians with their filtered
     /// velocities, the companion ([`Filters::people_and_companion`]), the laser's obstacle features, the robot
-    /// moving at its last command `last`.
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn shielded(
-        &self,
-        params: &Params,
-        last: Action,
-        people: &People,
-        wanted: Action,
-        odom: Pose,
-        companion: Option<Point>,
-        obstacles: &ObstacleFeatures,
-    ) -> Action {
-        let (people, companion) = self.people_and_companion(people, companion);
+    /// moving at its last command.
+    pub(super) fn shielded(&self, at: &Situation<'_>, wanted: Action) -> Action {
+        let (people, companion) = self.people_and_companion(at.people, at.companion);
         let around = shield::Surroundings {
-            pose: odom,
-            velocity: last.velocity(odom.phi),
+            pose: at.odom,
+            velocity: at.last.velocity(at.odom.phi),
             people: &people,
             companion,
-            obstacles,
+            obstacles: at.obstacles,
         };
-        self.shield.filter(params, wanted, &around)
+        self.shield.filter(at.params, wanted, &around)
     }
 
-    /// `wanted` behind the search filter, in the odometry frame as [`Filters::shielded`].
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn searched(
-        &self,
-        params: &Params,
-        last: Action,
-        people: &People,
-        wanted: Action,
-        odom: Pose,
-        goal: Point,
-        companion: Option<Point>,
-        obstacles: &ObstacleFeatures,
-    ) -> Action {
-        let (people, companion) = self.people_and_companion(people, companion);
+    /// `wanted` behind the search filter towards `goal`, in the odometry frame as [`Filters::shielded`].
+    pub(super) fn searched(&self, at: &Situation<'_>, goal: Point, wanted: Action) -> Action {
+        let (people, companion) = self.people_and_companion(at.people, at.companion);
         // The rollouts move within the Kobuki's acceleration limits from the velocity last commanded: without
         // them the search counted on stopping or swerving at once (`docs/ablations.md`, "The robot's perception
         // on the emulated devices").
-        let world = search::RobotWorld::new(params, odom, goal, &people, companion, obstacles, 0.0)
+        let world = search::RobotWorld::new(at.params, at.odom, goal, &people, companion, at.obstacles, 0.0)
             .with_companion_margin(search::COMPANION_MARGIN)
             .with_acceleration(crate::kobuki::ACCELERATION);
-        search::plan(&world, search::Node::moving(odom, last, ()), Some(wanted))
+        search::plan(&world, search::Node::moving(at.odom, at.last, ()), Some(wanted))
     }
 
     /// The people and the companion the filters are told of: the tracker's ([`People::and_companion`]; UWB names

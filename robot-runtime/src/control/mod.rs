@@ -386,21 +386,16 @@ impl Controller {
                                 observation = Some(o);
                                 let wanted = policy::step(&self.policy.weights, &mut self.lstm, &o).clamped(&params);
                                 let goal_odom = || odom.to_world(pose.to_local(g));
-                                let (filters, people, last) = (&self.filters, &self.people, self.action);
-                                let shielded =
-                                    |a| filters.shielded(&params, last, people, a, odom, companion_odom, &obstacles);
-                                let searched = |a| {
-                                    filters.searched(
-                                        &params,
-                                        last,
-                                        people,
-                                        a,
-                                        odom,
-                                        goal_odom(),
-                                        companion_odom,
-                                        &obstacles,
-                                    )
+                                let at = filters::Situation {
+                                    params: &params,
+                                    last: self.action,
+                                    people: &self.people,
+                                    odom,
+                                    companion: companion_odom,
+                                    obstacles: &obstacles,
                                 };
+                                let shielded = |a| self.filters.shielded(&at, a);
+                                let searched = |a| self.filters.searched(&at, goal_odom(), a);
                                 match self.setup.filter {
                                     Filter::None => wanted,
                                     Filter::Orca => shielded(wanted),

@@ -65,6 +65,32 @@ pub struct RunConfig {
     pub override_penalty: f32,
 }
 
+impl RunConfig {
+    /// The paper's run over `scenes`: seed 0, 1200 iterations of 50,000 steps, mixed SCN and solo, the capped
+    /// companion pace, replayed people, the paper's observation, Params and PO-TRPO constants, one shard, people
+    /// at their recorded speed, no selection, no warm start and no filters in the loop.
+    pub fn paper(scenes: Vec<String>) -> RunConfig {
+        RunConfig {
+            seed: 0,
+            iterations: 1200,
+            batch_steps: 50_000,
+            scenes,
+            mode: Mode::Mixed,
+            pace: CompanionPace::default(),
+            pedestrians: Pedestrians::default(),
+            observation: Layout::default(),
+            params: Params::PAPER,
+            trpo: TrpoConfig::default(),
+            shards: 1,
+            crowd_speed: 1.0,
+            select_every: 0,
+            init_policy: None,
+            filters: crate::trpo::shielded::Filters::default(),
+            override_penalty: 0.0,
+        }
+    }
+}
+
 fn as_recorded() -> f32 {
     1.0
 }
