@@ -3,39 +3,19 @@
 pub mod corridor;
 pub mod registry;
 
+/// The scene itself is the static world's ([`crate::world::Scene`]: the simulator takes it without this module),
+/// as the episode it draws is the simulator's input ([`crate::sim::EpisodeSpec`]).
+pub use crate::sim::EpisodeSpec;
+pub use crate::world::{Scene, SceneKind};
+
 use crate::sim::base::BaseModel;
 use crate::sim::companion::CompanionPace;
 use crate::sim::crowd::{Motion, Pedestrians};
 use crate::sim::human::HumanModel;
 use crate::sim::tracker::TrackerModel;
 use crate::track::Track;
-use crate::world::grid::OccupancyGrid;
-use crate::world::ObstacleMap;
 use rand::{Rng, RngExt};
-use rpl_core::{Params, Point, Pose};
-
-/// A simulation environment E_j = (T_j, M_j).
-#[derive(Clone, Debug)]
-pub struct Scene {
-    pub name: String,
-    pub grid: OccupancyGrid,
-    pub map: ObstacleMap,
-    pub kind: SceneKind,
-}
-
-#[derive(Clone, Debug)]
-pub enum SceneKind {
-    /// Replayed crowd recordings: the robot takes a recorded person's place.
-    Recorded {
-        tracks: Vec<Track>,
-        /// Per track: may this person be the companion ([`companion_eligible`])?
-        companion_eligible: Vec<bool>,
-        /// Groups of person ids who walk together (ETH's and Hotel's `groups.txt`).
-        groups: Vec<Vec<u32>>,
-    },
-    /// The embedded corridor of the paper's experiments (Sec. VI), with scripted people.
-    Corridor,
-}
+use rpl_core::{Params, Pose};
 
 impl Scene {
     /// The scene with every recorded person walking `factor` times as fast along their path
@@ -98,30 +78,6 @@ pub struct EpisodeConfig {
     /// The simulator's model of the robot's tracker (`--tracker-model`).
     pub tracker: TrackerModel,
     /// The simulator's model of the robot's base (`--base`).
-    pub base: BaseModel,
-}
-
-/// Everything that defines one episode before the robot moves.
-#[derive(Clone, Debug)]
-pub struct EpisodeSpec {
-    pub start: Pose,
-    pub goal: Point,
-    /// The companion's path (0.1 s samples of its recording) in SCN mode; `None`: the synthesized companion.
-    pub companion: Option<Vec<Point>>,
-    pub pace: CompanionPace,
-    /// The other people, on the episode's clock (step 0 is the episode's start).
-    pub pedestrians: Vec<Track>,
-    /// The episode cap (steps).
-    pub max_steps: u32,
-    /// The recorded person the robot replaces, if any.
-    pub person: Option<u32>,
-    /// How the pedestrians move.
-    pub crowd: Motion,
-    /// How human-like pedestrians notice and avoid the robot ([`Motion::Human`]).
-    pub human: HumanModel,
-    /// What the robot's tracker is taken to see.
-    pub tracker: TrackerModel,
-    /// How the robot's base follows its commands.
     pub base: BaseModel,
 }
 

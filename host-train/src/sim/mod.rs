@@ -18,8 +18,9 @@ pub mod crowd;
 pub mod human;
 pub mod tracker;
 
-use crate::scene::{EpisodeSpec, Scene};
+use crate::track::Track;
 use crate::world::scan::{Laser, Ranges};
+use crate::world::Scene;
 use companion::Walker;
 use crowd::Crowd;
 use rand::SeedableRng;
@@ -30,6 +31,30 @@ use rpl_core::observation::{nearest_pedestrians, Layout, ObstacleFeatures, Pedes
 use rpl_core::termination::{self, Outcome, TrueDistances};
 use rpl_core::{kinematics, Action, Observation, Params, Point, Polar, Pose};
 use tracker::ViewTracker;
+
+/// Everything that defines one episode before the robot moves.
+#[derive(Clone, Debug)]
+pub struct EpisodeSpec {
+    pub start: Pose,
+    pub goal: Point,
+    /// The companion's path (0.1 s samples of its recording) in SCN mode; `None`: the synthesized companion.
+    pub companion: Option<Vec<Point>>,
+    pub pace: companion::CompanionPace,
+    /// The other people, on the episode's clock (step 0 is the episode's start).
+    pub pedestrians: Vec<Track>,
+    /// The episode cap (steps).
+    pub max_steps: u32,
+    /// The recorded person the robot replaces, if any.
+    pub person: Option<u32>,
+    /// How the pedestrians move.
+    pub crowd: crowd::Motion,
+    /// How human-like pedestrians notice and avoid the robot ([`crowd::Motion::Human`]).
+    pub human: human::HumanModel,
+    /// What the robot's tracker is taken to see.
+    pub tracker: tracker::TrackerModel,
+    /// How the robot's base follows its commands.
+    pub base: base::BaseModel,
+}
 
 /// The immutable part shared by every episode of a scene (Sync, so episodes run on many threads).
 pub struct Simulator<'a> {
@@ -414,12 +439,12 @@ impl<'s, 'a> Episode<'s, 'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::{EpisodeSpec, Scene, SceneKind};
     use crate::sim::companion::CompanionPace;
     use crate::sim::crowd::Motion;
     use crate::track::Track;
     use crate::world::grid::OccupancyGrid;
     use crate::world::ObstacleMap;
+    use crate::world::{Scene, SceneKind};
     use rpl_core::N_PED;
 
     #[test]

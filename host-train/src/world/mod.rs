@@ -10,7 +10,32 @@ pub mod goal_field;
 pub mod grid;
 pub mod scan;
 
+use crate::track::Track;
+use grid::OccupancyGrid;
 use rpl_core::Point;
+
+/// A simulation environment E_j = (T_j, M_j).
+#[derive(Clone, Debug)]
+pub struct Scene {
+    pub name: String,
+    pub grid: OccupancyGrid,
+    pub map: ObstacleMap,
+    pub kind: SceneKind,
+}
+
+#[derive(Clone, Debug)]
+pub enum SceneKind {
+    /// Replayed crowd recordings: the robot takes a recorded person's place.
+    Recorded {
+        tracks: Vec<Track>,
+        /// Per track: may this person be the companion ([`crate::scene::companion_eligible`])?
+        companion_eligible: Vec<bool>,
+        /// Groups of person ids who walk together (ETH's and Hotel's `groups.txt`).
+        groups: Vec<Vec<u32>>,
+    },
+    /// The embedded corridor of the paper's experiments (Sec. VI), with scripted people.
+    Corridor,
+}
 
 /// A wall piece from `a` to `b` (world frame, metres).
 #[derive(Clone, Copy, Debug, PartialEq)]
