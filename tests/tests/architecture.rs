@@ -60,20 +60,27 @@ fn module_graph(root: &Path) -> BTreeMap<String, BTreeSet<String>> {
     for (module, source) in &sources {
         let code = source.split("#[cfg(test)]").next().unwrap_or("");
         let mut uses = BTreeSet::new();
-        // `super::` in a file's module names a sibling: from `trpo::train`, `super::select` is `trpo::select`.
-        let parent: Vec<&str> = {
-            let mut p: Vec<&str> = module.split("::").filter(|s| !s.is_empty()).collect();
-            p.pop();
-            p
-        };
+        // `super::` in a file's module names a sibling: from `trpo::train`, `super::select` is `trpo::select`;
+        // `self::` a child (related, so never an arrow, but read alike).
+        let own: Vec<&str> = module.split("::").filter(|s| !s.is_empty()).collect();
+        let parent: Vec<&str> = own[..own.len().saturating_sub(1)].to_vec();
         for line in code.lines().filter(|l| !l.trim_start().starts_with("//")) {
-            let named = line.match_indices("crate::").map(|(at, _)| (Vec::new(), at + 7)).chain(
-                line.match_indices("super::")
-                    .filter(|(at, _)| {
-                        *at == 0 || !line[..*at].ends_with(|c: char| c.is_alphanumeric() || c == '_' || c == ':')
-                    })
-                    .map(|(at, _)| (parent.clone(), at + 7)),
-            );
+            // A path that starts here, not inside a longer one (`super::super::x` is read from its first `super`).
+            let alone =
+                |at: &usize| *at == 0 || !line[..*at].ends_with(|c: char| c.is_alphanumeric() || c == '_' || c == ':');
+            let named = line
+                .match_indices("crate::")
+                .map(|(at, _)| (Vec::new(), at + 7))
+                .chain(
+                    line.match_indices("super::")
+                        .filter(|(at, _)| alone(at))
+                        .map(|(at, _)| (parent.clone(), at + 7)),
+                )
+                .chain(
+                    line.match_indices("self::")
+                        .filter(|(at, _)| alone(at))
+                        .map(|(at, _)| (own.clone(), at + 6)),
+                );
             for (base, from) in named {
                 let rest = line[from..]
                     .split(|c: char| !(c.is_ascii_alphanumeric() || c == '_' || c == ':'))
