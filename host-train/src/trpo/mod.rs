@@ -18,8 +18,8 @@
 //! optimiser); targets of the value fit are the discounted returns (Eq. 33), bootstrapped with the value of
 //! the last state for time-outs. σ decays linearly 0.5 → 0.05 over the first 100 iterations (Sec. V).
 //!
-//! Where each piece lives: this module the constants, GAE and conjugate gradient; [`policy_step`] step 2 (and its
-//! learned-σ variant), [`value_step`] step 3, [`likelihood`] the action's probability (the paper's Gaussian or
+//! Where each piece lives: this module the constants, GAE and conjugate gradient; [`policy_step`](mod@policy_step) step 2 (and its
+//! learned-σ variant), [`value_step`](mod@value_step) step 3, [`likelihood`] the action's probability (the paper's Gaussian or
 //! the censored one), [`ppo`] PPO's step in place of step 2; [`batch`] Algorithm 1's batch, [`train`] the run.
 
 pub mod batch;

@@ -8,7 +8,7 @@ use rpl_core::shield::{self, Shield};
 use rpl_core::tracking::Tracked;
 use rpl_core::{Action, Params, Point, Pose};
 
-/// What an emulated world tells the safety filters of the people ([`Controller::filters_see`]; research).
+/// What an emulated world tells the safety filters of the people ([`super::Controller::filters_see`]; research).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Truth {
     /// These people and companion instead of the tracker's and the UWB's.

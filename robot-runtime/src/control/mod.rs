@@ -21,8 +21,8 @@
 //! [`crate::odometry::FrameAligner`]) the robot drives straight ahead at 0.15 m/s, unless an obstacle is
 //! within 0.6 m ahead; then the policy takes over.
 //!
-//! The controller is composed of its parts: [`inputs`] (what the devices last said, and the stale-input
-//! stops), [`people`] (the leg tracker and the age of the scan behind it), [`filters`] (the safety filters and
+//! The controller is composed of its parts: `inputs` (what the devices last said, and the stale-input
+//! stops), `people` (the leg tracker and the age of the scan behind it), `filters` (the safety filters and
 //! what they are told of the people), and the policy with its LSTM state.
 
 mod filters;
