@@ -4,11 +4,10 @@
 //!
 //! `cargo run --release -p rpl-train --example companion_gap -- DATA POLICY.rplw [human|replay]`
 
+use rpl_train::eval::run_trials;
 use rpl_train::planner::{self, OrcaConfig, OrcaSensing, Planner, PolicyPlanner, ShieldedPolicy, Straight};
-use rpl_train::rollout::{episode_spec, run_episode, NOISE};
 use rpl_train::scene::{registry, EpisodeConfig, Mode};
 use rpl_train::search::GuardedPolicy;
-use rpl_train::seed::derive;
 use rpl_train::sim::crowd::Pedestrians;
 use rpl_train::sim::Simulator;
 use std::process::ExitCode;
@@ -44,12 +43,9 @@ fn run(args: &[String]) -> Result<(), String> {
     ] {
         let (mut distance, mut speed) = ([(0.0f64, 0usize); MARKS.len()], [(0.0f64, 0usize); MARKS.len()]);
         let mut past = Vec::new();
-        for k in 0..300u64 {
-            let Some(spec) = episode_spec(&scene, &sim, &config, 0, k) else {
-                continue;
-            };
-            let network = || PolicyPlanner::new(policy.weights.clone(), policy.layout);
-            let mut p: Box<dyn Planner> = match name {
+        let network = || PolicyPlanner::new(policy.weights.clone(), policy.layout);
+        let planner = || -> Box<dyn Planner> {
+            match name {
                 "network alone" => Box::new(network()),
                 "network behind both filters" => Box::new(GuardedPolicy::as_on_the_robot(ShieldedPolicy::new(
                     network(),
@@ -59,8 +55,10 @@ fn run(args: &[String]) -> Result<(), String> {
                 _ => Box::new(GuardedPolicy::as_on_the_robot(ShieldedPolicy::new(
                     Straight, &params, orca,
                 ))),
-            };
-            let log = run_episode(&sim, spec, derive(0, k, NOISE), p.as_mut());
+            }
+        };
+        // Trials 0..300 of evaluation seed 0, as `rpl-train eval --seed 0` draws them.
+        for log in run_trials(&sim, &config, 0, 300, planner, &|| ()) {
             let d: Vec<f32> = log
                 .poses
                 .iter()

@@ -243,7 +243,7 @@ pub fn sweep_orca(args: SweepOrcaArgs) -> Result<(), String> {
         threads,
     } = args;
     let params = Params::PAPER;
-    let names: Vec<String> = registry::training_scenes().map(|s| s.name.to_owned()).collect();
+    let names = registry::training_scene_names();
     let scenes = registry::load_scenes(&names, &params, Some(&data))?;
     let sims: Vec<Simulator<'_>> = scenes.iter().map(|s| Simulator::new(s, params)).collect();
     let configs = rpl_train::sweep::grid(sensing);

@@ -90,7 +90,7 @@ pub fn imitate(args: ImitateArgs) -> Result<(), String> {
     } else {
         None
     };
-    let scenes = scenes.unwrap_or_else(|| registry::training_scenes().map(|s| s.name.to_owned()).collect());
+    let scenes = scenes.unwrap_or_else(registry::training_scene_names);
     let loaded = registry::load_scenes(&scenes, &params, data.as_deref())?;
     let sims: Vec<Simulator<'_>> = loaded.iter().map(|s| Simulator::new(s, params)).collect();
     let sensing =

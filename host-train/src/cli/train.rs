@@ -151,9 +151,6 @@ pub fn crowd_speed_factor(s: &str) -> Result<f32, String> {
     }
 }
 
-/// A new run's shard count unless --shards says otherwise.
-pub const DEFAULT_SHARDS: u32 = 1;
-
 pub fn train(args: TrainArgs) -> Result<(), String> {
     let data = args.data.clone();
     use rpl_train::trpo::checkpoint::Checkpoint;
@@ -257,9 +254,7 @@ impl TrainArgs {
         set!(t.companion_far, self.companion_far);
         set!(t.sigma_start, self.sigma_start);
         t.learn_sigma |= self.learn_sigma;
-        if self.max_kl.is_some() {
-            t.max_kl = self.max_kl;
-        }
+        set!(t.max_kl, self.max_kl.map(Some));
         if self.ppo {
             let d = t.ppo.unwrap_or_default();
             t.ppo = Some(rpl_train::trpo::ppo::Ppo {
@@ -319,10 +314,7 @@ pub fn differing_settings(a: &RunConfig, b: &RunConfig) -> Vec<String> {
 
 /// A new run's settings where no option says otherwise: the paper's, on its public training scenes.
 fn defaults() -> RunConfig {
-    RunConfig {
-        shards: DEFAULT_SHARDS,
-        ..RunConfig::paper(registry::training_scenes().map(|s| s.name.to_owned()).collect())
-    }
+    RunConfig::paper(registry::training_scene_names())
 }
 
 /// Opens the run to resume (checking that no new-run option differs) or creates a new one.

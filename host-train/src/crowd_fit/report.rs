@@ -96,7 +96,7 @@ pub fn command(data: &std::path::Path, out: &std::path::Path, options: &FitOptio
             .map(FitScene::new)
             .collect())
     };
-    let mut train_names: Vec<String> = registry::training_scenes().map(|s| s.name.to_owned()).collect();
+    let mut train_names = registry::training_scene_names();
     if let Some(name) = hold_out {
         let before = train_names.len();
         train_names.retain(|n| n != name);

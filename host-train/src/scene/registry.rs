@@ -185,6 +185,11 @@ pub fn training_scenes() -> impl Iterator<Item = &'static SceneDef> {
     SCENES.iter().filter(|s| s.role == Role::Training)
 }
 
+/// The training scenes' names (the default `--scenes` of training and imitation).
+pub fn training_scene_names() -> Vec<String> {
+    training_scenes().map(|s| s.name.to_owned()).collect()
+}
+
 /// Facts about a loaded scene's files beyond its tracks.
 #[derive(Clone, Debug, Default)]
 pub struct LoadReport {

@@ -2,7 +2,7 @@
 //! with the pose it was seen from, the base's last feedback and every tag's last position; and the stale-input
 //! stops.
 
-use super::{Port, Setup, StopReason};
+use super::{Goal, Port, Setup, StopReason};
 use crate::codec::Decoder;
 use crate::hokuyo::{ReplyBody, ReplyParser, Request};
 use crate::kobuki::FeedbackDecoder;
@@ -28,7 +28,7 @@ pub(super) struct Inputs {
     pub(super) raw_scan: Option<(u16, Vec<u32>)>,
     last_feedback: Option<f64>,
     /// Each UWB tag's last report: its time and position (UWB frame).
-    pub(super) tags: std::collections::HashMap<String, (f64, Point)>,
+    tags: std::collections::HashMap<String, (f64, Point)>,
 }
 
 impl Inputs {
@@ -116,6 +116,19 @@ impl Inputs {
             Some(StopReason::StaleUwb)
         } else {
             None
+        }
+    }
+
+    /// Where the tag `id` last was (UWB frame).
+    pub(super) fn tag(&self, id: &str) -> Option<Point> {
+        self.tags.get(id).map(|x| x.1)
+    }
+
+    /// Where the goal is (UWB frame): fixed, or where its tag last was.
+    pub(super) fn goal(&self, goal: &Goal) -> Option<Point> {
+        match goal {
+            Goal::Fixed(p) => Some(*p),
+            Goal::Tag(id) => self.tag(id),
         }
     }
 

@@ -232,25 +232,16 @@ impl Controller {
     /// The companion's and the goal's positions in the odometry frame, once the UWB frame is aligned.
     pub fn companion_and_goal(&self) -> (Option<Point>, Option<Point>) {
         let odom = self.inputs.odometry.pose();
-        let tags = &self.inputs.tags;
-        let Some(robot) = tags
-            .get(&self.setup.robot_tag)
-            .and_then(|x| self.inputs.aligner.pose_in_uwb(x.1, odom.phi))
+        let Some(robot) = self
+            .inputs
+            .tag(&self.setup.robot_tag)
+            .and_then(|p| self.inputs.aligner.pose_in_uwb(p, odom.phi))
         else {
             return (None, None);
         };
         let to_odom = |p: Point| odom.to_world(robot.to_local(p));
-        let companion = self
-            .setup
-            .companion_tag
-            .as_ref()
-            .and_then(|id| tags.get(id))
-            .map(|x| to_odom(x.1));
-        let goal = match &self.setup.goal {
-            Goal::Fixed(p) => Some(*p),
-            Goal::Tag(id) => tags.get(id).map(|x| x.1),
-        };
-        (companion, goal.map(to_odom))
+        let companion = self.setup.companion_tag.as_ref().and_then(|id| self.inputs.tag(id));
+        (companion.map(to_odom), self.inputs.goal(&self.setup.goal).map(to_odom))
     }
 
     /// The tracked people (odometry frame).
@@ -300,7 +291,7 @@ impl Controller {
             self.people.update(&self.inputs);
             self.people.age_at(t);
             let odom = self.inputs.odometry.pose();
-            let scan = self.inputs.scan.as_ref().map(|s| s.1.clone()).unwrap_or_default();
+            let scan: &[Polar] = self.inputs.scan.as_ref().map_or(&[], |s| &s.1);
             // The scan's frame: where the robot stood when it arrived.
             let people_robot: Vec<Point> = self
                 .people
@@ -314,21 +305,17 @@ impl Controller {
             let now_from_scan = |q: Polar| odom.polar_of(self.inputs.scan_pose.point_at(q));
             let obstacles = ObstacleFeatures::from_points(
                 &params,
-                perception::obstacle_points(&scan, &people_robot, 0.35)
+                perception::obstacle_points(scan, &people_robot, 0.35)
                     .into_iter()
                     .map(now_from_scan),
             );
-            let robot_tag = self.inputs.tags.get(&self.setup.robot_tag).map(|x| x.1);
+            let robot_tag = self.inputs.tag(&self.setup.robot_tag);
             match (
                 robot_tag.and_then(|p| self.inputs.aligner.pose_in_uwb(p, odom.phi)),
                 robot_tag,
             ) {
                 (Some(pose), _) => {
-                    let goal_pt = match &self.setup.goal {
-                        Goal::Fixed(p) => Some(*p),
-                        Goal::Tag(id) => self.inputs.tags.get(id).map(|x| x.1),
-                    };
-                    match goal_pt {
+                    match self.inputs.goal(&self.setup.goal) {
                         None => Action::STOP,
                         Some(g) => {
                             let goal = pose.polar_of(g);
@@ -338,15 +325,15 @@ impl Controller {
                             } else {
                                 // Companion: its tag, or the synthesized companion (0.8 m at φ_g).
                                 let companion = match &self.setup.companion_tag {
-                                    Some(id) => self.inputs.tags.get(id).map(|x| pose.polar_of(x.1)),
+                                    Some(id) => self.inputs.tag(id).map(|p| pose.polar_of(p)),
                                     None => Some(Polar::new(params.synthetic_companion_distance, goal.phi)),
                                 };
                                 let companion_odom = self
                                     .setup
                                     .companion_tag
                                     .as_ref()
-                                    .and_then(|id| self.inputs.tags.get(id))
-                                    .map(|x| odom.to_world(pose.to_local(x.1)));
+                                    .and_then(|id| self.inputs.tag(id))
+                                    .map(|p| odom.to_world(pose.to_local(p)));
                                 let peds = match &self.filters.truth {
                                     Some(Truth::Everything(people, _)) => people
                                         .iter()
