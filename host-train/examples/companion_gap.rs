@@ -5,9 +5,10 @@
 //! `cargo run --release -p rpl-train --example companion_gap -- DATA POLICY.rplw [human|replay]`
 
 use rpl_train::eval::run_trials;
-use rpl_train::planner::{self, OrcaConfig, OrcaSensing, Planner, PolicyPlanner, ShieldedPolicy, Straight};
+use rpl_train::planner::{OrcaConfig, OrcaSensing};
+use rpl_train::planners::{self, Kind, SearchOptions};
 use rpl_train::scene::{registry, EpisodeConfig, Mode};
-use rpl_train::search::GuardedPolicy;
+use rpl_train::search::Knows;
 use rpl_train::sim::crowd::Pedestrians;
 use rpl_train::sim::Simulator;
 use std::process::ExitCode;
@@ -18,13 +19,12 @@ fn run(args: &[String]) -> Result<(), String> {
     let [data, policy, rest @ ..] = args else {
         return Err("usage: companion_gap DATA POLICY.rplw [human|replay]".into());
     };
-    let policy = planner::load_policy(std::path::Path::new(policy)).map_err(|e| e.to_string())?;
+    let (policy, params) = planners::load(Kind::Policy, Some(std::path::Path::new(policy)))?;
     let pedestrians = match rest.first().map(String::as_str) {
         None | Some("human") => Pedestrians::Human,
         Some("replay") => Pedestrians::Replay,
         Some(other) => return Err(format!("{other}: human or replay")),
     };
-    let params = policy.params;
     let scene = registry::load_scene("eth", &params, Some(std::path::Path::new(data)))?;
     let sim = Simulator::new(&scene, params);
     let config = EpisodeConfig {
@@ -36,27 +36,18 @@ fn run(args: &[String]) -> Result<(), String> {
         sensing: OrcaSensing::Robot,
         ..OrcaConfig::DEFAULT
     };
-    for name in [
-        "network behind both filters",
-        "network alone",
-        "straight behind both filters",
+    let search = SearchOptions {
+        search_margin: 0.0,
+        search_knows: Knows::Map,
+    };
+    for (name, kind) in [
+        ("network behind both filters", Kind::PolicyOrcaSearch),
+        ("network alone", Kind::Policy),
+        ("straight behind both filters", Kind::StraightOrcaSearch),
     ] {
         let (mut distance, mut speed) = ([(0.0f64, 0usize); MARKS.len()], [(0.0f64, 0usize); MARKS.len()]);
         let mut past = Vec::new();
-        let network = || PolicyPlanner::new(policy.weights.clone(), policy.layout);
-        let planner = || -> Box<dyn Planner> {
-            match name {
-                "network alone" => Box::new(network()),
-                "network behind both filters" => Box::new(GuardedPolicy::as_on_the_robot(ShieldedPolicy::new(
-                    network(),
-                    &params,
-                    orca,
-                ))),
-                _ => Box::new(GuardedPolicy::as_on_the_robot(ShieldedPolicy::new(
-                    Straight, &params, orca,
-                ))),
-            }
-        };
+        let planner = || planners::build(kind, policy.as_ref(), &params, orca, search);
         // Trials 0..300 of evaluation seed 0, as `rpl-train eval --seed 0` draws them.
         for log in run_trials(&sim, &config, 0, 300, planner, &|| ()) {
             let d: Vec<f32> = log

@@ -13,6 +13,7 @@
 //! - [`nn`]: the trainable policy and value networks (forward, backward through time, forward-mode).
 //! - [`orca`]: the ORCA (RVO2) baseline planner.
 //! - [`planner`]: what drives the robot in an episode: straight to the goal, ORCA, a policy file.
+//! - [`planners`]: every planner by name (`--planner`), built from a policy file and the options.
 //! - [`search`]: the ceiling ladder: receding-horizon search planners from the true future to the robot's view.
 //! - [`sweep`]: the sweep on the training scenes that chooses the ORCA baseline's defaults.
 //! - [`record`]: episodes as MCAP files (Foxglove topics).
@@ -36,6 +37,7 @@ pub mod nn;
 /// ORCA lives in rpl-core (the robot runs it as the policy's safety filter, [`rpl_core::shield`]).
 pub use rpl_core::orca;
 pub mod planner;
+pub mod planners;
 pub mod plot;
 pub mod record;
 pub mod rollout;

@@ -1,9 +1,12 @@
 //! rpl-runtime: the robot side of rpl. Module map:
 //!
 //! - [`codec`]: the one shape of the devices' stream decoders: `push(bytes)`, then `next()`.
+//! - [`drive`]: the robot's 10 Hz loop over its three serial ports (what `rpl-robot run` runs).
 //! - [`control`]: the 10 Hz control loop, sans-IO (bytes and times in, Kobuki commands out), with its safety stops.
-//! - [`emulate`]: the devices' side of the protocols: reply builders, emulated URG-04LX, Kobuki and DWM1001
-//!   driven by a simulated world, and the whole runtime against them over pseudo-terminals.
+//! - `emulate` (the `emulators` feature; research on a host, never on a robot: `rpl-tools sim` and the tests
+//!   enable it): the devices' side of the protocols: reply builders, emulated URG-04LX, Kobuki and DWM1001
+//!   driven by a simulated world, the whole runtime against them over pseudo-terminals, and the simulator's
+//!   truth fed to the safety filters (`Controller::filters_see`).
 //! - [`hokuyo`]: the URG-04LX's SCIP 2.0, sans-IO: requests, replies with every checksum, scans, parameters.
 //! - [`kobuki`]: the Kobuki base's serial protocol, sans-IO: framing, checksum, resynchronisation, every
 //!   feedback sub-payload, the commands, and the official (v, ω) → (speed, radius) conversion.
@@ -24,6 +27,8 @@ pub use rpl_core::SHIPPED_POLICY as DEFAULT_POLICY;
 
 pub mod codec;
 pub mod control;
+pub mod drive;
+#[cfg(feature = "emulators")]
 pub mod emulate;
 pub mod hokuyo;
 pub mod kobuki;

@@ -1,10 +1,11 @@
 //! `rpl-train eval`, `sim` and `sweep-orca`: the planners on the scenes, as numbers, drawings and recordings;
 //! the options of `fit-crowd`.
 
-use crate::planners::{make_planner, planner_setup, PlannerKind, PlannerOptions, ValueEnumName, WorldArgs};
+use crate::planners::{PlannerOptions, ValueEnumName, WorldArgs};
 use crate::{finite, fmt_m, human_model_file};
 use rpl_core::Params;
 use rpl_train::planner::{self, OrcaConfig, Planner};
+use rpl_train::planners::{self, Kind};
 use rpl_train::rollout::{self, NOISE};
 use rpl_train::scene::{registry, Mode};
 use rpl_train::seed::derive;
@@ -25,7 +26,7 @@ pub struct EvalArgs {
     #[arg(long, default_value = "eth", value_parser = scene_names())]
     pub scene: String,
     #[arg(long, value_enum)]
-    pub planner: PlannerKind,
+    pub planner: Kind,
     #[command(flatten)]
     pub planner_options: PlannerOptions,
     /// scn (a walking companion, Table II) or solo (the synthesized companion, Table III).
@@ -108,7 +109,7 @@ pub struct SimArgs {
     pub data: Option<PathBuf>,
     /// Default: what rpl-robot drives, the built-in policy behind its safety filters.
     #[arg(long, value_enum, default_value = "policy-orca-search")]
-    pub planner: PlannerKind,
+    pub planner: Kind,
     #[command(flatten)]
     pub planner_options: PlannerOptions,
     #[arg(long, value_enum, default_value = "mixed")]
@@ -148,7 +149,7 @@ pub fn eval(args: EvalArgs) -> Result<(), String> {
     if mode == Mode::Mixed {
         return Err("--mode is scn or solo for an evaluation (Tables II and III)".into());
     }
-    let (loaded, params) = planner_setup(planner, policy.as_ref())?;
+    let (loaded, params) = planners::load(planner, policy.as_deref())?;
     let scene = registry::load_scene(&scene, &params, data.as_deref())?;
     let sim = Simulator::new(&scene, params);
     let config = world.config(mode);
@@ -168,7 +169,7 @@ pub fn eval(args: EvalArgs) -> Result<(), String> {
         indicatif::ProgressBar::hidden()
     };
     let tick = || bar.inc(1);
-    let make = || make_planner(planner, loaded.as_ref(), &params, orca, search);
+    let make = || planners::build(planner, loaded.as_ref(), &params, orca, search);
     let logs = pool.install(|| rpl_train::eval::run_trial_range(&sim, &config, seed, share, make, &tick));
     bar.finish_and_clear();
     let mine: Vec<TrialResult> = logs.iter().map(TrialResult::of).collect();
@@ -186,7 +187,7 @@ pub fn eval(args: EvalArgs) -> Result<(), String> {
     }
     let mode_name = if mode == Mode::Scn { "scn" } else { "solo" };
     let name_of = |v: &dyn ValueEnumName| v.name();
-    let planner_name = make_planner(planner, loaded.as_ref(), &params, orca, search).name();
+    let planner_name = planners::build(planner, loaded.as_ref(), &params, orca, search).name();
     let labels = rpl_train::eval::Labels {
         scene: &scene.name,
         planner: planner_name,
@@ -202,7 +203,7 @@ pub fn eval(args: EvalArgs) -> Result<(), String> {
         v["decision_ms_per_step"] = serde_json::json!(decision_ms);
         // The shield always sees what the robot's tracker reports, whatever --orca-sensing says.
         let used = match planner {
-            PlannerKind::Orca => Some(orca),
+            Kind::Orca => Some(orca),
             p if p.shields() => Some(OrcaConfig {
                 sensing: planner::OrcaSensing::Robot,
                 ..orca
@@ -294,8 +295,8 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         record,
         json,
     } = args;
-    let (loaded, params) = planner_setup(planner, policy.as_ref())?;
-    let mut planner = make_planner(planner, loaded.as_ref(), &params, orca, search);
+    let (loaded, params) = planners::load(planner, policy.as_deref())?;
+    let mut planner = planners::build(planner, loaded.as_ref(), &params, orca, search);
     let scene = registry::load_scene(&scene, &params, data.as_deref())?;
     let sim = Simulator::new(&scene, params);
     let config = world.config(mode);

@@ -1,19 +1,20 @@
 //! `rpl-train imitate`: DAgger from a planner, a warm start for `train --init-policy`.
 
 use crate::observation_layout;
-use crate::planners::{make_planner, planner_setup, PlannerKind, PlannerOptions, ValueEnumName};
+use crate::planners::{PlannerOptions, ValueEnumName};
 use crate::train::RunEpisodeArgs;
 use clap::ValueEnum;
 use rpl_core::observation::Layout;
 use rpl_core::Params;
 use rpl_train::planner::{self, Planner};
+use rpl_train::planners::{self, Kind};
 use rpl_train::scene::registry;
 use rpl_train::sim::Simulator;
 use std::path::PathBuf;
 
-pub fn scene_expert(s: &str) -> Result<(String, PlannerKind), String> {
+pub fn scene_expert(s: &str) -> Result<(String, Kind), String> {
     let (scene, planner) = s.split_once('=').ok_or_else(|| format!("'{s}' is not SCENE=PLANNER"))?;
-    let kind = PlannerKind::from_str(planner, false)?;
+    let kind = Kind::from_str(planner, false)?;
     Ok((scene.to_owned(), kind))
 }
 
@@ -31,11 +32,11 @@ pub struct ImitateArgs {
     pub scenes: Option<Vec<String>>,
     /// The planner to imitate (--orca-sensing robot: ORCA given the robot's own tracker; policy: --policy F).
     #[arg(long, value_enum, default_value = "orca")]
-    pub expert: PlannerKind,
+    pub expert: Kind,
     /// Another expert in one scene or one mode, SCENE=PLANNER or scn|solo=PLANNER (repeatable; e.g. corridor=orca,
     /// scn=orca), with the same planner options; a scene's expert before a mode's.
     #[arg(long, value_parser = scene_expert)]
-    pub expert_in: Vec<(String, PlannerKind)>,
+    pub expert_in: Vec<(String, Kind)>,
     #[command(flatten)]
     pub planner_options: PlannerOptions,
     #[command(flatten)]
@@ -82,23 +83,22 @@ pub fn imitate(args: ImitateArgs) -> Result<(), String> {
         threads,
     } = args;
     let kinds = || std::iter::once(expert).chain(expert_in.iter().map(|(_, k)| *k));
-    let wants_policy = kinds().any(PlannerKind::takes_policy);
+    let wants_policy = kinds().any(Kind::takes_policy);
     let params = Params::PAPER;
     // A policy expert: --policy's file, or the built-in policy (as for sim and eval).
     let expert_policy = if wants_policy {
-        planner_setup(PlannerKind::Policy, policy.as_ref())?.0
+        planners::load(Kind::Policy, policy.as_deref())?.0
     } else {
         None
     };
     let scenes = scenes.unwrap_or_else(registry::training_scene_names);
     let loaded = registry::load_scenes(&scenes, &params, data.as_deref())?;
     let sims: Vec<Simulator<'_>> = loaded.iter().map(|s| Simulator::new(s, params)).collect();
-    let sensing =
-        if kinds().any(|k| k == PlannerKind::Orca || k.shields()) && orca.sensing == planner::OrcaSensing::Robot {
-            " --orca-sensing robot"
-        } else {
-            ""
-        };
+    let sensing = if kinds().any(|k| k == Kind::Orca || k.shields()) && orca.sensing == planner::OrcaSensing::Robot {
+        " --orca-sensing robot"
+    } else {
+        ""
+    };
     let policy_file = match (&policy, wants_policy) {
         (Some(path), true) => format!(" --policy {}", path.display()),
         (None, true) => " (the built-in policy)".to_owned(),
@@ -137,7 +137,7 @@ pub fn imitate(args: ImitateArgs) -> Result<(), String> {
         indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} rounds, eta {eta} {msg}")
             .map_err(|e| e.to_string())?,
     );
-    let one = |kind| make_planner(kind, expert_policy.as_ref(), &params, orca, search);
+    let one = |kind| planners::build(kind, expert_policy.as_ref(), &params, orca, search);
     let make = || -> Box<dyn Planner> {
         if expert_in.is_empty() {
             one(expert)

@@ -8,7 +8,9 @@ use rpl_core::shield::{self, Shield};
 use rpl_core::tracking::Tracked;
 use rpl_core::{Action, Params, Point, Pose};
 
-/// What an emulated world tells the safety filters of the people ([`super::Controller::filters_see`]; research).
+/// What an emulated world tells the safety filters of the people ([`super::Controller::filters_see`]; research,
+/// with the `emulators` feature only).
+#[cfg(feature = "emulators")]
 #[derive(Clone, Debug, PartialEq)]
 pub enum Truth {
     /// These people and companion instead of the tracker's and the UWB's.
@@ -20,6 +22,7 @@ pub enum Truth {
     Velocities(Vec<Tracked>),
 }
 
+#[cfg(feature = "emulators")]
 impl Truth {
     /// How near (m) a true person must be to a track to lend it their velocity.
     pub const MATCH: f32 = 0.5;
@@ -41,6 +44,7 @@ pub(super) struct Filters {
     /// The ORCA filter (used with [`super::Filter::Orca`] and [`super::Filter::OrcaSearch`]).
     shield: Shield,
     /// Research on emulated devices only ([`super::Controller::filters_see`]).
+    #[cfg(feature = "emulators")]
     pub(super) truth: Option<Truth>,
 }
 
@@ -48,6 +52,7 @@ impl Filters {
     pub(super) fn new(params: &Params) -> Self {
         Filters {
             shield: Shield::new(params),
+            #[cfg(feature = "emulators")]
             truth: None,
         }
     }
@@ -85,10 +90,13 @@ impl Filters {
     /// scatter for room and ran into them, `docs/ablations.md`, "The robot's perception on the emulated
     /// devices"), or the truth of an emulated world.
     fn people_and_companion(&self, tracked: &People, companion: Option<Point>) -> (Vec<Tracked>, Option<Tracked>) {
+        #[cfg(feature = "emulators")]
         if let Some(Truth::People(people, companion) | Truth::Everything(people, companion)) = &self.truth {
             return (people.clone(), *companion);
         }
+        #[cfg_attr(not(feature = "emulators"), allow(unused_mut))]
         let (mut people, mut companion) = tracked.and_companion(companion);
+        #[cfg(feature = "emulators")]
         if let Some(Truth::Velocities(truth)) = &self.truth {
             for t in people.iter_mut().chain(companion.as_mut()) {
                 let nearest = truth
@@ -103,5 +111,20 @@ impl Filters {
             }
         }
         (people, companion)
+    }
+
+    /// The people an emulated world tells the policy of, in place of the tracker's ([`Truth::Everything`]).
+    #[cfg(feature = "emulators")]
+    pub(super) fn truth_for_the_policy(&self) -> Option<&[Tracked]> {
+        match &self.truth {
+            Some(Truth::Everything(people, _)) => Some(people),
+            _ => None,
+        }
+    }
+
+    /// Without the emulators nothing but the robot's own sensors tells the policy of the people.
+    #[cfg(not(feature = "emulators"))]
+    pub(super) fn truth_for_the_policy(&self) -> Option<&[Tracked]> {
+        None
     }
 }

@@ -31,6 +31,7 @@ mod people;
 #[cfg(test)]
 mod tests;
 
+#[cfg(feature = "emulators")]
 pub use filters::Truth;
 
 use crate::hokuyo::Request;
@@ -270,7 +271,8 @@ impl Controller {
     /// frame, as of this tick) in place of, or on top of, what the leg tracker and the UWB report, until told
     /// again. The policy's observation still comes from the tracker but for [`Truth::Everything`]. `rpl-tools sim
     /// --filters-see` sets the emulated world's truth here every period, to tell the filters' perception from the
-    /// rest.
+    /// rest. With the `emulators` feature only.
+    #[cfg(feature = "emulators")]
     pub fn filters_see(&mut self, truth: Truth) {
         self.filters.truth = Some(truth);
     }
@@ -334,8 +336,8 @@ impl Controller {
                                     .as_ref()
                                     .and_then(|id| self.inputs.tag(id))
                                     .map(|p| odom.to_world(pose.to_local(p)));
-                                let peds = match &self.filters.truth {
-                                    Some(Truth::Everything(people, _)) => people
+                                let peds = match self.filters.truth_for_the_policy() {
+                                    Some(people) => people
                                         .iter()
                                         .enumerate()
                                         .map(|(i, p)| rpl_core::observation::TrackedPedestrian {
@@ -344,7 +346,7 @@ impl Controller {
                                             velocity: odom.to_own_frame(p.velocity),
                                         })
                                         .collect(),
-                                    _ => perception::pedestrians(
+                                    None => perception::pedestrians(
                                         &self.people.tracker,
                                         odom,
                                         companion_odom,
