@@ -8,6 +8,7 @@
 //! ±90°), and hits by one who had been outside the field of view for the second before (see
 //! [`crate::rollout::UNSEEN_STEPS`]); most hits are both.
 
+use crate::metrics::{Proximity, Spread, TrialMetrics};
 use crate::planner::Planner;
 use crate::rollout::{episode_spec, outcome_rates, run_episode, CompanionSteps, EpisodeLog, NOISE};
 use crate::scene::EpisodeConfig;
@@ -50,6 +51,87 @@ pub struct EvalReport {
     /// direction), behind them (beyond 135°); [`CompanionSteps`].
     pub beside_pct: Option<f64>,
     pub behind_pct: Option<f64>,
+    /// The field's metrics, mean and spread over trials ([`crate::metrics`], `docs/metrics.md`).
+    pub metrics: FieldMetrics,
+}
+
+/// The field's metrics of a set of trials: each one's mean, spread and range over the trials it is defined
+/// for (`docs/metrics.md`).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct FieldMetrics {
+    /// Percent of trials that did not reach the goal and failed to progress ([`TrialMetrics::failed_to_progress`]).
+    pub failed_to_progress_pct: f64,
+    /// Trials that reached the goal.
+    pub time_to_goal_s: Option<Spread>,
+    pub path_length_m: Option<Spread>,
+    /// Path length over the walking distance, trials that reached the goal.
+    pub path_length_ratio: Option<Spread>,
+    pub spl: Option<Spread>,
+    pub mean_speed: Option<Spread>,
+    pub max_speed: Option<Spread>,
+    pub mean_acceleration: Option<Spread>,
+    pub max_acceleration: Option<Spread>,
+    pub mean_jerk: Option<Spread>,
+    pub max_jerk: Option<Spread>,
+    pub heading_change_rad: Option<Spread>,
+    pub path_irregularity: Option<Spread>,
+    pub stalled_s: Option<Spread>,
+    /// Trials with a pedestrian present.
+    pub min_person_distance_m: Option<Spread>,
+    /// Percent of a trial's steps with someone within [`crate::metrics::INTIMATE`] / [`crate::metrics::PERSONAL`].
+    pub intimate_pct: Option<Spread>,
+    pub personal_pct: Option<Spread>,
+    /// Trials where someone was ever on a collision course within [`crate::metrics::TTC_HORIZON_S`].
+    pub min_ttc_s: Option<Spread>,
+    /// SCN trials: the largest distance to the companion, and the percent of a trial's walking-companion steps in
+    /// company and beside them.
+    pub d_com_m: Option<Spread>,
+    pub company_pct: Option<Spread>,
+    pub beside_pct: Option<Spread>,
+}
+
+impl FieldMetrics {
+    pub fn of(logs: &[TrialResult], dt: f32) -> FieldMetrics {
+        let reached = |l: &&TrialResult| l.outcome() == Outcome::ReachedGoal;
+        let all = |f: fn(&TrialMetrics) -> f32| Spread::of(logs.iter().map(|l| f(&l.metrics) as f64));
+        let share = |part: u32, total: u32| (total > 0).then(|| 100.0 * part as f64 / total as f64);
+        let proximity = |f: fn(&Proximity) -> Option<f64>| Spread::of(logs.iter().filter_map(|l| f(&l.proximity)));
+        let company = |f: fn(&CompanionSteps) -> u32| {
+            Spread::of(logs.iter().filter_map(|l| {
+                let c = l.companionship.as_ref()?;
+                share(f(c), c.total)
+            }))
+        };
+        let n = logs.len().max(1) as f64;
+        FieldMetrics {
+            failed_to_progress_pct: 100.0 * logs.iter().filter(|l| l.metrics.failed_to_progress).count() as f64 / n,
+            time_to_goal_s: Spread::of(logs.iter().filter(reached).map(|l| l.steps as f64 * dt as f64)),
+            path_length_m: all(|m| m.path_length_m),
+            path_length_ratio: Spread::of(
+                logs.iter()
+                    .filter(reached)
+                    .filter(|l| l.metrics.shortest_m > 0.0)
+                    .map(|l| (l.metrics.path_length_m / l.metrics.shortest_m) as f64),
+            ),
+            spl: all(|m| m.spl),
+            mean_speed: all(|m| m.mean_speed),
+            max_speed: all(|m| m.max_speed),
+            mean_acceleration: all(|m| m.mean_acceleration),
+            max_acceleration: all(|m| m.max_acceleration),
+            mean_jerk: all(|m| m.mean_jerk),
+            max_jerk: all(|m| m.max_jerk),
+            heading_change_rad: all(|m| m.heading_change_rad),
+            path_irregularity: Spread::of(logs.iter().filter_map(|l| l.metrics.path_irregularity.map(f64::from))),
+            stalled_s: all(|m| m.stalled_s),
+            min_person_distance_m: Spread::of(logs.iter().map(|l| l.min_pedestrian_distance as f64)),
+            intimate_pct: proximity(|p| (p.steps > 0).then(|| 100.0 * p.intimate as f64 / p.steps as f64)),
+            personal_pct: proximity(|p| (p.steps > 0).then(|| 100.0 * p.personal as f64 / p.steps as f64)),
+            min_ttc_s: proximity(|p| p.min_ttc_s.map(f64::from)),
+            d_com_m: Spread::of(logs.iter().filter_map(|l| l.max_companion_distance.map(f64::from))),
+            company_pct: company(|c| c.in_company),
+            beside_pct: company(|c| c.beside),
+        }
+    }
 }
 
 fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
@@ -114,6 +196,8 @@ pub struct TrialResult {
     hit_from_behind: Option<bool>,
     hit_by_newcomer: Option<bool>,
     planner_seconds: f64,
+    proximity: Proximity,
+    metrics: TrialMetrics,
 }
 
 impl TrialResult {
@@ -128,7 +212,31 @@ impl TrialResult {
             hit_from_behind: l.hit_from_behind,
             hit_by_newcomer: l.hit_by_newcomer,
             planner_seconds: l.planner_seconds,
+            proximity: l.proximity,
+            metrics: l.metrics,
         }
+    }
+
+    /// The trials as JSON, one object per trial in trial order: its outcome's code, steps and metrics.
+    pub fn per_trial_json(results: &[TrialResult]) -> serde_json::Value {
+        serde_json::Value::Array(
+            results
+                .iter()
+                .enumerate()
+                .map(|(k, r)| {
+                    serde_json::json!({
+                        "trial": k,
+                        "outcome": r.outcome().code(),
+                        "steps": r.steps,
+                        "min_person_distance_m": r.min_pedestrian_distance.is_finite().then_some(r.min_pedestrian_distance),
+                        "d_com_m": r.max_companion_distance,
+                        "companionship": r.companionship,
+                        "proximity": r.proximity,
+                        "metrics": r.metrics,
+                    })
+                })
+                .collect(),
+        )
     }
 
     fn outcome(&self) -> Outcome {
@@ -198,6 +306,7 @@ pub fn report_of(logs: &[TrialResult], labels: &Labels<'_>, dt: f32) -> EvalRepo
         company_pct: company_share(logs, |c| c.in_company),
         beside_pct: company_share(logs, |c| c.beside),
         behind_pct: company_share(logs, |c| c.behind),
+        metrics: FieldMetrics::of(logs, dt),
     }
 }
 
@@ -243,6 +352,45 @@ pub fn paper_rows(scn: bool) -> Vec<(&'static str, [Option<f64>; 5])> {
     }
 }
 
+/// The field's metrics as a markdown table: mean ± standard deviation over the trials each is defined for.
+pub fn metrics_markdown(m: &FieldMetrics) -> String {
+    let f = |v: &Option<Spread>, digits: usize| {
+        v.map_or("-".to_owned(), |s| {
+            format!("{:.*} ± {:.*} (n {})", digits, s.mean, digits, s.sd, s.n)
+        })
+    };
+    let rows: [(&str, &Option<Spread>, usize); 20] = [
+        ("time to goal (s)", &m.time_to_goal_s, 1),
+        ("path length (m)", &m.path_length_m, 2),
+        ("path length / walking distance", &m.path_length_ratio, 2),
+        ("SPL", &m.spl, 2),
+        ("mean speed (m/s)", &m.mean_speed, 2),
+        ("max speed (m/s)", &m.max_speed, 2),
+        ("mean acceleration (m/s²)", &m.mean_acceleration, 2),
+        ("max acceleration (m/s²)", &m.max_acceleration, 2),
+        ("mean jerk (m/s³)", &m.mean_jerk, 1),
+        ("max jerk (m/s³)", &m.max_jerk, 1),
+        ("heading change (rad)", &m.heading_change_rad, 2),
+        ("path irregularity (rad/m)", &m.path_irregularity, 2),
+        ("time stalled (s)", &m.stalled_s, 1),
+        ("min distance to a person (m)", &m.min_person_distance_m, 2),
+        ("someone within 0.45 m (% of time)", &m.intimate_pct, 1),
+        ("someone within 1.2 m (% of time)", &m.personal_pct, 1),
+        ("min time to collision (s)", &m.min_ttc_s, 2),
+        ("D_com (m)", &m.d_com_m, 2),
+        ("in company (% of time)", &m.company_pct, 1),
+        ("beside the companion (% of time)", &m.beside_pct, 1),
+    ];
+    let mut s = format!(
+        "\n| metric (docs/metrics.md) | mean ± sd over trials |\n|---|---|\n| failed to progress (% of trials) | {:.1} |\n",
+        m.failed_to_progress_pct
+    );
+    for (name, v, digits) in rows {
+        s += &format!("| {name} | {} |\n", f(v, digits));
+    }
+    s
+}
+
 /// The report as a markdown table beside the paper's figures.
 pub fn markdown(r: &EvalReport) -> String {
     let f = |v: Option<f64>| v.map_or("-".to_owned(), |x| format!("{x:.1}"));
@@ -278,6 +426,7 @@ pub fn markdown(r: &EvalReport) -> String {
             f(v[4])
         );
     }
+    s += &metrics_markdown(&r.metrics);
     s
 }
 
@@ -295,6 +444,61 @@ mod tests {
             ..Default::default()
         };
         (corridor::scene(&Params::PAPER), config)
+    }
+
+    #[test]
+    fn field_metrics_pool_hand_made_trials_as_defined() {
+        use rpl_core::{Point, Pose};
+        let goal = Point::new(5.0, 0.0);
+        let walk = |steps: usize| -> Vec<Pose> { (0..=steps).map(|k| Pose::new(0.05 * k as f32, 0.0, 0.0)).collect() };
+        let trial = |outcome: Outcome, poses: &[Pose], proximity: Proximity| TrialResult {
+            outcome: Outcome::ALL.iter().position(|&o| o == outcome).unwrap() as u8,
+            steps: (poses.len() - 1) as u32,
+            min_pedestrian_distance: 1.0,
+            max_companion_distance: Some(1.2),
+            companionship: Some(CompanionSteps {
+                total: 10,
+                in_company: 5,
+                beside: 2,
+                behind: 3,
+                ahead: 0,
+            }),
+            hit_from_outside_view: None,
+            hit_from_behind: None,
+            hit_by_newcomer: None,
+            planner_seconds: 0.0,
+            proximity,
+            metrics: TrialMetrics::of(poses, goal, outcome == Outcome::ReachedGoal, 0.1, |p| p.distance(goal)),
+        };
+        let near = Proximity {
+            steps: 10,
+            intimate: 1,
+            personal: 4,
+            min_ttc_s: Some(2.0),
+        };
+        // Reached: 100 steps at 0.5 m/s, 5 m. Timed out: standing still for 15 s.
+        let logs = [
+            trial(Outcome::ReachedGoal, &walk(100), near),
+            trial(Outcome::TimeOut, &[Pose::new(0.0, 0.0, 0.0); 151], Proximity::default()),
+        ];
+        let m = FieldMetrics::of(&logs, 0.1);
+        assert_eq!(m.failed_to_progress_pct, 50.0);
+        let time = m.time_to_goal_s.unwrap();
+        assert!((time.mean - 10.0).abs() < 1e-5 && time.n == 1);
+        assert!((m.spl.unwrap().mean - 0.5).abs() < 1e-6, "SPL 1 and 0");
+        assert!((m.path_length_ratio.unwrap().mean - 1.0).abs() < 1e-5);
+        assert!((m.path_length_m.unwrap().max - 5.0).abs() < 1e-4);
+        assert!((m.stalled_s.unwrap().max - 15.0).abs() < 1e-4);
+        assert_eq!(
+            m.intimate_pct.unwrap().mean,
+            10.0,
+            "a trial without steps near anyone has none"
+        );
+        assert_eq!(m.intimate_pct.unwrap().n, 1);
+        assert_eq!(m.personal_pct.unwrap().mean, 40.0);
+        assert_eq!((m.min_ttc_s.unwrap().mean, m.min_ttc_s.unwrap().n), (2.0, 1));
+        assert_eq!((m.company_pct.unwrap().mean, m.beside_pct.unwrap().mean), (50.0, 20.0));
+        assert!((m.d_com_m.unwrap().mean - 1.2).abs() < 1e-6);
     }
 
     #[test]

@@ -9,6 +9,7 @@
 //! - [`sim`]: the episode loop: sensing with the paper's noise, rpl-core's kinematics, termination, reward.
 //! - [`machine`]: the CPU a figure was measured on (name, vector features, matrix product rate).
 //! - [`crowd_fit`]: the human-like people fitted to how the recorded people avoid each other.
+//! - [`metrics`]: the field's metrics of social navigation per trial (path, motion, proximity; `docs/metrics.md`).
 //! - [`eval`]: the paper's evaluation (Tables II-III): rates, time to goal, D_ped, D_com.
 //! - [`nn`]: the trainable policy and value networks (forward, backward through time, forward-mode).
 //! - [`orca`]: the ORCA (RVO2) baseline planner.
@@ -33,6 +34,7 @@ pub mod data;
 pub mod eval;
 pub mod imitate;
 pub mod machine;
+pub mod metrics;
 pub mod nn;
 /// ORCA lives in rpl-core (the robot runs it as the policy's safety filter, [`rpl_core::shield`]).
 pub use rpl_core::orca;

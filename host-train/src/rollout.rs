@@ -4,10 +4,12 @@
 //! `derive(S, k, NOISE)` ([`crate::seed::derive`]), so trial k is the same episode for every planner and on
 //! any number of threads.
 
+use crate::metrics::{Proximity, TrialMetrics};
 use crate::planner::{Planner, View};
 use crate::scene::{EpisodeConfig, EpisodeSpec, Scene};
 use crate::seed::derive;
 use crate::sim::{Episode, Simulator};
+use crate::world::goal_field::GoalField;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rpl_core::termination::Outcome;
@@ -60,6 +62,10 @@ pub struct EpisodeLog {
     pub hit_by_newcomer: Option<bool>,
     /// For a pedestrian hit: how it happened (research diagnostics, `rpl-train sim --json`).
     pub hit: Option<Hit>,
+    /// How near people came, step by step ([`crate::metrics`]).
+    pub proximity: Proximity,
+    /// The field's metrics of the robot's path ([`crate::metrics`]).
+    pub metrics: TrialMetrics,
     /// Wall-clock seconds the planner spent deciding, over the whole episode (not deterministic: never part
     /// of a report that is compared across runs).
     pub planner_seconds: f64,
@@ -175,6 +181,7 @@ pub fn run_episode_observed(
     // The last step at which each pedestrian was inside the pedestrian detector's field of view.
     let mut last_seen: HashMap<u32, u32> = HashMap::new();
     let mut planner_seconds = 0.0;
+    let mut proximity = Proximity::default();
     let outcome = loop {
         let pose = ep.pose();
         for (id, p) in ep.pedestrians() {
@@ -208,6 +215,12 @@ pub fn run_episode_observed(
         }
         let d = ep.true_distances();
         min_ped = min_ped.min(d.nearest_pedestrian);
+        proximity.count(
+            ep.pose().position(),
+            ep.velocity(),
+            ep.pedestrian_velocities().map(|(_, p, v)| (p, v)),
+            params.ped_collision,
+        );
         if let Some(c) = d.companion {
             max_com = Some(max_com.map_or(c, |m: f32| m.max(c)));
         }
@@ -258,8 +271,14 @@ pub fn run_episode_observed(
             }),
         })
     });
+    let field = GoalField::new(&sim.scene.grid, ep.spec.goal, params.goal_radius, params.obs_collision);
+    let metrics = TrialMetrics::of(&poses, ep.spec.goal, outcome == Outcome::ReachedGoal, params.dt, |p| {
+        field.distance(p, params.goal_radius)
+    });
     EpisodeLog {
         hit,
+        proximity,
+        metrics,
         steps: ep.step_index(),
         spec: ep.spec,
         poses,

@@ -201,6 +201,7 @@ pub fn eval(args: EvalArgs) -> Result<(), String> {
     if json {
         let mut v = serde_json::to_value(&r).map_err(|e| e.to_string())?;
         v["decision_ms_per_step"] = serde_json::json!(decision_ms);
+        v["per_trial"] = TrialResult::per_trial_json(&results);
         // The shield always sees what the robot's tracker reports, whatever --orca-sensing says.
         let used = match planner {
             Kind::Orca => Some(orca),
