@@ -22,6 +22,7 @@
 //! - [`seed`]: the seed of each random stream, from a run's seed, an index and a purpose.
 //! - [`trpo`]: PO-TRPO (Algorithm 2): batches, GAE, the policy and value trust-region steps, training runs.
 //! - [`plot`]: episodes drawn like the paper's Fig. 4.
+//! - [`report`]: `rpl-train compare`'s report: the results table, a table per world, charts, drawings, as HTML.
 
 /// The help heading of every research option (a departure from the paper or a lab switch): such an option is
 /// declared `#[arg(hide_short_help = true, help_heading = RESEARCH_HELP, ...)]`, so `rpl-train CMD --help` shows
@@ -42,6 +43,7 @@ pub mod planner;
 pub mod planners;
 pub mod plot;
 pub mod record;
+pub mod report;
 pub mod rollout;
 pub mod scene;
 pub mod search;

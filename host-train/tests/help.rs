@@ -27,8 +27,9 @@ fn options(text: &str) -> usize {
         .count()
 }
 
-const COMMANDS: [&[&str]; 8] = [
+const COMMANDS: [&[&str]; 9] = [
     &["sim"],
+    &["compare"],
     &["eval"],
     &["train"],
     &["imitate"],
@@ -40,7 +41,7 @@ const COMMANDS: [&[&str]; 8] = [
 
 #[test]
 fn the_default_help_is_short_and_the_research_options_are_one_flag_away() {
-    for cmd in [&["sim"][..], &["eval"], &["train"]] {
+    for cmd in [&["sim"][..], &["eval"], &["train"], &["compare"]] {
         let short = help(&[cmd, &["--help"]].concat());
         let all = help(&[cmd, &["--help-all"]].concat());
         assert!(

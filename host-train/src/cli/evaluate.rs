@@ -120,6 +120,9 @@ pub struct SimArgs {
     pub seed: u64,
     #[arg(long, default_value_t = 1)]
     pub episodes: u64,
+    /// The first episode's number (trial K of `eval` and `compare` with the same seed is episode K here).
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long, default_value_t = 0)]
+    pub first_episode: u64,
     /// Draw the first episode as SVG to this file (like Fig. 4).
     #[arg(long)]
     pub plot: Option<PathBuf>,
@@ -292,6 +295,7 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         world,
         seed,
         episodes,
+        first_episode,
         plot,
         record,
         json,
@@ -301,15 +305,16 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
     let scene = registry::load_scene(&scene, &params, data.as_deref())?;
     let sim = Simulator::new(&scene, params);
     let config = world.config(mode);
-    for k in 0..episodes {
+    for k in first_episode..first_episode + episodes {
+        let first = k == first_episode;
         let spec = rollout::episode_spec(&scene, &sim, &config, seed, k)
             .ok_or_else(|| format!("scene '{}' has no person who can stand in for the robot", scene.name))?;
         let scn = spec.companion.is_some();
-        let log = match (&record, k) {
-            (Some(path), 0) => {
+        let log = match (&record, first) {
+            (Some(path), true) => {
                 let file = std::fs::File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
                 let desc = format!(
-                    "scene {}, planner {}, seed {seed}, episode 0",
+                    "scene {}, planner {}, seed {seed}, episode {k}",
                     scene.name,
                     planner.name()
                 );
@@ -348,14 +353,9 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
                     fmt_m(log.max_companion_distance),
                 );
         }
-        if k == 0 {
+        if first {
             if let Some(path) = &plot {
-                let title = format!(
-                    "{} / {} / seed {seed} episode 0: {} in {time:.1} s",
-                    scene.name,
-                    planner.name(),
-                    log.outcome.code()
-                );
+                let title = crate::compare::trial_title(&scene.name, planner.name(), seed, k, &log, params.dt);
                 std::fs::write(path, rpl_train::plot::episode_svg(&scene, &log, &title))
                     .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
                 eprintln!("wrote {}", path.display());

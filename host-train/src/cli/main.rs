@@ -18,6 +18,7 @@ macro_rules! out {
 }
 
 mod bench;
+mod compare;
 mod evaluate;
 mod imitate;
 mod planners;
@@ -109,6 +110,9 @@ enum Command {
     },
     /// Run and draw episodes of a scene (the embedded `corridor` needs no data).
     Sim(SimArgs),
+    /// Compare planners in every world and mode over the same trials: report.html (tables, a chart per metric,
+    /// trajectories), results.md (the README's results table), report.json.
+    Compare(compare::CompareArgs),
     /// Fit the human-like people (`--pedestrians human`) to how the recorded people of the training scenes
     /// avoid each other, and compare it with constant velocity, ORCA and social force on them and on ETH
     /// (rpl_train::crowd_fit, docs/crowd-model.md).
@@ -141,6 +145,10 @@ fn run(cli: Cli) -> Result<(), String> {
         } => dataset_info(&data, json),
         Command::Eval(args) => eval(args),
         Command::Sim(args) => sim(args),
+        Command::Compare(args) => {
+            let line = std::env::args().collect::<Vec<_>>().join(" ");
+            compare::compare(args, &line)
+        }
         Command::Imitate(args) => imitate(args),
         Command::FitCrowd(a) => {
             let pool = rayon::ThreadPoolBuilder::new()

@@ -22,8 +22,8 @@ pub enum TrackerModel {
     #[default]
     Ideal,
     /// As Ideal, but a pedestrian wholly hidden behind a nearer person (a pedestrian or the companion) is not
-    /// measured: the laser sees the legs nearest it, as the robot's leg detector does (a research option, session
-    /// 9; the companion, located by UWB, is always measured).
+    /// measured: the laser sees the legs nearest it, as the robot's leg detector does (a research option;
+    /// the companion, located by UWB, is always measured).
     Occluding,
     /// Everyone within the detector's range all around, as a second laser facing back would add (a research
     /// option, 2026-12-16: what the robot's blind 120° behind it costs).
