@@ -468,7 +468,7 @@ mod tests {
             hit_by_newcomer: None,
             planner_seconds: 0.0,
             proximity,
-            metrics: TrialMetrics::of(poses, goal, outcome == Outcome::ReachedGoal, 0.1, |p| p.distance(goal)),
+            metrics: TrialMetrics::of(poses, goal, 0.0, outcome == Outcome::ReachedGoal, 0.1, 5.0),
         };
         let near = Proximity {
             steps: 10,

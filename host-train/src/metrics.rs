@@ -4,7 +4,8 @@
 //! and D_com stay in [`crate::eval`]; these come beside them.
 //!
 //! During an episode [`Proximity`] counts, step by step, how near people come and how soon they would
-//! collide; at its end [`TrialMetrics::of`] reads the robot's path and the walking distance to its goal.
+//! collide; at its end [`TrialMetrics::of`] reads the robot's path, given the walking distance from its start to
+//! its goal ([`crate::world::goal_field::Walkable::walking_distance`]).
 
 use rpl_core::geometry::wrap_angle;
 use rpl_core::{Point, Pose};
@@ -19,8 +20,8 @@ pub const PERSONAL: f32 = 1.2;
 /// Below this speed (m/s) the robot is stalled.
 pub const STALLED_SPEED: f32 = 0.05;
 
-/// The window (s) and the progress (m, walking distance to the goal) of the failure to progress: a trial that
-/// does not reach its goal and somewhere gains less than this over this long has failed to progress.
+/// The window (s) and the progress (m, straight-line distance to the goal's edge) of the failure to progress: a
+/// trial that does not reach its goal and somewhere gains less than this over this long has failed to progress.
 pub const PROGRESS_WINDOW_S: f32 = 10.0;
 pub const PROGRESS_MIN_M: f32 = 0.5;
 
@@ -115,9 +116,9 @@ pub struct TrialMetrics {
 }
 
 impl TrialMetrics {
-    /// The metrics of `poses` (one per step of `dt`, the start first) towards `goal`; `walking` gives the
-    /// walking distance from a point to the goal's edge.
-    pub fn of(poses: &[Pose], goal: Point, reached: bool, dt: f32, walking: impl Fn(Point) -> f32) -> TrialMetrics {
+    /// The metrics of `poses` (one per step of `dt`, the start first) towards `goal` (reached within
+    /// `goal_radius`); `shortest_m` is the walking distance from the start to the goal's edge.
+    pub fn of(poses: &[Pose], goal: Point, goal_radius: f32, reached: bool, dt: f32, shortest_m: f32) -> TrialMetrics {
         let steps: Vec<(f32, f32)> = poses
             .windows(2)
             .map(|w| ((w[1].x - w[0].x) / dt, (w[1].y - w[0].y) / dt))
@@ -136,7 +137,6 @@ impl TrialMetrics {
         let (mean_speed, max_speed) = mean_max(&speeds);
         let path_length_m: f32 = speeds.iter().sum::<f32>() * dt;
         let heading_change_rad: f32 = poses.windows(2).map(|w| wrap_angle(w[1].phi - w[0].phi).abs()).sum();
-        let shortest_m = poses.first().map_or(0.0, |p| walking(p.position()));
         let least_turn = poses.first().map_or(0.0, |p| p.polar_of(goal).phi.abs());
         let path_irregularity =
             (path_length_m > 0.0).then(|| (heading_change_rad - least_turn).max(0.0) / path_length_m);
@@ -148,7 +148,10 @@ impl TrialMetrics {
         let stalled_s = speeds.iter().filter(|&&s| s < STALLED_SPEED).count() as f32 * dt;
         let window = (PROGRESS_WINDOW_S / dt).round() as usize;
         let failed_to_progress = !reached && {
-            let left: Vec<f32> = poses.iter().map(|p| walking(p.position())).collect();
+            let left: Vec<f32> = poses
+                .iter()
+                .map(|p| (p.position().distance(goal) - goal_radius).max(0.0))
+                .collect();
             left.len() > window && left.windows(window + 1).any(|w| w[0] - w[window] < PROGRESS_MIN_M)
         };
         TrialMetrics {
@@ -233,7 +236,7 @@ mod tests {
     fn a_straight_walk_at_constant_speed_is_smooth_and_as_short_as_can_be() {
         let poses = line(0.5, 100); // 5 m in 10 s
         let goal = Point::new(5.8, 0.0);
-        let m = TrialMetrics::of(&poses, goal, true, DT, |p| (p.distance(goal) - 0.8).max(0.0));
+        let m = TrialMetrics::of(&poses, goal, 0.8, true, DT, 5.0);
         assert!((m.path_length_m - 5.0).abs() < 1e-3, "{m:?}");
         assert!((m.shortest_m - 5.0).abs() < 1e-3);
         assert!((m.spl - 1.0).abs() < 1e-3);
@@ -251,11 +254,10 @@ mod tests {
         let mut poses: Vec<Pose> = (0..=25).map(|k| Pose::new(-0.1 * k as f32, 0.0, 0.0)).collect();
         poses.extend((1..=75).map(|k| Pose::new(-2.5 + 0.1 * k as f32, 0.0, 0.0)));
         let goal = Point::new(5.0, 0.0);
-        let walking = |p: Point| p.distance(goal);
-        let m = TrialMetrics::of(&poses, goal, true, DT, walking);
+        let m = TrialMetrics::of(&poses, goal, 0.0, true, DT, 5.0);
         assert!((m.path_length_m - 10.0).abs() < 1e-3, "{m:?}");
         assert!((m.spl - 0.5).abs() < 1e-3);
-        assert_eq!(TrialMetrics::of(&poses, goal, false, DT, walking).spl, 0.0);
+        assert_eq!(TrialMetrics::of(&poses, goal, 0.0, false, DT, 5.0).spl, 0.0);
     }
 
     #[test]
@@ -266,7 +268,7 @@ mod tests {
         for (k, phi) in [90.0f32, 0.0, 90.0].iter().enumerate() {
             poses.push(Pose::new(0.0, 0.1 * (k + 1) as f32, phi.to_radians()));
         }
-        let m = TrialMetrics::of(&poses, goal, false, DT, |p| p.distance(goal));
+        let m = TrialMetrics::of(&poses, goal, 0.0, false, DT, 10.0);
         let half_pi = core::f32::consts::FRAC_PI_2;
         assert!((m.heading_change_rad - 3.0 * half_pi).abs() < 1e-4, "{m:?}");
         assert!((m.path_irregularity.unwrap() - 2.0 * half_pi / 0.3).abs() < 1e-3);
@@ -277,9 +279,7 @@ mod tests {
         // 0 m/s for 5 steps, then 1 m/s: one step of 10 m/s², a jerk of ±100 m/s³ around it.
         let mut poses: Vec<Pose> = (0..=5).map(|_| Pose::new(0.0, 0.0, 0.0)).collect();
         poses.extend((1..=5).map(|k| Pose::new(0.1 * k as f32, 0.0, 0.0)));
-        let m = TrialMetrics::of(&poses, Point::new(9.0, 0.0), false, DT, |p| {
-            p.distance(Point::new(9.0, 0.0))
-        });
+        let m = TrialMetrics::of(&poses, Point::new(9.0, 0.0), 0.0, false, DT, 9.0);
         assert!((m.max_acceleration - 10.0).abs() < 1e-3, "{m:?}");
         assert!((m.max_jerk - 100.0).abs() < 1e-2);
         assert!((m.mean_acceleration - 10.0 / 9.0).abs() < 1e-3);
@@ -290,16 +290,12 @@ mod tests {
     fn standing_still_short_of_the_goal_fails_to_progress() {
         let poses: Vec<Pose> = (0..=150).map(|_| Pose::new(0.0, 0.0, 0.0)).collect();
         let goal = Point::new(3.0, 0.0);
-        let m = TrialMetrics::of(&poses, goal, false, DT, |p| p.distance(goal));
+        let m = TrialMetrics::of(&poses, goal, 0.0, false, DT, 3.0);
         assert!(m.failed_to_progress);
         assert!((m.stalled_s - 15.0).abs() < 1e-4);
         // Walking on at 0.1 m/s is 1 m every 10 s: progress.
         let slow = line(0.1, 150);
-        assert!(
-            !TrialMetrics::of(&slow, Point::new(30.0, 0.0), false, DT, |p| p
-                .distance(Point::new(30.0, 0.0)))
-            .failed_to_progress
-        );
+        assert!(!TrialMetrics::of(&slow, Point::new(30.0, 0.0), 0.0, false, DT, 30.0).failed_to_progress);
     }
 
     #[test]

@@ -9,7 +9,6 @@ use crate::planner::{Planner, View};
 use crate::scene::{EpisodeConfig, EpisodeSpec, Scene};
 use crate::seed::derive;
 use crate::sim::{Episode, Simulator};
-use crate::world::goal_field::GoalField;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rpl_core::termination::Outcome;
@@ -271,10 +270,17 @@ pub fn run_episode_observed(
             }),
         })
     });
-    let field = GoalField::new(&sim.scene.grid, ep.spec.goal, params.goal_radius, params.obs_collision);
-    let metrics = TrialMetrics::of(&poses, ep.spec.goal, outcome == Outcome::ReachedGoal, params.dt, |p| {
-        field.distance(p, params.goal_radius)
-    });
+    let shortest = sim
+        .walkable()
+        .walking_distance(ep.spec.start.position(), ep.spec.goal, params.goal_radius);
+    let metrics = TrialMetrics::of(
+        &poses,
+        ep.spec.goal,
+        params.goal_radius,
+        outcome == Outcome::ReachedGoal,
+        params.dt,
+        shortest,
+    );
     EpisodeLog {
         hit,
         proximity,

@@ -61,6 +61,9 @@ pub struct Simulator<'a> {
     pub scene: &'a Scene,
     pub params: Params,
     pub laser: Laser,
+    /// The scene's walkable cells for the robot (the walking distance of the evaluation's metrics), made on
+    /// first use.
+    walkable: std::sync::OnceLock<crate::world::goal_field::Walkable>,
 }
 
 impl<'a> Simulator<'a> {
@@ -69,7 +72,14 @@ impl<'a> Simulator<'a> {
             scene,
             params,
             laser: Laser::new(params.obs_range),
+            walkable: std::sync::OnceLock::new(),
         }
+    }
+
+    /// Where the robot's centre may be: clear of the map's obstacles by the obstacle collision distance.
+    pub fn walkable(&self) -> &crate::world::goal_field::Walkable {
+        self.walkable
+            .get_or_init(|| crate::world::goal_field::Walkable::new(&self.scene.grid, self.params.obs_collision))
     }
 }
 

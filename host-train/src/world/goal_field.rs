@@ -14,17 +14,17 @@ use std::collections::BinaryHeap;
 /// Cell size of the field (m).
 pub const RESOLUTION: f32 = 0.1;
 
-pub struct GoalField {
+/// Where the robot's centre may be on the field's grid: the cells clear of the scene's obstacles by a
+/// clearance. The same for every goal of a scene, so it is made once ([`crate::sim::Simulator::walkable`]).
+pub struct Walkable {
     origin: Point,
     width: usize,
     height: usize,
-    goal: Point,
-    /// Metres to the goal's edge per cell; +inf where blocked or unreachable.
-    distance: Vec<f32>,
+    blocked: Vec<bool>,
 }
 
-impl GoalField {
-    pub fn new(grid: &OccupancyGrid, goal: Point, goal_radius: f32, clearance: f32) -> Self {
+impl Walkable {
+    pub fn new(grid: &OccupancyGrid, clearance: f32) -> Self {
         let origin = grid.origin;
         let hi = grid.max_corner();
         let width = ((hi.x - origin.x) / RESOLUTION).ceil().max(1.0) as usize;
@@ -60,6 +60,113 @@ impl GoalField {
                 }
             }
         }
+        Walkable {
+            origin,
+            width,
+            height,
+            blocked,
+        }
+    }
+
+    /// Whether the segment from `a` to `b` crosses no blocked cell (sampled at a quarter cell).
+    fn clear(&self, a: Point, b: Point) -> bool {
+        let n = (a.distance(b) / (0.25 * RESOLUTION)).ceil().max(1.0) as usize;
+        (0..=n).all(|s| {
+            let t = s as f32 / n as f32;
+            let p = Point::new(a.x + (b.x - a.x) * t, a.y + (b.y - a.y) * t);
+            self.cell(p).is_none_or(|k| !self.blocked[k])
+        })
+    }
+
+    /// The cell of `p`, if on the grid.
+    fn cell(&self, p: Point) -> Option<usize> {
+        let (i, j) = (
+            ((p.x - self.origin.x) / RESOLUTION).floor(),
+            ((p.y - self.origin.y) / RESOLUTION).floor(),
+        );
+        (i >= 0.0 && j >= 0.0 && (i as usize) < self.width && (j as usize) < self.height)
+            .then(|| j as usize * self.width + i as usize)
+    }
+
+    fn centre(&self, k: usize) -> Point {
+        Point::new(
+            self.origin.x + ((k % self.width) as f32 + 0.5) * RESOLUTION,
+            self.origin.y + ((k / self.width) as f32 + 0.5) * RESOLUTION,
+        )
+    }
+
+    /// The cells next to `k` that are walkable, with the step's length.
+    fn neighbours(&self, k: usize) -> impl Iterator<Item = (usize, f32)> + '_ {
+        let (i, j) = ((k % self.width) as isize, (k / self.width) as isize);
+        let diagonal = RESOLUTION * core::f32::consts::SQRT_2;
+        [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)]
+            .into_iter()
+            .filter_map(move |(di, dj)| {
+                let (x, y) = (i + di, j + dj);
+                if x < 0 || y < 0 || x >= self.width as isize || y >= self.height as isize {
+                    return None;
+                }
+                let n = y as usize * self.width + x as usize;
+                (!self.blocked[n]).then_some((n, if di != 0 && dj != 0 { diagonal } else { RESOLUTION }))
+            })
+    }
+
+    /// The walking distance from `from` to the goal's edge: the straight line where it runs clear, else as
+    /// [`GoalField::distance`] gives it (the 8-connected grid's, up to 8% longer than the shortest path), by A*
+    /// from `from`'s cell alone (where the field's Dijkstra visits every cell).
+    pub fn walking_distance(&self, from: Point, goal: Point, goal_radius: f32) -> f32 {
+        let straight = (from.distance(goal) - goal_radius).max(0.0);
+        let Some(start) = self.cell(from).filter(|&k| !self.blocked[k]) else {
+            return straight;
+        };
+        if self.clear(from, goal) {
+            return straight;
+        }
+        let at_goal = |k: usize| self.centre(k).distance(goal) <= goal_radius;
+        let h = |k: usize| (self.centre(k).distance(goal) - goal_radius).max(0.0);
+        let mut best = std::collections::HashMap::new();
+        best.insert(start, 0.0f32);
+        let mut heap = BinaryHeap::new();
+        heap.push(Reverse(((h(start) * 1e6) as u64, start)));
+        while let Some(Reverse((_, k))) = heap.pop() {
+            let d = best[&k];
+            if at_goal(k) {
+                return d.max(straight);
+            }
+            for (n, step) in self.neighbours(k) {
+                let nd = d + step;
+                if best.get(&n).is_none_or(|&b| nd < b) {
+                    best.insert(n, nd);
+                    heap.push(Reverse((((nd + h(n)) * 1e6) as u64, n)));
+                }
+            }
+        }
+        straight
+    }
+}
+
+pub struct GoalField {
+    origin: Point,
+    width: usize,
+    height: usize,
+    goal: Point,
+    /// Metres to the goal's edge per cell; +inf where blocked or unreachable.
+    distance: Vec<f32>,
+}
+
+impl GoalField {
+    pub fn new(grid: &OccupancyGrid, goal: Point, goal_radius: f32, clearance: f32) -> Self {
+        Self::on(&Walkable::new(grid, clearance), goal, goal_radius)
+    }
+
+    /// The field towards `goal` over `walkable`.
+    pub fn on(walkable: &Walkable, goal: Point, goal_radius: f32) -> Self {
+        let Walkable {
+            origin,
+            width,
+            height,
+            ref blocked,
+        } = *walkable;
         let mut distance = vec![f32::INFINITY; width * height];
         // Distances in integer micrometres on the heap, so the order is total and the same everywhere.
         let mut heap = BinaryHeap::new();
@@ -150,5 +257,24 @@ mod tests {
         assert!((d - 2.2).abs() < 0.2, "{d}");
         // Off the grid: the straight line.
         assert_eq!(f.distance(Point::new(20.0, 1.0), 0.8), 13.0 - 0.8);
+    }
+
+    #[test]
+    fn the_walking_distance_is_the_straight_line_in_the_open_and_the_fields_behind_a_wall() {
+        let mut grid = OccupancyGrid::new(Point::new(0.0, 0.0), Point::new(10.0, 10.0), 0.05);
+        grid.fill_segment(Point::new(5.0, 0.0), Point::new(5.0, 8.0), 0.05);
+        let goal = Point::new(7.0, 1.0);
+        let walkable = Walkable::new(&grid, 0.2);
+        let f = GoalField::on(&walkable, goal, 0.8);
+        // Behind the wall: the field's distance.
+        for from in [Point::new(3.0, 1.0), Point::new(1.0, 9.5)] {
+            let (a, b) = (walkable.walking_distance(from, goal, 0.8), f.distance(from, 0.8));
+            assert!((a - b).abs() < 1e-3, "{from:?}: A* {a}, field {b}");
+        }
+        // In the open, off the grid, at the goal: the straight line.
+        for from in [Point::new(7.0, 4.0), Point::new(20.0, 1.0), goal] {
+            let d = walkable.walking_distance(from, goal, 0.8);
+            assert_eq!(d, (from.distance(goal) - 0.8).max(0.0), "{from:?}");
+        }
     }
 }
