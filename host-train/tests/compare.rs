@@ -2,21 +2,11 @@
 //! the page opens in a real headless browser (Debian's `chromium`) with every chart drawn, every drawing loaded
 //! and no error.
 
+mod common;
+
+use common::rpl_train;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-
-fn rpl_train(args: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_rpl-train"))
-        .args(args)
-        .output()
-        .expect("rpl-train runs");
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).expect("UTF-8 output")
-}
 
 /// A small comparison in the embedded corridor (no data needed) into a fresh directory.
 fn small_report(name: &str) -> PathBuf {

@@ -2,19 +2,10 @@
 //! operator or a researcher reproducing the paper needs), `--help-all` every option, the research ones under
 //! their own heading; no help text shows rustdoc's link syntax.
 
-use std::process::Command;
+mod common;
 
 fn help(args: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_rpl-train"))
-        .args(args)
-        .output()
-        .expect("rpl-train runs");
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).expect("UTF-8 help")
+    common::rpl_train(args)
 }
 
 /// The option lines of a help text.
