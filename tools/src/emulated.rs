@@ -45,11 +45,17 @@ impl<'s, 'a> EmulatedWorld<'s, 'a> {
     /// The run so far as an episode log (for [`rpl_train::plot::episode_svg`]); the outcome is the world's, or
     /// a time-out when the runtime stopped the robot first.
     pub fn log(&self) -> EpisodeLog {
+        let sim = self.episode.simulator();
+        let (spec, p) = (&self.episode.spec, &sim.params);
+        let outcome = self.episode.outcome().unwrap_or(Outcome::TimeOut);
+        let shortest = sim
+            .walkable()
+            .walking_distance(spec.start.position(), spec.goal, p.goal_radius);
         EpisodeLog {
             spec: self.episode.spec.clone(),
             poses: self.poses.clone(),
             companion: self.companion.clone(),
-            outcome: self.episode.outcome().unwrap_or(Outcome::TimeOut),
+            outcome,
             steps: self.episode.step_index(),
             total_reward: 0.0,
             min_pedestrian_distance: self.min_pedestrian,
@@ -60,6 +66,16 @@ impl<'s, 'a> EmulatedWorld<'s, 'a> {
             hit_by_newcomer: None,
             hit: None,
             planner_seconds: 0.0,
+            // Not counted on the emulated devices: the log is drawn, not evaluated.
+            proximity: rpl_train::metrics::Proximity::default(),
+            metrics: rpl_train::metrics::TrialMetrics::of(
+                &self.poses,
+                spec.goal,
+                p.goal_radius,
+                outcome == Outcome::ReachedGoal,
+                p.dt,
+                shortest,
+            ),
         }
     }
 
