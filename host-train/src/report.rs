@@ -298,8 +298,10 @@ fn escape(t: &str) -> String {
 /// a table per world, a chart per metric, the drawings.
 pub fn html(heading: &str, cells: &[Cell], rows: &[String], worlds: &[String], drawings: &[Drawing]) -> String {
     let mut s = String::from(
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>rpl: planners compared</title>\n<style>body{font-family:sans-serif;margin:2em;max-width:1400px}table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}td:first-child,th:first-child{text-align:left}.charts svg,.drawings img{margin:6px;border:1px solid #eee}.drawings figure{display:inline-block;margin:6px}pre{background:#f6f6f6;padding:8px;white-space:pre-wrap}</style></head><body>\n<h1>Planners compared</h1>\n",
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>rpl: planners compared</title>\n<style>body{font-family:sans-serif;margin:2em;max-width:1400px}table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}td:first-child,th:first-child{text-align:left}.charts svg,.drawings img{margin:6px;border:1px solid #eee}.drawings figure{display:inline-block;margin:6px}pre{background:#f6f6f6;padding:8px;white-space:pre-wrap}</style>\n",
     );
+    s += CHECK_SCRIPT;
+    s += "</head><body>\n<h1>Planners compared</h1>\n";
     let _ = writeln!(s, "<pre>{}</pre>", escape(heading));
     s += "<h2>Goal reached (RG, % of trials, SCN / solo)</h2>\n";
     s += &markdown_table_html(&results_markdown(cells, rows, worlds));
@@ -338,17 +340,17 @@ pub fn html(heading: &str, cells: &[Cell], rows: &[String], worlds: &[String], d
             d.outcome.code()
         );
     }
-    s += "</div>\n";
-    s += CHECK_SCRIPT;
-    s += "</body></html>\n";
+    s += "</div>\n<p id=\"check\"></p>\n</body></html>\n";
     s
 }
 
 /// What the page checks of itself once loaded, for a person (a line at the bottom) and for the headless-browser
-/// test (`body[data-check]`, `body[data-errors]`): every drawing loaded, every chart drawn, no script error.
-const CHECK_SCRIPT: &str = r#"<p id="check"></p>
-<script>
+/// test (`body[data-check]`, `body[data-errors]`): every drawing loaded, every chart drawn, no script error and
+/// nothing written to the console's errors. In the head, so that it hears every error from the start.
+const CHECK_SCRIPT: &str = r#"<script>
 const errors = [];
+const consoleError = console.error;
+console.error = (...args) => { errors.push('console: ' + args.join(' ')); consoleError(...args); };
 window.addEventListener('error', e => errors.push(e.target && e.target.src ? 'cannot load ' + e.target.src : String(e.message)), true);
 window.addEventListener('load', () => {
   const missing = [...document.images].filter(i => !i.complete || i.naturalWidth === 0).map(i => i.getAttribute('src'));

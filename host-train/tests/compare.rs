@@ -119,7 +119,17 @@ fn the_report_opens_in_a_headless_browser_with_every_chart_and_drawing() {
         .count();
     assert_eq!(errors, "", "{check}");
     assert_eq!(check, format!("ok: 10 charts, {n} drawings"));
-    // The check fails when a drawing is missing.
+    // The check fails on an error written to the console ...
+    let html = std::fs::read_to_string(&page).expect("the page");
+    let noisy = dir.join("noisy.html");
+    std::fs::write(
+        &noisy,
+        html.replace("</body>", "<script>console.error('boom')</script></body>"),
+    )
+    .expect("written");
+    let (check, errors) = browser_check(&noisy);
+    assert_eq!((check.as_str(), errors.as_str()), ("failed", "console: boom"));
+    // ... and when a drawing is missing.
     let first = dir.join("trajectories").join(&drawings(&dir)[0]);
     std::fs::remove_file(first).expect("a drawing removed");
     let (check, errors) = browser_check(&page);
