@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# One planner's SCN and solo cells on held-out ETH over many trials of the tuning seed 0 (trials 0..N-1: the
+# first 300 are the other tables' seed-0 trials), replayed and human-like people: enough trials that a
+# difference of 2-3 points between rows is more than the cells' spread. One JSON report per cell (per-trial
+# lists left out) into OUT/NAME-PEDESTRIANS-MODE.json.
+# Usage: [TRIALS=3000] docs/shielded/many.sh OUT NAME PLANNER [POLICY.rplw|-] [EVAL OPTIONS...]
+set -euo pipefail
+out=${1:?usage: many.sh OUT NAME PLANNER [POLICY|-] [OPTIONS...]}; name=${2:?}; planner=${3:?}; policy=${4:--}
+shift 3; [ $# -gt 0 ] && shift
+data=${RPL_DATA_DIR:-../shared/datasets}
+bin=${RPL_TRAIN:-target/release/rpl-train}
+extra=("$@")
+[ "$policy" != "-" ] && extra+=(--policy "$policy")
+mkdir -p "$out"
+for crowd in human replay; do
+  for mode in scn solo; do
+    "$bin" eval --data "$data" --scene eth --planner "$planner" "${extra[@]}" --mode "$mode" \
+      --pedestrians "$crowd" --trials "${TRIALS:-3000}" --seed 0 --json \
+      | python3 -c 'import json,sys; d=json.load(sys.stdin); d.pop("per_trial",None); print(json.dumps(d))' \
+      > "$out/$name-$crowd-$mode.json"
+    echo "$name $crowd $mode"
+  done
+done
