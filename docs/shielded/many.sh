@@ -3,7 +3,9 @@
 # first 300 are the other tables' seed-0 trials), replayed and human-like people: enough trials that a
 # difference of 2-3 points between rows is more than the cells' spread. One JSON report per cell (per-trial
 # lists left out) into OUT/NAME-PEDESTRIANS-MODE.json.
-# Usage: [TRIALS=3000] docs/shielded/many.sh OUT NAME PLANNER [POLICY.rplw|-] [EVAL OPTIONS...]
+# MODES (default "scn solo") and CROWDS (default "human replay") choose the cells; a cell whose report exists
+# is kept.
+# Usage: [TRIALS=3000] [MODES=...] [CROWDS=...] docs/shielded/many.sh OUT NAME PLANNER [POLICY.rplw|-] [EVAL OPTIONS...]
 set -euo pipefail
 out=${1:?usage: many.sh OUT NAME PLANNER [POLICY|-] [OPTIONS...]}; name=${2:?}; planner=${3:?}; policy=${4:--}
 shift 3; [ $# -gt 0 ] && shift
@@ -12,8 +14,9 @@ bin=${RPL_TRAIN:-target/release/rpl-train}
 extra=("$@")
 [ "$policy" != "-" ] && extra+=(--policy "$policy")
 mkdir -p "$out"
-for crowd in human replay; do
-  for mode in scn solo; do
+for crowd in ${CROWDS:-human replay}; do
+  for mode in ${MODES:-scn solo}; do
+    [ -s "$out/$name-$crowd-$mode.json" ] && continue
     "$bin" eval --data "$data" --scene eth --planner "$planner" "${extra[@]}" --mode "$mode" \
       --pedestrians "$crowd" --trials "${TRIALS:-3000}" --seed 0 --json \
       | python3 -c 'import json,sys; d=json.load(sys.stdin); d.pop("per_trial",None); print(json.dumps(d))' \
