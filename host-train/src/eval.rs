@@ -499,8 +499,18 @@ mod tests {
         assert_eq!((m.min_ttc_s.unwrap().mean, m.min_ttc_s.unwrap().n), (2.0, 1));
         assert_eq!((m.company_pct.unwrap().mean, m.beside_pct.unwrap().mean), (50.0, 20.0));
         assert!((m.d_com_m.unwrap().mean - 1.2).abs() < 1e-6);
-        assert_eq!((m.min_person_distance_m.unwrap().mean, m.min_person_distance_m.unwrap().n), (1.0, 2));
-        assert_eq!(m.path_irregularity.unwrap().mean, 0.0, "straight at the goal, and standing still");
+        assert_eq!(
+            (
+                m.min_person_distance_m.unwrap().mean,
+                m.min_person_distance_m.unwrap().n
+            ),
+            (1.0, 2)
+        );
+        assert_eq!(
+            m.path_irregularity.unwrap().mean,
+            0.0,
+            "straight at the goal, and standing still"
+        );
         assert_eq!(m.path_irregularity.unwrap().n, 1, "no path, no irregularity");
     }
 

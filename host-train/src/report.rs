@@ -144,17 +144,40 @@ fn rate(v: f64) -> Option<Spread> {
     })
 }
 
-const CHARTS: [Metric; 10] = [
+/// Every rate and metric of a report, charted: the paper's rates, then the field's metrics (`docs/metrics.md`).
+const CHARTS: [Metric; 28] = [
     ("goal reached (RG)", "% of trials", |r| rate(r.rg)),
     ("hit by a person (HP)", "% of trials", |r| rate(r.hp)),
-    ("SPL", "", |r| r.metrics.spl),
+    ("hit the companion (HC)", "% of trials", |r| rate(r.hc)),
+    ("hit an obstacle (HO)", "% of trials", |r| rate(r.ho)),
+    ("lost the companion (LC)", "% of trials", |r| rate(r.lc)),
+    ("timed out (TO)", "% of trials", |r| rate(r.timeout)),
+    ("failed to progress", "% of trials", |r| {
+        rate(r.metrics.failed_to_progress_pct)
+    }),
     ("time to goal", "s", |r| r.metrics.time_to_goal_s),
+    ("time stalled", "s", |r| r.metrics.stalled_s),
+    ("path length", "m", |r| r.metrics.path_length_m),
+    ("path length / walking distance", "", |r| r.metrics.path_length_ratio),
+    ("SPL", "", |r| r.metrics.spl),
+    ("mean speed", "m/s", |r| r.metrics.mean_speed),
+    ("max speed", "m/s", |r| r.metrics.max_speed),
+    ("mean acceleration", "m/s²", |r| r.metrics.mean_acceleration),
+    ("max acceleration", "m/s²", |r| r.metrics.max_acceleration),
+    ("mean jerk", "m/s³", |r| r.metrics.mean_jerk),
+    ("max jerk", "m/s³", |r| r.metrics.max_jerk),
+    ("heading change", "rad", |r| r.metrics.heading_change_rad),
+    ("path irregularity", "rad/m", |r| r.metrics.path_irregularity),
     ("minimum distance to a person", "m", |r| r.metrics.min_person_distance_m),
     ("someone within 0.45 m", "% of time", |r| r.metrics.intimate_pct),
+    ("someone within 1.2 m", "% of time", |r| r.metrics.personal_pct),
     ("minimum time to collision", "s", |r| r.metrics.min_ttc_s),
-    ("mean jerk", "m/s³", |r| r.metrics.mean_jerk),
     ("D_com (SCN)", "m", |r| r.metrics.d_com_m),
     ("in company (SCN)", "% of time", |r| r.metrics.company_pct),
+    ("beside the companion (SCN)", "% of time", |r| r.metrics.beside_pct),
+    ("behind the companion (SCN)", "% of SCN time, pooled", |r| {
+        r.behind_pct.and_then(rate)
+    }),
 ];
 
 const COLOURS: [&str; 6] = ["#1f77b4", "#aec7e8", "#d62728", "#ff9896", "#2ca02c", "#98df8a"];

@@ -118,7 +118,7 @@ fn the_report_opens_in_a_headless_browser_with_every_chart_and_drawing() {
         .matches("<figure>")
         .count();
     assert_eq!(errors, "", "{check}");
-    assert_eq!(check, format!("ok: 10 charts, {n} drawings"));
+    assert_eq!(check, format!("ok: 28 charts, {n} drawings"));
     // The check fails on an error written to the console ...
     let html = std::fs::read_to_string(&page).expect("the page");
     let noisy = dir.join("noisy.html");
