@@ -259,8 +259,9 @@ impl SearchPlanner {
         let p = view.params;
         let ep = view.episode;
         if self.field.as_ref().is_none_or(|f| f.goal() != view.goal) {
-            let grid = &ep.simulator().scene.grid;
-            self.field = Some(GoalField::new(grid, view.goal, p.goal_radius, p.obs_collision));
+            // The scene's walkable cells are the simulator's, made once (clear by p.obs_collision: view.params
+            // are the simulator's).
+            self.field = Some(GoalField::on(ep.simulator().walkable(), view.goal, p.goal_radius));
         }
         // The true future of people who react is their simulated reaction to each candidate path.
         let simulate_crowd = self.foresight.knows_the_future() && ep.crowd().kind != crate::sim::crowd::Motion::Replay;

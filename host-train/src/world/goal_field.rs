@@ -17,10 +17,39 @@ pub const RESOLUTION: f32 = 0.1;
 /// Where the robot's centre may be on the field's grid: the cells clear of the scene's obstacles by a
 /// clearance. The same for every goal of a scene, so it is made once ([`crate::sim::Simulator::walkable`]).
 pub struct Walkable {
+    cells: Cells,
+    blocked: Vec<bool>,
+}
+
+/// The field's grid: [`RESOLUTION`] cells from `origin`, row by row.
+#[derive(Clone, Copy)]
+struct Cells {
     origin: Point,
     width: usize,
     height: usize,
-    blocked: Vec<bool>,
+}
+
+impl Cells {
+    /// The cell of `p`, if on the grid.
+    fn of(&self, p: Point) -> Option<usize> {
+        let (i, j) = (
+            ((p.x - self.origin.x) / RESOLUTION).floor(),
+            ((p.y - self.origin.y) / RESOLUTION).floor(),
+        );
+        (i >= 0.0 && j >= 0.0 && (i as usize) < self.width && (j as usize) < self.height)
+            .then(|| j as usize * self.width + i as usize)
+    }
+
+    fn centre(&self, k: usize) -> Point {
+        Point::new(
+            self.origin.x + ((k % self.width) as f32 + 0.5) * RESOLUTION,
+            self.origin.y + ((k / self.width) as f32 + 0.5) * RESOLUTION,
+        )
+    }
+
+    fn len(&self) -> usize {
+        self.width * self.height
+    }
 }
 
 impl Walkable {
@@ -61,9 +90,7 @@ impl Walkable {
             }
         }
         Walkable {
-            origin,
-            width,
-            height,
+            cells: Cells { origin, width, height },
             blocked,
         }
     }
@@ -74,39 +101,23 @@ impl Walkable {
         (0..=n).all(|s| {
             let t = s as f32 / n as f32;
             let p = Point::new(a.x + (b.x - a.x) * t, a.y + (b.y - a.y) * t);
-            self.cell(p).is_none_or(|k| !self.blocked[k])
+            self.cells.of(p).is_none_or(|k| !self.blocked[k])
         })
-    }
-
-    /// The cell of `p`, if on the grid.
-    fn cell(&self, p: Point) -> Option<usize> {
-        let (i, j) = (
-            ((p.x - self.origin.x) / RESOLUTION).floor(),
-            ((p.y - self.origin.y) / RESOLUTION).floor(),
-        );
-        (i >= 0.0 && j >= 0.0 && (i as usize) < self.width && (j as usize) < self.height)
-            .then(|| j as usize * self.width + i as usize)
-    }
-
-    fn centre(&self, k: usize) -> Point {
-        Point::new(
-            self.origin.x + ((k % self.width) as f32 + 0.5) * RESOLUTION,
-            self.origin.y + ((k / self.width) as f32 + 0.5) * RESOLUTION,
-        )
     }
 
     /// The cells next to `k` that are walkable, with the step's length.
     fn neighbours(&self, k: usize) -> impl Iterator<Item = (usize, f32)> + '_ {
-        let (i, j) = ((k % self.width) as isize, (k / self.width) as isize);
+        let Cells { width, height, .. } = self.cells;
+        let (i, j) = ((k % width) as isize, (k / width) as isize);
         let diagonal = RESOLUTION * core::f32::consts::SQRT_2;
         [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)]
             .into_iter()
             .filter_map(move |(di, dj)| {
                 let (x, y) = (i + di, j + dj);
-                if x < 0 || y < 0 || x >= self.width as isize || y >= self.height as isize {
+                if x < 0 || y < 0 || x >= width as isize || y >= height as isize {
                     return None;
                 }
-                let n = y as usize * self.width + x as usize;
+                let n = y as usize * width + x as usize;
                 (!self.blocked[n]).then_some((n, if di != 0 && dj != 0 { diagonal } else { RESOLUTION }))
             })
     }
@@ -116,14 +127,14 @@ impl Walkable {
     /// from `from`'s cell alone (where the field's Dijkstra visits every cell).
     pub fn walking_distance(&self, from: Point, goal: Point, goal_radius: f32) -> f32 {
         let straight = (from.distance(goal) - goal_radius).max(0.0);
-        let Some(start) = self.cell(from).filter(|&k| !self.blocked[k]) else {
+        let Some(start) = self.cells.of(from).filter(|&k| !self.blocked[k]) else {
             return straight;
         };
         if self.clear(from, goal) {
             return straight;
         }
-        let at_goal = |k: usize| self.centre(k).distance(goal) <= goal_radius;
-        let h = |k: usize| (self.centre(k).distance(goal) - goal_radius).max(0.0);
+        let at_goal = |k: usize| self.cells.centre(k).distance(goal) <= goal_radius;
+        let h = |k: usize| (self.cells.centre(k).distance(goal) - goal_radius).max(0.0);
         let mut best = std::collections::HashMap::new();
         best.insert(start, 0.0f32);
         let mut heap = BinaryHeap::new();
@@ -146,59 +157,31 @@ impl Walkable {
 }
 
 pub struct GoalField {
-    origin: Point,
-    width: usize,
-    height: usize,
+    cells: Cells,
     goal: Point,
     /// Metres to the goal's edge per cell; +inf where blocked or unreachable.
     distance: Vec<f32>,
 }
 
 impl GoalField {
-    pub fn new(grid: &OccupancyGrid, goal: Point, goal_radius: f32, clearance: f32) -> Self {
-        Self::on(&Walkable::new(grid, clearance), goal, goal_radius)
-    }
-
-    /// The field towards `goal` over `walkable`.
+    /// The field towards `goal` over `walkable`: Dijkstra from every walkable cell within the goal radius.
     pub fn on(walkable: &Walkable, goal: Point, goal_radius: f32) -> Self {
-        let Walkable {
-            origin,
-            width,
-            height,
-            ref blocked,
-        } = *walkable;
-        let mut distance = vec![f32::INFINITY; width * height];
+        let cells = walkable.cells;
+        let mut distance = vec![f32::INFINITY; cells.len()];
         // Distances in integer micrometres on the heap, so the order is total and the same everywhere.
         let mut heap = BinaryHeap::new();
-        for j in 0..height {
-            for i in 0..width {
-                let centre = Point::new(
-                    origin.x + (i as f32 + 0.5) * RESOLUTION,
-                    origin.y + (j as f32 + 0.5) * RESOLUTION,
-                );
-                if !blocked[j * width + i] && centre.distance(goal) <= goal_radius {
-                    distance[j * width + i] = 0.0;
-                    heap.push(Reverse((0u64, j * width + i)));
-                }
+        for k in 0..cells.len() {
+            if !walkable.blocked[k] && cells.centre(k).distance(goal) <= goal_radius {
+                distance[k] = 0.0;
+                heap.push(Reverse((0u64, k)));
             }
         }
-        let diagonal = RESOLUTION * core::f32::consts::SQRT_2;
         while let Some(Reverse((d_um, k))) = heap.pop() {
             let d = d_um as f32 * 1e-6;
             if d > distance[k] {
                 continue;
             }
-            let (i, j) = ((k % width) as isize, (k / width) as isize);
-            for (di, dj) in [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)] {
-                let (x, y) = (i + di, j + dj);
-                if x < 0 || y < 0 || x >= width as isize || y >= height as isize {
-                    continue;
-                }
-                let n = y as usize * width + x as usize;
-                if blocked[n] {
-                    continue;
-                }
-                let step = if di != 0 && dj != 0 { diagonal } else { RESOLUTION };
+            for (n, step) in walkable.neighbours(k) {
                 let nd = d + step;
                 if nd < distance[n] {
                     distance[n] = nd;
@@ -206,13 +189,7 @@ impl GoalField {
                 }
             }
         }
-        GoalField {
-            origin,
-            width,
-            height,
-            goal,
-            distance,
-        }
+        GoalField { cells, goal, distance }
     }
 
     pub fn goal(&self) -> Point {
@@ -222,18 +199,9 @@ impl GoalField {
     /// Metres from `p` to the goal's edge around the obstacles (see the module docs).
     pub fn distance(&self, p: Point, goal_radius: f32) -> f32 {
         let straight = (p.distance(self.goal) - goal_radius).max(0.0);
-        let (i, j) = (
-            ((p.x - self.origin.x) / RESOLUTION).floor(),
-            ((p.y - self.origin.y) / RESOLUTION).floor(),
-        );
-        if i < 0.0 || j < 0.0 || i as usize >= self.width || j as usize >= self.height {
-            return straight;
-        }
-        let d = self.distance[j as usize * self.width + i as usize];
-        if d.is_finite() {
-            d.max(straight)
-        } else {
-            straight
+        match self.cells.of(p).map(|k| self.distance[k]) {
+            Some(d) if d.is_finite() => d.max(straight),
+            _ => straight,
         }
     }
 }
@@ -248,7 +216,7 @@ mod tests {
         // A wall x = 5, y in [0, 8]: from (3, 1) to (7, 1) the way is over its end at y = 8.
         grid.fill_segment(Point::new(5.0, 0.0), Point::new(5.0, 8.0), 0.05);
         let goal = Point::new(7.0, 1.0);
-        let f = GoalField::new(&grid, goal, 0.8, 0.2);
+        let f = GoalField::on(&Walkable::new(&grid, 0.2), goal, 0.8);
         let around = 2.0 * (2.0f32.powi(2) + 7.3f32.powi(2)).sqrt() - 0.8;
         let d = f.distance(Point::new(3.0, 1.0), 0.8);
         assert!(d > 0.95 * around && d < 1.12 * around, "{d} vs {around}");
