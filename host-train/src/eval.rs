@@ -352,41 +352,72 @@ pub fn paper_rows(scn: bool) -> Vec<(&'static str, [Option<f64>; 5])> {
     }
 }
 
+/// One of the field's per-trial metrics as reports show it: its name, its unit ("" for none), the digits a table
+/// gives it, and where it is in [`FieldMetrics`].
+pub struct FieldMetric {
+    pub name: &'static str,
+    pub unit: &'static str,
+    pub digits: usize,
+    pub of: fn(&FieldMetrics) -> Option<Spread>,
+}
+
+impl FieldMetric {
+    /// The name with its unit, "name (unit)".
+    pub fn label(&self) -> String {
+        if self.unit.is_empty() {
+            self.name.to_owned()
+        } else {
+            format!("{} ({})", self.name, self.unit)
+        }
+    }
+}
+
+const fn metric(
+    name: &'static str,
+    unit: &'static str,
+    digits: usize,
+    of: fn(&FieldMetrics) -> Option<Spread>,
+) -> FieldMetric {
+    FieldMetric { name, unit, digits, of }
+}
+
+/// Every per-trial metric of [`FieldMetrics`], in the order reports list them (`eval`'s table, `compare`'s
+/// charts).
+pub const FIELD_METRICS: [FieldMetric; 20] = [
+    metric("time to goal", "s", 1, |m| m.time_to_goal_s),
+    metric("path length", "m", 2, |m| m.path_length_m),
+    metric("path length / walking distance", "", 2, |m| m.path_length_ratio),
+    metric("SPL", "", 2, |m| m.spl),
+    metric("mean speed", "m/s", 2, |m| m.mean_speed),
+    metric("max speed", "m/s", 2, |m| m.max_speed),
+    metric("mean acceleration", "m/s²", 2, |m| m.mean_acceleration),
+    metric("max acceleration", "m/s²", 2, |m| m.max_acceleration),
+    metric("mean jerk", "m/s³", 1, |m| m.mean_jerk),
+    metric("max jerk", "m/s³", 1, |m| m.max_jerk),
+    metric("heading change", "rad", 2, |m| m.heading_change_rad),
+    metric("path irregularity", "rad/m", 2, |m| m.path_irregularity),
+    metric("time stalled", "s", 1, |m| m.stalled_s),
+    metric("min distance to a person", "m", 2, |m| m.min_person_distance_m),
+    metric("someone within 0.45 m", "% of time", 1, |m| m.intimate_pct),
+    metric("someone within 1.2 m", "% of time", 1, |m| m.personal_pct),
+    metric("min time to collision", "s", 2, |m| m.min_ttc_s),
+    metric("D_com", "m", 2, |m| m.d_com_m),
+    metric("in company", "% of time", 1, |m| m.company_pct),
+    metric("beside the companion", "% of time", 1, |m| m.beside_pct),
+];
+
 /// The field's metrics as a markdown table: mean ± standard deviation over the trials each is defined for.
 pub fn metrics_markdown(m: &FieldMetrics) -> String {
-    let f = |v: &Option<Spread>, digits: usize| {
-        v.map_or("-".to_owned(), |s| {
-            format!("{:.*} ± {:.*} (n {})", digits, s.mean, digits, s.sd, s.n)
-        })
-    };
-    let rows: [(&str, &Option<Spread>, usize); 20] = [
-        ("time to goal (s)", &m.time_to_goal_s, 1),
-        ("path length (m)", &m.path_length_m, 2),
-        ("path length / walking distance", &m.path_length_ratio, 2),
-        ("SPL", &m.spl, 2),
-        ("mean speed (m/s)", &m.mean_speed, 2),
-        ("max speed (m/s)", &m.max_speed, 2),
-        ("mean acceleration (m/s²)", &m.mean_acceleration, 2),
-        ("max acceleration (m/s²)", &m.max_acceleration, 2),
-        ("mean jerk (m/s³)", &m.mean_jerk, 1),
-        ("max jerk (m/s³)", &m.max_jerk, 1),
-        ("heading change (rad)", &m.heading_change_rad, 2),
-        ("path irregularity (rad/m)", &m.path_irregularity, 2),
-        ("time stalled (s)", &m.stalled_s, 1),
-        ("min distance to a person (m)", &m.min_person_distance_m, 2),
-        ("someone within 0.45 m (% of time)", &m.intimate_pct, 1),
-        ("someone within 1.2 m (% of time)", &m.personal_pct, 1),
-        ("min time to collision (s)", &m.min_ttc_s, 2),
-        ("D_com (m)", &m.d_com_m, 2),
-        ("in company (% of time)", &m.company_pct, 1),
-        ("beside the companion (% of time)", &m.beside_pct, 1),
-    ];
     let mut s = format!(
         "\n| metric (docs/metrics.md) | mean ± sd over trials |\n|---|---|\n| failed to progress (% of trials) | {:.1} |\n",
         m.failed_to_progress_pct
     );
-    for (name, v, digits) in rows {
-        s += &format!("| {name} | {} |\n", f(v, digits));
+    for metric in &FIELD_METRICS {
+        let d = metric.digits;
+        let value = (metric.of)(m).map_or("-".to_owned(), |v| {
+            format!("{:.*} ± {:.*} (n {})", d, v.mean, d, v.sd, v.n)
+        });
+        s += &format!("| {} | {value} |\n", metric.label());
     }
     s
 }

@@ -3,7 +3,7 @@
 //! trajectory drawings of chosen trials, in one HTML file that opens in a browser without a server (the
 //! charts inline as SVG, the drawings beside it as SVG files).
 
-use crate::eval::EvalReport;
+use crate::eval::{EvalReport, FIELD_METRICS};
 use crate::metrics::Spread;
 use crate::rollout::EpisodeLog;
 use rpl_core::termination::Outcome;
@@ -131,9 +131,6 @@ pub fn world_name(w: &str) -> &str {
     }
 }
 
-/// The metrics charted, each with its unit: a rate (no spread) or a per-trial metric's mean ± sd.
-type Metric = (&'static str, &'static str, fn(&EvalReport) -> Option<Spread>);
-
 fn rate(v: f64) -> Option<Spread> {
     Some(Spread {
         mean: v,
@@ -144,40 +141,17 @@ fn rate(v: f64) -> Option<Spread> {
     })
 }
 
-/// Every rate and metric of a report, charted: the paper's rates, then the field's metrics (`docs/metrics.md`).
-const CHARTS: [Metric; 28] = [
-    ("goal reached (RG)", "% of trials", |r| rate(r.rg)),
-    ("hit by a person (HP)", "% of trials", |r| rate(r.hp)),
-    ("hit the companion (HC)", "% of trials", |r| rate(r.hc)),
-    ("hit an obstacle (HO)", "% of trials", |r| rate(r.ho)),
-    ("lost the companion (LC)", "% of trials", |r| rate(r.lc)),
-    ("timed out (TO)", "% of trials", |r| rate(r.timeout)),
-    ("failed to progress", "% of trials", |r| {
-        rate(r.metrics.failed_to_progress_pct)
-    }),
-    ("time to goal", "s", |r| r.metrics.time_to_goal_s),
-    ("time stalled", "s", |r| r.metrics.stalled_s),
-    ("path length", "m", |r| r.metrics.path_length_m),
-    ("path length / walking distance", "", |r| r.metrics.path_length_ratio),
-    ("SPL", "", |r| r.metrics.spl),
-    ("mean speed", "m/s", |r| r.metrics.mean_speed),
-    ("max speed", "m/s", |r| r.metrics.max_speed),
-    ("mean acceleration", "m/s²", |r| r.metrics.mean_acceleration),
-    ("max acceleration", "m/s²", |r| r.metrics.max_acceleration),
-    ("mean jerk", "m/s³", |r| r.metrics.mean_jerk),
-    ("max jerk", "m/s³", |r| r.metrics.max_jerk),
-    ("heading change", "rad", |r| r.metrics.heading_change_rad),
-    ("path irregularity", "rad/m", |r| r.metrics.path_irregularity),
-    ("minimum distance to a person", "m", |r| r.metrics.min_person_distance_m),
-    ("someone within 0.45 m", "% of time", |r| r.metrics.intimate_pct),
-    ("someone within 1.2 m", "% of time", |r| r.metrics.personal_pct),
-    ("minimum time to collision", "s", |r| r.metrics.min_ttc_s),
-    ("D_com (SCN)", "m", |r| r.metrics.d_com_m),
-    ("in company (SCN)", "% of time", |r| r.metrics.company_pct),
-    ("beside the companion (SCN)", "% of time", |r| r.metrics.beside_pct),
-    ("behind the companion (SCN)", "% of SCN time, pooled", |r| {
-        r.behind_pct.and_then(rate)
-    }),
+/// The paper's rates and the failure to progress, charted before the field's per-trial metrics.
+type Rate = (&'static str, fn(&EvalReport) -> f64);
+
+const RATES: [Rate; 7] = [
+    ("goal reached (RG)", |r| r.rg),
+    ("hit by a person (HP)", |r| r.hp),
+    ("hit the companion (HC)", |r| r.hc),
+    ("hit an obstacle (HO)", |r| r.ho),
+    ("lost the companion (LC)", |r| r.lc),
+    ("timed out (TO)", |r| r.timeout),
+    ("failed to progress", |r| r.metrics.failed_to_progress_pct),
 ];
 
 const COLOURS: [&str; 6] = ["#1f77b4", "#aec7e8", "#d62728", "#ff9896", "#2ca02c", "#98df8a"];
@@ -189,7 +163,7 @@ pub fn bar_chart_svg(
     cells: &[Cell],
     rows: &[String],
     series: &[(String, String)],
-    value: fn(&EvalReport) -> Option<Spread>,
+    value: &dyn Fn(&EvalReport) -> Option<Spread>,
 ) -> String {
     let (bar, gap, left, top, bottom) = (14.0f32, 18.0f32, 60.0f32, 36.0f32, 110.0f32);
     let group = bar * series.len() as f32 + gap;
@@ -341,10 +315,21 @@ pub fn html(heading: &str, cells: &[Cell], rows: &[String], worlds: &[String], d
         .flat_map(|w| ["scn", "solo"].map(|m| (w.clone(), m.to_owned())))
         .filter(|(w, m)| cells.iter().any(|c| &c.world == w && &c.mode == m))
         .collect();
-    for (title, unit, value) in CHARTS {
+    // Every rate and metric of a report: the rates, each of the field's per-trial metrics (`docs/metrics.md`), and
+    // where the robot walks beside its companion.
+    let mut chart = |title: &str, unit: &str, value: &dyn Fn(&EvalReport) -> Option<Spread>| {
         s += &bar_chart_svg(title, unit, cells, rows, &series, value);
         s += "\n";
+    };
+    for (title, of) in RATES {
+        chart(title, "% of trials", &|r| rate(of(r)));
     }
+    for m in &FIELD_METRICS {
+        chart(m.name, m.unit, &|r| (m.of)(&r.metrics));
+    }
+    chart("behind the companion", "% of SCN time, pooled", &|r| {
+        r.behind_pct.and_then(rate)
+    });
     s += "</div>\n<h2>Trajectories: the worst and a typical trial of each planner</h2>\n<div class=\"drawings\">\n";
     for d in drawings {
         let _ = writeln!(
