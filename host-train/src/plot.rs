@@ -41,6 +41,16 @@ impl Frame {
     }
 }
 
+/// The title of episode `k` of `seed` in a drawing: the same for `rpl-train sim --plot` and `compare`'s drawings,
+/// so that a trial drawn by both is the same picture.
+pub fn episode_title(scene: &str, planner: &str, seed: u64, k: u64, log: &EpisodeLog, dt: f32) -> String {
+    format!(
+        "{scene} / {planner} / seed {seed} episode {k}: {} in {:.1} s",
+        log.outcome.code(),
+        log.steps as f32 * dt
+    )
+}
+
 /// An SVG picture of one episode.
 pub fn episode_svg(scene: &Scene, log: &EpisodeLog, title: &str) -> String {
     // Frame: the trajectories plus 2 m, within the map's extent.

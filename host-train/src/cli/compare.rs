@@ -143,7 +143,14 @@ pub fn compare(args: CompareArgs, command_line: &str) -> Result<(), String> {
                 if let Some((worst, typical)) = report::chosen_trials(&logs) {
                     for (kind, k) in [("worst", worst), ("typical", typical)] {
                         let file = format!("trajectories/{}-{world}-{mode_name}-trial{k}.svg", file_name(name));
-                        let title = trial_title(&scene.name, &planner_name, seed, k as u64, &logs[k], params.dt);
+                        let title = rpl_train::plot::episode_title(
+                            &scene.name,
+                            &planner_name,
+                            seed,
+                            k as u64,
+                            &logs[k],
+                            params.dt,
+                        );
                         write(&out.join(&file), &rpl_train::plot::episode_svg(scene, &logs[k], &title))?;
                         drawings.push(Drawing {
                             row: label(name),
@@ -193,22 +200,6 @@ pub fn compare(args: CompareArgs, command_line: &str) -> Result<(), String> {
     eprintln!("wrote {}", out.join("report.html").display());
     print!("{md}");
     Ok(())
-}
-
-/// The title `rpl-train sim --plot` gives the same trial.
-pub fn trial_title(
-    scene: &str,
-    planner: &str,
-    seed: u64,
-    k: u64,
-    log: &rpl_train::rollout::EpisodeLog,
-    dt: f32,
-) -> String {
-    format!(
-        "{scene} / {planner} / seed {seed} episode {k}: {} in {:.1} s",
-        log.outcome.code(),
-        log.steps as f32 * dt
-    )
 }
 
 fn file_name(row: &str) -> String {

@@ -355,7 +355,7 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         }
         if first {
             if let Some(path) = &plot {
-                let title = crate::compare::trial_title(&scene.name, planner.name(), seed, k, &log, params.dt);
+                let title = rpl_train::plot::episode_title(&scene.name, planner.name(), seed, k, &log, params.dt);
                 std::fs::write(path, rpl_train::plot::episode_svg(&scene, &log, &title))
                     .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
                 eprintln!("wrote {}", path.display());
