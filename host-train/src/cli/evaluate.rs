@@ -90,9 +90,12 @@ pub struct FitCrowdArgs {
     /// The objective's weight of the KS term of minimum distances against the ADE (m).
     #[arg(long, default_value_t = 1.0)]
     pub ks_weight: f64,
-    /// The avoidance rule to fit.
+    /// The avoidance rule to fit (from the default start; a --start file names its own).
     #[arg(long, value_enum, default_value = "orca")]
     pub avoid: rpl_train::sim::human::Avoidance,
+    /// Start the fit from this model file rather than the built-in guesses (HumanModel::START).
+    #[arg(long, value_parser = human_model_file, conflicts_with = "evaluate")]
+    pub start: Option<HumanModel>,
     /// Leave this training scene out of the fit and report it on its own (choosing the fit's options without
     /// looking at ETH).
     #[arg(long)]

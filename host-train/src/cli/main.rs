@@ -162,6 +162,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 goal: a.goal,
                 ks_weight: a.ks_weight,
                 avoid: a.avoid,
+                start: a.start,
                 hold_out: a.hold_out,
             };
             pool.install(|| rpl_train::crowd_fit::command(&a.data, &a.out, &options))

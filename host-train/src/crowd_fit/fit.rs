@@ -34,66 +34,63 @@ fn objective(
     (j / scenes.len().max(1) as f64, pooled.ade_m, pooled.ks_min_distance)
 }
 
-/// One parameter of the regular profile, the values the fit tries, how to set it, and the one avoidance rule
-/// it belongs to (None: it shapes either).
+/// One parameter of the regular profile, the values the fit tries, how to set it, and the avoidance rules it
+/// belongs to (empty: it shapes every rule).
 type Knob = (
     &'static str,
     &'static [f32],
     fn(&mut HumanParams, f32),
-    Option<Avoidance>,
+    &'static [Avoidance],
 );
+
+const ORCA: &[Avoidance] = &[Avoidance::Orca];
+const SOCIAL_FORCE: &[Avoidance] = &[Avoidance::SocialForce];
+const TTC: &[Avoidance] = &[Avoidance::TimeToCollision];
+/// The rules that keep a clearance between centres.
+const CLEARANCE: &[Avoidance] = &[Avoidance::Orca, Avoidance::TimeToCollision];
 
 const KNOBS: &[Knob] = &[
     (
         "relax_s",
         &[0.2, 0.3, 0.5, 0.8, 1.2, 2.0, 3.0],
         |p, x| p.relax_s = x,
-        None,
+        &[],
     ),
     (
         "fov_deg",
         &[90.0, 120.0, 160.0, 200.0, 240.0, 360.0],
         |p, x| p.fov_deg = x,
-        None,
+        &[],
     ),
-    ("range", &[0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0], |p, x| p.range = x, None),
-    (
-        "lookahead_s",
-        &[0.0, 0.5, 1.0, 2.0, 3.0],
-        |p, x| p.lookahead_s = x,
-        None,
-    ),
-    ("delay_s", &[0.0, 0.2, 0.4, 0.8, 1.2], |p, x| p.delay_s = x, None),
+    ("range", &[0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0], |p, x| p.range = x, &[]),
+    ("lookahead_s", &[0.0, 0.5, 1.0, 2.0, 3.0], |p, x| p.lookahead_s = x, &[]),
+    ("delay_s", &[0.0, 0.2, 0.4, 0.8, 1.2], |p, x| p.delay_s = x, &[]),
     (
         "clearance",
         &[0.2, 0.3, 0.4, 0.5, 0.6, 0.8],
         |p, x| p.clearance = x,
-        Some(Avoidance::Orca),
+        CLEARANCE,
     ),
     (
         "free_clearance",
         &[0.0, 0.6, 0.8, 1.0, 1.3],
         |p, x| p.free_clearance = x,
-        Some(Avoidance::Orca),
+        CLEARANCE,
     ),
-    ("horizon", &[1.0, 2.0, 3.0, 5.0], |p, x| p.horizon = x, None),
-    (
-        "force",
-        &[0.5, 1.0, 2.1, 3.0, 5.0],
-        |p, x| p.force = x,
-        Some(Avoidance::SocialForce),
-    ),
+    ("horizon", &[1.0, 2.0, 3.0, 5.0], |p, x| p.horizon = x, &[]),
+    ("force", &[0.5, 1.0, 2.1, 3.0, 5.0], |p, x| p.force = x, SOCIAL_FORCE),
+    ("force", &[0.5, 1.0, 1.5, 3.0, 5.0], |p, x| p.force = x, TTC),
     (
         "force_range",
         &[0.15, 0.2, 0.3, 0.5, 0.8],
         |p, x| p.force_range = x,
-        Some(Avoidance::SocialForce),
+        SOCIAL_FORCE,
     ),
     (
         "responsibility",
         &[0.25, 0.5, 0.75, 1.0],
         |p, x| p.responsibility = x,
-        Some(Avoidance::Orca),
+        ORCA,
     ),
 ];
 
@@ -153,7 +150,7 @@ pub fn fit(
     };
     for _ in 0..rounds {
         let avoid = model.regular.avoid;
-        for (name, values, set, _) in KNOBS.iter().filter(|k| k.3.is_none_or(|rule| rule == avoid)) {
+        for (name, values, set, _) in KNOBS.iter().filter(|k| k.3.is_empty() || k.3.contains(&avoid)) {
             for &x in values.iter() {
                 let mut m = model;
                 set(&mut m.regular, x);

@@ -562,6 +562,7 @@ mod tests {
             goal: GoalKind::WindowEnd,
             ks_weight: 1.0,
             avoid: Avoidance::Orca,
+            start: None,
             hold_out: Some("eth".into()),
         };
         let e = command(

@@ -72,6 +72,8 @@ pub struct FitOptions {
     pub ks_weight: f64,
     /// The avoidance rule fitted (its other parameters start from [`HumanModel::START`]'s).
     pub avoid: Avoidance,
+    /// Where the fit starts (None: [`HumanModel::START`] avoiding by `avoid`).
+    pub start: Option<HumanModel>,
     /// A training scene left out of the fit and reported on its own: the fit's choices validated without
     /// looking at ETH.
     pub hold_out: Option<String>,
@@ -86,6 +88,7 @@ pub fn command(data: &std::path::Path, out: &std::path::Path, options: &FitOptio
         goal,
         ks_weight,
         avoid,
+        start,
         ref hold_out,
     } = *options;
     let params = rpl_core::Params::PAPER;
@@ -126,7 +129,7 @@ pub fn command(data: &std::path::Path, out: &std::path::Path, options: &FitOptio
             let (m, l) = fit(
                 &train,
                 &train_windows,
-                HumanModel::START.avoiding(avoid),
+                start.unwrap_or(HumanModel::START.avoiding(avoid)),
                 seed,
                 dt,
                 rounds,

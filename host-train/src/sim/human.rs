@@ -67,6 +67,11 @@ pub enum Avoidance {
     /// Helbing & Molnár's (1995) social force: a repulsion from each other person, falling off exponentially
     /// with the semi-minor axis of an ellipse stretched along the other's walk, half as strong from behind.
     SocialForce,
+    /// Karamouzas, Skinner & Guy's (2014) anticipatory force, fitted by them to crowd recordings: the gradient
+    /// of an energy in the time to collision τ, `k / τ² · exp(−τ / τ₀)` (`force` is k, `horizon` τ₀,
+    /// `clearance` the sum of radii): someone on a collision course is avoided the earlier the sooner the
+    /// collision, someone walking alongside not at all.
+    TimeToCollision,
 }
 
 fn helbing_strength() -> f32 {
@@ -121,10 +126,68 @@ pub fn social_force(
     Point::new(weight * f.x, weight * f.y)
 }
 
+/// Karamouzas, Skinner & Guy's (2014) published k (m²/s², unit mass) and τ₀ (s).
+pub const TTC_STRENGTH: f32 = 1.5;
+pub const TTC_HORIZON: f32 = 3.0;
+/// The largest acceleration (m/s²) the time-to-collision force gives one person: the energy's gradient grows
+/// without bound at a grazing course (as 1/√(b² − ac)) and implementations cap it (a choice, not a fit).
+pub const TTC_MAX_ACCEL: f32 = 5.0;
+
+/// The time-to-collision force (m/s²) on a person at `here` walking at `velocity` from someone at `other`
+/// walking at `other_velocity`, with `clearance` the distance between centres that is a collision
+/// (Karamouzas, Skinner & Guy 2014: F = −∇ₓ E(τ), E = k τ⁻² e^(−τ/τ₀)). Zero when no collision lies ahead.
+pub fn ttc_force(
+    here: Point,
+    velocity: Point,
+    other: Point,
+    other_velocity: Point,
+    clearance: f32,
+    strength: f32,
+    horizon: f32,
+) -> Point {
+    let x = Point::new(here.x - other.x, here.y - other.y);
+    let v = Point::new(velocity.x - other_velocity.x, velocity.y - other_velocity.y);
+    let a = v.x * v.x + v.y * v.y;
+    let b = x.x * v.x + x.y * v.y;
+    let dist2 = x.x * x.x + x.y * x.y;
+    // Already closer than the clearance: the collision is counted from 99% of today's distance.
+    let r = clearance.min(0.99 * dist2.sqrt());
+    let c = dist2 - r * r;
+    let disc = b * b - a * c;
+    if a < 1e-9 || b >= 0.0 || disc <= 0.0 {
+        return Point::default();
+    }
+    let root = disc.sqrt();
+    let tau = (-b - root) / a;
+    // A NaN τ (from a degenerate course) counts as no collision.
+    if tau.is_nan() || tau <= 0.0 {
+        return Point::default();
+    }
+    // −dE/dτ · ∂τ/∂x, with ∂τ/∂x = (x + vτ) / √disc (the contact normal, outwards).
+    let mag = strength * libm::expf(-tau / horizon) / (tau * tau) * (2.0 / tau + 1.0 / horizon) / root;
+    let f = Point::new((x.x + v.x * tau) * mag, (x.y + v.y * tau) * mag);
+    let len = f.x.hypot(f.y);
+    if len > TTC_MAX_ACCEL {
+        Point::new(f.x * TTC_MAX_ACCEL / len, f.y * TTC_MAX_ACCEL / len)
+    } else {
+        f
+    }
+}
+
 /// How fast a person who prefers `speed` (m/s) may walk to step aside: up to 1.3 times it, at least 0.5 m/s
 /// (either rule).
 fn step_aside_speed(speed: f32) -> f32 {
     (1.3 * speed).max(0.5)
+}
+
+/// `v`, no faster than `top`.
+fn cap_speed(v: Point, top: f32) -> Point {
+    let s = v.x.hypot(v.y);
+    if s > top {
+        Point::new(v.x * top / s, v.y * top / s)
+    } else {
+        v
+    }
 }
 
 /// A behaviour profile (HuNavSim's names).
@@ -237,10 +300,16 @@ impl HumanModel {
         shares: [0.6, 0.2, 0.2],
     };
 
-    /// The model with every profile avoiding by `avoid`.
+    /// The model with every profile avoiding by `avoid`; switching to the time-to-collision rule starts from
+    /// its published k and τ₀ (the social force's are the fields' defaults).
     pub fn avoiding(mut self, avoid: Avoidance) -> HumanModel {
-        self.regular.avoid = avoid;
-        self.scared.avoid = avoid;
+        for p in [&mut self.regular, &mut self.scared] {
+            if avoid == Avoidance::TimeToCollision && p.avoid != avoid {
+                p.force = TTC_STRENGTH;
+                p.horizon = TTC_HORIZON;
+            }
+            p.avoid = avoid;
+        }
         self
     }
 
@@ -410,13 +479,23 @@ impl HumanParams {
                 );
                 v = Point::new(v.x + f.x * dt, v.y + f.y * dt);
             }
-            let top = step_aside_speed(speed);
-            let s = v.x.hypot(v.y);
-            return if s > top {
-                Point::new(v.x * top / s, v.y * top / s)
-            } else {
-                v
-            };
+            return cap_speed(v, step_aside_speed(speed));
+        }
+        if self.avoid == Avoidance::TimeToCollision {
+            let mut v = wanted;
+            for o in aware {
+                let f = ttc_force(
+                    here,
+                    velocity,
+                    o.position,
+                    o.velocity,
+                    self.clearance,
+                    self.force,
+                    self.horizon,
+                );
+                v = Point::new(v.x + f.x * dt, v.y + f.y * dt);
+            }
+            return cap_speed(v, step_aside_speed(speed));
         }
         let agent = self.orca(speed, dt);
         let v = agent.new_velocity(here, velocity, wanted, aware, &[]);
@@ -548,6 +627,64 @@ mod tests {
     }
 
     #[test]
+    fn the_time_to_collision_force_pushes_off_a_collision_course_and_ignores_the_rest() {
+        let (k, tau0, r) = (TTC_STRENGTH, TTC_HORIZON, 0.5);
+        let here = Point::new(0.0, 0.0);
+        let walking = Point::new(1.0, 0.0);
+        // Someone standing 3 m ahead, 0.2 m to the left: a collision in about 2.6 s; pushed right and back.
+        let f = ttc_force(here, walking, Point::new(3.0, 0.2), Point::default(), r, k, tau0);
+        assert!(f.x < 0.0 && f.y < 0.0, "{f:?}");
+        // Sooner is stronger: the same course from 2 m.
+        let g = ttc_force(here, walking, Point::new(2.0, 0.2), Point::default(), r, k, tau0);
+        assert!(g.x.hypot(g.y) > f.x.hypot(f.y), "{g:?} {f:?}");
+        // Walking alongside, walking away, or passing wider than the clearance: no force.
+        for (other, ov) in [
+            (Point::new(0.0, 0.6), walking),
+            (Point::new(3.0, 0.0), Point::new(1.5, 0.0)),
+            (Point::new(3.0, 0.8), Point::default()),
+        ] {
+            assert_eq!(ttc_force(here, walking, other, ov, r, k, tau0), Point::default());
+        }
+        // The energy's gradient, against central differences of E(τ(x)) (here the force is below its cap).
+        let other = Point::new(4.0, 0.3);
+        let energy = |x: f32, y: f32| {
+            let (px, py) = (x - other.x, y - other.y);
+            let (a, b, c) = (1.0f64, px as f64, (px * px + py * py - r * r) as f64);
+            let tau = (-b - (b * b - a * c).sqrt()) / a;
+            k as f64 / (tau * tau) * (-tau / tau0 as f64).exp()
+        };
+        let h = 1e-3;
+        let gx = -(energy(h, 0.0) - energy(-h, 0.0)) / (2.0 * h as f64);
+        let gy = -(energy(0.0, h) - energy(0.0, -h)) / (2.0 * h as f64);
+        let f = ttc_force(here, walking, other, Point::default(), r, k, tau0);
+        assert!(f.x.hypot(f.y) < TTC_MAX_ACCEL);
+        assert!(
+            (f.x as f64 - gx).abs() < 1e-2 && (f.y as f64 - gy).abs() < 1e-2,
+            "{f:?} {gx} {gy}"
+        );
+        // Grazing courses are capped; someone already closer than the clearance is still pushed away.
+        let graze = ttc_force(here, walking, Point::new(0.6, 0.49), Point::default(), r, k, tau0);
+        assert!((graze.x.hypot(graze.y) - TTC_MAX_ACCEL).abs() < 1e-3, "{graze:?}");
+        let inside = ttc_force(here, walking, Point::new(0.3, 0.1), Point::default(), r, k, tau0);
+        assert!(inside.x < 0.0, "{inside:?}");
+    }
+
+    #[test]
+    fn a_time_to_collision_person_steps_aside_within_their_speed() {
+        let p = HumanModel::START.avoiding(Avoidance::TimeToCollision).regular;
+        assert_eq!((p.force, p.horizon), (TTC_STRENGTH, TTC_HORIZON));
+        let (here, v) = (Point::new(0.0, 0.0), Point::new(1.2, 0.0));
+        let ahead = [p.neighbour(Point::new(2.0, 0.1), Point::new(-1.0, 0.0))];
+        let next = p.next_velocity(here, v, v, &ahead, 0.1);
+        assert!(
+            next.y < 0.0,
+            "steps right, away from someone a little to the left: {next:?}"
+        );
+        assert!(next.x.hypot(next.y) <= step_aside_speed(1.2) + 1e-6);
+        assert_eq!(p.next_velocity(here, v, v, &[], 0.1), v);
+    }
+
+    #[test]
     fn profiles_follow_their_shares_and_are_a_function_of_seed_and_id() {
         let m = HumanModel::START;
         let mut counts = [0usize; 3];
@@ -569,6 +706,29 @@ mod tests {
     fn the_fitted_model_is_the_fits_file() {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/crowd-model/model.json");
         assert_eq!(HumanModel::read(&path), Ok(HumanModel::FITTED));
+    }
+
+    #[test]
+    fn every_model_file_in_the_docs_reads() {
+        let docs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/crowd-model");
+        let mut files = vec![
+            docs.join("social-force/model.json"),
+            docs.join("time-to-collision/model.json"),
+            docs.join("time-to-collision/start.json"),
+        ];
+        for entry in std::fs::read_dir(docs.join("variants")).unwrap() {
+            files.push(entry.unwrap().path());
+        }
+        for f in &files {
+            assert!(
+                HumanModel::read(f).is_ok(),
+                "{}: {:?}",
+                f.display(),
+                HumanModel::read(f)
+            );
+        }
+        let ttc = HumanModel::read(&docs.join("time-to-collision/model.json")).unwrap();
+        assert_eq!(ttc.regular.avoid, Avoidance::TimeToCollision);
     }
 
     #[test]
