@@ -42,6 +42,17 @@ pub enum LinkError {
     Checksum = 1,
     Length = 2,
     UnknownKind = 3,
+    /// An observation or action holding a NaN or an infinity: refused, so that it reaches neither the policy
+    /// nor its LSTM state (which would keep it for every later step).
+    NotFinite = 4,
+}
+
+fn finite(values: &[f32]) -> Result<(), LinkError> {
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(LinkError::NotFinite)
+    }
 }
 
 /// A decoded message.
@@ -117,7 +128,9 @@ impl Message {
         Ok(match (kind, to_device) {
             (OBSERVATION, true) => {
                 len(4 * OBS_DIM)?;
-                Message::Observation(Observation(core::array::from_fn(|k| f32_at(4 * k))))
+                let o = Observation(core::array::from_fn(|k| f32_at(4 * k)));
+                finite(&o.0)?;
+                Message::Observation(o)
             }
             (RESET, true) => len(0).map(|_| Message::Reset)?,
             (INFO, true) => len(0).map(|_| Message::Info)?,
@@ -131,6 +144,7 @@ impl Message {
             }
             (ACTION, false) => {
                 len(8)?;
+                finite(&[f32_at(0), f32_at(4)])?;
                 Message::Action(Action::new(f32_at(0), f32_at(4)))
             }
             (DONE, false) => len(0).map(|_| Message::Done)?,
@@ -194,7 +208,8 @@ impl Decoder {
                 return None;
             }
             let crc = u16::from_le_bytes([self.buf[4 + n], self.buf[5 + n]]);
-            if CRC.checksum(&self.buf[2..4 + n]) != crc {
+            // Under cargo-fuzz (`cfg(fuzzing)`) checksums pass, so that the fuzzer reaches the parsing behind them.
+            if CRC.checksum(&self.buf[2..4 + n]) != crc && !cfg!(fuzzing) {
                 // Perhaps that sync was not one: the next call looks again from one byte later.
                 self.drop_front(1);
                 return Some(Err(LinkError::Checksum));
@@ -226,6 +241,20 @@ mod tests {
             }
         }
         out
+    }
+
+    /// Found by the `link` fuzz target: a NaN observation was accepted and would have reached the policy.
+    #[test]
+    fn observations_and_actions_that_are_not_finite_are_refused() {
+        let mut out = [0u8; MAX_FRAME];
+        for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            let mut obs = Observation([0.5; OBS_DIM]);
+            obs.0[7] = bad;
+            let n = Message::Observation(obs).encode(&mut out);
+            assert_eq!(frames(&mut Decoder::new(true), &out[..n]), [Err(LinkError::NotFinite)]);
+            let n = Message::Action(Action { v_t: 0.1, v_r: bad }).encode(&mut out);
+            assert_eq!(frames(&mut Decoder::new(false), &out[..n]), [Err(LinkError::NotFinite)]);
+        }
     }
 
     #[test]

@@ -129,6 +129,8 @@ pub enum RplwError {
     SizeMismatch { found: LayerSizes },
     /// The output buffer is too small to encode into.
     BufferTooSmall { needed: usize },
+    /// A weight or a Params value is a NaN or an infinity.
+    NotFinite,
 }
 
 impl core::fmt::Display for RplwError {
@@ -165,6 +167,7 @@ impl core::fmt::Display for RplwError {
                 ACT
             ),
             RplwError::BufferTooSmall { needed } => write!(f, "output buffer too small ({needed} bytes needed)"),
+            RplwError::NotFinite => write!(f, "policy file holds a NaN or infinite weight or parameter"),
         }
     }
 }
@@ -217,6 +220,10 @@ pub fn encode(
     if out.len() < needed {
         return Err(RplwError::BufferTooSmall { needed });
     }
+    // What decode refuses is not written.
+    if !stored(layout).into_iter().flat_map(|r| weights.flat[r].iter()).all(|v| v.is_finite()) {
+        return Err(RplwError::NotFinite);
+    }
     let header = header(layout, params, meta);
     let mut at = postcard::to_slice(&header, out)
         .map_err(|_| RplwError::BufferTooSmall { needed })?
@@ -254,7 +261,8 @@ pub fn decode<'a>(bytes: &'a [u8], weights: &mut PolicyWeights) -> Result<RplwIn
     let (body, tail) = bytes.split_at(len - 4);
     let stored_crc = u32::from_le_bytes([tail[0], tail[1], tail[2], tail[3]]);
     let computed = CRC.checksum(body);
-    if stored_crc != computed {
+    // Under cargo-fuzz (`cfg(fuzzing)`) checksums pass, so that the fuzzer reaches the parsing behind them.
+    if stored_crc != computed && !cfg!(fuzzing) {
         return Err(RplwError::ChecksumMismatch {
             stored: stored_crc,
             computed,
@@ -280,6 +288,16 @@ pub fn decode<'a>(bytes: &'a [u8], weights: &mut PolicyWeights) -> Result<RplwIn
     let (raw, rest) = postcard::take_from_bytes::<&'a [u8]>(rest).map_err(|_| RplwError::Malformed)?;
     if raw.len() != 4 * stored_params(header.layout) || !rest.is_empty() {
         return Err(RplwError::Malformed);
+    }
+    // Found by the `rplw` fuzz target (tests/fuzz): a file whose weights or Params hold a NaN or an infinity
+    // decoded, and would have driven the robot with NaN commands.
+    let finite = |b: &[u8]| f32::from_le_bytes([b[0], b[1], b[2], b[3]]).is_finite();
+    // Params is 20 f32s (postcard writes each as its 4 bytes).
+    let mut params_bytes = [0u8; 4 * 20];
+    let params_ok = postcard::to_slice(&header.params, &mut params_bytes)
+        .is_ok_and(|written| written.len() == 4 * 20 && written.chunks_exact(4).all(finite));
+    if !params_ok || !raw.chunks_exact(4).all(finite) {
+        return Err(RplwError::NotFinite);
     }
     weights.flat.fill(0.0);
     let targets = stored(header.layout).into_iter().flatten();

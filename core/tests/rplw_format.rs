@@ -93,17 +93,33 @@ fn round_trip_is_exact() {
 }
 
 #[test]
-fn special_values_survive() {
+fn special_values_survive_and_non_finite_ones_are_refused() {
     let mut w = Box::new(PolicyWeights::zeroed());
     w.flat[0] = -0.0;
     w.flat[1] = f32::MIN_POSITIVE / 2.0;
-    w.flat[2] = f32::NAN;
-    w.flat[3] = f32::INFINITY;
     let file = encoded(&w);
     let mut back = Box::new(PolicyWeights::zeroed());
     rplw::decode(&file, &mut back).expect("decode");
-    for i in 0..4 {
+    for i in 0..2 {
         assert_eq!(w.flat[i].to_bits(), back.flat[i].to_bits());
+    }
+    // A NaN or an infinity is refused both ways: the writer's error, and a reader's of a file resealed by hand
+    // (found by the `rplw` fuzz target, which passes checksums).
+    for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+        let mut v = w.clone();
+        v.flat[2] = bad;
+        let mut out = vec![0u8; file.len()];
+        assert_eq!(
+            rplw::encode(&v, Layout::Motion, &Params::PAPER, &META, &mut out),
+            Err(RplwError::NotFinite)
+        );
+        // The motion layout stores every weight in order: weight 2 is the third f32 after the header.
+        let at = header_len(&file) + 4 * 2;
+        let mut body = file[..file.len() - 4].to_vec();
+        body[at..at + 4].copy_from_slice(&bad.to_le_bytes());
+        let mut untouched = Box::new(PolicyWeights::zeroed());
+        assert_eq!(rplw::decode(&reseal(body), &mut untouched).err(), Some(RplwError::NotFinite));
+        assert!(*untouched == PolicyWeights::zeroed(), "left unchanged on error");
     }
 }
 

@@ -350,7 +350,8 @@ pub fn replay(recording: &[u8]) -> Result<ReplayReport, SessionError> {
         first_mismatch: None,
     };
     let mut pending: Option<(u64, Vec<u8>)> = None;
-    for msg in mcap::MessageStream::new(recording)? {
+    // rpl_record::messages, not mcap's MessageStream: a damaged file must not abort the process.
+    for msg in rpl_record::messages(recording) {
         let msg = msg?;
         let topic = msg.channel.topic.as_str();
         let t = msg.log_time;
@@ -363,8 +364,8 @@ pub fn replay(recording: &[u8]) -> Result<ReplayReport, SessionError> {
                 controller.receive(port, seconds(t), &msg.data);
             } else if port == Port::Base {
                 if let Some((pt, produced)) = pending.take() {
-                    if pt == t && produced != msg.data.as_ref() && report.first_mismatch.is_none() {
-                        report.first_mismatch = Some((t, msg.data.to_vec(), produced));
+                    if pt == t && produced != msg.data && report.first_mismatch.is_none() {
+                        report.first_mismatch = Some((t, msg.data.clone(), produced));
                     }
                 }
             }

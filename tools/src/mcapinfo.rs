@@ -10,28 +10,23 @@ pub fn info(bytes: &[u8]) -> Value {
     let mut channels: BTreeMap<String, (String, String, u64)> = BTreeMap::new();
     let (mut first, mut last, mut count) = (u64::MAX, 0u64, 0u64);
     let mut error = None;
-    match mcap::MessageStream::new(bytes) {
-        Err(e) => return json!({ "status": "invalid", "error": e.to_string() }),
-        Ok(stream) => {
-            for m in stream {
-                match m {
-                    Ok(m) => {
-                        let schema = m.channel.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default();
-                        let e = channels.entry(m.channel.topic.clone()).or_insert((
-                            schema,
-                            m.channel.message_encoding.clone(),
-                            0,
-                        ));
-                        e.2 += 1;
-                        first = first.min(m.log_time);
-                        last = last.max(m.log_time);
-                        count += 1;
-                    }
-                    Err(e) => {
-                        error = Some(e.to_string());
-                        break;
-                    }
-                }
+    // rpl_record::messages, not mcap's MessageStream: a damaged file must not abort the process.
+    for m in rpl_record::messages(bytes) {
+        match m {
+            Ok(m) => {
+                let e = channels.entry(m.channel.topic.clone()).or_insert((
+                    m.channel.schema.clone(),
+                    m.channel.encoding.clone(),
+                    0,
+                ));
+                e.2 += 1;
+                first = first.min(m.log_time);
+                last = last.max(m.log_time);
+                count += 1;
+            }
+            Err(e) => {
+                error = Some(e.to_string());
+                break;
             }
         }
     }
@@ -62,9 +57,8 @@ pub fn info(bytes: &[u8]) -> Value {
 
 /// The messages of `topic` as JSON values (JSON messages with their log time; raw bytes in hex).
 pub fn dump(bytes: &[u8], topic: &str) -> Result<Vec<Value>, String> {
-    let stream = mcap::MessageStream::new(bytes).map_err(|e| e.to_string())?;
     let mut out = Vec::new();
-    for m in stream {
+    for m in rpl_record::messages(bytes) {
         let m = match m {
             Ok(m) => m,
             Err(e) => {
@@ -75,7 +69,7 @@ pub fn dump(bytes: &[u8], topic: &str) -> Result<Vec<Value>, String> {
         if m.channel.topic != topic {
             continue;
         }
-        let v = if m.channel.message_encoding == "json" {
+        let v = if m.channel.encoding == "json" {
             match serde_json::from_slice::<Value>(&m.data) {
                 Ok(v) => json!({ "log_time_ns": m.log_time, "message": v }),
                 Err(e) => json!({ "log_time_ns": m.log_time, "error": e.to_string() }),

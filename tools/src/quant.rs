@@ -11,7 +11,7 @@ use serde_json::json;
 /// The observations of a recording's `/observation` topic, in order.
 pub fn observations(recording: &[u8]) -> Result<Vec<Observation>, String> {
     let mut out = Vec::new();
-    for m in mcap::MessageStream::new(recording).map_err(|e| e.to_string())? {
+    for m in rpl_record::messages(recording) {
         let m = m.map_err(|e| e.to_string())?;
         if m.channel.topic != "/observation" {
             continue;

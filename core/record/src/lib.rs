@@ -258,6 +258,98 @@ impl<W: Write + Seek> Recorder<W> {
     }
 }
 
+/// The longest record read from a recording (bytes): far above any this project writes (the largest, a policy
+/// attachment, is 221 KB; chunks are compressed to well under a MiB), far below what a corrupted length field
+/// can ask for.
+pub const MAX_RECORD: usize = 64 << 20;
+
+/// One message of a recording.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Recorded {
+    pub channel: std::sync::Arc<Channel>,
+    pub log_time: u64,
+    pub data: Vec<u8>,
+}
+
+/// What a recording says of one of its channels.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Channel {
+    pub topic: String,
+    /// The message encoding ("json", or "" for raw bytes).
+    pub encoding: String,
+    /// The schema's name ("" when it has none).
+    pub schema: String,
+}
+
+/// A recording's messages in file order, for files that come from outside. mcap 0.26's `MessageStream`
+/// reserves what a chunk's length fields say unchecked: found by the `mcap_replay` fuzz target (tests/fuzz), a
+/// corrupted chunk asked for 1 PB and aborted the process. Its sans-IO reader with a record length limit
+/// ([`MAX_RECORD`]) refuses such a record with an error instead (tested below).
+pub fn messages(recording: &[u8]) -> Messages<'_> {
+    Messages {
+        reader: mcap::sans_io::LinearReader::new_with_options(
+            mcap::sans_io::LinearReaderOptions::default().with_record_length_limit(MAX_RECORD),
+        ),
+        rest: recording,
+        schemas: BTreeMap::new(),
+        channels: BTreeMap::new(),
+    }
+}
+
+/// The iterator of [`messages`].
+pub struct Messages<'a> {
+    reader: mcap::sans_io::LinearReader,
+    rest: &'a [u8],
+    schemas: BTreeMap<u16, String>,
+    channels: BTreeMap<u16, std::sync::Arc<Channel>>,
+}
+
+impl Iterator for Messages<'_> {
+    type Item = Result<Recorded, mcap::McapError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        use mcap::records::Record;
+        use mcap::sans_io::LinearReadEvent;
+        while let Some(event) = self.reader.next_event() {
+            match event {
+                Ok(LinearReadEvent::ReadRequest(need)) => {
+                    let n = need.min(self.rest.len());
+                    self.reader.insert(n).copy_from_slice(&self.rest[..n]);
+                    self.reader.notify_read(n);
+                    self.rest = &self.rest[n..];
+                }
+                Ok(LinearReadEvent::Record { opcode, data }) => match mcap::parse_record(opcode, data) {
+                    Ok(Record::Schema { header, .. }) => {
+                        self.schemas.insert(header.id, header.name);
+                    }
+                    Ok(Record::Channel(c)) => {
+                        let channel = Channel {
+                            schema: self.schemas.get(&c.schema_id).cloned().unwrap_or_default(),
+                            topic: c.topic,
+                            encoding: c.message_encoding,
+                        };
+                        self.channels.insert(c.id, std::sync::Arc::new(channel));
+                    }
+                    Ok(Record::Message { header, data }) => {
+                        return Some(match self.channels.get(&header.channel_id) {
+                            Some(channel) => Ok(Recorded {
+                                channel: channel.clone(),
+                                log_time: header.log_time,
+                                data: data.into_owned(),
+                            }),
+                            None => Err(mcap::McapError::UnknownChannel(header.sequence, header.channel_id)),
+                        });
+                    }
+                    Ok(_) => {}
+                    Err(e) => return Some(Err(e)),
+                },
+                Err(e) => return Some(Err(e)),
+            }
+        }
+        None
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -279,6 +371,85 @@ mod tests {
             assert_eq!(v["title"], s.name);
         }
         let _: Value = serde_json::from_str(TIME_SCHEMA).unwrap();
+    }
+
+    /// A recording of `n` messages, uncompressed (so that a test can find and damage its records).
+    fn small_recording(n: u64) -> Vec<u8> {
+        let mut buf = std::io::Cursor::new(Vec::new());
+        let mut r = Recorder::new(&mut buf).unwrap();
+        for k in 0..n {
+            r.write_bytes("/raw/base/rx", k * 100_000_000, &[k as u8; 8]).unwrap();
+        }
+        r.finish().unwrap();
+        buf.into_inner()
+    }
+
+    #[test]
+    fn messages_read_what_the_recorder_wrote() {
+        let bytes = small_recording(4);
+        let ours: Vec<Recorded> = messages(&bytes).collect::<Result<_, _>>().unwrap();
+        let theirs: Vec<_> = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .collect::<Result<_, _>>()
+            .unwrap();
+        assert_eq!(ours.len(), 4);
+        for (a, b) in ours.iter().zip(&theirs) {
+            assert_eq!(
+                (
+                    a.channel.topic.as_str(),
+                    a.channel.encoding.as_str(),
+                    a.log_time,
+                    &a.data[..]
+                ),
+                (
+                    b.channel.topic.as_str(),
+                    b.channel.message_encoding.as_str(),
+                    b.log_time,
+                    &b.data[..]
+                )
+            );
+            assert_eq!(
+                a.channel.schema,
+                b.channel.schema.as_ref().map_or("", |s| s.name.as_str())
+            );
+        }
+        // Cut anywhere: an error or fewer messages, never a panic.
+        for cut in 0..bytes.len() {
+            let _ = messages(&bytes[..cut]).take(10).count();
+        }
+    }
+
+    /// The input the `mcap_replay` fuzz target found, rebuilt small: a zstd chunk whose first record, once
+    /// decompressed, claims 2^50 bytes. mcap's `MessageStream` reserves that and aborts the process (so this
+    /// test cannot call it); [`messages`] gives an error.
+    #[test]
+    fn a_record_claiming_a_petabyte_is_an_error_not_an_abort() {
+        let mut content = vec![0x05u8]; // a Message record
+        content.extend_from_slice(&(1u64 << 50).to_le_bytes());
+        content.extend_from_slice(&[0u8; 64]);
+        let compressed = zstd::encode_all(&content[..], 3).unwrap();
+        let mut chunk = Vec::new();
+        chunk.extend_from_slice(&0u64.to_le_bytes()); // message start time
+        chunk.extend_from_slice(&0u64.to_le_bytes()); // message end time
+        chunk.extend_from_slice(&(content.len() as u64).to_le_bytes()); // uncompressed size
+        chunk.extend_from_slice(&0u32.to_le_bytes()); // uncompressed CRC (0: none)
+        chunk.extend_from_slice(&4u32.to_le_bytes());
+        chunk.extend_from_slice(b"zstd");
+        chunk.extend_from_slice(&(compressed.len() as u64).to_le_bytes());
+        chunk.extend_from_slice(&compressed);
+        let mut file = b"\x89MCAP0\r\n".to_vec();
+        let header = [0u32.to_le_bytes(), 0u32.to_le_bytes()].concat(); // empty profile and library
+        file.push(0x01);
+        file.extend_from_slice(&(header.len() as u64).to_le_bytes());
+        file.extend_from_slice(&header);
+        file.push(0x06);
+        file.extend_from_slice(&(chunk.len() as u64).to_le_bytes());
+        file.extend_from_slice(&chunk);
+        let read: Vec<_> = messages(&file).take(10).collect();
+        assert!(
+            matches!(read.last(), Some(Err(mcap::McapError::RecordTooLarge { .. }))),
+            "{read:?}"
+        );
     }
 
     #[test]

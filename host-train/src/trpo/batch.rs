@@ -260,6 +260,8 @@ pub enum WireError {
     Outcome(u8),
     #[error("a rank's trajectories are followed by more bytes (mismatched builds?)")]
     Long,
+    #[error("a rank's episode flag is {0}, neither 0 (no episode) nor 1 (mismatched builds?)")]
+    Flag(u8),
 }
 
 /// Trajectories (or None for an episode that drew no setup) as bytes: their count, then per episode a flag,
@@ -307,9 +309,14 @@ pub fn decode(mut b: &[u8]) -> Result<Vec<Option<Trajectory>>, WireError> {
     let count = u32_of(&mut b)?;
     let mut out = Vec::with_capacity(count.min(1 << 16));
     for _ in 0..count {
-        if take(&mut b, 1)?[0] == 0 {
-            out.push(None);
-            continue;
+        match take(&mut b, 1)?[0] {
+            0 => {
+                out.push(None);
+                continue;
+            }
+            1 => {}
+            // Found by the `mpi_wire` fuzz target: any non-zero flag was read as an episode.
+            flag => return Err(WireError::Flag(flag)),
         }
         let n = u32_of(&mut b)?;
         let scene = u32_of(&mut b)?;
@@ -453,5 +460,9 @@ mod tests {
         bad[13] = 200;
         assert_eq!(decode(&bad).unwrap_err(), WireError::Outcome(200));
         assert_eq!(decode(&[wire.clone(), vec![0]].concat()).unwrap_err(), WireError::Long);
+        // The first episode's flag (after the count) is 0 or 1; the `mpi_wire` fuzz target found 47 read as 1.
+        let mut bad = wire.clone();
+        bad[4] = 47;
+        assert_eq!(decode(&bad).unwrap_err(), WireError::Flag(47));
     }
 }

@@ -198,7 +198,8 @@ fn checksum_ok(line: &[u8]) -> bool {
 /// Checks a `payload + sum` line and returns the payload.
 fn checked<'a>(line: &'a [u8], echo: &LineText, n: usize) -> Result<&'a [u8], ScipError> {
     match line.split_last() {
-        Some((&sum, payload)) if checksum(payload) == sum => Ok(payload),
+        // Under cargo-fuzz (`cfg(fuzzing)`) checksums pass, so that the fuzzer reaches the parsing behind them.
+        Some((&sum, payload)) if checksum(payload) == sum || cfg!(fuzzing) => Ok(payload),
         _ => Err(ScipError::Checksum {
             echo: echo.clone(),
             line: n,

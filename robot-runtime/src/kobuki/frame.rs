@@ -139,7 +139,8 @@ impl Decoder for FrameFinder {
         }
         let stored = buf[field::checksum(len)];
         let computed = checksum(&payload) ^ len;
-        if stored != computed {
+        // Under cargo-fuzz (`cfg(fuzzing)`) checksums pass, so that the fuzzer reaches the parsing behind them.
+        if stored != computed && !cfg!(fuzzing) {
             buf.drain(..1);
             return Some(Err(FrameError::Checksum { len, stored, computed }));
         }

@@ -207,7 +207,8 @@ impl Checkpoint {
             return Err(format!("{}: truncated checkpoint", path.display()));
         }
         let (body, tail) = bytes.split_at(bytes.len() - 4);
-        if rpl_core::rplw::crc32(body).to_le_bytes() != tail {
+        // Under cargo-fuzz (`cfg(fuzzing)`) checksums pass, so that the fuzzer reaches the parsing behind them.
+        if rpl_core::rplw::crc32(body).to_le_bytes() != tail && !cfg!(fuzzing) {
             return Err(format!("{}: checkpoint is corrupted (CRC-32 mismatch)", path.display()));
         }
         let not = |e: postcard::Error| format!("{}: not a checkpoint: {e}", path.display());
