@@ -221,7 +221,11 @@ pub fn encode(
         return Err(RplwError::BufferTooSmall { needed });
     }
     // What decode refuses is not written.
-    if !stored(layout).into_iter().flat_map(|r| weights.flat[r].iter()).all(|v| v.is_finite()) {
+    if !stored(layout)
+        .into_iter()
+        .flat_map(|r| weights.flat[r].iter())
+        .all(|v| v.is_finite())
+    {
         return Err(RplwError::NotFinite);
     }
     let header = header(layout, params, meta);

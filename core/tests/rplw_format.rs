@@ -118,7 +118,10 @@ fn special_values_survive_and_non_finite_ones_are_refused() {
         let mut body = file[..file.len() - 4].to_vec();
         body[at..at + 4].copy_from_slice(&bad.to_le_bytes());
         let mut untouched = Box::new(PolicyWeights::zeroed());
-        assert_eq!(rplw::decode(&reseal(body), &mut untouched).err(), Some(RplwError::NotFinite));
+        assert_eq!(
+            rplw::decode(&reseal(body), &mut untouched).err(),
+            Some(RplwError::NotFinite)
+        );
         assert!(*untouched == PolicyWeights::zeroed(), "left unchanged on error");
     }
 }

@@ -105,6 +105,9 @@ pub fn drive<W: Write + Seek>(
                 external.get_or_insert(format!("cannot write to the {p:?} port: {e}"));
             }
         }
+        session
+            .command_written(start.elapsed().as_nanos() as u64)
+            .map_err(|e| e.to_string())?;
         if tick.stopped != last_reason {
             if let Some(why) = &tick.stopped {
                 on_stop(session::seconds(t_ns), why);

@@ -36,4 +36,5 @@ pub mod odometry;
 pub mod perception;
 pub mod serial;
 pub mod session;
+pub mod timing;
 pub mod uwb;

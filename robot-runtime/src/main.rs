@@ -172,6 +172,7 @@ fn drive(args: RunArgs) -> Result<(), String> {
     rpl_runtime::drive::drive(&mut session, ports, &stop, |t, why| {
         eprintln!("stopped at t = {t:.1} s: {why:?}")
     })?;
+    eprintln!("{}", session.timing().summary());
     session.finish().map_err(|e| e.to_string())?;
     if let Some(p) = args.record {
         eprintln!("recorded {}", p.display());

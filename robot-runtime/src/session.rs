@@ -8,11 +8,13 @@
 
 use crate::control::{Controller, Filter, Goal, Policy, Port, Setup, Tick, Timeouts};
 use crate::kobuki::Command;
+use crate::timing::{Phases, Timing};
 use rpl_core::{rplw, Point};
 use rpl_record::{self as topics, Recorder};
 use serde_json::json;
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
+use std::time::{Duration, Instant};
 
 /// Nanoseconds to the controller's seconds.
 pub fn seconds(ns: u64) -> f64 {
@@ -137,6 +139,9 @@ pub struct Session<W: Write + Seek> {
     pub controller: Controller,
     recorder: Option<Recorder<W>>,
     ticks: u64,
+    timing: Timing,
+    /// The last tick's compute, until its command's write time comes ([`Session::command_written`]).
+    last_compute: Option<(u64, Phases, Duration)>,
 }
 
 impl<W: Write + Seek> Session<W> {
@@ -156,6 +161,8 @@ impl<W: Write + Seek> Session<W> {
             controller: Controller::new(setup, decoded),
             recorder,
             ticks: 0,
+            timing: Timing::default(),
+            last_compute: None,
         })
     }
 
@@ -195,6 +202,50 @@ impl<W: Write + Seek> Session<W> {
     pub fn tick(&mut self, t_ns: u64) -> Result<Tick, SessionError> {
         let tick = self.controller.tick(seconds(t_ns));
         self.ticks += 1;
+        let recording = Instant::now();
+        self.record_tick(t_ns, &tick)?;
+        let record = recording.elapsed();
+        self.timing.add(tick.phases, record);
+        self.last_compute = Some((t_ns, tick.phases, record));
+        Ok(tick)
+    }
+
+    /// The run's timing so far ([`crate::timing`]).
+    pub fn timing(&self) -> &Timing {
+        &self.timing
+    }
+
+    /// On the robot: the last tick's command was written to the base at `written_ns` (the loop's clock). Adds
+    /// the scan-to-command latency and records the tick's `/timing` (only real runs call this: the emulators'
+    /// lockstep recordings stay the same bytes for the same seed).
+    pub fn command_written(&mut self, written_ns: u64) -> Result<(), SessionError> {
+        let Some((t_ns, phases, record)) = self.last_compute.take() else {
+            return Ok(());
+        };
+        let latency = self
+            .controller
+            .latest_scan_arrival()
+            .map(|arrived| Duration::from_secs_f64((seconds(written_ns) - arrived).max(0.0)));
+        if let Some(l) = latency {
+            self.timing.scan_to_command.add(l);
+        }
+        if let Some(r) = self.recorder.as_mut() {
+            let us = |d: Duration| d.as_secs_f64() * 1e6;
+            r.write(
+                "/timing",
+                &topics::TIMING,
+                t_ns,
+                &json!({ "timestamp": topics::time(t_ns), "perception_us": us(phases.perception),
+                    "policy_us": us(phases.policy), "filters_us": us(phases.filters), "record_us": us(record),
+                    "compute_us": us(phases.perception + phases.policy + phases.filters + record),
+                    "written_after_tick_us": (written_ns.saturating_sub(t_ns)) as f64 / 1e3,
+                    "scan_to_command_ms": latency.map(|l| l.as_secs_f64() * 1e3) }),
+            )?;
+        }
+        Ok(())
+    }
+
+    fn record_tick(&mut self, t_ns: u64, tick: &Tick) -> Result<(), SessionError> {
         if let Some(r) = self.recorder.as_mut() {
             let ts = topics::time(t_ns);
             let stopped = tick.stopped.as_ref().map(|s| format!("{s:?}"));
@@ -278,7 +329,7 @@ impl<W: Write + Seek> Session<W> {
                 r.flush()?;
             }
         }
-        Ok(tick)
+        Ok(())
     }
 
     /// Writes `value` on `topic` when recording (a simulator's ground truth beside the run's own topics; replay
@@ -297,8 +348,12 @@ impl<W: Write + Seek> Session<W> {
     }
 
     /// Completes the recording.
+    /// On a real run (when commands' write times were given), the timing's summary goes in as `rpl.timing`.
     pub fn finish(self) -> Result<(), SessionError> {
-        if let Some(r) = self.recorder {
+        if let Some(mut r) = self.recorder {
+            if self.timing.scan_to_command.count() > 0 {
+                r.metadata("rpl.timing", self.timing.metadata())?;
+            }
             r.finish()?;
         }
         Ok(())

@@ -134,6 +134,27 @@ fn a_run_over_pseudo_terminals_drives_stops_on_ctrl_c_and_replays() {
         .filter(|m| m.channel.topic == "/observation")
         .count();
     assert!(observations > 0, "the policy never ran");
+    // Every period's timing: its compute and, once a scan has come, the scan-to-command latency; the run's
+    // summary on stderr and in the recording's metadata.
+    let timing: Vec<serde_json::Value> = mcap::MessageStream::new(&rec)
+        .unwrap()
+        .filter_map(Result::ok)
+        .filter(|m| m.channel.topic == "/timing")
+        .map(|m| serde_json::from_slice(&m.data).unwrap())
+        .collect();
+    assert!(timing.len() >= 20, "{} /timing messages", timing.len());
+    assert!(timing.iter().all(|t| t["compute_us"].as_f64().is_some_and(|c| c > 0.0)));
+    let latencies: Vec<f64> = timing.iter().filter_map(|t| t["scan_to_command_ms"].as_f64()).collect();
+    assert!(
+        latencies.len() >= 10 && latencies.iter().all(|&l| (0.0..1000.0).contains(&l)),
+        "{latencies:?}"
+    );
+    assert!(
+        err.contains("control period compute over") && err.contains("scan to command over"),
+        "{err}"
+    );
+    let summary = mcap::Summary::read(&rec).unwrap().unwrap();
+    assert!(summary.metadata_indexes.iter().any(|m| m.name == "rpl.timing"));
     // `RPL_WRITE_FIXTURE=PATH` keeps the recording (this is how tests/fixtures/pty_run.mcap was made).
     if let Some(path) = std::env::var_os("RPL_WRITE_FIXTURE") {
         std::fs::copy(&recording, path).unwrap();

@@ -88,6 +88,26 @@ pub fn run<W: Write + Seek>(scenario: &Scenario<'_>, record: Option<W>) -> Resul
     })?
 }
 
+/// Runs `scenario` as [`run`] does, recording to `record`, and returns the timing of its control periods (no
+/// drawing): the control period's bench (`cargo bench -p rpl-tools --bench control_period`).
+pub fn run_timed<W: Write + Seek>(
+    scenario: &Scenario<'_>,
+    record: Option<W>,
+) -> Result<(Report, rpl_runtime::timing::Timing), String> {
+    with_world(scenario, |world, _, max_seconds| {
+        let options = Options {
+            policy: scenario.policy.to_vec(),
+            seed: derive(scenario.seed, scenario.episode, DEVICES),
+            max_seconds,
+            uwb_sigma: scenario.uwb_sigma,
+            filter: scenario.filter,
+            filters_see: scenario.filters_see,
+            measure_tracks: scenario.measure_tracks,
+        };
+        lockstep::run_timed(world, &options, record).map_err(|e| e.to_string())
+    })?
+}
+
 /// Serves `scenario`'s devices in real time; `ready` gets the `rpl-robot run` command line that drives them.
 pub fn serve(scenario: &Scenario<'_>, stop: &AtomicBool, ready: impl FnOnce(&str)) -> Result<Served, String> {
     with_world(scenario, |world, _, max_seconds| {

@@ -83,6 +83,11 @@ pub const TICK: Schema = schema!(
     "rpl.Tick",
     r#"{"timestamp":{"type":"object"},"t":{"type":"number"},"stopped":{"type":["string","null"]}}"#
 );
+/// One control period's timing on the robot (wall clock, microseconds; the scan-to-command latency in ms).
+pub const TIMING: Schema = schema!(
+    "rpl.Timing",
+    r#"{"timestamp":{"type":"object"},"perception_us":{"type":"number"},"policy_us":{"type":"number"},"filters_us":{"type":"number"},"record_us":{"type":"number"},"compute_us":{"type":"number"},"written_after_tick_us":{"type":"number"},"scan_to_command_ms":{"type":["number","null"]}}"#
+);
 
 /// The JSON Schema of a Foxglove time, for readers that want it.
 pub const TIME_SCHEMA: &str = TIME;

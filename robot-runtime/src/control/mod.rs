@@ -44,6 +44,7 @@ use people::People;
 use rpl_core::observation::{nearest_pedestrians, Layout, Observation, ObstacleFeatures, PedestrianSlots};
 use rpl_core::policy::{self, LstmState};
 use rpl_core::{Action, Point, Polar};
+use std::time::Instant;
 
 /// The three serial devices.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -165,6 +166,8 @@ pub struct Tick {
     pub command: Command,
     /// Set once the robot has stopped.
     pub stopped: Option<StopReason>,
+    /// How long the tick's phases took (wall clock; never part of a replay's comparison).
+    pub phases: crate::timing::Phases,
 }
 
 /// The control loop's state.
@@ -225,6 +228,11 @@ impl Controller {
         self.inputs.raw_scan.as_ref().map(|(s, v)| (*s, v.as_slice()))
     }
 
+    /// When the newest complete scan arrived (s on the loop's clock), for the scan-to-command latency.
+    pub fn latest_scan_arrival(&self) -> Option<f64> {
+        self.inputs.scan.as_ref().map(|s| s.0)
+    }
+
     /// The odometry pose (odometry frame: the robot's pose at start is the origin).
     pub fn odometry_pose(&self) -> rpl_core::Pose {
         self.inputs.odometry.pose()
@@ -281,6 +289,9 @@ impl Controller {
     pub fn tick(&mut self, t: f64) -> Tick {
         let params = self.policy.params;
         let mut observation = None;
+        // When perception ended and the policy's step did (the filters run after it).
+        let started = Instant::now();
+        let (mut perceived, mut decided) = (None, None);
         let target = if self.stopped.is_some() {
             Action::STOP
         } else if let Some(why) = self.inputs.stale(t, &self.setup) {
@@ -373,7 +384,9 @@ impl Controller {
                                     ),
                                 };
                                 observation = Some(o);
+                                perceived = Some(Instant::now());
                                 let wanted = policy::step(&self.policy.weights, &mut self.lstm, &o).clamped(&params);
+                                decided = Some(Instant::now());
                                 let goal_odom = || odom.to_world(pose.to_local(g));
                                 let at = filters::Situation {
                                     params: &params,
@@ -400,6 +413,14 @@ impl Controller {
                 _ => Action::STOP,
             }
         };
+        let done = Instant::now();
+        let perceived = perceived.unwrap_or(done);
+        let decided = decided.unwrap_or(perceived);
+        let phases = crate::timing::Phases {
+            perception: perceived - started,
+            policy: decided - perceived,
+            filters: done - decided,
+        };
         // A stop is commanded at once (the base brakes as hard as it can); driving obeys the base's limits.
         self.action = if self.stopped.is_some() {
             Action::STOP
@@ -414,6 +435,7 @@ impl Controller {
             action: self.action,
             command,
             stopped: self.stopped.clone(),
+            phases,
         }
     }
 }

@@ -197,6 +197,16 @@ pub fn setup<W: World>(world: &W, filter: Filter) -> Setup {
 /// stops the robot, or `options.max_seconds`; records the run to `record` (replayable by `rpl-robot replay`,
 /// with the world's truth on `/sim/truth`).
 pub fn run<W: World, R: Write + Seek>(world: &mut W, options: &Options, record: Option<R>) -> Result<Report, RigError> {
+    run_timed(world, options, record).map(|(report, _)| report)
+}
+
+/// [`run`], and the timing of its control periods (wall clock: the compute only, no serial latency in
+/// lockstep; the control period's bench, `rpl-tools`' `control_period`).
+pub fn run_timed<W: World, R: Write + Seek>(
+    world: &mut W,
+    options: &Options,
+    record: Option<R>,
+) -> Result<(Report, crate::timing::Timing), RigError> {
     // Port as usize indexes `links`: keep the order of the enum.
     let links = [
         Link::open(Port::Laser)?,
@@ -305,8 +315,9 @@ pub fn run<W: World, R: Write + Seek>(world: &mut W, options: &Options, record: 
             bench.device_sends(*port, t_ns, bytes)?;
         }
     }
+    let timing = bench.session.timing().clone();
     bench.session.finish()?;
-    Ok(report)
+    Ok((report, timing))
 }
 
 /// Each confirmed track of `controller` with a true person within [`Truth::MATCH`] of it, against that person
