@@ -12,7 +12,7 @@
 //! | `K` | device | - | done |
 //! | `I` | host | - | which policy: answered `I` with the policy file's CRC-32 (u32) and its format (u8: 0 f32, 1 Q15) |
 //! | `S` | host | - | resources: answered `S` with the deepest stack use since start (u32 bytes) |
-//! | `E` | device | u8 | the last frame was refused: 1 bad checksum, 2 wrong length for its kind, 3 unknown kind |
+//! | `E` | device | u8 | the last frame was refused: 1 bad checksum, 2 wrong length for its kind, 3 unknown kind, 4 a NaN or infinite value |
 //! | `Q` | host | - | (emulator builds only) end the program |
 //!
 //! [`Decoder`] finds frames in any byte stream: it skips bytes until a sync pair, and after a bad checksum

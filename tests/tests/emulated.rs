@@ -24,6 +24,7 @@ fn scenario<'a>(scene: &str, data: Option<&'a Path>, mode: Mode, seed: u64, epis
         filter: Filter::OrcaSearch,
         filters_see: rpl_runtime::emulate::lockstep::FiltersSee::Tracker,
         measure_tracks: false,
+        faults: Vec::new(),
     }
 }
 

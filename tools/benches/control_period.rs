@@ -46,6 +46,7 @@ fn main() {
             filter: Filter::OrcaSearch,
             filters_see: Default::default(),
             measure_tracks: false,
+            faults: Vec::new(),
         };
         let recording = std::io::Cursor::new(Vec::new());
         match run_timed(&scenario, Some(recording)) {

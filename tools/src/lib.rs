@@ -12,6 +12,8 @@
 //!   the one place the trainer and the robot meet.
 //! - [`robot_sim`] (feature `sim`, on by default): the robot's runtime against emulated devices in
 //!   rpl-train's world.
+//! - [`soak`] (feature `sim`): run after run of the runtime against the emulated devices with faults injected,
+//!   each replayed and its stop checked against its faults.
 
 pub mod bake;
 pub mod decode;
@@ -24,3 +26,5 @@ pub mod mcapinfo;
 pub mod quant;
 #[cfg(feature = "sim")]
 pub mod robot_sim;
+#[cfg(feature = "sim")]
+pub mod soak;

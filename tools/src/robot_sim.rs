@@ -39,9 +39,25 @@ pub struct Scenario<'p> {
     pub filters_see: lockstep::FiltersSee,
     /// Research: measure the runtime's tracks against the truth (`--track-errors`).
     pub measure_tracks: bool,
+    /// Faults injected between the devices and the runtime (`rpl-tools soak`; empty for `sim`).
+    pub faults: Vec<rpl_runtime::emulate::faults::Fault>,
 }
 
 /// The scenario's episode in its simulator, handed to `f` with the scene and its time limit (s).
+/// The lockstep run's options for `scenario`.
+fn options(scenario: &Scenario<'_>, max_seconds: f64) -> Options {
+    Options {
+        policy: scenario.policy.to_vec(),
+        seed: derive(scenario.seed, scenario.episode, DEVICES),
+        max_seconds,
+        uwb_sigma: scenario.uwb_sigma,
+        filter: scenario.filter,
+        filters_see: scenario.filters_see,
+        measure_tracks: scenario.measure_tracks,
+        faults: scenario.faults.clone(),
+    }
+}
+
 fn with_world<T>(
     scenario: &Scenario<'_>,
     f: impl FnOnce(&mut EmulatedWorld<'_, '_>, &Scene, f64) -> T,
@@ -62,16 +78,7 @@ fn with_world<T>(
 /// SVG (the robot's true path among the people, like the paper's Fig. 4).
 pub fn run<W: Write + Seek>(scenario: &Scenario<'_>, record: Option<W>) -> Result<(Report, String), String> {
     with_world(scenario, |world, scene, max_seconds| {
-        let options = Options {
-            policy: scenario.policy.to_vec(),
-            seed: derive(scenario.seed, scenario.episode, DEVICES),
-            max_seconds,
-            uwb_sigma: scenario.uwb_sigma,
-            filter: scenario.filter,
-            filters_see: scenario.filters_see,
-            measure_tracks: scenario.measure_tracks,
-        };
-        let report = lockstep::run(world, &options, record).map_err(|e| e.to_string())?;
+        let report = lockstep::run(world, &options(scenario, max_seconds), record).map_err(|e| e.to_string())?;
         let title = format!(
             "{} / rpl-robot on emulated devices / seed {} episode {}: {}",
             scene.name,
@@ -95,16 +102,7 @@ pub fn run_timed<W: Write + Seek>(
     record: Option<W>,
 ) -> Result<(Report, rpl_runtime::timing::Timing), String> {
     with_world(scenario, |world, _, max_seconds| {
-        let options = Options {
-            policy: scenario.policy.to_vec(),
-            seed: derive(scenario.seed, scenario.episode, DEVICES),
-            max_seconds,
-            uwb_sigma: scenario.uwb_sigma,
-            filter: scenario.filter,
-            filters_see: scenario.filters_see,
-            measure_tracks: scenario.measure_tracks,
-        };
-        lockstep::run_timed(world, &options, record).map_err(|e| e.to_string())
+        lockstep::run_timed(world, &options(scenario, max_seconds), record).map_err(|e| e.to_string())
     })?
 }
 

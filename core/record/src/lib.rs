@@ -83,6 +83,12 @@ pub const TICK: Schema = schema!(
     "rpl.Tick",
     r#"{"timestamp":{"type":"object"},"t":{"type":"number"},"stopped":{"type":["string","null"]}}"#
 );
+/// A fault injected by the emulators (the soak), when it took effect: its kind and numbers.
+pub const FAULT: Schema = schema!(
+    "rpl.Fault",
+    r#"{"timestamp":{"type":"object"},"fault":{"type":"string"}}"#
+);
+
 /// One control period's timing on the robot (wall clock, microseconds; the scan-to-command latency in ms).
 pub const TIMING: Schema = schema!(
     "rpl.Timing",

@@ -459,16 +459,17 @@ impl HumanParams {
             return wanted;
         }
         let speed = preferred.x.hypot(preferred.y);
-        if self.avoid == Avoidance::SocialForce {
-            // The walking direction is the wanted one (as the baseline social force's, `crowd_fit`).
-            let e = if speed > 0.0 {
-                Point::new(preferred.x / speed, preferred.y / speed)
-            } else {
-                Point::default()
-            };
-            let mut v = wanted;
-            for o in aware {
-                let f = social_force(
+        // The force rules: each aware person's push added to the wanted velocity, within the speed a person
+        // steps aside at.
+        let force = |o: &Neighbour| match self.avoid {
+            Avoidance::SocialForce => {
+                // The walking direction is the wanted one (as the baseline social force's, `crowd_fit`).
+                let e = if speed > 0.0 {
+                    Point::new(preferred.x / speed, preferred.y / speed)
+                } else {
+                    Point::default()
+                };
+                social_force(
                     here,
                     e,
                     o.position,
@@ -476,23 +477,22 @@ impl HumanParams {
                     self.force,
                     self.force_range,
                     self.horizon,
-                );
-                v = Point::new(v.x + f.x * dt, v.y + f.y * dt);
+                )
             }
-            return cap_speed(v, step_aside_speed(speed));
-        }
-        if self.avoid == Avoidance::TimeToCollision {
+            _ => ttc_force(
+                here,
+                velocity,
+                o.position,
+                o.velocity,
+                self.clearance,
+                self.force,
+                self.horizon,
+            ),
+        };
+        if self.avoid != Avoidance::Orca {
             let mut v = wanted;
             for o in aware {
-                let f = ttc_force(
-                    here,
-                    velocity,
-                    o.position,
-                    o.velocity,
-                    self.clearance,
-                    self.force,
-                    self.horizon,
-                );
+                let f = force(o);
                 v = Point::new(v.x + f.x * dt, v.y + f.y * dt);
             }
             return cap_speed(v, step_aside_speed(speed));

@@ -41,6 +41,9 @@ pub struct Options {
     pub filters_see: FiltersSee,
     /// Research: measure the tracker against the truth every period ([`Report::track_errors`]).
     pub measure_tracks: bool,
+    /// Faults injected between the devices and the runtime (the soak; empty: none), on the devices' clock
+    /// from the world's start.
+    pub faults: Vec<super::faults::Fault>,
 }
 
 /// What the runtime's safety filters are told of the people in an emulated run.
@@ -81,6 +84,10 @@ pub struct Report {
     /// error of the track's velocity (m/s; research, with [`Options::measure_tracks`], `rpl-tools sim
     /// --track-errors`; empty otherwise).
     pub track_errors: Vec<TrackError>,
+    /// The faults that took effect ([`Options::faults`]), at the devices' time they did.
+    pub faults: Vec<super::faults::Fault>,
+    /// When the world started moving (ms on the devices' clock; faults count from there).
+    pub world_start_ms: Option<u64>,
 }
 
 /// A confirmed track's velocity against its person's ([`Report::track_errors`]).
@@ -241,11 +248,33 @@ pub fn run_timed<W: World, R: Write + Seek>(
         nearest_person: f32::INFINITY,
         goal_distance: start.position().distance(world.goal()),
         track_errors: Vec::new(),
+        faults: Vec::new(),
+        world_start_ms: None,
     };
     let max_ms = (options.max_seconds.max(0.0) * 1000.0) as u64;
+    let mut injector = super::faults::Injector::new(Vec::new(), options.seed);
     loop {
+        if report.world_start_ms.is_some() {
+            // The faults are scheduled from the world's start; the injector runs on the devices' clock. Each is
+            // recorded on `/sim/fault` as it takes effect, so the recording explains the stop it causes.
+            let before = injector.applied.len();
+            injector.advance(bench.devices.t_ms() + 10);
+            for f in &injector.applied[before..] {
+                let t_ns = (f.at_ms.max(bench.devices.t_ms()) + injector.clock_offset_ms()) * MS;
+                bench.session.annotate(
+                    "/sim/fault",
+                    &topics::FAULT,
+                    t_ns,
+                    &json!({ "timestamp": topics::time(t_ns), "fault": format!("{:?}", f.kind) }),
+                )?;
+            }
+            if let Some(beams) = injector.take_laser_errors() {
+                bench.devices.corrupt_next_scan(beams);
+            }
+        }
         let step = bench.devices.advance(world);
-        let t_ns = step.t_ms * MS;
+        // The runtime's clock: the devices' plus any jump injected.
+        let t_ns = (step.t_ms + injector.clock_offset_ms()) * MS;
         let pose = bench.devices.robot();
         if step.period {
             if let Some(why) = step.world_end {
@@ -261,6 +290,9 @@ pub fn run_timed<W: World, R: Write + Seek>(
                 report.world_end = Some(why);
             } else if step.t_ms >= max_ms {
                 bench.session.stop(t_ns, "the emulated run's time limit".into())?;
+            } else if let Some(port) = injector.take_lost() {
+                // As `drive` does when a port's reader thread reports it lost.
+                bench.session.stop(t_ns, super::faults::lost(port))?;
             }
             record_truth(&mut bench.session, world, pose, t_ns)?;
             for p in world.people() {
@@ -300,6 +332,16 @@ pub fn run_timed<W: World, R: Write + Seek>(
             if !bench.devices.world_started() && tick.observation.is_some() {
                 bench.devices.start_world();
                 report.warm_up = step.t_ms as f64 / 1000.0;
+                report.world_start_ms = Some(step.t_ms);
+                let faults = options
+                    .faults
+                    .iter()
+                    .map(|f| super::faults::Fault {
+                        at_ms: f.at_ms + step.t_ms,
+                        kind: f.kind.clone(),
+                    })
+                    .collect();
+                injector = super::faults::Injector::new(faults, options.seed);
             }
             for (port, bytes) in &tick.send {
                 bench.host_sends(*port, t_ns, bytes)?;
@@ -311,10 +353,22 @@ pub fn run_timed<W: World, R: Write + Seek>(
                 break;
             }
         }
+        // In the devices' order (without faults, exactly what they sent), then what a delay releases on a port
+        // that sent nothing now.
         for (port, bytes) in &step.sends {
-            bench.device_sends(*port, t_ns, bytes)?;
+            for chunk in injector.pass(*port, step.t_ms, bytes) {
+                bench.device_sends(*port, t_ns, &chunk)?;
+            }
+        }
+        for port in [Port::Laser, Port::Base, Port::Uwb] {
+            if step.sends.iter().all(|(p, _)| *p != port) {
+                for chunk in injector.release(port, step.t_ms) {
+                    bench.device_sends(port, t_ns, &chunk)?;
+                }
+            }
         }
     }
+    report.faults = std::mem::take(&mut injector.applied);
     let timing = bench.session.timing().clone();
     bench.session.finish()?;
     Ok((report, timing))

@@ -14,6 +14,7 @@
 
 pub mod base;
 pub mod dwm;
+pub mod faults;
 pub mod lockstep;
 pub mod realtime;
 pub mod rig;

@@ -97,6 +97,8 @@ pub struct Devices {
     ranges: Box<[f32; N_BEAMS]>,
     started: bool,
     t_ms: u64,
+    /// The next scan's first so many steps report error code 1 (a fault, `super::faults`).
+    corrupt_next_scan: Option<usize>,
 }
 
 /// What one 10 ms step of the schedule gave.
@@ -124,6 +126,7 @@ impl Devices {
             ranges: Box::new([f32::INFINITY; N_BEAMS]),
             started: false,
             t_ms: 0,
+            corrupt_next_scan: None,
         }
     }
 
@@ -140,6 +143,16 @@ impl Devices {
     /// and nothing is judged, while the runtime starts its devices).
     pub fn start_world(&mut self) {
         self.started = true;
+    }
+
+    /// The next scan's first `beams` steps report error code 1 (a fault, `super::faults`).
+    pub fn corrupt_next_scan(&mut self, beams: usize) {
+        self.corrupt_next_scan = Some(beams);
+    }
+
+    /// The devices' clock (ms since start).
+    pub fn t_ms(&self) -> u64 {
+        self.t_ms
     }
 
     pub fn world_started(&self) -> bool {
@@ -199,6 +212,10 @@ impl Devices {
                 let sigma = 0.005 * r.max(1.0);
                 let n: f32 = StandardNormal.sample(&mut self.laser_noise);
                 *r += sigma * n;
+            }
+            if let Some(beams) = self.corrupt_next_scan.take() {
+                // 1 mm: below the URG-04LX's 20 mm, read as error code 1.
+                self.ranges[..beams.min(N_BEAMS)].fill(0.001);
             }
             let scan = self.urg.scan((t & 0xFF_FFFF) as u32, &self.ranges);
             step.sends.push((Port::Laser, scan));

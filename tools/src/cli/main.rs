@@ -69,6 +69,30 @@ enum Command {
     /// an episode of the simulator, on a simulated clock; the recording replays with `rpl-robot replay`.
     #[cfg(feature = "sim")]
     Sim(Box<sim::SimArgs>),
+    /// The soak: run after run of the robot's runtime against the emulated devices in the corridor with faults
+    /// injected on a seeded schedule (garbage, cut, repeated and delayed frames, silent devices, laser error
+    /// codes, clock jumps, lost ports); each run replayed and its stop checked against its faults
+    /// (docs/soak.md). Fails unless every run passes.
+    #[cfg(feature = "sim")]
+    Soak {
+        /// Control periods to run (36,000: one simulated hour).
+        #[arg(long, default_value_t = 36_000)]
+        periods: u64,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// A fault to carry on through every this many ms on average.
+        #[arg(long, default_value_t = 1500)]
+        every_ms: u64,
+        /// The share of runs given one fault that must stop the robot.
+        #[arg(long, default_value_t = 0.5)]
+        stop_share: f64,
+        /// Print the report as JSON.
+        #[arg(long)]
+        json: bool,
+        /// Write every run's recording into this directory (run-K.mcap).
+        #[arg(long)]
+        keep: Option<std::path::PathBuf>,
+    },
     /// Policy files.
     Weights {
         #[command(subcommand)]
@@ -187,6 +211,53 @@ fn run(cli: Cli) -> Result<(), String> {
         }
         #[cfg(feature = "sim")]
         Command::Sim(args) => sim::run(*args),
+        #[cfg(feature = "sim")]
+        Command::Soak {
+            periods,
+            seed,
+            every_ms,
+            stop_share,
+            json,
+            keep,
+        } => {
+            if let Some(dir) = &keep {
+                std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+            }
+            if !(0.0..=1.0).contains(&stop_share) {
+                return Err("--stop-share must be between 0 and 1".into());
+            }
+            let options = rpl_tools::soak::SoakOptions {
+                periods,
+                seed,
+                every_ms: every_ms.max(100),
+                stop_share,
+                keep,
+            };
+            let bar = indicatif::ProgressBar::new(periods);
+            let started = std::time::Instant::now();
+            let r = rpl_tools::soak::soak(&options, |done| bar.set_position(done.min(periods)))?;
+            bar.finish_and_clear();
+            if json {
+                emit(&serde_json::to_string_pretty(&r).map_err(|e| e.to_string())?);
+            } else {
+                emit(&format!(
+                    "{} runs, {} control periods ({:.1} simulated hours) in {:.0} s; replays identical {}/{}, stops as their faults call for {}/{}",
+                    r.runs, r.periods, r.periods as f64 / 36_000.0, started.elapsed().as_secs_f64(),
+                    r.replays_identical, r.runs, r.as_expected, r.runs
+                ));
+                emit(&format!("faults: {:?}", r.faults));
+                emit(&format!("stops: {:?}", r.stops));
+                emit(&format!("resident memory (runs done, KiB): {:?}", r.rss_kib));
+                for f in &r.failures {
+                    emit(&format!("FAILED {f}"));
+                }
+            }
+            if r.passed() {
+                Ok(())
+            } else {
+                Err(format!("the soak failed in {} of {} runs", r.failures.len(), r.runs))
+            }
+        }
         Command::Weights {
             command: WeightsCommand::Q15Error { policy, recordings },
         } => {

@@ -97,6 +97,7 @@ pub fn run(args: SimArgs) -> Result<(), String> {
         filter,
         filters_see,
         measure_tracks: track_errors.is_some(),
+        faults: Vec::new(),
     };
     if serve {
         let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
