@@ -237,7 +237,7 @@ impl<W: Write + Seek> Session<W> {
                 t_ns,
                 &json!({ "timestamp": topics::time(t_ns), "perception_us": us(phases.perception),
                     "policy_us": us(phases.policy), "filters_us": us(phases.filters), "record_us": us(record),
-                    "compute_us": us(phases.perception + phases.policy + phases.filters + record),
+                    "compute_us": us(phases.total() + record),
                     "written_after_tick_us": (written_ns.saturating_sub(t_ns)) as f64 / 1e3,
                     "scan_to_command_ms": latency.map(|l| l.as_secs_f64() * 1e3) }),
             )?;

@@ -13,7 +13,6 @@ pub struct Histogram {
     counts: [u32; Histogram::BINS],
     count: u64,
     max: Duration,
-    sum: Duration,
 }
 
 impl Default for Histogram {
@@ -22,7 +21,6 @@ impl Default for Histogram {
             counts: [0; Histogram::BINS],
             count: 0,
             max: Duration::ZERO,
-            sum: Duration::ZERO,
         }
     }
 }
@@ -50,7 +48,6 @@ impl Histogram {
         self.counts[Self::bin(d)] += 1;
         self.count += 1;
         self.max = self.max.max(d);
-        self.sum += d;
     }
 
     pub fn count(&self) -> u64 {
@@ -64,19 +61,10 @@ impl Histogram {
         }
         self.count += other.count;
         self.max = self.max.max(other.max);
-        self.sum += other.sum;
     }
 
     pub fn max(&self) -> Duration {
         self.max
-    }
-
-    pub fn mean(&self) -> Duration {
-        if self.count == 0 {
-            Duration::ZERO
-        } else {
-            self.sum / self.count as u32
-        }
     }
 
     /// The `q` quantile (0 to 1): the upper edge of the bin holding it, never above the largest value.
@@ -118,6 +106,13 @@ pub struct Phases {
     pub filters: Duration,
 }
 
+impl Phases {
+    /// The three phases together.
+    pub fn total(&self) -> Duration {
+        self.perception + self.policy + self.filters
+    }
+}
+
 /// Every control period's timing over a run.
 #[derive(Clone, Debug, Default)]
 pub struct Timing {
@@ -139,8 +134,7 @@ impl Timing {
         self.policy.add(phases.policy);
         self.filters.add(phases.filters);
         self.record.add(record);
-        self.compute
-            .add(phases.perception + phases.policy + phases.filters + record);
+        self.compute.add(phases.total() + record);
     }
 
     /// Adds every tick of `other`.

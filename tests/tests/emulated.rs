@@ -11,20 +11,12 @@ use std::path::Path;
 
 fn scenario<'a>(scene: &str, data: Option<&'a Path>, mode: Mode, seed: u64, episode: u64) -> Scenario<'a> {
     Scenario {
-        scene: scene.into(),
         data,
         config: EpisodeConfig {
             mode,
             ..EpisodeConfig::default()
         },
-        seed,
-        episode,
-        policy: rpl_core::SHIPPED_POLICY,
-        uwb_sigma: 0.05,
-        filter: Filter::OrcaSearch,
-        filters_see: rpl_runtime::emulate::lockstep::FiltersSee::Tracker,
-        measure_tracks: false,
-        faults: Vec::new(),
+        ..Scenario::shipped(scene, seed, episode)
     }
 }
 

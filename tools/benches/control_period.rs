@@ -5,7 +5,6 @@
 //!
 //! cargo bench -p rpl-tools --bench control_period [-- EPISODES]
 
-use rpl_runtime::control::Filter;
 use rpl_runtime::timing::Timing;
 use rpl_tools::robot_sim::{run_timed, Scenario};
 
@@ -35,19 +34,7 @@ fn main() {
     let episodes: u64 = std::env::args().skip(1).find_map(|a| a.parse().ok()).unwrap_or(20);
     let mut all = Timing::default();
     for episode in 0..episodes {
-        let scenario = Scenario {
-            scene: "corridor".into(),
-            data: None,
-            config: rpl_train::scene::EpisodeConfig::default(),
-            seed: 1,
-            episode,
-            policy: rpl_core::SHIPPED_POLICY,
-            uwb_sigma: 0.05,
-            filter: Filter::OrcaSearch,
-            filters_see: Default::default(),
-            measure_tracks: false,
-            faults: Vec::new(),
-        };
+        let scenario = Scenario::shipped("corridor", 1, episode);
         let recording = std::io::Cursor::new(Vec::new());
         match run_timed(&scenario, Some(recording)) {
             Ok((_, timing)) => all.merge(&timing),

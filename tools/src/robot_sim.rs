@@ -44,6 +44,27 @@ pub struct Scenario<'p> {
 }
 
 /// The scenario's episode in its simulator, handed to `f` with the scene and its time limit (s).
+impl Scenario<'static> {
+    /// Episode `episode` of `seed` in `scene` (an embedded one, or give `data`) as `rpl-robot` runs by default:
+    /// the shipped policy behind both filters, the filters seeing the tracker, the DWM1001's 5 cm noise, no
+    /// faults.
+    pub fn shipped(scene: &str, seed: u64, episode: u64) -> Self {
+        Scenario {
+            scene: scene.into(),
+            data: None,
+            config: EpisodeConfig::default(),
+            seed,
+            episode,
+            policy: rpl_core::SHIPPED_POLICY,
+            uwb_sigma: 0.05,
+            filter: Filter::OrcaSearch,
+            filters_see: lockstep::FiltersSee::Tracker,
+            measure_tracks: false,
+            faults: Vec::new(),
+        }
+    }
+}
+
 /// The lockstep run's options for `scenario`.
 fn options(scenario: &Scenario<'_>, max_seconds: f64) -> Options {
     Options {

@@ -5,7 +5,7 @@
 //! bound, or, with only faults to carry on through, no stale-input or lost-port stop at all.
 
 use crate::robot_sim::{run_timed, Scenario};
-use rpl_runtime::control::{Filter, StopReason, Timeouts};
+use rpl_runtime::control::{StopReason, Timeouts};
 use rpl_runtime::emulate::faults::{self, Expected, Fault};
 use rpl_runtime::session::replay;
 use std::collections::BTreeMap;
@@ -132,17 +132,8 @@ pub fn soak(options: &SoakOptions, mut progress: impl FnMut(u64)) -> Result<Soak
     while report.periods < options.periods {
         let run_seed = options.seed.wrapping_mul(1_000_003).wrapping_add(k);
         let scenario = Scenario {
-            scene: "corridor".into(),
-            data: None,
-            config: rpl_train::scene::EpisodeConfig::default(),
-            seed: options.seed,
-            episode: k,
-            policy: rpl_core::SHIPPED_POLICY,
-            uwb_sigma: 0.05,
-            filter: Filter::OrcaSearch,
-            filters_see: Default::default(),
-            measure_tracks: false,
             faults: faults::schedule(run_seed, 500, 120_000, options.every_ms, options.stop_share, 8_000, &to),
+            ..Scenario::shipped("corridor", options.seed, k)
         };
         let mut recording = std::io::Cursor::new(Vec::new());
         let (run, _) = run_timed(&scenario, Some(&mut recording))?;

@@ -62,6 +62,17 @@ pub struct Timeouts {
     pub uwb: f64,
 }
 
+impl Timeouts {
+    /// The timeout of `port`'s input (s).
+    pub fn of(&self, port: Port) -> f64 {
+        match port {
+            Port::Laser => self.laser,
+            Port::Base => self.base,
+            Port::Uwb => self.uwb,
+        }
+    }
+}
+
 impl Default for Timeouts {
     fn default() -> Self {
         Timeouts {

@@ -60,14 +60,7 @@ impl Fault {
     /// the robot for that input; one shorter than it does not (within a margin of one period either way, so
     /// the schedule never draws a length near a timeout).
     pub fn expected(&self, to: &Timeouts) -> Expected {
-        let timeout_ms = |p: Port| {
-            (1000.0
-                * match p {
-                    Port::Laser => to.laser,
-                    Port::Base => to.base,
-                    Port::Uwb => to.uwb,
-                }) as u64
-        };
+        let timeout_ms = |p: Port| timeout_ms(to, p);
         let stale = |p: Port| match p {
             Port::Laser => StopReason::StaleLaser,
             Port::Base => StopReason::StaleBase,
@@ -95,6 +88,11 @@ impl Fault {
     }
 }
 
+/// `port`'s input timeout in ms.
+fn timeout_ms(to: &Timeouts, port: Port) -> u64 {
+    (1000.0 * to.of(port)) as u64
+}
+
 /// The reason a lost port is stopped for (as `drive` says it).
 pub fn lost(port: Port) -> String {
     format!("lost the {port:?} port: injected fault")
@@ -116,7 +114,6 @@ pub fn schedule(
     let ports = [Port::Laser, Port::Base, Port::Uwb];
     let mut faults = Vec::new();
     let mut at = from_ms;
-    let ms_of = |s: f64| (s * 1000.0) as u64;
     loop {
         at += rng.random_range(every_ms / 2..=every_ms * 3 / 2).max(100);
         if at >= until_ms {
@@ -124,14 +121,8 @@ pub fn schedule(
         }
         let port = ports[rng.random_range(0..3)];
         // Lengths well short of the port's timeout: by two periods (a laser silence can swallow two scans).
-        let short = |rng: &mut ChaCha8Rng, p: Port| {
-            let limit = ms_of(match p {
-                Port::Laser => to.laser,
-                Port::Base => to.base,
-                Port::Uwb => to.uwb,
-            });
-            rng.random_range(10..=limit.saturating_sub(200).max(20))
-        };
+        let short =
+            |rng: &mut ChaCha8Rng, p: Port| rng.random_range(10..=timeout_ms(to, p).saturating_sub(200).max(20));
         let kind = match rng.random_range(0..6) {
             0 => Kind::Garbage {
                 port,
@@ -157,13 +148,7 @@ pub fn schedule(
     if rng.random_bool(stop_share) && stop_by > from_ms + 1000 {
         let at_ms = rng.random_range(from_ms + 1000..stop_by);
         let port = ports[rng.random_range(0..3)];
-        let long = |p: Port| {
-            ms_of(match p {
-                Port::Laser => to.laser,
-                Port::Base => to.base,
-                Port::Uwb => to.uwb,
-            }) + 300
-        };
+        let long = |p: Port| timeout_ms(to, p) + 300;
         let kind = match rng.random_range(0..4) {
             0 => Kind::Silence { port, ms: long(port) },
             1 => Kind::Delay { port, ms: long(port) },
@@ -192,7 +177,7 @@ pub struct Injector {
     /// Per port: silent until, held until (ms), and the held chunks.
     silent_until: [u64; 3],
     held_until: [u64; 3],
-    held: [Vec<(u64, Vec<u8>)>; 3],
+    held: [Vec<Vec<u8>>; 3],
     /// One-shot faults waiting for the port's next chunk.
     next_chunk: Vec<Kind>,
     laser_errors: Option<usize>,
@@ -272,9 +257,9 @@ impl Injector {
             }
         }
         if t_ms < self.held_until[p] {
-            self.held[p].push((t_ms, chunk.clone()));
+            self.held[p].push(chunk.clone());
             if twice {
-                self.held[p].push((t_ms, chunk));
+                self.held[p].push(chunk);
             }
             return out;
         }
@@ -292,7 +277,7 @@ impl Injector {
         if t_ms < self.held_until[p] {
             return Vec::new();
         }
-        std::mem::take(&mut self.held[p]).into_iter().map(|(_, b)| b).collect()
+        std::mem::take(&mut self.held[p])
     }
 }
 
