@@ -1,5 +1,5 @@
 //! Episodes as MCAP files that Foxglove opens: the topics of [`rpl_record`] on the simulated clock
-//! (step k at k · 100 ms), in the world frame, with the map drawn once.
+//! (step k at k · 100 ms), in the world frame, with the map drawn once (on `/map`, latched for a live view).
 
 use crate::planner::Planner;
 use crate::rollout::{run_episode_observed, EpisodeLog};
@@ -42,7 +42,7 @@ pub fn record_episode<W: Write + Seek>(
         .collect();
     let map_line = json!({ "type": 2, "pose": topics::pose(0.0, 0.0, 0.0), "thickness": 0.03, "scale_invariant": false, "points": points, "color": topics::color(0.4, 0.4, 0.4, 1.0), "colors": [], "indices": [] });
     rec.write(
-        "/scene",
+        "/map",
         &topics::SCENE_UPDATE,
         0,
         &json!({ "deletions": [], "entities": [topics::entity(0, "world", "map", vec![], vec![], vec![map_line])] }),
@@ -140,7 +140,17 @@ mod tests {
         let count = |t: &str| msgs.iter().filter(|m| m.channel.topic == t).count();
         assert_eq!(count("/laser"), log.steps as usize);
         assert_eq!(count("/action"), log.steps as usize);
-        assert_eq!(count("/scene"), log.steps as usize + 1);
+        assert_eq!(count("/scene"), log.steps as usize);
+        assert_eq!(count("/map"), 1);
+        // A live view advertises these before the first message: every topic written is among them.
+        for m in &msgs {
+            let schema = m.channel.schema.as_ref().map(|s| s.name.as_str());
+            assert!(
+                topics::SIMULATOR_TOPICS.iter().any(|(t, s)| *t == m.channel.topic && s.map(|s| s.name) == schema),
+                "{} is not in SIMULATOR_TOPICS",
+                m.channel.topic
+            );
+        }
         let laser = msgs.iter().find(|m| m.channel.topic == "/laser").unwrap();
         assert_eq!(laser.channel.schema.as_ref().unwrap().name, "foxglove.LaserScan");
         let v: Value = serde_json::from_slice(&laser.data).unwrap();

@@ -147,16 +147,22 @@ pub struct Session<W: Write + Seek> {
 impl<W: Write + Seek> Session<W> {
     /// Starts a session with the policy file `policy` (its Params are the ones it was trained with).
     pub fn new(setup: Setup, policy: &[u8], record: Option<W>) -> Result<Self, SessionError> {
+        Self::with_live(setup, policy, record, None)
+    }
+
+    /// [`Session::new`], and every message of the recording also handed to a live view through `live`.
+    pub fn with_live(
+        setup: Setup,
+        policy: &[u8],
+        record: Option<W>,
+        live: Option<rpl_record::live::Tap>,
+    ) -> Result<Self, SessionError> {
         let decoded = Policy::decode(policy).map_err(SessionError::Policy)?;
-        let recorder = match record {
-            Some(w) => {
-                let mut r = Recorder::new(w)?;
-                r.metadata("rpl.setup", setup_metadata(&setup, decoded.checksum))?;
-                r.attach("policy.rplw", policy)?;
-                Some(r)
-            }
-            None => None,
-        };
+        let mut recorder = Recorder::open(record, live)?;
+        if let Some(r) = recorder.as_mut() {
+            r.metadata("rpl.setup", setup_metadata(&setup, decoded.checksum))?;
+            r.attach("policy.rplw", policy)?;
+        }
         Ok(Session {
             controller: Controller::new(setup, decoded),
             recorder,

@@ -41,6 +41,11 @@ pub struct Scenario<'p> {
     pub measure_tracks: bool,
     /// Faults injected between the devices and the runtime (`rpl-tools soak`; empty for `sim`).
     pub faults: Vec<rpl_runtime::emulate::faults::Fault>,
+    /// A live view's queue (`--live`): every recorded message also goes there.
+    pub live: Option<rpl_record::live::Tap>,
+    /// Run at this speed on the wall clock (simulated seconds per second; `--speed` with `--live`); None: as
+    /// fast as the CPU allows.
+    pub pace: Option<f64>,
 }
 
 /// The scenario's episode in its simulator, handed to `f` with the scene and its time limit (s).
@@ -61,6 +66,8 @@ impl Scenario<'static> {
             filters_see: lockstep::FiltersSee::Tracker,
             measure_tracks: false,
             faults: Vec::new(),
+            live: None,
+            pace: None,
         }
     }
 }
@@ -76,6 +83,8 @@ fn options(scenario: &Scenario<'_>, max_seconds: f64) -> Options {
         filters_see: scenario.filters_see,
         measure_tracks: scenario.measure_tracks,
         faults: scenario.faults.clone(),
+        live: scenario.live.clone(),
+        pace: scenario.pace,
     }
 }
 

@@ -7,7 +7,8 @@
 //! | `/tf` | foxglove.FrameTransform | world → robot (simulator), odom → robot (robot), world → odom (emulated run) |
 //! | `/robot/pose` | foxglove.PoseInFrame | the robot's pose in the world frame |
 //! | `/laser` | foxglove.LaserScan | the scan in the robot frame; a beam without a return is 0 |
-//! | `/scene` | foxglove.SceneUpdate | (simulator) people (cylinders), the goal (sphere), the map (lines) |
+//! | `/scene` | foxglove.SceneUpdate | (simulator) people (cylinders) and the goal (sphere) |
+//! | `/map` | foxglove.SceneUpdate | (simulator) the map's walls (lines), once at the start |
 //! | `/people` | foxglove.SceneUpdate | (robot) tracked people (blue), the companion (orange), the goal (red sphere) |
 //! | `/sim/truth` | foxglove.SceneUpdate | (emulated run) the simulated world's people, companion, goal and the robot's true place |
 //! | `/sim/end` | rpl.Stop | (emulated run) why the simulated world ended the episode |
@@ -17,14 +18,22 @@
 //! | `/tick` | rpl.Tick | the time of each control period and, once stopped, why |
 //! | `/stop` | rpl.Stop | a stop from outside the loop (Ctrl-C, a lost port) and its reason |
 //! | `/raw/{laser,base,uwb}/{rx,tx}` | (raw, `application/octet-stream`) | every byte of a port, with its time |
+//! | `/timing` | rpl.Timing | (robot) each control period's compute and scan-to-command latency |
+//! | `/sim/fault` | rpl.Fault | (soak) a fault the emulators injected |
+//!
+//! Metadata records (`rpl.setup`, `rpl.episode`, `rpl.timing`) say how a recording was made. A live view
+//! ([`live`], rpl-live) streams the same messages, and each metadata record as a message on
+//! `/metadata/{name}` ([`METADATA`]); [`latched`] topics are sent again to a viewer that subscribes late.
 
 use mcap::records::MessageHeader;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
 
+pub mod live;
+
 /// A message schema: its name and JSON Schema text.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Schema {
     pub name: &'static str,
     pub json: &'static str,
@@ -94,6 +103,67 @@ pub const TIMING: Schema = schema!(
     "rpl.Timing",
     r#"{"timestamp":{"type":"object"},"perception_us":{"type":"number"},"policy_us":{"type":"number"},"filters_us":{"type":"number"},"record_us":{"type":"number"},"compute_us":{"type":"number"},"written_after_tick_us":{"type":"number"},"scan_to_command_ms":{"type":["number","null"]}}"#
 );
+
+/// Every schema rpl writes.
+pub const SCHEMAS: &[Schema] = &[
+    FRAME_TRANSFORM,
+    POSE_IN_FRAME,
+    LASER_SCAN,
+    SCENE_UPDATE,
+    OBSERVATION,
+    ACTION,
+    KOBUKI_COMMAND,
+    STOP,
+    TICK,
+    FAULT,
+    TIMING,
+    METADATA,
+];
+
+/// A recording's metadata record as a live message (`/metadata/{name}`): its entries as one JSON object.
+pub const METADATA: Schema = schema!("rpl.Metadata", r#"{}"#);
+
+/// Whether a viewer that subscribes to `topic` late gets its last message again: what is written once (the
+/// map, the metadata: setup, parameters, the policy's checksum).
+pub fn latched(topic: &str) -> bool {
+    topic == "/map" || topic.starts_with("/metadata/")
+}
+
+/// A topic and its schema (None: raw bytes).
+pub type Topic = (&'static str, Option<Schema>);
+
+/// The topics the robot's runtime writes (`rpl-robot run`, and the emulated runs of `rpl-tools sim`).
+pub const ROBOT_TOPICS: &[Topic] = &[
+    ("/raw/laser/rx", None),
+    ("/raw/laser/tx", None),
+    ("/raw/base/rx", None),
+    ("/raw/base/tx", None),
+    ("/raw/uwb/rx", None),
+    ("/raw/uwb/tx", None),
+    ("/tf", Some(FRAME_TRANSFORM)),
+    ("/robot/pose", Some(POSE_IN_FRAME)),
+    ("/laser", Some(LASER_SCAN)),
+    ("/people", Some(SCENE_UPDATE)),
+    ("/observation", Some(OBSERVATION)),
+    ("/action", Some(ACTION)),
+    ("/command", Some(KOBUKI_COMMAND)),
+    ("/tick", Some(TICK)),
+    ("/stop", Some(STOP)),
+];
+
+/// What an emulated run (`rpl-tools sim`) writes besides [`ROBOT_TOPICS`]: the simulated world's truth.
+pub const EMULATED_TOPICS: &[Topic] = &[("/sim/truth", Some(SCENE_UPDATE)), ("/sim/end", Some(STOP))];
+
+/// The topics of the simulator's episodes (`rpl-train sim --record`).
+pub const SIMULATOR_TOPICS: &[Topic] = &[
+    ("/tf", Some(FRAME_TRANSFORM)),
+    ("/robot/pose", Some(POSE_IN_FRAME)),
+    ("/laser", Some(LASER_SCAN)),
+    ("/map", Some(SCENE_UPDATE)),
+    ("/scene", Some(SCENE_UPDATE)),
+    ("/observation", Some(OBSERVATION)),
+    ("/action", Some(ACTION)),
+];
 
 /// The JSON Schema of a Foxglove time, for readers that want it.
 pub const TIME_SCHEMA: &str = TIME;
@@ -173,23 +243,41 @@ pub fn observation(ns: u64, o: &rpl_core::Observation, layout: rpl_core::observa
     v
 }
 
-/// An MCAP writer that registers each topic's schema and channel on first use.
+/// An MCAP writer that registers each topic's schema and channel on first use, and (with a [`live::Tap`])
+/// hands a copy of every message to a live view.
 pub struct Recorder<W: Write + Seek> {
-    writer: mcap::Writer<W>,
+    writer: Option<mcap::Writer<W>>,
+    live: Option<live::Tap>,
     channels: BTreeMap<String, u16>,
     sequence: u32,
+    /// The latest log time written: a live metadata message's time.
+    now_ns: u64,
 }
 
 impl<W: Write + Seek> Recorder<W> {
     pub fn new(w: W) -> Result<Self, mcap::McapError> {
-        Ok(Recorder {
-            writer: mcap::Writer::new(w)?,
-            channels: BTreeMap::new(),
-            sequence: 0,
-        })
+        Ok(Self::with(Some(mcap::Writer::new(w)?), None))
     }
 
-    /// Writes `message` on `topic` at `log_time_ns`.
+    /// A recorder to a file, to a live view, or both; None when neither is given.
+    pub fn open(file: Option<W>, live: Option<live::Tap>) -> Result<Option<Self>, mcap::McapError> {
+        if file.is_none() && live.is_none() {
+            return Ok(None);
+        }
+        Ok(Some(Self::with(file.map(mcap::Writer::new).transpose()?, live)))
+    }
+
+    fn with(writer: Option<mcap::Writer<W>>, live: Option<live::Tap>) -> Self {
+        Recorder {
+            writer,
+            live,
+            channels: BTreeMap::new(),
+            sequence: 0,
+            now_ns: 0,
+        }
+    }
+
+/// Writes `message` on `topic` at `log_time_ns`.
     pub fn write(
         &mut self,
         topic: &str,
@@ -215,15 +303,27 @@ impl<W: Write + Seek> Recorder<W> {
         log_time_ns: u64,
         data: &[u8],
     ) -> Result<(), mcap::McapError> {
+        self.now_ns = self.now_ns.max(log_time_ns);
+        if let Some(live) = &self.live {
+            live.push(live::Message {
+                topic: topic.to_owned(),
+                schema: schema.copied(),
+                log_time: log_time_ns,
+                data: data.to_vec(),
+            });
+        }
+        let Some(writer) = self.writer.as_mut() else {
+            return Ok(());
+        };
         let channel = match self.channels.get(topic) {
             Some(&c) => c,
             None => {
                 let c = match schema {
                     Some(s) => {
-                        let id = self.writer.add_schema(s.name, "jsonschema", s.json.as_bytes())?;
-                        self.writer.add_channel(id, topic, "json", &BTreeMap::new())?
+                        let id = writer.add_schema(s.name, "jsonschema", s.json.as_bytes())?;
+                        writer.add_channel(id, topic, "json", &BTreeMap::new())?
                     }
-                    None => self.writer.add_channel(0, topic, RAW_ENCODING, &BTreeMap::new())?,
+                    None => writer.add_channel(0, topic, RAW_ENCODING, &BTreeMap::new())?,
                 };
                 self.channels.insert(topic.to_owned(), c);
                 c
@@ -236,17 +336,24 @@ impl<W: Write + Seek> Recorder<W> {
             log_time: log_time_ns,
             publish_time: log_time_ns,
         };
-        self.writer.write_to_known_channel(&header, data)
+        writer.write_to_known_channel(&header, data)
     }
 
     /// Ends the current chunk and flushes it to the file: a run killed after this reads back to here.
     pub fn flush(&mut self) -> Result<(), mcap::McapError> {
-        self.writer.flush()
+        match self.writer.as_mut() {
+            Some(w) => w.flush(),
+            None => Ok(()),
+        }
     }
 
-    /// Attaches a file (for example the policy the run used).
+    /// Attaches a file (for example the policy the run used). Not streamed live (its checksum is in the
+    /// metadata).
     pub fn attach(&mut self, name: &str, data: &[u8]) -> Result<(), mcap::McapError> {
-        self.writer.attach(&mcap::Attachment {
+        let Some(writer) = self.writer.as_mut() else {
+            return Ok(());
+        };
+        writer.attach(&mcap::Attachment {
             log_time: 0,
             create_time: 0,
             name: name.to_owned(),
@@ -255,18 +362,45 @@ impl<W: Write + Seek> Recorder<W> {
         })
     }
 
-    /// Adds a metadata record (for example how a recording was made).
+    /// Adds a metadata record (for example how a recording was made); live, a latched message on
+    /// `/metadata/{name}`.
     pub fn metadata(&mut self, name: &str, entries: BTreeMap<String, String>) -> Result<(), mcap::McapError> {
-        self.writer.write_metadata(&mcap::records::Metadata {
+        if let Some(live) = &self.live {
+            live.push(live::Message {
+                topic: metadata_topic(name),
+                schema: Some(METADATA),
+                log_time: self.now_ns,
+                data: metadata_message(&entries),
+            });
+        }
+        let Some(writer) = self.writer.as_mut() else {
+            return Ok(());
+        };
+        writer.write_metadata(&mcap::records::Metadata {
             name: name.to_owned(),
             metadata: entries,
         })
     }
 
-    /// Writes the summary and flushes; the file is complete after this.
-    pub fn finish(mut self) -> Result<(), mcap::McapError> {
-        self.writer.finish().map(|_| ())
+    /// Writes the summary and flushes; the file is complete after this (the live view's queue stays open:
+    /// its owner closes it).
+    pub fn finish(self) -> Result<(), mcap::McapError> {
+        match self.writer {
+            Some(mut w) => w.finish().map(|_| ()),
+            None => Ok(()),
+        }
     }
+}
+
+/// The live topic of metadata record `name`.
+pub fn metadata_topic(name: &str) -> String {
+    format!("/metadata/{name}")
+}
+
+/// The live message of a metadata record: its entries as one JSON object.
+pub fn metadata_message(entries: &BTreeMap<String, String>) -> Vec<u8> {
+    // A map of strings always serialises.
+    serde_json::to_vec(entries).unwrap_or_default()
 }
 
 /// The longest record read from a recording (bytes): far above any this project writes (the largest, a policy
@@ -304,7 +438,29 @@ pub fn messages(recording: &[u8]) -> Messages<'_> {
         rest: recording,
         schemas: BTreeMap::new(),
         channels: BTreeMap::new(),
+        metadata: Vec::new(),
     }
+}
+
+/// A recording's messages in log-time order (file order among equal times), with its metadata records as
+/// messages on `/metadata/{name}` at the first message's time: what a live view plays.
+pub fn messages_and_metadata(recording: &[u8]) -> Result<Vec<Recorded>, mcap::McapError> {
+    let mut it = messages(recording);
+    let mut all: Vec<Recorded> = it.by_ref().collect::<Result<_, _>>()?;
+    let t0 = all.iter().map(|m| m.log_time).min().unwrap_or(0);
+    for (name, entries) in std::mem::take(&mut it.metadata) {
+        all.push(Recorded {
+            channel: std::sync::Arc::new(Channel {
+                topic: metadata_topic(&name),
+                encoding: "json".into(),
+                schema: METADATA.name.into(),
+            }),
+            log_time: t0,
+            data: metadata_message(&entries),
+        });
+    }
+    all.sort_by_key(|m| m.log_time);
+    Ok(all)
 }
 
 /// The iterator of [`messages`].
@@ -313,6 +469,8 @@ pub struct Messages<'a> {
     rest: &'a [u8],
     schemas: BTreeMap<u16, String>,
     channels: BTreeMap<u16, std::sync::Arc<Channel>>,
+    /// The metadata records read so far: (name, entries).
+    pub metadata: Vec<(String, BTreeMap<String, String>)>,
 }
 
 impl Iterator for Messages<'_> {
@@ -351,6 +509,7 @@ impl Iterator for Messages<'_> {
                             None => Err(mcap::McapError::UnknownChannel(header.sequence, header.channel_id)),
                         });
                     }
+                    Ok(Record::Metadata(m)) => self.metadata.push((m.name, m.metadata)),
                     Ok(_) => {}
                     Err(e) => return Some(Err(e)),
                 },
@@ -367,17 +526,7 @@ mod tests {
 
     #[test]
     fn schemas_are_valid_json_with_their_names() {
-        for s in [
-            FRAME_TRANSFORM,
-            POSE_IN_FRAME,
-            LASER_SCAN,
-            SCENE_UPDATE,
-            OBSERVATION,
-            ACTION,
-            KOBUKI_COMMAND,
-            TICK,
-            STOP,
-        ] {
+        for s in SCHEMAS {
             let v: Value = serde_json::from_str(s.json).unwrap_or_else(|e| panic!("{}: {e}", s.name));
             assert_eq!(v["title"], s.name);
         }
@@ -461,6 +610,41 @@ mod tests {
             matches!(read.last(), Some(Err(mcap::McapError::RecordTooLarge { .. }))),
             "{read:?}"
         );
+    }
+
+    #[test]
+    fn the_live_tap_gets_what_the_file_gets_and_the_metadata_as_messages() {
+        let tap = live::Tap::new(live::CAPACITY);
+        let mut buf = std::io::Cursor::new(Vec::new());
+        let mut r = Recorder::open(Some(&mut buf), Some(tap.clone())).unwrap().unwrap();
+        r.metadata("rpl.setup", BTreeMap::from([("filter".to_owned(), "orca-search".to_owned())]))
+            .unwrap();
+        r.write_bytes("/raw/base/rx", 5, &[0xaa, 0x55]).unwrap();
+        r.write("/tick", &TICK, 7, &json!({ "timestamp": time(7), "t": 0.0, "stopped": null }))
+            .unwrap();
+        r.finish().unwrap();
+        tap.close();
+        let mut live = Vec::new();
+        while let live::Popped::Message(m) = tap.pop(std::time::Duration::ZERO) {
+            live.push(m);
+        }
+        assert_eq!(live[0].topic, "/metadata/rpl.setup");
+        assert!(latched(&live[0].topic));
+        assert_eq!(live[0].data, br#"{"filter":"orca-search"}"#);
+        let bytes = buf.into_inner();
+        let recorded: Vec<Recorded> = messages(&bytes).collect::<Result<_, _>>().unwrap();
+        assert_eq!(recorded.len(), 2);
+        for (l, f) in live[1..].iter().zip(&recorded) {
+            assert_eq!((l.topic.as_str(), l.log_time, &l.data), (f.channel.topic.as_str(), f.log_time, &f.data));
+            assert_eq!(l.schema.map_or("", |s| s.name), f.channel.schema);
+        }
+        // Live only: no file, the same messages.
+        let tap2 = live::Tap::new(8);
+        let mut r = Recorder::<std::io::Cursor<Vec<u8>>>::open(None, Some(tap2.clone())).unwrap().unwrap();
+        r.write_bytes("/raw/base/rx", 5, &[0xaa, 0x55]).unwrap();
+        r.finish().unwrap();
+        assert_eq!(tap2.counts().pushed, 1);
+        assert!(Recorder::<std::io::Cursor<Vec<u8>>>::open(None, None).unwrap().is_none());
     }
 
     #[test]

@@ -44,6 +44,11 @@ pub struct Options {
     /// Faults injected between the devices and the runtime (the soak; empty: none), on the devices' clock
     /// from the world's start.
     pub faults: Vec<super::faults::Fault>,
+    /// A live view's queue: every recorded message also goes there (`rpl-tools sim --live`).
+    pub live: Option<rpl_record::live::Tap>,
+    /// Hold each control period until its simulated time has come on the wall clock at this speed (simulated
+    /// seconds per second; for a live view). None: as fast as the CPU allows. The run's bits do not change.
+    pub pace: Option<f64>,
 }
 
 /// What the runtime's safety filters are told of the people in an emulated run.
@@ -224,8 +229,9 @@ pub fn run_timed<W: World, R: Write + Seek>(
     let mut bench = Bench {
         links,
         devices: Devices::new(world, options.seed, options.uwb_sigma),
-        session: Session::new(setup(world, options.filter), &options.policy, record)?,
+        session: Session::with_live(setup(world, options.filter), &options.policy, record, options.live.clone())?,
     };
+    let paced_from = Instant::now();
     // Foxglove relates the world (truth) and odometry (the robot's belief) frames through the start pose.
     bench.session.annotate(
         "/tf",
@@ -323,6 +329,10 @@ pub fn run_timed<W: World, R: Write + Seek>(
                     FiltersSee::TruthInViewForThePolicyToo => Truth::Everything(people.collect(), companion),
                     _ => Truth::People(people.collect(), companion),
                 });
+            }
+            if let Some(speed) = options.pace.filter(|s| *s > 0.0 && s.is_finite()) {
+                let due = paced_from + Duration::from_secs_f64(step.t_ms as f64 / 1000.0 / speed);
+                std::thread::sleep(due.saturating_duration_since(Instant::now()));
             }
             let tick = bench.session.tick(t_ns)?;
             if options.measure_tracks {
