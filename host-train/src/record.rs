@@ -146,7 +146,9 @@ mod tests {
         for m in &msgs {
             let schema = m.channel.schema.as_ref().map(|s| s.name.as_str());
             assert!(
-                topics::SIMULATOR_TOPICS.iter().any(|(t, s)| *t == m.channel.topic && s.map(|s| s.name) == schema),
+                topics::SIMULATOR_TOPICS
+                    .iter()
+                    .any(|(t, s)| *t == m.channel.topic && s.map(|s| s.name) == schema),
                 "{} is not in SIMULATOR_TOPICS",
                 m.channel.topic
             );

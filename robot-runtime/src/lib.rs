@@ -32,6 +32,8 @@ pub mod drive;
 pub mod emulate;
 pub mod hokuyo;
 pub mod kobuki;
+#[cfg(feature = "live")]
+pub mod live;
 pub mod odometry;
 pub mod perception;
 pub mod serial;

@@ -36,6 +36,13 @@ enum Command {
         file: PathBuf,
         #[arg(long)]
         check: bool,
+        /// Then play the recording to Foxglove at its pace on HOST:PORT (Foxglove WebSocket), under Foxglove's
+        /// playback controls, from the first viewer's subscription until Ctrl-C. Needs the `live` feature.
+        #[arg(long, value_name = "HOST:PORT")]
+        live: Option<String>,
+        /// With --live: the playback speed (1: as recorded).
+        #[arg(long, default_value_t = 1.0, requires = "live")]
+        speed: f64,
     },
 }
 
@@ -81,6 +88,11 @@ struct RunArgs {
     /// Record the run as MCAP.
     #[arg(long)]
     record: Option<PathBuf>,
+    /// Stream the run to Foxglove as it runs on HOST:PORT (Foxglove WebSocket; the same topics as the
+    /// recording). The loop never waits for a viewer. Needs the `live` feature (`cargo build --release -p
+    /// rpl-runtime --features live`).
+    #[arg(long, value_name = "HOST:PORT")]
+    live: Option<String>,
 }
 
 fn main() -> ExitCode {
@@ -95,7 +107,18 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<ExitCode, String> {
     match cli.command {
-        Command::Replay { file, check } => replay(&file, check),
+        Command::Replay {
+            file,
+            check,
+            live,
+            speed,
+        } => {
+            let code = replay(&file, check)?;
+            match live {
+                Some(addr) => live::play(&file, &addr, speed).map(|()| code),
+                None => Ok(code),
+            }
+        }
         Command::Run(args) => drive(args).map(|()| ExitCode::SUCCESS),
     }
 }
@@ -163,7 +186,11 @@ fn drive(args: RunArgs) -> Result<(), String> {
         )),
         None => None,
     };
-    let mut session = Session::new(setup, &policy_bytes, file).map_err(|e| e.to_string())?;
+    let viewer = match &args.live {
+        Some(addr) => Some(live::serve(addr)?),
+        None => None,
+    };
+    let mut session = Session::with_live(setup, &policy_bytes, file, live::tap(&viewer)).map_err(|e| e.to_string())?;
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = stop.clone();
@@ -173,9 +200,51 @@ fn drive(args: RunArgs) -> Result<(), String> {
         eprintln!("stopped at t = {t:.1} s: {why:?}")
     })?;
     eprintln!("{}", session.timing().summary());
+    if let Some(counts) = live::finish(viewer) {
+        // What a slow viewer cost it (messages, not commands): recorded beside the run's timing.
+        let entries = [("pushed", counts.pushed), ("dropped", counts.dropped)]
+            .into_iter()
+            .map(|(k, v)| (k.to_owned(), v.to_string()))
+            .collect();
+        session.metadata("rpl.live", entries).map_err(|e| e.to_string())?;
+        eprintln!(
+            "live view: {} messages, {} dropped by a full queue",
+            counts.pushed, counts.dropped
+        );
+    }
     session.finish().map_err(|e| e.to_string())?;
     if let Some(p) = args.record {
         eprintln!("recorded {}", p.display());
     }
     Ok(())
+}
+
+/// The live view (`--live`): rpl_runtime::live with the `live` feature.
+#[cfg(feature = "live")]
+use rpl_runtime::live;
+
+/// Without the `live` feature `--live` says how to get it.
+#[cfg(not(feature = "live"))]
+mod live {
+    use std::path::Path;
+
+    const MISSING: &str = "this rpl-robot was built without the live view: build it with `cargo build --release -p rpl-runtime --features live`";
+
+    pub enum Viewer {}
+
+    pub fn serve(_addr: &str) -> Result<Viewer, String> {
+        Err(MISSING.into())
+    }
+
+    pub fn tap(_viewer: &Option<Viewer>) -> Option<rpl_record::live::Tap> {
+        None
+    }
+
+    pub fn finish(_viewer: Option<Viewer>) -> Option<rpl_record::live::Counts> {
+        None
+    }
+
+    pub fn play(_file: &Path, _addr: &str, _speed: f64) -> Result<(), String> {
+        Err(MISSING.into())
+    }
 }

@@ -353,6 +353,14 @@ impl<W: Write + Seek> Session<W> {
         Ok(())
     }
 
+    /// Adds a metadata record to the recording (and the live view).
+    pub fn metadata(&mut self, name: &str, entries: BTreeMap<String, String>) -> Result<(), SessionError> {
+        if let Some(r) = self.recorder.as_mut() {
+            r.metadata(name, entries)?;
+        }
+        Ok(())
+    }
+
     /// Completes the recording.
     /// On a real run (when commands' write times were given), the timing's summary goes in as `rpl.timing`.
     pub fn finish(self) -> Result<(), SessionError> {

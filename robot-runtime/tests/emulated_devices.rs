@@ -93,7 +93,11 @@ fn rpl_robot_drives_the_emulated_devices_to_the_goal_in_real_time() {
     let (tx, rx) = mpsc::channel();
     let stop = AtomicBool::new(false);
     let served = std::thread::scope(|scope| {
-        let server = scope.spawn(|| serve(&mut room, 7, 0.05, 60.0, &stop, |paths| tx.send(paths.clone()).unwrap()));
+        let server = scope.spawn(|| {
+            serve(&mut room, 7, 0.05, 60.0, &stop, None, |paths| {
+                tx.send(paths.clone()).unwrap()
+            })
+        });
         let paths = rx.recv().expect("the rig opens its terminals");
         let mut child = Command::new(env!("CARGO_BIN_EXE_rpl-robot"))
             .args(["run", "--laser", &paths[0], "--base", &paths[1], "--uwb", &paths[2]])

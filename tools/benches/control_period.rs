@@ -3,7 +3,10 @@
 //! episodes 0-19 of seed 1, every tick timed on the wall clock (rpl_runtime::timing). Prints p50 / p99 / max per
 //! phase and the CPU. Not criterion: the issue is the tail, which a mean hides.
 //!
-//! cargo bench -p rpl-tools --bench control_period [-- EPISODES]
+//! With `live`, each episode runs twice, one after the other: as above, and with a live view (rpl-live) that a
+//! headless viewer subscribed to every topic reads as fast as it can; both summaries are printed.
+//!
+//! cargo bench -p rpl-tools --bench control_period [-- EPISODES] [live]
 
 use rpl_runtime::timing::Timing;
 use rpl_tools::robot_sim::{run_timed, Scenario};
@@ -29,22 +32,62 @@ fn cpu() -> String {
     )
 }
 
+/// A live view with a viewer subscribed to every topic, reading and discarding in its own thread.
+fn live_view() -> (rpl_live::Live, std::thread::JoinHandle<u64>) {
+    let topics = [rpl_record::ROBOT_TOPICS, rpl_record::EMULATED_TOPICS].concat();
+    let live = rpl_live::Live::serve("127.0.0.1:0", rpl_live::Options::new("bench", &topics)).expect("a free port");
+    let mut v = rpl_live::viewer::Viewer::connect(live.port(), std::time::Duration::from_millis(200)).expect("connect");
+    v.read_until(50, |v, _| v.channels.len() >= topics.len())
+        .expect("advertised");
+    v.subscribe_all().expect("subscribe");
+    assert!(live.wait_for_subscriptions(topics.len(), std::time::Duration::from_secs(20)));
+    let reader = std::thread::spawn(move || {
+        let mut n = 0;
+        let _ = v.read_until(usize::MAX, |_, e| {
+            n += matches!(e, rpl_live::viewer::Event::Message { .. }) as u64;
+            matches!(e, rpl_live::viewer::Event::Closed)
+        });
+        n
+    });
+    (live, reader)
+}
+
+fn timed(scenario: &Scenario<'_>) -> Timing {
+    match run_timed(scenario, Some(std::io::Cursor::new(Vec::new()))) {
+        Ok((_, timing)) => timing,
+        Err(e) => {
+            eprintln!("episode {}: {e}", scenario.episode);
+            std::process::exit(1);
+        }
+    }
+}
+
 fn main() {
     // `cargo bench` passes --bench; an optional number is the episode count.
     let episodes: u64 = std::env::args().skip(1).find_map(|a| a.parse().ok()).unwrap_or(20);
-    let mut all = Timing::default();
+    let with_live = std::env::args().any(|a| a == "live");
+    let (mut all, mut all_live) = (Timing::default(), Timing::default());
+    let view = with_live.then(live_view);
     for episode in 0..episodes {
         let scenario = Scenario::shipped("corridor", 1, episode);
-        let recording = std::io::Cursor::new(Vec::new());
-        match run_timed(&scenario, Some(recording)) {
-            Ok((_, timing)) => all.merge(&timing),
-            Err(e) => {
-                eprintln!("episode {episode}: {e}");
-                std::process::exit(1);
-            }
+        all.merge(&timed(&scenario));
+        if let Some((live, _)) = &view {
+            all_live.merge(&timed(&Scenario {
+                live: Some(live.tap()),
+                ..scenario
+            }));
         }
     }
     println!("control period, rpl-robot's runtime behind both filters (orca-search), recording to memory");
     println!("corridor SCN, seed 1, episodes 0-{}, on {}", episodes - 1, cpu());
     println!("{}", all.summary());
+    if let Some((live, reader)) = view {
+        let counts = live.finish();
+        let received = reader.join().unwrap_or(0);
+        println!(
+            "with a live view and a viewer reading every topic (each episode run right after the one above; {} messages queued, {} dropped, {received} received):",
+            counts.pushed, counts.dropped
+        );
+        println!("{}", all_live.summary());
+    }
 }

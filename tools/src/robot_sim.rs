@@ -146,6 +146,7 @@ pub fn serve(scenario: &Scenario<'_>, stop: &AtomicBool, ready: impl FnOnce(&str
             scenario.uwb_sigma,
             max_seconds,
             stop,
+            scenario.live.clone(),
             |paths| ready(&run_command(paths, &setup)),
         )
         .map_err(|e| e.to_string())

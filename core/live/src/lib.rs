@@ -31,9 +31,15 @@ pub enum LiveError {
     #[error("cannot start the live view's runtime: {0}")]
     Runtime(std::io::Error),
     #[error("cannot serve the live view on {addr}: {error}")]
-    Serve { addr: String, error: foxglove::FoxgloveError },
+    Serve {
+        addr: String,
+        error: foxglove::FoxgloveError,
+    },
     #[error("the live view's channel {topic}: {error}")]
-    Channel { topic: String, error: foxglove::FoxgloveError },
+    Channel {
+        topic: String,
+        error: foxglove::FoxgloveError,
+    },
 }
 
 /// How to serve.
@@ -58,6 +64,45 @@ impl Options {
             topics: topics.to_vec(),
             playback: None,
         }
+    }
+}
+
+/// The `--live` options of the host tools (`rpl-tools sim`, `rpl-train sim`).
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct LiveArgs {
+    /// Stream the run to Foxglove as it runs: serve the Foxglove WebSocket protocol on HOST:PORT (in Foxglove:
+    /// Open connection, Foxglove WebSocket, ws://HOST:PORT; the layout is docs/foxglove/rpl.json).
+    #[arg(long, value_name = "HOST:PORT")]
+    pub live: Option<String>,
+    /// With --live: simulated seconds per second of the wall clock (1: real time).
+    #[arg(long, default_value_t = 1.0, requires = "live")]
+    pub speed: f64,
+    /// With --live: start at once instead of waiting for a viewer to subscribe.
+    #[arg(long, requires = "live")]
+    pub no_wait: bool,
+}
+
+impl LiveArgs {
+    /// The live view asked for (None without `--live`), serving `topics` from the start; unless `--no-wait`,
+    /// once a viewer has subscribed (or `stop`). What it serves is said on stderr.
+    pub fn start(&self, name: &str, topics: &[Topic], stop: &AtomicBool) -> Result<Option<Live>, String> {
+        let Some(addr) = &self.live else {
+            return Ok(None);
+        };
+        if !(self.speed.is_finite() && self.speed > 0.0) {
+            return Err(format!("--speed must be a positive number, not {}", self.speed));
+        }
+        let live = Live::serve(addr, Options::new(name, topics)).map_err(|e| e.to_string())?;
+        let host = addr.rsplit_once(':').map_or(addr.as_str(), |(h, _)| h);
+        eprintln!(
+            "live view on ws://{host}:{} (Foxglove: Open connection, Foxglove WebSocket; layout docs/foxglove/rpl.json)",
+            live.port()
+        );
+        if !self.no_wait {
+            eprintln!("waiting for a viewer to subscribe (--no-wait starts at once) ...");
+            live.wait_for_viewer(stop);
+        }
+        Ok(Some(live))
     }
 }
 
@@ -110,9 +155,11 @@ impl Shared {
         }
         let builder = ChannelBuilder::new(topic).context(&self.context);
         let builder = match schema {
-            Some(s) => builder
-                .message_encoding("json")
-                .schema(foxglove::Schema::new(s.name, "jsonschema", s.json.as_bytes())),
+            Some(s) => {
+                builder
+                    .message_encoding("json")
+                    .schema(foxglove::Schema::new(s.name, "jsonschema", s.json.as_bytes()))
+            }
             None => builder.message_encoding(RAW_ENCODING),
         };
         let c = builder.build_raw().map_err(|error| LiveError::Channel {
@@ -237,6 +284,8 @@ impl Live {
             .websocket_server()
             .name(options.name.clone())
             .bind(host, port)
+            // Each viewer's own queue on the server, as long as the run's.
+            .message_backlog_size(options.capacity)
             .tokio_runtime(runtime.handle())
             .listener(Arc::new(Listener(shared.clone())));
         if let Some((start, end)) = options.playback {
@@ -292,6 +341,16 @@ impl Live {
         *s >= n
     }
 
+    /// Waits until a viewer subscribes to something, or `stop`; whether one did.
+    pub fn wait_for_viewer(&self, stop: &AtomicBool) -> bool {
+        while !stop.load(Ordering::SeqCst) {
+            if self.wait_for_subscriptions(1, Duration::from_millis(200)) {
+                return true;
+            }
+        }
+        false
+    }
+
     /// How many viewers are connected.
     pub fn viewers(&self) -> usize {
         self.server.as_ref().map_or(0, |s| s.client_count())
@@ -318,9 +377,7 @@ impl Live {
             let shutdown = server.stop();
             if let Some(rt) = &self.runtime {
                 // Gives the clients their queued messages and a close frame, briefly.
-                let _ = rt.block_on(async {
-                    tokio::time::timeout(Duration::from_secs(2), shutdown.wait()).await
-                });
+                let _ = rt.block_on(async { tokio::time::timeout(Duration::from_secs(2), shutdown.wait()).await });
             }
         }
         if let Some(rt) = self.runtime.take() {
@@ -355,13 +412,7 @@ pub enum AtEnd {
 /// Plays `messages` (in log-time order) to the viewers at their recorded pace times `speed`, until the end
 /// (see `at_end`) or `stop`. Under playback control ([`Options::playback`]) the viewer's requests pause,
 /// resume, change the speed and seek.
-pub fn play(
-    live: &Live,
-    messages: &[rpl_record::Recorded],
-    speed: f64,
-    at_end: AtEnd,
-    stop: &AtomicBool,
-) -> Played {
+pub fn play(live: &Live, messages: &[rpl_record::Recorded], speed: f64, at_end: AtEnd, stop: &AtomicBool) -> Played {
     let shared = &live.shared;
     let mut played = Played::default();
     let first = messages.first().map_or(0, |m| m.log_time);
@@ -371,6 +422,9 @@ pub fn play(
             c.speed = speed;
         }
         c.now = first;
+        c.ended = false;
+        c.seek = None;
+        c.generation += 1;
     }
     let mut i = 0;
     let mut seen = u64::MAX;

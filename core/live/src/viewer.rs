@@ -24,7 +24,11 @@ pub enum Event {
     /// New channels (already recorded in [`Viewer::channels`]).
     Advertise(Vec<Advertised>),
     /// A message on a subscribed channel.
-    Message { topic: String, log_time: u64, data: Vec<u8> },
+    Message {
+        topic: String,
+        log_time: u64,
+        data: Vec<u8>,
+    },
     /// The server's time (playback).
     Time(u64),
     /// A playback state: status (0 playing, 1 paused, 2 buffering, 3 ended) and current time.
@@ -115,7 +119,7 @@ impl Viewer {
     }
 
     /// The next event.
-    pub fn next(&mut self) -> Result<Event, Error> {
+    pub fn read(&mut self) -> Result<Event, Error> {
         let frame = match self.socket.read() {
             Ok(f) => f,
             Err(tungstenite::Error::Io(e))
@@ -123,9 +127,7 @@ impl Viewer {
             {
                 return Ok(Event::Idle)
             }
-            Err(tungstenite::Error::ConnectionClosed | tungstenite::Error::AlreadyClosed) => {
-                return Ok(Event::Closed)
-            }
+            Err(tungstenite::Error::ConnectionClosed | tungstenite::Error::AlreadyClosed) => return Ok(Event::Closed),
             Err(e) => return Err(e.into()),
         };
         match frame {
@@ -180,7 +182,7 @@ impl Viewer {
     ) -> Result<bool, Error> {
         let mut idle = 0;
         loop {
-            let e = self.next()?;
+            let e = self.read()?;
             match e {
                 Event::Idle => {
                     idle += 1;

@@ -78,7 +78,14 @@ fn a_viewer_gets_every_message_and_a_late_one_the_latched_topics() {
 fn malformed_client_messages_get_an_error_and_the_server_goes_on() {
     let live = Live::serve("127.0.0.1:0", Options::new("test", &[("/tick", Some(TICK))])).unwrap();
     let mut v = viewer(&live, 1);
-    for bad in ["", "{", "null", r#"{"op":"subscribe"}"#, r#"{"op":"subscribe","subscriptions":[{"id":1,"channelId":999}]}"#, r#"{"op":"nonsense"}"#] {
+    for bad in [
+        "",
+        "{",
+        "null",
+        r#"{"op":"subscribe"}"#,
+        r#"{"op":"subscribe","subscriptions":[{"id":1,"channelId":999}]}"#,
+        r#"{"op":"nonsense"}"#,
+    ] {
         v.send_text(bad).unwrap();
     }
     for bad in [&[][..], &[0xff, 0, 1], &[3, 9], &[1, 0, 0, 0]] {
@@ -103,13 +110,23 @@ fn malformed_client_messages_get_an_error_and_the_server_goes_on() {
 
 #[test]
 fn a_viewer_that_stops_reading_never_holds_up_the_run() {
-    let live = Live::serve("127.0.0.1:0", Options { capacity: 64, ..Options::new("test", &[("/tick", Some(TICK))]) }).unwrap();
+    let live = Live::serve(
+        "127.0.0.1:0",
+        Options {
+            capacity: 64,
+            ..Options::new("test", &[("/tick", Some(TICK))])
+        },
+    )
+    .unwrap();
     let _stalled = viewer(&live, 1);
     let tap = live.tap();
     // 20 MB the viewer never reads: more than the socket's buffers hold.
     let big = vec![b'x'; 20_000];
     for k in 0..1000 {
-        tap.push(Message { data: big.clone(), ..tick(k) });
+        tap.push(Message {
+            data: big.clone(),
+            ..tick(k)
+        });
     }
     let counts = live.finish();
     assert_eq!(counts.pushed, 1000);
@@ -118,7 +135,11 @@ fn a_viewer_that_stops_reading_never_holds_up_the_run() {
 fn recorded(k: u64) -> Recorded {
     let m = tick(k);
     Recorded {
-        channel: std::sync::Arc::new(rpl_record::Channel { topic: m.topic, encoding: "json".into(), schema: TICK.name.into() }),
+        channel: std::sync::Arc::new(rpl_record::Channel {
+            topic: m.topic,
+            encoding: "json".into(),
+            schema: TICK.name.into(),
+        }),
         log_time: m.log_time,
         data: m.data,
     }
@@ -127,7 +148,10 @@ fn recorded(k: u64) -> Recorded {
 #[test]
 fn a_recording_plays_at_speed_and_a_viewer_can_pause_and_seek_back() {
     let recording: Vec<Recorded> = (0..20).map(recorded).collect();
-    let options = Options { playback: Some((0, 19 * 100_000_000)), ..Options::new("test", &[("/tick", Some(TICK))]) };
+    let options = Options {
+        playback: Some((0, 19 * 100_000_000)),
+        ..Options::new("test", &[("/tick", Some(TICK))])
+    };
     let live = Live::serve("127.0.0.1:0", options).unwrap();
     let mut v = viewer(&live, 1);
     let stop = AtomicBool::new(false);
@@ -135,11 +159,17 @@ fn a_recording_plays_at_speed_and_a_viewer_can_pause_and_seek_back() {
         // 2 s of recording at 20×: 0.1 s.
         let player = s.spawn(|| play(&live, &recording, 20.0, AtEnd::Wait, &stop));
         let got = messages(&mut v, 20);
-        assert_eq!(got.iter().map(|m| m.1).collect::<Vec<_>>(), (0..20).map(|k| k * 100_000_000).collect::<Vec<_>>());
+        assert_eq!(
+            got.iter().map(|m| m.1).collect::<Vec<_>>(),
+            (0..20).map(|k| k * 100_000_000).collect::<Vec<_>>()
+        );
         // Ended; seek back to 1.5 s and play again.
         v.playback(true, 20.0, Some(1_500_000_000)).unwrap();
         let again = messages(&mut v, 5);
-        assert_eq!(again.iter().map(|m| m.1).collect::<Vec<_>>(), (15..20).map(|k| k * 100_000_000).collect::<Vec<_>>());
+        assert_eq!(
+            again.iter().map(|m| m.1).collect::<Vec<_>>(),
+            (15..20).map(|k| k * 100_000_000).collect::<Vec<_>>()
+        );
         stop.store(true, std::sync::atomic::Ordering::SeqCst);
         let played = player.join().unwrap();
         assert_eq!((played.messages, played.seeks), (25, 1));

@@ -277,7 +277,7 @@ impl<W: Write + Seek> Recorder<W> {
         }
     }
 
-/// Writes `message` on `topic` at `log_time_ns`.
+    /// Writes `message` on `topic` at `log_time_ns`.
     pub fn write(
         &mut self,
         topic: &str,
@@ -617,11 +617,19 @@ mod tests {
         let tap = live::Tap::new(live::CAPACITY);
         let mut buf = std::io::Cursor::new(Vec::new());
         let mut r = Recorder::open(Some(&mut buf), Some(tap.clone())).unwrap().unwrap();
-        r.metadata("rpl.setup", BTreeMap::from([("filter".to_owned(), "orca-search".to_owned())]))
-            .unwrap();
+        r.metadata(
+            "rpl.setup",
+            BTreeMap::from([("filter".to_owned(), "orca-search".to_owned())]),
+        )
+        .unwrap();
         r.write_bytes("/raw/base/rx", 5, &[0xaa, 0x55]).unwrap();
-        r.write("/tick", &TICK, 7, &json!({ "timestamp": time(7), "t": 0.0, "stopped": null }))
-            .unwrap();
+        r.write(
+            "/tick",
+            &TICK,
+            7,
+            &json!({ "timestamp": time(7), "t": 0.0, "stopped": null }),
+        )
+        .unwrap();
         r.finish().unwrap();
         tap.close();
         let mut live = Vec::new();
@@ -635,16 +643,23 @@ mod tests {
         let recorded: Vec<Recorded> = messages(&bytes).collect::<Result<_, _>>().unwrap();
         assert_eq!(recorded.len(), 2);
         for (l, f) in live[1..].iter().zip(&recorded) {
-            assert_eq!((l.topic.as_str(), l.log_time, &l.data), (f.channel.topic.as_str(), f.log_time, &f.data));
+            assert_eq!(
+                (l.topic.as_str(), l.log_time, &l.data),
+                (f.channel.topic.as_str(), f.log_time, &f.data)
+            );
             assert_eq!(l.schema.map_or("", |s| s.name), f.channel.schema);
         }
         // Live only: no file, the same messages.
         let tap2 = live::Tap::new(8);
-        let mut r = Recorder::<std::io::Cursor<Vec<u8>>>::open(None, Some(tap2.clone())).unwrap().unwrap();
+        let mut r = Recorder::<std::io::Cursor<Vec<u8>>>::open(None, Some(tap2.clone()))
+            .unwrap()
+            .unwrap();
         r.write_bytes("/raw/base/rx", 5, &[0xaa, 0x55]).unwrap();
         r.finish().unwrap();
         assert_eq!(tap2.counts().pushed, 1);
-        assert!(Recorder::<std::io::Cursor<Vec<u8>>>::open(None, None).unwrap().is_none());
+        assert!(Recorder::<std::io::Cursor<Vec<u8>>>::open(None, None)
+            .unwrap()
+            .is_none());
     }
 
     #[test]

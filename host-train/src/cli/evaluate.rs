@@ -135,6 +135,9 @@ pub struct SimArgs {
     /// Print one JSON object per episode instead of a line of text.
     #[arg(long)]
     pub json: bool,
+    /// Each episode, once simulated, played live in Foxglove at --speed (its recording's messages).
+    #[command(flatten)]
+    pub live: rpl_live::LiveArgs,
 }
 
 pub fn eval(args: EvalArgs) -> Result<(), String> {
@@ -302,7 +305,10 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         plot,
         record,
         json,
+        live,
     } = args;
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let viewer = live.start("rpl-train sim", rpl_record::SIMULATOR_TOPICS, &stop)?;
     let (loaded, params) = planners::load(planner, policy.as_deref())?;
     let mut planner = planners::build(planner, loaded.as_ref(), &params, orca, search);
     let scene = registry::load_scene(&scene, &params, data.as_deref())?;
@@ -313,26 +319,34 @@ pub fn sim(args: SimArgs) -> Result<(), String> {
         let spec = rollout::episode_spec(&scene, &sim, &config, seed, k)
             .ok_or_else(|| format!("scene '{}' has no person who can stand in for the robot", scene.name))?;
         let scn = spec.companion.is_some();
-        let log = match (&record, first) {
-            (Some(path), true) => {
-                let file = std::fs::File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
-                let desc = format!(
-                    "scene {}, planner {}, seed {seed}, episode {k}",
-                    scene.name,
-                    planner.name()
-                );
-                let log = rpl_train::record::record_episode(
-                    &sim,
-                    spec,
-                    derive(seed, k, NOISE),
-                    planner.as_mut(),
-                    std::io::BufWriter::new(file),
-                    &desc,
-                )?;
+        let desc = format!(
+            "scene {}, planner {}, seed {seed}, episode {k}",
+            scene.name,
+            planner.name()
+        );
+        let to_file = record.as_ref().filter(|_| first);
+        let log = if to_file.is_some() || viewer.is_some() {
+            let mut bytes = std::io::Cursor::new(Vec::new());
+            let log = rpl_train::record::record_episode(
+                &sim,
+                spec,
+                derive(seed, k, NOISE),
+                planner.as_mut(),
+                &mut bytes,
+                &desc,
+            )?;
+            let bytes = bytes.into_inner();
+            if let Some(path) = to_file {
+                std::fs::write(path, &bytes).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
                 eprintln!("wrote {}", path.display());
-                log
             }
-            _ => rollout::run_episode(&sim, spec, derive(seed, k, NOISE), planner.as_mut()),
+            if let Some(v) = &viewer {
+                let messages = rpl_record::messages_and_metadata(&bytes).map_err(|e| format!("MCAP: {e}"))?;
+                rpl_live::play(v, &messages, live.speed, rpl_live::AtEnd::Return, &stop);
+            }
+            log
+        } else {
+            rollout::run_episode(&sim, spec, derive(seed, k, NOISE), planner.as_mut())
         };
         let time = log.steps as f32 * params.dt;
         if json {

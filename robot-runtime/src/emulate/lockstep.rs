@@ -229,7 +229,12 @@ pub fn run_timed<W: World, R: Write + Seek>(
     let mut bench = Bench {
         links,
         devices: Devices::new(world, options.seed, options.uwb_sigma),
-        session: Session::with_live(setup(world, options.filter), &options.policy, record, options.live.clone())?,
+        session: Session::with_live(
+            setup(world, options.filter),
+            &options.policy,
+            record,
+            options.live.clone(),
+        )?,
     };
     let paced_from = Instant::now();
     // Foxglove relates the world (truth) and odometry (the robot's belief) frames through the start pose.
@@ -411,13 +416,19 @@ fn measure_tracks<W: World>(controller: &Controller, world: &W, start: rpl_core:
     }
 }
 
-/// The world's truth at `t_ns`: people, companion, goal and the robot, in the world frame.
+/// The world's truth at `t_ns` on `/sim/truth`.
 fn record_truth<W: World, R: Write + Seek>(
     session: &mut Session<R>,
     world: &W,
     robot: rpl_core::Pose,
     t_ns: u64,
 ) -> Result<(), RigError> {
+    session.annotate("/sim/truth", &topics::SCENE_UPDATE, t_ns, &truth(world, robot, t_ns))?;
+    Ok(())
+}
+
+/// The world's truth at `t_ns` (a SceneUpdate): people, companion, goal and the robot, in the world frame.
+pub(super) fn truth<W: World>(world: &W, robot: rpl_core::Pose, t_ns: u64) -> serde_json::Value {
     let people: Vec<_> = world
         .people()
         .iter()
@@ -436,7 +447,5 @@ fn record_truth<W: World, R: Write + Seek>(
         .collect();
     let g = world.goal();
     let goal = vec![topics::sphere(g.x, g.y, 0.3, topics::color(0.9, 0.2, 0.2, 0.5))];
-    let scene = topics::scene_update(vec![topics::entity(t_ns, "world", "truth", people, goal, vec![])]);
-    session.annotate("/sim/truth", &topics::SCENE_UPDATE, t_ns, &scene)?;
-    Ok(())
+    topics::scene_update(vec![topics::entity(t_ns, "world", "truth", people, goal, vec![])])
 }

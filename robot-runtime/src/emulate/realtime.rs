@@ -10,6 +10,7 @@
 use super::rig::{Devices, Pty, RigError, STEP_MS};
 use super::World;
 use crate::control::Port;
+use crate::session::SessionError;
 use serialport::SerialPort;
 use std::io::{Read, Write};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -29,7 +30,8 @@ pub struct Served {
     pub goal_distance: f32,
 }
 
-/// Serves `world` in real time; `ready` is given the laser's, the base's and the UWB listener's port paths
+/// Serves `world` in real time (its truth, each control period, to a live view if `live` is given); `ready`
+/// is given the laser's, the base's and the UWB listener's port paths
 /// once they exist.
 pub fn serve<W: World>(
     world: &mut W,
@@ -37,8 +39,11 @@ pub fn serve<W: World>(
     uwb_sigma: f32,
     max_seconds: f64,
     stop: &AtomicBool,
+    live: Option<rpl_record::live::Tap>,
     ready: impl FnOnce(&[String; 3]),
 ) -> Result<Served, RigError> {
+    // The world's truth for a viewer, on the serving clock (ns since the start); no file.
+    let mut truth = rpl_record::Recorder::<std::io::Cursor<Vec<u8>>>::open(None, live).map_err(SessionError::from)?;
     let mut ptys = Pty::three()?;
     for p in ptys.iter_mut() {
         p.device
@@ -92,8 +97,24 @@ pub fn serve<W: World>(
                 served.nearest_person = served.nearest_person.min(pose.position().distance(p.position));
             }
             served.goal_distance = pose.position().distance(world.goal());
+            if let Some(r) = truth.as_mut() {
+                let t_ns = start.elapsed().as_nanos() as u64;
+                r.write(
+                    "/sim/truth",
+                    &rpl_record::SCENE_UPDATE,
+                    t_ns,
+                    &super::lockstep::truth(world, pose, t_ns),
+                )
+                .map_err(SessionError::from)?;
+            }
         }
         if let Some(why) = step.world_end {
+            if let Some(r) = truth.as_mut() {
+                let t_ns = start.elapsed().as_nanos() as u64;
+                let end = serde_json::json!({ "timestamp": rpl_record::time(t_ns), "reason": why });
+                r.write("/sim/end", &rpl_record::STOP, t_ns, &end)
+                    .map_err(SessionError::from)?;
+            }
             served.world_end = Some(why);
             break;
         }

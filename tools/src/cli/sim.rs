@@ -55,6 +55,10 @@ pub struct SimArgs {
     /// command to give it is printed), until the world ends the episode or Ctrl-C.
     #[arg(long)]
     serve: bool,
+    /// The run (with --serve: the simulated world's truth) live in Foxglove; with --live the emulated run
+    /// keeps to the wall clock at --speed (its recording is the same bits).
+    #[command(flatten)]
+    live: rpl_live::LiveArgs,
 }
 
 pub fn run(args: SimArgs) -> Result<(), String> {
@@ -75,12 +79,13 @@ pub fn run(args: SimArgs) -> Result<(), String> {
         record,
         plot,
         serve,
+        live,
     } = args;
     let policy_bytes = match &policy {
         Some(p) => std::fs::read(p).map_err(|e| format!("cannot read {}: {e}", p.display()))?,
         None => rpl_core::SHIPPED_POLICY.to_vec(),
     };
-    let scenario = rpl_tools::robot_sim::Scenario {
+    let mut scenario = rpl_tools::robot_sim::Scenario {
         scene,
         data: data.as_deref(),
         config: rpl_train::scene::EpisodeConfig {
@@ -98,12 +103,52 @@ pub fn run(args: SimArgs) -> Result<(), String> {
         filters_see,
         measure_tracks: track_errors.is_some(),
         faults: Vec::new(),
+        live: None,
+        pace: None,
     };
-    if serve {
-        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    if serve || live.live.is_some() {
         let flag = stop.clone();
         ctrlc::set_handler(move || flag.store(true, std::sync::atomic::Ordering::SeqCst)).map_err(|e| e.to_string())?;
-        let served = rpl_tools::robot_sim::serve(&scenario, &stop, |cmd| {
+    }
+    let topics: Vec<rpl_record::Topic> = if serve {
+        rpl_record::EMULATED_TOPICS.to_vec()
+    } else {
+        [rpl_record::ROBOT_TOPICS, rpl_record::EMULATED_TOPICS].concat()
+    };
+    let viewer = live.start("rpl-tools sim", &topics, &stop)?;
+    if stop.load(std::sync::atomic::Ordering::SeqCst) {
+        return Err("interrupted before a viewer came".into());
+    }
+    if let Some(v) = &viewer {
+        scenario.live = Some(v.tap());
+        // Serving already keeps to the wall clock.
+        scenario.pace = (!serve).then_some(live.speed);
+    }
+    let result = run_scenario(&scenario, serve, &stop, record, plot, track_errors, episode, seed);
+    if let Some(v) = viewer {
+        let counts = v.finish();
+        emit(&format!(
+            "live view: {} messages, {} dropped by a full queue",
+            counts.pushed, counts.dropped
+        ));
+    }
+    result
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_scenario(
+    scenario: &rpl_tools::robot_sim::Scenario<'_>,
+    serve: bool,
+    stop: &std::sync::atomic::AtomicBool,
+    record: Option<PathBuf>,
+    plot: Option<PathBuf>,
+    track_errors: Option<PathBuf>,
+    episode: u64,
+    seed: u64,
+) -> Result<(), String> {
+    if serve {
+        let served = rpl_tools::robot_sim::serve(scenario, stop, |cmd| {
             emit(&format!("emulated devices ready; drive them with:\n  {cmd}"));
         })?;
         emit(&format!(
@@ -123,7 +168,7 @@ pub fn run(args: SimArgs) -> Result<(), String> {
         )),
         None => None,
     };
-    let (r, svg) = rpl_tools::robot_sim::run(&scenario, file)?;
+    let (r, svg) = rpl_tools::robot_sim::run(scenario, file)?;
     if let Some(p) = &plot {
         std::fs::write(p, svg).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
     }
