@@ -1,5 +1,5 @@
-//! The command line's help: `--help` shows the product's options (at most 12 for sim, eval and train: what an
-//! operator or a researcher reproducing the paper needs), `--help-all` every option, the research ones under
+//! The command line's help: `--help` shows the product's options (at most 12 for eval and train, 13 for sim
+//! with its live view: what an operator or a researcher reproducing the paper needs), `--help-all` every option, the research ones under
 //! their own heading; no help text shows rustdoc's link syntax.
 
 mod common;
@@ -35,8 +35,9 @@ fn the_default_help_is_short_and_the_research_options_are_one_flag_away() {
     for cmd in [&["sim"][..], &["eval"], &["train"], &["compare"]] {
         let short = help(&[cmd, &["--help"]].concat());
         let all = help(&[cmd, &["--help-all"]].concat());
+        let most = if cmd == ["sim"] { 13 } else { 12 };
         assert!(
-            options(&short) <= 12,
+            options(&short) <= most,
             "{cmd:?} --help lists {} options:\n{short}",
             options(&short)
         );

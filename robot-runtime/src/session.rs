@@ -273,7 +273,9 @@ impl<W: Write + Seek> Session<W> {
                 "/action",
                 &topics::ACTION,
                 t_ns,
-                &json!({ "timestamp": ts, "v_t": tick.action.v_t, "v_r": tick.action.v_r }),
+                &json!({ "timestamp": ts, "v_t": tick.action.v_t, "v_r": tick.action.v_r,
+                    "policy": tick.proposed.map(|a| json!({ "v_t": a.v_t, "v_r": a.v_r })),
+                    "in_charge": tick.in_charge.name(), "in_charge_level": tick.in_charge.level() }),
             )?;
             if let Command::BaseControl { speed, radius } = tick.command {
                 r.write(

@@ -84,10 +84,7 @@ fn a_viewer_receives_the_recording_topic_by_topic() {
     let mut live_by = reader.join().unwrap();
     let mut file_by = recording_by_topic(&bytes);
     // The metadata's channel is advertised at its message: the viewer subscribed then and got it latched.
-    assert_eq!(
-        live_by.remove("/metadata/rpl.setup"),
-        file_by.remove("/metadata/rpl.setup")
-    );
+    assert_eq!(live_by.remove("/metadata/setup"), file_by.remove("/metadata/setup"));
     assert_eq!(live_by.keys().collect::<Vec<_>>(), file_by.keys().collect::<Vec<_>>());
     for (topic, msgs) in &file_by {
         let got = &live_by[topic];
@@ -174,8 +171,8 @@ fn a_replayed_recording_plays_to_a_viewer_who_can_pause_and_seek() {
             })
             .unwrap();
         assert!(ended, "the viewer was not told the playback ended");
-        by.remove("/metadata/rpl.setup");
-        file_by.remove("/metadata/rpl.setup");
+        by.remove("/metadata/setup");
+        file_by.remove("/metadata/setup");
         assert!(by == file_by, "the played messages differ from the recording's");
         // Back to the last second, paused: nothing comes; play: that second comes again.
         let last = messages.last().unwrap().log_time;
@@ -209,5 +206,56 @@ struct StopOnDrop<'a>(&'a std::sync::atomic::AtomicBool);
 impl Drop for StopOnDrop<'_> {
     fn drop(&mut self) {
         self.0.store(true, std::sync::atomic::Ordering::SeqCst);
+    }
+}
+
+/// The Foxglove layout in docs/foxglove/rpl.json: every topic it shows is one rpl writes, and every message
+/// field it plots or prints is in the messages of an emulated run (docs/foxglove's README says what to open).
+#[test]
+fn the_foxglove_layout_names_topics_and_fields_that_exist() {
+    let layout: serde_json::Value =
+        serde_json::from_str(include_str!("../../docs/foxglove/rpl.json")).expect("the layout is JSON");
+    let panels = layout["configById"].as_object().expect("panels");
+    let known: Vec<&str> = [
+        rpl_record::ROBOT_TOPICS,
+        rpl_record::EMULATED_TOPICS,
+        rpl_record::SIMULATOR_TOPICS,
+    ]
+    .concat()
+    .iter()
+    .map(|t| t.0)
+    .collect();
+    let recording = recorded(&Scenario::shipped("corridor", 1, 0));
+    let by = recording_by_topic(&recording);
+    let mut paths = Vec::new();
+    for (id, config) in panels {
+        if let Some(topics) = config["topics"].as_object() {
+            for t in topics.keys() {
+                assert!(known.contains(&t.as_str()), "{id} shows {t}, which nothing writes");
+            }
+        }
+        for p in config["paths"].as_array().into_iter().flatten() {
+            paths.push(p["value"].as_str().expect("a path").to_owned());
+        }
+        if let Some(p) = config["topicPath"].as_str() {
+            paths.push(p.to_owned());
+        }
+    }
+    assert!(paths.len() >= 6, "{paths:?}");
+    for path in paths {
+        // `/topic.field.field`: the topic up to the first dot after its last slash.
+        let slash = path.rfind('/').unwrap_or(0);
+        let (topic, fields) = match path[slash..].find('.') {
+            Some(dot) => path.split_at(slash + dot),
+            None => (path.as_str(), ""),
+        };
+        let messages = by.get(topic).unwrap_or_else(|| panic!("{path}: no message on {topic}"));
+        let fields: Vec<&str> = fields.split('.').filter(|f| !f.is_empty()).collect();
+        let found = messages.iter().any(|(_, data)| {
+            let v: serde_json::Value = serde_json::from_slice(data).expect("JSON");
+            let leaf = fields.iter().try_fold(&v, |v, f| v.get(f));
+            leaf.is_some_and(|l| fields.is_empty() || !l.is_null())
+        });
+        assert!(found, "{path}: no message of {topic} has that field");
     }
 }

@@ -67,6 +67,9 @@ impl Options {
     }
 }
 
+/// The heading of `--live`'s own options, shown with the long help.
+pub const LIVE_HELP: &str = "Live view options (shown by --help-all)";
+
 /// The `--live` options of the host tools (`rpl-tools sim`, `rpl-train sim`).
 #[derive(clap::Args, Clone, Debug, Default)]
 pub struct LiveArgs {
@@ -75,10 +78,10 @@ pub struct LiveArgs {
     #[arg(long, value_name = "HOST:PORT")]
     pub live: Option<String>,
     /// With --live: simulated seconds per second of the wall clock (1: real time).
-    #[arg(long, default_value_t = 1.0, requires = "live")]
+    #[arg(long, default_value_t = 1.0, requires = "live", hide_short_help = true, help_heading = LIVE_HELP)]
     pub speed: f64,
     /// With --live: start at once instead of waiting for a viewer to subscribe.
-    #[arg(long, requires = "live")]
+    #[arg(long, requires = "live", hide_short_help = true, help_heading = LIVE_HELP)]
     pub no_wait: bool,
 }
 

@@ -48,7 +48,7 @@ fn a_viewer_gets_every_message_and_a_late_one_the_latched_topics() {
     let mut early = viewer(&live, 1);
     let tap = live.tap();
     tap.push(Message {
-        topic: "/metadata/rpl.setup".into(),
+        topic: "/metadata/setup".into(),
         schema: Some(rpl_record::METADATA),
         log_time: 0,
         data: br#"{"filter":"orca-search"}"#.to_vec(),
@@ -59,7 +59,7 @@ fn a_viewer_gets_every_message_and_a_late_one_the_latched_topics() {
     let mut got = messages(&mut early, 51);
     assert_eq!(got.len(), 51);
     // The metadata's channel is advertised at its first message: the viewer gets it when it subscribes.
-    let at = got.iter().position(|m| m.0 == "/metadata/rpl.setup").unwrap();
+    let at = got.iter().position(|m| m.0 == "/metadata/setup").unwrap();
     got.remove(at);
     for (k, m) in got.iter().enumerate() {
         let t = tick(k as u64);
@@ -68,7 +68,7 @@ fn a_viewer_gets_every_message_and_a_late_one_the_latched_topics() {
     // A viewer that comes later gets the metadata again, not the ticks it missed.
     let mut late = viewer(&live, 4);
     let got = messages(&mut late, 1);
-    assert_eq!(got[0].0, "/metadata/rpl.setup");
+    assert_eq!(got[0].0, "/metadata/setup");
     assert_eq!(got[0].2, br#"{"filter":"orca-search"}"#);
     let counts = live.finish();
     assert_eq!((counts.pushed, counts.dropped), (51, 0));

@@ -13,7 +13,7 @@
 //! | `/sim/truth` | foxglove.SceneUpdate | (emulated run) the simulated world's people, companion, goal and the robot's true place |
 //! | `/sim/end` | rpl.Stop | (emulated run) why the simulated world ended the episode |
 //! | `/observation` | rpl.Observation | the policy's input: Eq. 11's 21 values, with names; a motion-layout policy's 27, with `layout` and `pedestrian_velocities` |
-//! | `/action` | rpl.Action | (v_T, v_R) sent to the base |
+//! | `/action` | rpl.Action | (v_T, v_R) sent to the base; (robot) the policy's own and who set it (`in_charge`) |
 //! | `/command` | rpl.KobukiCommand | the Base Control (speed mm/s, radius mm) of each control period |
 //! | `/tick` | rpl.Tick | the time of each control period and, once stopped, why |
 //! | `/stop` | rpl.Stop | a stop from outside the loop (Ctrl-C, a lost port) and its reason |
@@ -23,7 +23,7 @@
 //!
 //! Metadata records (`rpl.setup`, `rpl.episode`, `rpl.timing`) say how a recording was made. A live view
 //! ([`live`], rpl-live) streams the same messages, and each metadata record as a message on
-//! `/metadata/{name}` ([`METADATA`]); [`latched`] topics are sent again to a viewer that subscribes late.
+//! `/metadata/setup` and so on ([`metadata_topic`], [`METADATA`]); [`latched`] topics are sent again to a viewer that subscribes late.
 
 use mcap::records::MessageHeader;
 use serde_json::{json, Value};
@@ -76,9 +76,11 @@ pub const OBSERVATION: Schema = schema!(
     "rpl.Observation",
     r#"{"timestamp":{"type":"object"},"values":{"type":"array","items":{"type":"number"},"minItems":21,"maxItems":27},"layout":{"type":"string"},"pedestrian_velocities":{"type":"array"},"goal":{"type":"object"},"action":{"type":"object"},"pedestrians":{"type":"array"},"companion":{"type":"object"},"obstacles":{"type":"object"}}"#
 );
+/// An action (v_T, v_R); on the robot also the policy's own command before the filters (`policy`) and who set
+/// the command (`in_charge`: stopped, aligning, policy, orca, search; `in_charge_level` 0-4 for a plot).
 pub const ACTION: Schema = schema!(
     "rpl.Action",
-    r#"{"timestamp":{"type":"object"},"v_t":{"type":"number"},"v_r":{"type":"number"}}"#
+    r#"{"timestamp":{"type":"object"},"v_t":{"type":"number"},"v_r":{"type":"number"},"policy":{"type":["object","null"]},"in_charge":{"type":"string"},"in_charge_level":{"type":"integer"}}"#
 );
 pub const KOBUKI_COMMAND: Schema = schema!(
     "rpl.KobukiCommand",
@@ -120,7 +122,7 @@ pub const SCHEMAS: &[Schema] = &[
     METADATA,
 ];
 
-/// A recording's metadata record as a live message (`/metadata/{name}`): its entries as one JSON object.
+/// A recording's metadata record as a live message ([`metadata_topic`]): its entries as one JSON object.
 pub const METADATA: Schema = schema!("rpl.Metadata", r#"{}"#);
 
 /// Whether a viewer that subscribes to `topic` late gets its last message again: what is written once (the
@@ -363,7 +365,7 @@ impl<W: Write + Seek> Recorder<W> {
     }
 
     /// Adds a metadata record (for example how a recording was made); live, a latched message on
-    /// `/metadata/{name}`.
+    /// [`metadata_topic`].
     pub fn metadata(&mut self, name: &str, entries: BTreeMap<String, String>) -> Result<(), mcap::McapError> {
         if let Some(live) = &self.live {
             live.push(live::Message {
@@ -392,9 +394,13 @@ impl<W: Write + Seek> Recorder<W> {
     }
 }
 
-/// The live topic of metadata record `name`.
+/// The live topic of metadata record `name`: `rpl.setup` on `/metadata/setup` (no dots: Foxglove's message
+/// paths read a dot as a field).
 pub fn metadata_topic(name: &str) -> String {
-    format!("/metadata/{name}")
+    format!(
+        "/metadata/{}",
+        name.strip_prefix("rpl.").unwrap_or(name).replace('.', "_")
+    )
 }
 
 /// The live message of a metadata record: its entries as one JSON object.
@@ -443,7 +449,7 @@ pub fn messages(recording: &[u8]) -> Messages<'_> {
 }
 
 /// A recording's messages in log-time order (file order among equal times), with its metadata records as
-/// messages on `/metadata/{name}` at the first message's time: what a live view plays.
+/// messages on [`metadata_topic`] at the first message's time: what a live view plays.
 pub fn messages_and_metadata(recording: &[u8]) -> Result<Vec<Recorded>, mcap::McapError> {
     let mut it = messages(recording);
     let mut all: Vec<Recorded> = it.by_ref().collect::<Result<_, _>>()?;
@@ -636,7 +642,7 @@ mod tests {
         while let live::Popped::Message(m) = tap.pop(std::time::Duration::ZERO) {
             live.push(m);
         }
-        assert_eq!(live[0].topic, "/metadata/rpl.setup");
+        assert_eq!(live[0].topic, "/metadata/setup");
         assert!(latched(&live[0].topic));
         assert_eq!(live[0].data, br#"{"filter":"orca-search"}"#);
         let bytes = buf.into_inner();

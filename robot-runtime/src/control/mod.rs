@@ -174,11 +174,43 @@ pub struct Tick {
     pub observation: Option<Observation>,
     /// The action sent (after clamping and acceleration limits).
     pub action: Action,
+    /// The policy's own command this period (before the filters), when it ran.
+    pub proposed: Option<Action>,
+    /// Who set this period's command.
+    pub in_charge: InCharge,
     pub command: Command,
     /// Set once the robot has stopped.
     pub stopped: Option<StopReason>,
     /// How long the tick's phases took (wall clock; never part of a replay's comparison).
     pub phases: crate::timing::Phases,
+}
+
+/// Who set a control period's command: the policy, a safety filter that overrode it (the last that changed
+/// it), the alignment creep, or nobody (stopped or waiting for the inputs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InCharge {
+    Stopped,
+    Aligning,
+    Policy,
+    Orca,
+    Search,
+}
+
+impl InCharge {
+    pub fn name(self) -> &'static str {
+        match self {
+            InCharge::Stopped => "stopped",
+            InCharge::Aligning => "aligning",
+            InCharge::Policy => "policy",
+            InCharge::Orca => "orca",
+            InCharge::Search => "search",
+        }
+    }
+
+    /// A number to plot (0 stopped, 1 aligning, 2 policy, 3 orca, 4 search).
+    pub fn level(self) -> u8 {
+        self as u8
+    }
 }
 
 /// The control loop's state.
@@ -303,6 +335,8 @@ impl Controller {
         // When perception ended and the policy's step did (the filters run after it).
         let started = Instant::now();
         let (mut perceived, mut decided) = (None, None);
+        // What the policy asked for, and who set the command (stopped until one of them does).
+        let (mut proposed, mut in_charge) = (None, InCharge::Stopped);
         let target = if self.stopped.is_some() {
             Action::STOP
         } else if let Some(why) = self.inputs.stale(t, &self.setup) {
@@ -409,18 +443,43 @@ impl Controller {
                                 };
                                 let shielded = |a| self.filters.shielded(&at, a);
                                 let searched = |a| self.filters.searched(&at, goal_odom(), a);
-                                match self.setup.filter {
-                                    Filter::None => wanted,
-                                    Filter::Orca => shielded(wanted),
-                                    Filter::Search => searched(wanted),
-                                    Filter::OrcaSearch => searched(shielded(wanted).clamped(&params)),
-                                }
+                                proposed = Some(wanted);
+                                // Who set the command: the last stage that changed it.
+                                let by = |before: Action, after: Action, filter: InCharge, earlier: InCharge| {
+                                    if after != before {
+                                        filter
+                                    } else {
+                                        earlier
+                                    }
+                                };
+                                let (target, who) = match self.setup.filter {
+                                    Filter::None => (wanted, InCharge::Policy),
+                                    Filter::Orca => {
+                                        let a = shielded(wanted);
+                                        (a, by(wanted, a, InCharge::Orca, InCharge::Policy))
+                                    }
+                                    Filter::Search => {
+                                        let a = searched(wanted);
+                                        (a, by(wanted, a, InCharge::Search, InCharge::Policy))
+                                    }
+                                    Filter::OrcaSearch => {
+                                        let a = shielded(wanted).clamped(&params);
+                                        let b = searched(a);
+                                        let after_orca = by(wanted, a, InCharge::Orca, InCharge::Policy);
+                                        (b, by(a, b, InCharge::Search, after_orca))
+                                    }
+                                };
+                                in_charge = who;
+                                target
                             }
                         }
                     }
                 }
                 // Not aligned yet: creep straight ahead while the way is clear.
-                (None, Some(_)) if obstacles.front > 0.6 => Action::new(0.15, 0.0),
+                (None, Some(_)) if obstacles.front > 0.6 => {
+                    in_charge = InCharge::Aligning;
+                    Action::new(0.15, 0.0)
+                }
                 _ => Action::STOP,
             }
         };
@@ -444,6 +503,8 @@ impl Controller {
             send: vec![(Port::Base, command.to_bytes())],
             observation,
             action: self.action,
+            proposed,
+            in_charge,
             command,
             stopped: self.stopped.clone(),
             phases,
