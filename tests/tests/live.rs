@@ -96,7 +96,12 @@ fn a_viewer_receives_the_recording_topic_by_topic() {
 
 #[test]
 fn viewers_that_stop_reading_or_send_garbage_change_nothing_of_the_run() {
-    let plain = recorded(&Scenario::shipped("corridor", 1, 0));
+    // Four corridor episodes, over 300 control periods in all, each against the same run without a viewer.
+    let episodes = [0, 1, 2, 3];
+    let plain: Vec<Vec<u8>> = episodes
+        .iter()
+        .map(|&k| recorded(&Scenario::shipped("corridor", 1, k)))
+        .collect();
     let live = serve();
     // One subscribes to everything and then never reads; one sends malformed requests throughout.
     let _stalled = subscribed(&live, 0);
@@ -126,17 +131,25 @@ fn viewers_that_stop_reading_or_send_garbage_change_nothing_of_the_run() {
             }
         });
         // As fast as the CPU allows: the run never waits for its viewers.
-        let s = Scenario {
-            live: Some(live.tap()),
-            ..Scenario::shipped("corridor", 1, 0)
-        };
-        let bytes = recorded(&s);
+        let runs: Vec<Vec<u8>> = episodes
+            .iter()
+            .map(|&k| {
+                recorded(&Scenario {
+                    live: Some(live.tap()),
+                    ..Scenario::shipped("corridor", 1, k)
+                })
+            })
+            .collect();
         done.store(true, std::sync::atomic::Ordering::SeqCst);
-        bytes
+        runs
     });
     let counts = live.finish();
-    assert!(counts.pushed > 1000, "{counts:?}");
-    assert!(with_viewers == plain, "the recording changed with viewers attached");
+    assert!(counts.pushed > 3000, "{counts:?}");
+    let ticks: usize = plain.iter().map(|b| recording_by_topic(b)["/tick"].len()).sum();
+    assert!(ticks >= 300, "{ticks} control periods");
+    for (k, (a, b)) in with_viewers.iter().zip(&plain).enumerate() {
+        assert!(a == b, "episode {k}: the recording changed with viewers attached");
+    }
 }
 
 /// `rpl-robot replay F --live`: the recording at its pace (here 20×) under the viewer's playback controls.
