@@ -12,10 +12,30 @@ use rpl_train::scene::registry;
 use rpl_train::sim::Simulator;
 use std::path::PathBuf;
 
-pub fn scene_expert(s: &str) -> Result<(String, Kind), String> {
+/// One `--expert-in`: where, which planner, and (for a policy planner) its own policy file.
+#[derive(Clone, Debug)]
+pub struct ExpertIn {
+    pub scene: String,
+    pub kind: Kind,
+    pub policy: Option<PathBuf>,
+}
+
+/// `SCENE=PLANNER`, or `SCENE=PLANNER:FILE.rplw` for a policy planner with a policy of its own.
+pub fn scene_expert(s: &str) -> Result<ExpertIn, String> {
     let (scene, planner) = s.split_once('=').ok_or_else(|| format!("'{s}' is not SCENE=PLANNER"))?;
+    let (planner, policy) = match planner.split_once(':') {
+        Some((p, file)) => (p, Some(PathBuf::from(file))),
+        None => (planner, None),
+    };
     let kind = Kind::from_str(planner, false)?;
-    Ok((scene.to_owned(), kind))
+    if policy.is_some() && !kind.takes_policy() {
+        return Err(format!("'{s}': {planner} takes no policy file"));
+    }
+    Ok(ExpertIn {
+        scene: scene.to_owned(),
+        kind,
+        policy,
+    })
 }
 
 /// The options of `rpl-train imitate`.
@@ -34,9 +54,10 @@ pub struct ImitateArgs {
     #[arg(long, value_enum, default_value = "orca")]
     pub expert: Kind,
     /// Another expert in one scene or one mode, SCENE=PLANNER or scn|solo=PLANNER (repeatable; e.g. corridor=orca,
-    /// scn=orca), with the same planner options; a scene's expert before a mode's.
+    /// scn=orca), with the same planner options; a scene's expert before a mode's. A policy planner may name its
+    /// own policy: scn=policy:FILE.rplw.
     #[arg(long, value_parser = scene_expert)]
-    pub expert_in: Vec<(String, Kind)>,
+    pub expert_in: Vec<ExpertIn>,
     #[command(flatten)]
     pub planner_options: PlannerOptions,
     #[command(flatten)]
@@ -82,7 +103,7 @@ pub fn imitate(args: ImitateArgs) -> Result<(), String> {
         learning_rate,
         threads,
     } = args;
-    let kinds = || std::iter::once(expert).chain(expert_in.iter().map(|(_, k)| *k));
+    let kinds = || std::iter::once(expert).chain(expert_in.iter().map(|e| e.kind));
     let wants_policy = kinds().any(Kind::takes_policy);
     let params = Params::PAPER;
     // A policy expert: --policy's file, or the built-in policy (as for sim and eval).
@@ -104,9 +125,20 @@ pub fn imitate(args: ImitateArgs) -> Result<(), String> {
         (None, true) => " (the built-in policy)".to_owned(),
         _ => String::new(),
     };
+    // Each expert-in's own policy, loaded now so that a bad file is an error before the run starts.
+    let own_policies = expert_in
+        .iter()
+        .map(|e| match &e.policy {
+            Some(path) => planners::load(Kind::Policy, Some(path)).map(|(w, _)| w),
+            None => Ok(None),
+        })
+        .collect::<Result<Vec<_>, String>>()?;
     let elsewhere: String = expert_in
         .iter()
-        .map(|(s, k)| format!(" --expert-in {s}={}", k.name()))
+        .map(|e| match &e.policy {
+            Some(path) => format!(" --expert-in {}={}:{}", e.scene, e.kind.name(), path.display()),
+            None => format!(" --expert-in {}={}", e.scene, e.kind.name()),
+        })
         .collect();
     let config = ImitateConfig {
         seed,
@@ -137,14 +169,18 @@ pub fn imitate(args: ImitateArgs) -> Result<(), String> {
         indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} rounds, eta {eta} {msg}")
             .map_err(|e| e.to_string())?,
     );
-    let one = |kind| planners::build(kind, expert_policy.as_ref(), &params, orca, search);
+    let one = |kind, own: Option<&_>| planners::build(kind, own.or(expert_policy.as_ref()), &params, orca, search);
     let make = || -> Box<dyn Planner> {
         if expert_in.is_empty() {
-            one(expert)
+            one(expert, None)
         } else {
             Box::new(imitate::SceneExperts {
-                default: one(expert),
-                by_scene: expert_in.iter().map(|(s, k)| (s.clone(), one(*k))).collect(),
+                default: one(expert, None),
+                by_scene: expert_in
+                    .iter()
+                    .zip(&own_policies)
+                    .map(|(e, own)| (e.scene.clone(), one(e.kind, own.as_ref())))
+                    .collect(),
             })
         }
     };
@@ -183,4 +219,20 @@ pub fn imitate(args: ImitateArgs) -> Result<(), String> {
         out.join("policy.rplw").display()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_expert_in_may_name_its_own_policy_and_only_a_policy_planner_may() {
+        let e = scene_expert("scn=policy:runs/a/policy.rplw").expect("parses");
+        assert_eq!((e.scene.as_str(), e.kind), ("scn", Kind::Policy));
+        assert_eq!(e.policy, Some(PathBuf::from("runs/a/policy.rplw")));
+        let e = scene_expert("corridor=orca").expect("parses");
+        assert_eq!((e.scene.as_str(), e.kind, e.policy), ("corridor", Kind::Orca, None));
+        assert!(scene_expert("corridor=orca:x.rplw").is_err());
+        assert!(scene_expert("corridor").is_err());
+    }
 }
