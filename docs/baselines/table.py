@@ -9,8 +9,8 @@ rows = [("straight", "straight (floor)"), ("orca", "ORCA, all around (the paper'
         ("search-cv-all", "search, constant velocity, all around"),
         ("search-cv-view", "search, constant velocity, robot's view"),
         ("search-standing-view", "search, people standing, robot's view"), ("policy", "policy paper-seed0"),
-        ("policy-orca", "shipped: policy distil-seed0 behind its shield"),
-        ("policy-search", "research: policy distil-seed0 behind the search")]
+        ("policy-orca", "the built-in policy behind its shield (distil-seed0 before 2026-12-24)"),
+        ("policy-search", "research: the built-in policy behind the search (distil-seed0 before 2026-12-24)")]
 for key, label in rows:
     try:
         e = json.load(open(f"{out}/{crowd}-{mode}-{key}.json"))

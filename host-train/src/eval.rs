@@ -573,8 +573,9 @@ mod tests {
     }
 
     /// The shipped policy alone and behind `filter` on 40 corridor solo trials: the first step is the policy's own
-    /// (nobody is near at the start), the outcomes differ, and the filtered robot is hit by fewer people.
-    fn check_filter<P: Planner, F: Fn(PolicyPlanner) -> P + Sync>(filter: F) {
+    /// (nobody is near at the start), the outcomes differ, and (`fewer_hits`) the filtered robot is hit by fewer
+    /// people.
+    fn check_filter<P: Planner, F: Fn(PolicyPlanner) -> P + Sync>(filter: F, fewer_hits: bool) {
         let shipped = builtin_policy().unwrap();
         let params = shipped.params;
         let scene = corridor::scene(&params);
@@ -596,7 +597,9 @@ mod tests {
             b.iter().map(|l| l.outcome).collect::<Vec<_>>()
         );
         let hits = |logs: &[EpisodeLog]| logs.iter().filter(|l| l.outcome == Outcome::HitPedestrian).count();
-        assert!(hits(&b) < hits(&a), "filtered {} hits, bare {}", hits(&b), hits(&a));
+        if fewer_hits {
+            assert!(hits(&b) < hits(&a), "filtered {} hits, bare {}", hits(&b), hits(&a));
+        }
     }
 
     /// ORCA beside the companion (`--orca-beside`) in the corridor's SCN trials, where a place 1.2 m to the
@@ -631,20 +634,24 @@ mod tests {
     }
 
     #[test]
-    fn the_shield_keeps_the_policys_command_until_orca_forbids_it_and_takes_hits_off_it() {
+    fn the_shield_keeps_the_policys_command_until_orca_forbids_it() {
         let orca = OrcaConfig {
             sensing: OrcaSensing::Robot,
             ..Default::default()
         };
-        check_filter(|policy| ShieldedPolicy::new(policy, &Params::PAPER, orca));
+        // Not fewer hits: ORCA's filter alone, with the robot's sensor, does not take hits off in the corridor
+        // alone (300 trials of seed 1, `rpl-train eval --scene corridor --planner policy-orca --orca-sensing
+        // robot --mode solo`: HP 26.7 → 32.3 % for distil-seed0, 22.0 → 26.7 % for companion-seed0); behind it
+        // the search does (policy-orca-search: 1.7 and 2.0 %).
+        check_filter(|policy| ShieldedPolicy::new(policy, &Params::PAPER, orca), false);
     }
 
     #[test]
     fn the_search_guard_keeps_the_policys_command_until_it_predicts_a_collision() {
         use crate::search::{GuardedPolicy, Knows};
-        check_filter(|policy| GuardedPolicy::new(policy, 0.0, Knows::Map));
+        check_filter(|policy| GuardedPolicy::new(policy, 0.0, Knows::Map), true);
         // Knowing only what the robot has (the laser's walls, the straight line to the goal).
-        check_filter(|policy| GuardedPolicy::new(policy, 0.0, Knows::Robot));
+        check_filter(|policy| GuardedPolicy::new(policy, 0.0, Knows::Robot), true);
     }
 
     #[test]

@@ -57,8 +57,8 @@ struct RunArgs {
     /// The DWM1001 listener's port.
     #[arg(long)]
     uwb: String,
-    /// The policy (.rplw); default: the shipped policy, built in (core/policies/distil-seed0.rplw: the
-    /// PO-TRPO policy mixed-seed0 on the paper's public training scenes and ORCA in the corridor, imitated).
+    /// The policy (.rplw); default: the shipped policy, built in (core/policies/companion-seed0.rplw: a
+    /// companion-keeping network with a companion, the earlier shipped one alone, ORCA in the corridor, imitated).
     #[arg(long)]
     policy: Option<PathBuf>,
     /// The robot's own UWB tag (4 hex digits).
