@@ -406,13 +406,14 @@ pub fn replay(recording: &[u8]) -> Result<ReplayReport, SessionError> {
                     .into()
             })
         })?;
-    let meta = mcap::read::metadata(recording, setup_meta)?;
+    // rpl_record's, not mcap's: an index pointing outside a damaged file must be an error, not a panic.
+    let meta = rpl_record::metadata_at(recording, setup_meta)?;
     let policy_index = summary
         .attachment_indexes
         .iter()
         .find(|a| a.name == "policy.rplw")
         .ok_or_else(|| SessionError::NotARun("no policy.rplw attachment".into()))?;
-    let policy = mcap::read::attachment(recording, policy_index)?;
+    let policy = rpl_record::attachment_at(recording, policy_index)?;
     let decoded = Policy::decode(&policy.data).map_err(SessionError::Policy)?;
     let setup = setup_from_metadata(&meta.metadata)?;
     let mut controller = Controller::new(setup, decoded);

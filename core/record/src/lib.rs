@@ -448,6 +448,36 @@ pub fn messages(recording: &[u8]) -> Messages<'_> {
     }
 }
 
+/// Whether a summary's index (`offset`, `length`) lies within a recording of `len` bytes. mcap 0.26's
+/// `read::metadata` and `read::attachment` add the two unchecked: found by the `mcap_replay` fuzz target, an
+/// index whose sum overflows panics there (or, wrapped, slices backwards).
+fn within(offset: u64, length: u64, len: usize) -> bool {
+    offset.checked_add(length).is_some_and(|end| end <= len as u64)
+}
+
+/// The metadata record a summary's index names, for files that come from outside: an index pointing outside
+/// the file is [`mcap::McapError::BadIndex`], not a panic (tested below).
+pub fn metadata_at(
+    recording: &[u8],
+    index: &mcap::records::MetadataIndex,
+) -> mcap::McapResult<mcap::records::Metadata> {
+    if !within(index.offset, index.length, recording.len()) {
+        return Err(mcap::McapError::BadIndex);
+    }
+    mcap::read::metadata(recording, index)
+}
+
+/// The attachment a summary's index names, for files that come from outside (as [`metadata_at`]).
+pub fn attachment_at<'a>(
+    recording: &'a [u8],
+    index: &mcap::records::AttachmentIndex,
+) -> mcap::McapResult<mcap::Attachment<'a>> {
+    if !within(index.offset, index.length, recording.len()) {
+        return Err(mcap::McapError::BadIndex);
+    }
+    mcap::read::attachment(recording, index)
+}
+
 /// A recording's messages in log-time order (file order among equal times), with its metadata records as
 /// messages on [`metadata_topic`] at the first message's time: what a live view plays.
 pub fn messages_and_metadata(recording: &[u8]) -> Result<Vec<Recorded>, mcap::McapError> {
@@ -616,6 +646,45 @@ mod tests {
             matches!(read.last(), Some(Err(mcap::McapError::RecordTooLarge { .. }))),
             "{read:?}"
         );
+    }
+
+    #[test]
+    fn an_index_pointing_outside_the_file_is_an_error_not_a_panic() {
+        let file = small_recording(3);
+        let mut buf = std::io::Cursor::new(Vec::new());
+        let mut r = Recorder::new(&mut buf).unwrap();
+        r.attach("policy.rplw", b"weights").unwrap();
+        r.metadata("rpl.setup", BTreeMap::from([("k".to_string(), "v".to_string())]))
+            .unwrap();
+        r.finish().unwrap();
+        let file2 = buf.into_inner();
+        let summary = mcap::Summary::read(&file2).unwrap().unwrap();
+        assert!(!summary.metadata_indexes.is_empty() && !summary.attachment_indexes.is_empty());
+        for bytes in [&file[..], &file2[..]] {
+            let summary = mcap::Summary::read(bytes).unwrap().unwrap();
+            for m in &summary.metadata_indexes {
+                assert!(metadata_at(bytes, m).is_ok());
+                for (offset, length) in [(u64::MAX - 3, 16), (3, u64::MAX), (0, bytes.len() as u64 + 1)] {
+                    let bad = mcap::records::MetadataIndex {
+                        offset,
+                        length,
+                        ..m.clone()
+                    };
+                    assert!(matches!(metadata_at(bytes, &bad), Err(mcap::McapError::BadIndex)));
+                }
+            }
+            for a in &summary.attachment_indexes {
+                assert!(attachment_at(bytes, a).is_ok());
+                for (offset, length) in [(u64::MAX - 3, 16), (3, u64::MAX), (0, bytes.len() as u64 + 1)] {
+                    let bad = mcap::records::AttachmentIndex {
+                        offset,
+                        length,
+                        ..a.clone()
+                    };
+                    assert!(matches!(attachment_at(bytes, &bad), Err(mcap::McapError::BadIndex)));
+                }
+            }
+        }
     }
 
     #[test]
