@@ -1,10 +1,12 @@
 //! Where on held-out ETH a crowd model's minimum distances part from the recording's, and whether its KS
 //! statistic differs from the published social force's by more than the windows' own spread
 //! (`docs/crowd-model.md`): the distribution functions at 0.1 m steps, the KS gap's place, and a bootstrap
-//! over windows (resampled alike for both models) of the difference of the two KS statistics.
+//! over windows (resampled alike for both models, seeded) of the difference of the two KS statistics.
 //!
 //! `cargo run --release -p rpl-train --example crowd_ks -- DATA MODEL.json [SEED]`
 
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use rpl_core::Params;
 use rpl_train::crowd_fit::{all_windows, ks, run, FitScene, GoalKind, Walker};
 use rpl_train::scene::registry;
@@ -14,15 +16,6 @@ use std::process::ExitCode;
 /// The share of `v` at or below `x`.
 fn cdf(v: &[f32], x: f32) -> f64 {
     v.iter().filter(|&&d| d <= x).count() as f64 / v.len().max(1) as f64
-}
-
-/// A splitmix64 step: the bootstrap's draws (fixed seed, no dependency).
-fn next(z: &mut u64) -> u64 {
-    *z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut x = *z;
-    x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    x ^ (x >> 31)
 }
 
 fn go(args: &[String]) -> Result<(), String> {
@@ -61,12 +54,10 @@ fn go(args: &[String]) -> Result<(), String> {
     }
     let (k_sf, k_m) = (ks(&sfm, &rec), ks(&fm, &rec));
     println!("KS: social force {k_sf:.3}, model {k_m:.3}");
-    let mut z = 1u64;
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
     let mut diffs: Vec<f32> = (0..2000)
         .map(|_| {
-            let pick: Vec<usize> = (0..mins.len())
-                .map(|_| (next(&mut z) % mins.len() as u64) as usize)
-                .collect();
+            let pick: Vec<usize> = (0..mins.len()).map(|_| rng.random_range(0..mins.len())).collect();
             let r: Vec<f32> = pick.iter().map(|&i| rec[i]).collect();
             let s: Vec<f32> = pick.iter().map(|&i| sfm[i]).collect();
             let m: Vec<f32> = pick.iter().map(|&i| fm[i]).collect();

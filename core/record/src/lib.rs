@@ -662,9 +662,11 @@ mod tests {
         assert!(!summary.metadata_indexes.is_empty() && !summary.attachment_indexes.is_empty());
         for bytes in [&file[..], &file2[..]] {
             let summary = mcap::Summary::read(bytes).unwrap().unwrap();
+            // Past the end by overflow, by a huge length, and by one byte.
+            let outside = [(u64::MAX - 3, 16), (3, u64::MAX), (0, bytes.len() as u64 + 1)];
             for m in &summary.metadata_indexes {
                 assert!(metadata_at(bytes, m).is_ok());
-                for (offset, length) in [(u64::MAX - 3, 16), (3, u64::MAX), (0, bytes.len() as u64 + 1)] {
+                for (offset, length) in outside {
                     let bad = mcap::records::MetadataIndex {
                         offset,
                         length,
@@ -675,7 +677,7 @@ mod tests {
             }
             for a in &summary.attachment_indexes {
                 assert!(attachment_at(bytes, a).is_ok());
-                for (offset, length) in [(u64::MAX - 3, 16), (3, u64::MAX), (0, bytes.len() as u64 + 1)] {
+                for (offset, length) in outside {
                     let bad = mcap::records::AttachmentIndex {
                         offset,
                         length,
