@@ -8,7 +8,7 @@ out=${1:?usage: eth.sh OUT [DATA]}
 data=${2:-${RPL_DATA_DIR:-../shared/datasets}}
 mkdir -p "$out"
 cargo build -q --release -p rpl-train
-bin=target/release/rpl-train
+bin=${RPL_TRAIN:-target/release/rpl-train}
 row() { # name, model file or "", planner args...
   local name=$1 model=$2; shift 2
   for mode in scn solo; do
@@ -19,18 +19,25 @@ row() { # name, model file or "", planner args...
     echo "$name $mode"
   done
 }
-for planner in straight orca orca-robot policy-orca-search straight-orca-search orca-robot-search \
-    search-cv-all search-cv-view search-standing-view search-true-future search-true-future-view; do
+planner_row() { # one planner's row, by eval's spelling
+  local planner=$1 args
   case $planner in
     orca-robot) args=(--planner orca --orca-sensing robot) ;;
     orca-robot-search) args=(--planner orca-search --orca-sensing robot) ;;
     *) args=(--planner "$planner") ;;
   esac
   row "human-$planner" "" "${args[@]}"
+}
+for planner in straight orca orca-robot policy-orca-search straight-orca-search orca-robot-search; do
+  planner_row "$planner"
 done
 for variant in docs/crowd-model/variants/*.json; do
   v=$(basename "$variant" .json)
   for planner in straight orca policy-orca-search; do
     row "$v-$planner" "$variant" --planner "$planner"
   done
+done
+# The searches last: they take most of the time (the ceiling 8 + 12 minutes here).
+for planner in search-cv-all search-cv-view search-standing-view search-true-future search-true-future-view; do
+  planner_row "$planner"
 done

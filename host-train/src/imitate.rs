@@ -20,6 +20,7 @@ use crate::scene::{EpisodeConfig, Mode};
 use crate::seed::derive;
 use crate::sim::companion::CompanionPace;
 use crate::sim::crowd::Pedestrians;
+use crate::sim::human::HumanModel;
 use crate::sim::Simulator;
 use crate::trpo::batch::start_episode;
 use crate::trpo::select::{self, Best};
@@ -57,6 +58,8 @@ pub struct ImitateConfig {
     pub mode: Mode,
     pub pace: CompanionPace,
     pub pedestrians: Pedestrians,
+    /// The human-like people's model (as a training run's).
+    pub human_model: HumanModel,
     /// The expert planner's name (as `rpl-train eval --planner` and `--orca-sensing` spell it).
     pub expert: String,
     pub scenes: Vec<String>,
@@ -307,6 +310,7 @@ where
         mode: config.mode,
         pace: config.pace,
         pedestrians: config.pedestrians,
+        human: config.human_model,
         ..Default::default()
     };
     let mut adam = Adam::new(p.len(), config.learning_rate);
@@ -477,6 +481,7 @@ mod tests {
             mode: Mode::Mixed,
             pace: CompanionPace::default(),
             pedestrians: Pedestrians::Replay,
+            human_model: HumanModel::FITTED,
             expert: "straight".into(),
             scenes: vec!["corridor".into()],
         };

@@ -142,7 +142,8 @@ fn human_like_people_do_not_depend_on_the_thread_count_and_some_give_way() {
 }
 
 /// The fit's protocol on held-out ETH: the fitted model predicts the recordings better than constant
-/// velocity, plain ORCA and social force on ADE (its table: docs/crowd-model.md).
+/// velocity, plain ORCA and social force on ADE, and its minimum distances are nearer the recording's (KS) than
+/// constant velocity's and ORCA's; not yet the social force's (0.040 against 0.033; docs/crowd-model.md).
 #[test]
 #[ignore = "needs the crowd data: RPL_DATA_DIR=DIR cargo test ... -- --include-ignored"]
 fn the_fitted_crowd_beats_the_baselines_on_eth_ade() {
@@ -161,6 +162,15 @@ fn the_fitted_crowd_beats_the_baselines_on_eth_ade() {
             "{} {} against {fitted}",
             baseline.model,
             baseline.ade_m
+        );
+    }
+    let ks = rows[5].ks_min_distance;
+    for baseline in &rows[1..3] {
+        assert!(
+            ks < baseline.ks_min_distance,
+            "{} KS {} against {ks}",
+            baseline.model,
+            baseline.ks_min_distance
         );
     }
     assert_eq!(rows[0].ks_min_distance, 0.0);

@@ -151,6 +151,7 @@ pub fn imitate(args: ImitateArgs) -> Result<(), String> {
         mode: episodes.mode.unwrap_or_default(),
         pace: episodes.pace.unwrap_or_default(),
         pedestrians: episodes.pedestrians.unwrap_or_default(),
+        human_model: episodes.human_model.unwrap_or_default(),
         expert: format!("{}{elsewhere}{sensing}{policy_file}", expert.name()),
         scenes,
     };

@@ -24,6 +24,10 @@ pub struct RunEpisodeArgs {
     /// or `mixed` / `mixed-human`: each episode replayed or the other kind with equal odds.
     #[arg(long, value_enum)]
     pub pedestrians: Option<Pedestrians>,
+    /// The human-like people's model as JSON (`rpl-train fit-crowd` writes one; default: the fitted model built
+    /// in, `docs/crowd-model.md`).
+    #[arg(hide_short_help = true, help_heading = rpl_train::RESEARCH_HELP, long, value_parser = crate::human_model_file)]
+    pub human_model: Option<rpl_train::sim::human::HumanModel>,
 }
 
 /// The options of `rpl-train train`.
@@ -242,6 +246,7 @@ impl TrainArgs {
         set!(c.mode, self.episodes.mode);
         set!(c.pace, self.episodes.pace);
         set!(c.pedestrians, self.episodes.pedestrians);
+        set!(c.human_model, self.episodes.human_model);
         set!(c.observation, self.observation);
         set!(c.shards, self.shards);
         set!(c.crowd_speed, self.crowd_speed);
@@ -281,6 +286,7 @@ impl TrainArgs {
 /// The command-line option behind a run setting's place in `config.json` (`trpo.max_kl` is `--max-kl`).
 pub fn option_of(path: &[&str]) -> String {
     match path {
+        ["human_model", ..] => "--human-model".into(),
         [.., "ppo", "learning_rate_follows_sigma"] => "--ppo-lr-follows-sigma".into(),
         [.., "ppo", field] => format!("--ppo-{}", field.replace('_', "-")),
         [.., field] => format!("--{}", field.replace('_', "-")),
@@ -428,6 +434,10 @@ mod tests {
                 "{args:?}"
             );
         }
+        let orca_rule = concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/crowd-model/orca-rule/model.json");
+        let other = settings(&["--human-model", orca_rule]);
+        assert_eq!(other.human_model, rpl_train::sim::human::HumanModel::ORCA_RULE_FIT);
+        assert_eq!(differing_settings(&other, &base), ["--human-model"]);
         let (a, b) = (
             settings(&["--ppo"]),
             settings(&["--ppo", "--ppo-learning-rate", "0.001"]),

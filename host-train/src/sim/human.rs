@@ -6,9 +6,12 @@
 //! direction (all around when they stand) and within [`HumanParams::range`]; they respond
 //! [`HumanParams::delay_s`] after first noticing them and stay aware of them while they are within range. An
 //! aware person's next velocity is their preferred one, approached with time constant
-//! [`HumanParams::relax_s`], through ORCA against the people they are aware of, taking the share
-//! [`HumanParams::responsibility`] of the avoidance (RVO2's reciprocal rule is 0.5) and keeping
-//! [`HumanParams::clearance`] between centres. They respond to the others' present position and velocity only.
+//! [`HumanParams::relax_s`], changed by the model's avoidance rule ([`Avoidance`]) against the people they are
+//! aware of: the fitted model's (since 2026-12-24, [`HumanModel::FITTED`]) is Karamouzas, Skinner & Guy's
+//! force in the time to collision, a collision counting at [`HumanParams::clearance`] between centres; the
+//! ORCA-rule fit's ([`HumanModel::ORCA_RULE_FIT`], the world before) ORCA taking the share
+//! [`HumanParams::responsibility`] of the avoidance. They respond to the others' present position and velocity
+//! only.
 //!
 //! People differ ([`Profile`], after HuNavSim's behaviour profiles): `regular` people respond as above,
 //! `impassive` people never give way, `scared` people keep a wider berth and notice from farther away. Each
@@ -230,11 +233,50 @@ pub const CROWDED_WITHIN: f32 = 2.0;
 pub const STANDING_SPEED: f32 = 0.2;
 
 impl HumanModel {
-    /// The model fitted on the six training scenes (`rpl-train fit-crowd --data ../shared/datasets --out DIR`,
-    /// from [`HumanModel::START`]; the same numbers as `docs/crowd-model/model.json`, tested; the fit's tables in
-    /// `docs/crowd-model.md`). The delay sits at the upper edge of the fit's grid. These are how people avoid
-    /// each other; how they would avoid a robot the recordings cannot say (`docs/crowd-model.md`).
+    /// The model fitted on the six training scenes with Karamouzas, Skinner & Guy's (2014) time-to-collision
+    /// rule (`rpl-train fit-crowd --data ../shared/datasets --out DIR --start
+    /// docs/crowd-model/time-to-collision/start.json`; the same numbers as
+    /// `docs/crowd-model/time-to-collision/model.json`, tested; the fit's tables in `docs/crowd-model.md`): on
+    /// held-out ETH the nearest of the fitted models to the recordings. These are how people avoid each other;
+    /// how they would avoid a robot the recordings cannot say (`docs/crowd-model.md`).
     pub const FITTED: HumanModel = HumanModel {
+        regular: HumanParams {
+            fov_deg: 90.0,
+            range: 1.0,
+            lookahead_s: 2.0,
+            delay_s: 0.2,
+            clearance: 0.2,
+            free_clearance: 0.8,
+            avoid: Avoidance::TimeToCollision,
+            force: TTC_STRENGTH,
+            force_range: SOCIAL_FORCE_RANGE,
+            horizon: TTC_HORIZON,
+            responsibility: 0.5,
+            relax_s: 0.54,
+        },
+        scared: HumanParams {
+            fov_deg: 90.0,
+            range: 1.5,
+            lookahead_s: 2.0,
+            delay_s: 0.2,
+            clearance: 0.3,
+            free_clearance: 1.2,
+            avoid: Avoidance::TimeToCollision,
+            force: TTC_STRENGTH,
+            force_range: 0.45,
+            horizon: TTC_HORIZON,
+            responsibility: 0.5,
+            relax_s: 0.54,
+        },
+        shares: [0.6, 0.2, 0.2],
+    };
+
+    /// The model fitted on the six training scenes with the ORCA rule (`rpl-train fit-crowd --data
+    /// ../shared/datasets --out DIR`, from [`HumanModel::START`]; the same numbers as
+    /// `docs/crowd-model/orca-rule/model.json`, tested): the human-like world until 2026-12-24, in which the
+    /// policies shipped before then were trained; a training run begun before runs stored their model used it.
+    /// The delay sits at the upper edge of the fit's grid.
+    pub const ORCA_RULE_FIT: HumanModel = HumanModel {
         regular: HumanParams {
             fov_deg: 360.0,
             range: 2.0,
@@ -703,21 +745,27 @@ mod tests {
     }
 
     #[test]
-    fn the_fitted_model_is_the_fits_file() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/crowd-model/model.json");
-        assert_eq!(HumanModel::read(&path), Ok(HumanModel::FITTED));
+    fn the_fitted_models_are_the_fits_files() {
+        let docs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/crowd-model");
+        let ttc = docs.join("time-to-collision/model.json");
+        assert_eq!(HumanModel::read(&ttc), Ok(HumanModel::FITTED));
+        let orca = docs.join("orca-rule/model.json");
+        assert_eq!(HumanModel::read(&orca), Ok(HumanModel::ORCA_RULE_FIT));
     }
 
     #[test]
     fn every_model_file_in_the_docs_reads() {
         let docs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/crowd-model");
         let mut files = vec![
+            docs.join("orca-rule/model.json"),
             docs.join("social-force/model.json"),
             docs.join("time-to-collision/model.json"),
             docs.join("time-to-collision/start.json"),
         ];
-        for entry in std::fs::read_dir(docs.join("variants")).unwrap() {
-            files.push(entry.unwrap().path());
+        for dir in ["variants", "orca-rule/variants"] {
+            for entry in std::fs::read_dir(docs.join(dir)).unwrap() {
+                files.push(entry.unwrap().path());
+            }
         }
         for f in &files {
             assert!(

@@ -154,6 +154,7 @@ pub fn iteration(ck: &mut Checkpoint, sims: &[Simulator<'_>], ranks: &dyn Ranks)
         mode: ck.config.mode,
         pace: ck.config.pace,
         pedestrians: ck.config.pedestrians,
+        human: ck.config.human_model,
         ..Default::default()
     };
     let iter_seed = derive(ck.config.seed, it as u64, 0);

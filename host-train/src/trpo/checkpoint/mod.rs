@@ -13,6 +13,7 @@ use crate::nn::value;
 use crate::scene::Mode;
 use crate::sim::companion::CompanionPace;
 use crate::sim::crowd::Pedestrians;
+use crate::sim::human::HumanModel;
 use rpl_core::observation::Layout;
 use rpl_core::policy::N_PARAMS;
 use rpl_core::Params;
@@ -31,6 +32,10 @@ pub struct RunConfig {
     /// How the pedestrians move (replayed, the paper's; or reactive, a departure: `sim::crowd`).
     #[serde(default)]
     pub pedestrians: Pedestrians,
+    /// The human-like people's model (`--pedestrians human`, `mixed-human`; `--human-model FILE`). Runs begun
+    /// before it was stored drove among the ORCA-rule fit, the human-like world of their time.
+    #[serde(default = "orca_rule_fit")]
+    pub human_model: HumanModel,
     /// The policy's observation (Eq. 11, the paper's; or with motion, a departure: `rpl_core::observation`).
     #[serde(default)]
     pub observation: Layout,
@@ -78,6 +83,7 @@ impl RunConfig {
             mode: Mode::Mixed,
             pace: CompanionPace::default(),
             pedestrians: Pedestrians::default(),
+            human_model: HumanModel::FITTED,
             observation: Layout::default(),
             params: Params::PAPER,
             trpo: TrpoConfig::default(),
@@ -89,6 +95,10 @@ impl RunConfig {
             override_penalty: 0.0,
         }
     }
+}
+
+fn orca_rule_fit() -> HumanModel {
+    HumanModel::ORCA_RULE_FIT
 }
 
 fn as_recorded() -> f32 {
@@ -292,6 +302,7 @@ mod tests {
             mode: Mode::Mixed,
             pace: CompanionPace::CappedAtRobotLimit,
             pedestrians: Pedestrians::Mixed,
+            human_model: HumanModel::FITTED,
             observation: Layout::Motion,
             params: Params::PAPER,
             trpo: TrpoConfig {
@@ -330,6 +341,12 @@ mod tests {
             value: ck.value.clone(),
         };
         std::fs::write(dir.join("v4.bin"), framed(CHECKPOINT_MAGIC_V4, &v4)).unwrap();
+        // A run configuration from before the human-like model was stored drove among the ORCA-rule fit.
+        let mut json = serde_json::to_value(&ck.config).unwrap();
+        json.as_object_mut().unwrap().remove("human_model");
+        let older_json: RunConfig = serde_json::from_value(json).unwrap();
+        assert_eq!(older_json.human_model, HumanModel::ORCA_RULE_FIT);
+        assert_ne!(HumanModel::ORCA_RULE_FIT, HumanModel::FITTED);
         let loaded = Checkpoint::load(&dir.join("v4.bin")).unwrap();
         assert_eq!(
             (loaded.log_sigma, loaded.iterations_done, loaded.sigma()),
