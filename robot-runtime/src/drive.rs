@@ -2,8 +2,9 @@
 //! Every port is opened before anything is sent, so a missing or busy one is an error before anything moves;
 //! a reader thread per port timestamps what arrives ([`crate::serial`]); every 100 ms the [`Session`] ticks
 //! and its commands go out. Stops from outside the controller (Ctrl-C, a lost or unwritable port) are applied,
-//! and recorded, at the next period; the run then ends once its zero command is sent. A safety stop (a stale
-//! input, a bumper, the goal) keeps sending zero until the operator ends the run.
+//! and recorded, at the next period; the run then ends once its zero command is sent, also when a safety stop
+//! came first. A safety stop (a stale input, a bumper, the goal) keeps sending zero until the operator ends the
+//! run (Ctrl-C) or a port is lost.
 
 use crate::control::{Controller, Port, StopReason};
 use crate::serial::{self, Event};
@@ -96,8 +97,11 @@ pub fn drive<W: Write + Seek>(
             external.get_or_insert("Ctrl-C".into());
         }
         let t_ns = (next - start).as_nanos() as u64;
-        if let Some(why) = external.take() {
-            session.stop(t_ns, why).map_err(|e| e.to_string())?;
+        // A stop from outside ends the run at this period, whatever stop the controller already keeps (it keeps
+        // the first: a robot stopped at its goal or for a stale input stays stopped for that reason).
+        let ending = external.take();
+        if let Some(why) = &ending {
+            session.stop(t_ns, why.clone()).map_err(|e| e.to_string())?;
         }
         let tick = session.tick(t_ns).map_err(|e| e.to_string())?;
         for (p, bytes) in &tick.send {
@@ -114,7 +118,11 @@ pub fn drive<W: Write + Seek>(
             }
             last_reason = tick.stopped.clone();
         }
-        if matches!(tick.stopped, Some(StopReason::External(_))) {
+        if let Some(why) = ending {
+            if !matches!(tick.stopped, Some(StopReason::External(_))) {
+                // Stopped before for another reason: say why the run ends now.
+                on_stop(session::seconds(t_ns), &StopReason::External(why));
+            }
             return Ok(());
         }
         next += PERIOD;
