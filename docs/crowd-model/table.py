@@ -15,7 +15,7 @@ ROWS = [
     ("search-standing-view", "search, people standing, robot's view"),
     ("straight-orca-search", "the filters alone: straight behind both (`straight-orca-search`)"),
     ("orca-robot-search", "ORCA, robot's sensor, behind the search (`orca-search --orca-sensing robot`)"),
-    ("policy-orca-search", "shipped: the built-in policy behind both filters (`policy-orca-search`; distil-seed0 before 2026-12-24)"),
+    ("policy-orca-search", "shipped: the built-in policy (companion-seed0) behind both filters (`policy-orca-search`)"),
 ]
 
 
