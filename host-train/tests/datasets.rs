@@ -155,22 +155,23 @@ fn the_fitted_crowd_beats_the_baselines_on_eth_ade() {
     assert!(windows.len() > 500, "{}", windows.len());
     let rows = table_rows(&scenes, &windows, &HumanModel::FITTED, 0, 0.1);
     // Rows: the recordings, constant velocity, ORCA, social force, fitted (regular), fitted (drawn).
-    let fitted = rows[5].ade_m;
-    for baseline in &rows[1..4] {
+    let fitted = &rows[5];
+    for (i, baseline) in rows[1..4].iter().enumerate() {
         assert!(
-            fitted < baseline.ade_m,
-            "{} {} against {fitted}",
+            fitted.ade_m < baseline.ade_m,
+            "{} ADE {} against {}",
             baseline.model,
-            baseline.ade_m
+            baseline.ade_m,
+            fitted.ade_m
         );
-    }
-    let ks = rows[5].ks_min_distance;
-    for baseline in &rows[1..3] {
+        // The minimum distances: nearer the recording's than constant velocity's and ORCA's, not the social
+        // force's (rows[3]).
         assert!(
-            ks < baseline.ks_min_distance,
-            "{} KS {} against {ks}",
+            i == 2 || fitted.ks_min_distance < baseline.ks_min_distance,
+            "{} KS {} against {}",
             baseline.model,
-            baseline.ks_min_distance
+            baseline.ks_min_distance,
+            fitted.ks_min_distance
         );
     }
     assert_eq!(rows[0].ks_min_distance, 0.0);

@@ -8,8 +8,8 @@ use rpl_core::{Point, Pose};
 use rpl_runtime::emulate::lockstep::setup;
 use rpl_runtime::emulate::realtime::serve;
 use rpl_runtime::emulate::{Walker, World};
-use std::process::{Command, Stdio};
 use std::io::BufRead;
+use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -95,6 +95,32 @@ impl World for Room {
     }
 }
 
+/// `rpl-robot run` on the rig's three terminals, driving to the goal tag from heading 0, its stderr piped;
+/// `extra` options after those.
+fn rpl_robot(paths: &[String; 3], robot_tag: &str, extra: &[&std::ffi::OsStr]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_rpl-robot"))
+        .args(["run", "--laser", &paths[0], "--base", &paths[1], "--uwb", &paths[2]])
+        .args(["--robot-tag", robot_tag, "--goal-tag", "3C03", "--initial-heading", "0"])
+        .args(extra)
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("rpl-robot runs")
+}
+
+/// Whether `child` exits within 10 s (killed if not): the rig has closed its terminals, and the runtime must
+/// notice and end within a few periods.
+fn ends_after_its_ports_close(child: &mut Child) -> bool {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while child.try_wait().expect("wait").is_none() {
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    true
+}
+
 #[test]
 fn rpl_robot_drives_the_emulated_devices_to_the_goal_in_real_time() {
     let dir = std::env::temp_dir().join(format!("rpl-emulated-{}", std::process::id()));
@@ -111,31 +137,12 @@ fn rpl_robot_drives_the_emulated_devices_to_the_goal_in_real_time() {
             })
         });
         let paths = rx.recv().expect("the rig opens its terminals");
-        let mut child = Command::new(env!("CARGO_BIN_EXE_rpl-robot"))
-            .args(["run", "--laser", &paths[0], "--base", &paths[1], "--uwb", &paths[2]])
-            .args([
-                "--robot-tag",
-                &s.robot_tag,
-                "--goal-tag",
-                "3C03",
-                "--initial-heading",
-                "0",
-                "--record",
-            ])
-            .arg(&recording)
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("rpl-robot runs");
+        let mut child = rpl_robot(&paths, &s.robot_tag, &["--record".as_ref(), recording.as_os_str()]);
         let served = server.join().expect("the rig thread").expect("the rig runs");
-        // The rig has closed its terminals: the runtime must notice and end within a few periods.
-        let deadline = Instant::now() + Duration::from_secs(10);
-        while child.try_wait().expect("wait").is_none() {
-            if Instant::now() > deadline {
-                let _ = child.kill();
-                panic!("rpl-robot did not stop after its ports closed");
-            }
-            std::thread::sleep(Duration::from_millis(50));
-        }
+        assert!(
+            ends_after_its_ports_close(&mut child),
+            "rpl-robot did not stop after its ports closed"
+        );
         (served, child.wait_with_output().expect("rpl-robot's output"))
     });
     let (served, out) = served;
@@ -172,12 +179,7 @@ fn a_run_stopped_at_its_goal_still_ends_when_its_ports_close() {
             })
         });
         let paths = rx.recv().expect("the rig opens its terminals");
-        let mut child = Command::new(env!("CARGO_BIN_EXE_rpl-robot"))
-            .args(["run", "--laser", &paths[0], "--base", &paths[1], "--uwb", &paths[2]])
-            .args(["--robot-tag", &s.robot_tag, "--goal-tag", "3C03", "--initial-heading", "0"])
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("rpl-robot runs");
+        let mut child = rpl_robot(&paths, &s.robot_tag, &[]);
         // Its stderr line by line, as it comes: the goal's stop first.
         let stderr = child.stderr.take().expect("piped");
         let (lines_tx, lines) = mpsc::channel();
@@ -202,14 +204,10 @@ fn a_run_stopped_at_its_goal_still_ends_when_its_ports_close() {
         // The rig closes its terminals.
         stop.store(true, Ordering::SeqCst);
         server.join().expect("the rig thread").expect("the rig runs");
-        let deadline = Instant::now() + Duration::from_secs(10);
-        while child.try_wait().expect("wait").is_none() {
-            if Instant::now() > deadline {
-                let _ = child.kill();
-                panic!("rpl-robot, stopped at its goal, did not end after its ports closed: {said:?}");
-            }
-            std::thread::sleep(Duration::from_millis(50));
-        }
+        assert!(
+            ends_after_its_ports_close(&mut child),
+            "rpl-robot, stopped at its goal, did not end after its ports closed: {said:?}"
+        );
         let status = child.wait().expect("rpl-robot's status");
         said.extend(lines.try_iter());
         assert!(status.success(), "{said:?}");
