@@ -1,0 +1,52 @@
+#!/usr/bin/env python3
+"""The leave-one-scene-out table of docs/crowd-model.md from cv.sh OUT: per training scene left out, each rule's
+ADE and KS of minimum distances there (profiles drawn), beside the published social force's, and each fold's ETH
+row; then the means over the six folds. Usage: table.py OUT"""
+import statistics
+import sys
+
+SCENES = ["hotel", "zara01", "zara02", "zara03", "students001", "students003"]
+RULES = [("orca", "ORCA rule"), ("ttc", "time to collision"), ("sf", "social force, fitted")]
+FITTED = "human-like, fitted (profiles drawn)"
+PUBLISHED = "social force (Helbing & Molnár 1995)"
+
+
+def rows(text, header):
+    """The rows of the markdown table after `header`: model -> (ADE, KS of minimum distances)."""
+    block = text[text.index(header):].split("\n\n")[1]
+    out = {}
+    for line in block.splitlines()[2:]:
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        out[cells[0]] = (float(cells[1]), float(cells[4]))
+    return out
+
+
+def main():
+    out = sys.argv[1]
+    held, eth = {}, {}
+    for scene in SCENES:
+        for rule, _ in RULES:
+            text = open(f"{out}/{rule}-{scene}.log").read()
+            held[rule, scene] = rows(text, f"Held out from the fit, {scene}:")
+            eth[rule, scene] = rows(text, "ETH, held out:")[FITTED]
+    print("| scene left out | published social force ADE / KS | "
+          + " | ".join(f"{name} ADE / KS" for _, name in RULES)
+          + " | ETH KS of the five-scene fits (" + ", ".join(r for r, _ in RULES) + ") |")
+    print("|---|---|" + "---|" * len(RULES) + "---|")
+    for scene in SCENES:
+        pub = held["orca", scene][PUBLISHED]
+        cells = [f"{held[r, scene][FITTED][0]:.3f} / {held[r, scene][FITTED][1]:.3f}" for r, _ in RULES]
+        print(f"| {scene} | {pub[0]:.3f} / {pub[1]:.3f} | " + " | ".join(cells) + " | "
+              + " / ".join(f"{eth[r, scene][1]:.3f}" for r, _ in RULES) + " |")
+    means = []
+    for r, _ in RULES:
+        ade = statistics.mean(held[r, s][FITTED][0] for s in SCENES)
+        ks = statistics.mean(held[r, s][FITTED][1] for s in SCENES)
+        means.append(f"{ade:.3f} / {ks:.3f} (objective {ade + ks:.4f})")
+    pub_ade = statistics.mean(held["orca", s][PUBLISHED][0] for s in SCENES)
+    pub_ks = statistics.mean(held["orca", s][PUBLISHED][1] for s in SCENES)
+    print(f"| mean of the six | {pub_ade:.3f} / {pub_ks:.3f} (objective {pub_ade + pub_ks:.4f}) | " + " | ".join(means) + " | |")
+
+
+if __name__ == "__main__":
+    main()
