@@ -164,8 +164,8 @@ fn rpl_robot_drives_the_emulated_devices_to_the_goal_in_real_time() {
 /// A run already stopped for a safety reason of its own (here its goal, 0.3 m from the start, within the
 /// runtime's goal radius) keeps its zero command until told otherwise, but its ports closing must still end it:
 /// the controller keeps the first stop's reason, and the loop once waited for a lost port's stop to become the
-/// controller's reason, which never came (the cause of a rare hang of the test above when the runtime saw its
-/// goal before the world did).
+/// controller's reason, which never came (the likely cause of a rare hang of the test above: the runtime
+/// seeing its goal before the world does).
 #[test]
 fn a_run_stopped_at_its_goal_still_ends_when_its_ports_close() {
     let mut room = Room::with_goal(Point::new(0.3, 0.0), false);

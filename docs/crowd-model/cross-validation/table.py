@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
-"""The leave-one-scene-out table of docs/crowd-model.md from cv.sh OUT: per training scene left out, each rule's
+"""The leave-one-scene-out table of docs/crowd-model.md from cv.sh OUT (each fit's fit.json): per training scene left out, each rule's
 ADE and KS of minimum distances there (profiles drawn), beside the published social force's, and each fold's ETH
 row; then the means over the six folds. Usage: table.py OUT"""
+import json
 import statistics
 import sys
 
@@ -11,14 +12,9 @@ FITTED = "human-like, fitted (profiles drawn)"
 PUBLISHED = "social force (Helbing & Molnár 1995)"
 
 
-def rows(text, header):
-    """The rows of the markdown table after `header`: model -> (ADE, KS of minimum distances)."""
-    block = text[text.index(header):].split("\n\n")[1]
-    out = {}
-    for line in block.splitlines()[2:]:
-        cells = [c.strip() for c in line.strip("|").split("|")]
-        out[cells[0]] = (float(cells[1]), float(cells[4]))
-    return out
+def rows(table):
+    """A fit.json table (a list of rows): model -> (ADE, KS of minimum distances)."""
+    return {r["model"]: (r["ade_m"], r["ks_min_distance"]) for r in table}
 
 
 def main():
@@ -26,9 +22,9 @@ def main():
     held, eth = {}, {}
     for scene in SCENES:
         for rule, _ in RULES:
-            text = open(f"{out}/{rule}-{scene}.log").read()
-            held[rule, scene] = rows(text, f"Held out from the fit, {scene}:")
-            eth[rule, scene] = rows(text, "ETH, held out:")[FITTED]
+            fit = json.load(open(f"{out}/{rule}-{scene}/fit.json"))
+            held[rule, scene] = rows(fit["held_out"]["rows"])
+            eth[rule, scene] = rows(fit["eth"])[FITTED]
     print("| scene left out | published social force ADE / KS | "
           + " | ".join(f"{name} ADE / KS" for _, name in RULES)
           + " | ETH KS of the five-scene fits (" + ", ".join(r for r, _ in RULES) + ") |")
