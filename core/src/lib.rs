@@ -82,12 +82,13 @@ pub use policy::{LstmState, PolicyWeights, N_PARAMS};
 pub use termination::{Outcome, TrueDistances};
 
 /// The shipped policy, the one every part of rpl runs unless told otherwise: `rpl-robot run`, `rpl-train sim` and
-/// `eval`, and the firmware build (`policies/companion-seed0.rplw`, the paper's observation and network). Made by
-/// `rpl-train imitate` (DAgger, a departure from the paper) from three teachers: with a walking companion, a
+/// `eval`, and the firmware build (`policies/companion-solo-seed0.rplw`, the paper's observation and network). Made
+/// by `rpl-train imitate` (DAgger, a departure from the paper) from three teachers: with a walking companion, a
 /// network trained by PO-TRPO behind the robot's filters from a straight-driving start (it keeps its companion as
-/// the filters driving straight do); alone, the policy shipped before it (`policies/distil-seed0.rplw`); ORCA with
-/// the robot's own sensor in the corridor (`policies/README.md`, docs/shielded.md). `rpl-robot run` and
+/// the filters driving straight do, `policies/scn-teacher-seed0.rplw`); alone, a network trained by PO-TRPO behind
+/// the filters from an earlier shipped one (`policies/solo-teacher-seed0.rplw`); in the corridor, the policy shipped
+/// before it (`policies/companion-seed0.rplw`) (`policies/README.md`, docs/shielded.md). `rpl-robot run` and
 /// `rpl-train sim` drive it behind [`shield`] and the search (the firmware runs the network alone). It lives here,
 /// beside the `.rplw` format, because the trainer and the robot share rpl-core and nothing else. The paper's own
 /// run stays in `policies/paper-seed0.rplw`. An unused `static` costs the firmware no flash (the linker drops it).
-pub const SHIPPED_POLICY: &[u8] = include_bytes!("../policies/companion-seed0.rplw");
+pub const SHIPPED_POLICY: &[u8] = include_bytes!("../policies/companion-solo-seed0.rplw");

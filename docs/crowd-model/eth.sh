@@ -2,7 +2,8 @@
 # docs/results.md's rows of the human-like world (`--pedestrians human`) on held-out ETH: the floor, both ORCAs, the
 # ceiling, the shipped robot and the filters alone (straight and ORCA with the robot's sensor behind them), both companion modes, 300 trials, seed 0; then how the floor, ORCA and the
 # shipped robot move when a choice the data cannot settle changes (docs/crowd-model/variants/*.json).
-# One JSON report per row into OUT. Usage: docs/crowd-model/eth.sh OUT [DATA]
+# One JSON report per row into OUT. PLANNERS="p ..." runs only those planners' rows (e.g. policy-orca-search,
+# after a new policy is shipped). Usage: [PLANNERS=...] docs/crowd-model/eth.sh OUT [DATA]
 set -euo pipefail
 out=${1:?usage: eth.sh OUT [DATA]}
 data=${2:-${RPL_DATA_DIR:-../shared/datasets}}
@@ -19,8 +20,10 @@ row() { # name, model file or "", planner args...
     echo "$name $mode"
   done
 }
+wanted() { [ -z "${PLANNERS:-}" ] || [[ " $PLANNERS " == *" $1 "* ]]; }
 planner_row() { # one planner's row, by eval's spelling
   local planner=$1 args
+  wanted "$planner" || return 0
   case $planner in
     orca-robot) args=(--planner orca --orca-sensing robot) ;;
     orca-robot-search) args=(--planner orca-search --orca-sensing robot) ;;
@@ -34,6 +37,7 @@ done
 for variant in docs/crowd-model/variants/*.json; do
   v=$(basename "$variant" .json)
   for planner in straight orca policy-orca-search; do
+    wanted "$planner" || continue
     row "$v-$planner" "$variant" --planner "$planner"
   done
 done

@@ -15,7 +15,7 @@ ROWS = [
     ("search-standing-view", "search, people standing, robot's view"),
     ("straight-orca-search", "the filters alone: straight behind both (`straight-orca-search`)"),
     ("orca-robot-search", "ORCA, robot's sensor, behind the search (`orca-search --orca-sensing robot`)"),
-    ("policy-orca-search", "shipped: the built-in policy (companion-seed0) behind both filters (`policy-orca-search`)"),
+    ("policy-orca-search", "shipped: the built-in policy (companion-solo-seed0; before it companion-seed0) behind both filters (`policy-orca-search`)"),
 ]
 
 

@@ -6,7 +6,7 @@ import json
 import os
 import sys
 
-ROWS = [("candidate", "candidate behind both filters"), ("shipped", "shipped network of the time (distil-seed0 before 2026-12-24, then companion-seed0) behind both filters"),
+ROWS = [("candidate", "candidate behind both filters"), ("shipped", "shipped network of the time (distil-seed0 before 2026-12-24, then companion-seed0, then companion-solo-seed0) behind both filters"),
         ("straight-orca-search", "straight behind both filters"),
         ("orca-search-robot", "ORCA, robot's sensor, behind the search filter"), ("orca-robot", "ORCA, robot's sensor")]
 

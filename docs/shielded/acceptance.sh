@@ -9,7 +9,7 @@ out=${1:?usage: acceptance.sh OUT SEED CANDIDATE}; seed=${2:?}; candidate=${3:?}
 here=$(dirname "$0")
 export SEED=$seed CROWDS="replay human reactive"
 "$here/cells.sh" "$out" candidate policy-orca-search "$candidate"
-"$here/cells.sh" "$out" shipped policy-orca-search core/policies/companion-seed0.rplw
+"$here/cells.sh" "$out" shipped policy-orca-search core/policies/companion-solo-seed0.rplw
 "$here/cells.sh" "$out" straight-orca-search straight-orca-search -
 "$here/cells.sh" "$out" orca-search-robot orca-search - --orca-sensing robot
 "$here/cells.sh" "$out" orca-robot orca - --orca-sensing robot

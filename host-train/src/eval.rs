@@ -641,8 +641,8 @@ mod tests {
         };
         // Not fewer hits: ORCA's filter alone, with the robot's sensor, does not take hits off in the corridor
         // alone (300 trials of seed 1, `rpl-train eval --scene corridor --planner policy-orca --orca-sensing
-        // robot --mode solo`: HP 26.7 → 32.3 % for distil-seed0, 22.0 → 26.7 % for companion-seed0); behind it
-        // the search does (policy-orca-search: 1.7 and 2.0 %).
+        // robot --mode solo`: HP 26.7 → 32.3 % for distil-seed0, 22.0 → 26.7 % for companion-seed0, 22.3 → 26.3 %
+        // for companion-solo-seed0); behind it the search does (policy-orca-search: 1.7, 2.0 and 2.0 %).
         check_filter(|policy| ShieldedPolicy::new(policy, &Params::PAPER, orca), false);
     }
 

@@ -57,8 +57,9 @@ struct RunArgs {
     /// The DWM1001 listener's port.
     #[arg(long)]
     uwb: String,
-    /// The policy (.rplw); default: the shipped policy, built in (core/policies/companion-seed0.rplw: a
-    /// companion-keeping network with a companion, the earlier shipped one alone, ORCA in the corridor, imitated).
+    /// The policy (.rplw); default: the shipped policy, built in (core/policies/companion-solo-seed0.rplw:
+    /// a student of three networks: companion-keeping with a companion, trained behind the filters alone, the
+    /// earlier shipped one in the corridor).
     #[arg(long)]
     policy: Option<PathBuf>,
     /// The robot's own UWB tag (4 hex digits).
