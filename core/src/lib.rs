@@ -87,7 +87,8 @@ pub use termination::{Outcome, TrueDistances};
 /// network trained by PO-TRPO behind the robot's filters from a straight-driving start (it keeps its companion as
 /// the filters driving straight do, `policies/scn-teacher-seed0.rplw`); alone, a network trained by PO-TRPO behind
 /// the filters from an earlier shipped one (`policies/solo-teacher-seed0.rplw`); in the corridor, the policy shipped
-/// before it (`policies/companion-seed0.rplw`) (`policies/README.md`, docs/shielded.md). `rpl-robot run` and
+/// before it (`policies/companion-seed0.rplw`). Its recipe: `policies/README.md`; its evaluation: docs/shielded.md.
+/// `rpl-robot run` and
 /// `rpl-train sim` drive it behind [`shield`] and the search (the firmware runs the network alone). It lives here,
 /// beside the `.rplw` format, because the trainer and the robot share rpl-core and nothing else. The paper's own
 /// run stays in `policies/paper-seed0.rplw`. An unused `static` costs the firmware no flash (the linker drops it).
