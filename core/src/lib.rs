@@ -1,7 +1,8 @@
 //! rpl-core: everything that must behave identically in the simulator and on the robot, once.
 //!
-//! `#![no_std]` and without alloc (the `alloc` feature adds only [`rplw::Policy`], a decoded file that owns its
-//! weights), so the same code runs in host-train, in robot-runtime and on a Cortex-M3 (`thumbv7m-none-eabi`). Module map:
+//! `#![no_std]` and without alloc (the `alloc` feature adds only `rplw::Policy`, in [`rplw`], a decoded file that owns
+//! its weights), so the same code runs in host-train, in robot-runtime and on a Cortex-M3 (`thumbv7m-none-eabi`).
+//! Module map:
 //!
 //! - [`params`]: every constant of the paper (Sec. III, V) in one [`Params`] value.
 //! - [`geometry`]: poses, points, polar coordinates relative to the robot (Eqs. 5-6), angle wrapping.
