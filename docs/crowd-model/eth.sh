@@ -3,7 +3,9 @@
 # ceiling, the shipped robot and the filters alone (straight and ORCA with the robot's sensor behind them), both companion modes, 300 trials, seed 0; then how the floor, ORCA and the
 # shipped robot move when a choice the data cannot settle changes (docs/crowd-model/variants/*.json).
 # One JSON report per row into OUT. PLANNERS="p ..." runs only those planners' rows (e.g. policy-orca-search,
-# after a new policy is shipped). Usage: [PLANNERS=...] docs/crowd-model/eth.sh OUT [DATA]
+# after a new policy is shipped); HUMAN_MODEL=F.json runs the rows in another human-like world (`--human-model`)
+# and VARIANTS=DIR takes that world's variants (e.g. docs/crowd-model/speed-berth/model.json and
+# docs/crowd-model/speed-berth/variants). Usage: [PLANNERS=...] [HUMAN_MODEL=F VARIANTS=DIR] docs/crowd-model/eth.sh OUT [DATA]
 set -euo pipefail
 out=${1:?usage: eth.sh OUT [DATA]}
 data=${2:-${RPL_DATA_DIR:-../shared/datasets}}
@@ -29,12 +31,12 @@ planner_row() { # one planner's row, by eval's spelling
     orca-robot-search) args=(--planner orca-search --orca-sensing robot) ;;
     *) args=(--planner "$planner") ;;
   esac
-  row "human-$planner" "" "${args[@]}"
+  row "human-$planner" "${HUMAN_MODEL:-}" "${args[@]}"
 }
 for planner in straight orca orca-robot policy-orca-search straight-orca-search orca-robot-search; do
   planner_row "$planner"
 done
-for variant in docs/crowd-model/variants/*.json; do
+for variant in "${VARIANTS:-docs/crowd-model/variants}"/*.json; do
   v=$(basename "$variant" .json)
   for planner in straight orca policy-orca-search; do
     wanted "$planner" || continue

@@ -141,40 +141,43 @@ fn human_like_people_do_not_depend_on_the_thread_count_and_some_give_way() {
     }
 }
 
-/// The fit's protocol on held-out ETH: the fitted model predicts the recordings better than constant
-/// velocity, plain ORCA and social force on ADE, and its minimum distances are nearer the recording's (KS) than
-/// constant velocity's and ORCA's; not yet the social force's (0.040 against 0.033; docs/crowd-model.md).
+/// The fit's protocol on held-out ETH (issue 30's acceptance): the world's fitted model predicts the recordings
+/// better than constant velocity, plain ORCA and the social force on ADE, and its minimum distances are nearer
+/// the recording's (KS) than constant velocity's and ORCA's, not the social force's (0.040 against 0.033); the
+/// candidate with the berth growing with speed is nearer than all three on both (KS 0.027; docs/crowd-model.md).
 #[test]
 #[ignore = "needs the crowd data: RPL_DATA_DIR=DIR cargo test ... -- --include-ignored"]
-fn the_fitted_crowd_beats_the_baselines_on_eth_ade() {
+fn the_fitted_crowds_beat_the_baselines_on_eth() {
     use rpl_train::crowd_fit::{all_windows, table_rows, FitScene, GoalKind};
     use rpl_train::sim::human::HumanModel;
     let (scene, _) = load("eth");
     let scenes = vec![FitScene::new(&scene)];
     let windows = all_windows(&scenes, 0.1, GoalKind::WindowEnd);
     assert!(windows.len() > 500, "{}", windows.len());
-    let rows = table_rows(&scenes, &windows, &HumanModel::FITTED, 0, 0.1);
-    // Rows: the recordings, constant velocity, ORCA, social force, fitted (regular), fitted (drawn).
-    let fitted = &rows[5];
-    for (i, baseline) in rows[1..4].iter().enumerate() {
-        assert!(
-            fitted.ade_m < baseline.ade_m,
-            "{} ADE {} against {}",
-            baseline.model,
-            baseline.ade_m,
-            fitted.ade_m
-        );
-        // The minimum distances: nearer the recording's than constant velocity's and ORCA's, not the social
-        // force's (rows[3]).
-        assert!(
-            i == 2 || fitted.ks_min_distance < baseline.ks_min_distance,
-            "{} KS {} against {}",
-            baseline.model,
-            baseline.ks_min_distance,
-            fitted.ks_min_distance
-        );
+    for (model, beats_the_social_force_on_ks) in [(HumanModel::FITTED, false), (HumanModel::SPEED_BERTH_FIT, true)] {
+        let rows = table_rows(&scenes, &windows, &model, 0, 0.1);
+        assert_eq!(rows[0].ks_min_distance, 0.0);
+        // Rows: the recordings, constant velocity, ORCA, social force, fitted (regular), fitted (drawn).
+        let fitted = &rows[5];
+        for (i, baseline) in rows[1..4].iter().enumerate() {
+            assert!(
+                fitted.ade_m < baseline.ade_m,
+                "{} ADE {} against {}",
+                baseline.model,
+                baseline.ade_m,
+                fitted.ade_m
+            );
+            let social_force = i == 2;
+            assert_eq!(
+                fitted.ks_min_distance < baseline.ks_min_distance,
+                !social_force || beats_the_social_force_on_ks,
+                "{} KS {} against {}",
+                baseline.model,
+                baseline.ks_min_distance,
+                fitted.ks_min_distance
+            );
+        }
     }
-    assert_eq!(rows[0].ks_min_distance, 0.0);
 }
 
 /// The measurement behind the decision that a replayed person's group mates leave the scene

@@ -164,6 +164,8 @@ fn run(cli: Cli) -> Result<(), String> {
                 avoid: a.avoid,
                 start: a.start,
                 hold_out: a.hold_out,
+                speed_berth: a.speed_berth,
+                robot_impassive: a.robot_impassive,
             };
             pool.install(|| rpl_train::crowd_fit::command(&a.data, &a.out, &options))
         }

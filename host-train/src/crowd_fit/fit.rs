@@ -77,6 +77,12 @@ const KNOBS: &[Knob] = &[
         |p, x| p.free_clearance = x,
         CLEARANCE,
     ),
+    (
+        SPEED_BERTH,
+        &[0.0, 0.1, 0.2, 0.3],
+        |p, x| p.clearance_per_speed = x,
+        TTC,
+    ),
     ("horizon", &[1.0, 2.0, 3.0, 5.0], |p, x| p.horizon = x, &[]),
     ("force", &[0.5, 1.0, 2.1, 3.0, 5.0], |p, x| p.force = x, SOCIAL_FORCE),
     ("force", &[0.5, 1.0, 1.5, 3.0, 5.0], |p, x| p.force = x, TTC),
@@ -94,6 +100,10 @@ const KNOBS: &[Knob] = &[
     ),
 ];
 
+/// The knob of the clearance's growth with walking speed: fitted only when asked (`--speed-berth`), so that
+/// the fits made before it was added are made again by their own commands.
+const SPEED_BERTH: &str = "clearance_per_speed";
+
 /// The scared profile's clearance and range relative to the regular one's.
 const SCARED: &[(f32, f32)] = &[(1.5, 1.5), (2.0, 1.5), (2.5, 2.0)];
 /// The impassive and scared shares tried.
@@ -107,8 +117,9 @@ pub struct FitLog {
 }
 
 /// Fits the model on `windows` (the training scenes'), starting from `start`: per round, coordinate descent
-/// over the regular profile's parameters, then a grid over the impassive and scared shares and the scared
-/// profile's factors, each trial scored by the objective (per scene, ADE plus the KS of minimum distances) with the profiles drawn.
+/// over the regular profile's parameters (with `speed_berth`, the clearance's growth with speed too), then a
+/// grid over the impassive and scared shares and the scared profile's factors, each trial scored by the
+/// objective (per scene, ADE plus the KS of minimum distances) with the profiles drawn.
 #[allow(clippy::too_many_arguments)]
 pub fn fit(
     scenes: &[FitScene],
@@ -118,6 +129,7 @@ pub fn fit(
     dt: f32,
     rounds: usize,
     ks_weight: f64,
+    speed_berth: bool,
     progress: &dyn Fn(&str),
 ) -> (HumanModel, FitLog) {
     let mut model = HumanModel {
@@ -150,7 +162,11 @@ pub fn fit(
     };
     for _ in 0..rounds {
         let avoid = model.regular.avoid;
-        for (name, values, set, _) in KNOBS.iter().filter(|k| k.3.is_empty() || k.3.contains(&avoid)) {
+        let knobs = KNOBS
+            .iter()
+            .filter(|k| k.3.is_empty() || k.3.contains(&avoid))
+            .filter(|k| speed_berth || k.0 != SPEED_BERTH);
+        for (name, values, set, _) in knobs {
             for &x in values.iter() {
                 let mut m = model;
                 set(&mut m.regular, x);

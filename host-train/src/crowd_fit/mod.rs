@@ -564,6 +564,8 @@ mod tests {
             avoid: Avoidance::Orca,
             start: None,
             hold_out: Some("eth".into()),
+            speed_berth: false,
+            robot_impassive: None,
         };
         let e = command(
             std::path::Path::new("/nonexistent"),

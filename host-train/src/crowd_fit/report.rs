@@ -77,6 +77,14 @@ pub struct FitOptions {
     /// A training scene left out of the fit and reported on its own: the fit's choices validated without
     /// looking at ETH.
     pub hold_out: Option<String>,
+    /// Also fit how the clearance grows with walking speed ([`HumanParams::clearance_per_speed`], the
+    /// time-to-collision rule only); otherwise it stays the start's.
+    ///
+    /// [`HumanParams::clearance_per_speed`]: crate::sim::human::HumanParams::clearance_per_speed
+    pub speed_berth: bool,
+    /// Written into the fitted model as [`HumanModel::robot_impassive`] (a choice, not fitted; None: the
+    /// start's).
+    pub robot_impassive: Option<f32>,
 }
 
 pub fn command(data: &std::path::Path, out: &std::path::Path, options: &FitOptions) -> Result<(), String> {
@@ -90,6 +98,8 @@ pub fn command(data: &std::path::Path, out: &std::path::Path, options: &FitOptio
         avoid,
         start,
         ref hold_out,
+        speed_berth,
+        robot_impassive,
     } = *options;
     let params = rpl_core::Params::PAPER;
     let dt = params.dt;
@@ -134,11 +144,16 @@ pub fn command(data: &std::path::Path, out: &std::path::Path, options: &FitOptio
                 dt,
                 rounds,
                 ks_weight,
+                speed_berth,
                 &|msg: &str| {
                     bar.set_message(msg.to_owned());
                     bar.tick();
                 },
             );
+            let m = HumanModel {
+                robot_impassive: robot_impassive.unwrap_or(m.robot_impassive),
+                ..m
+            };
             (m, Some(l))
         }
     };

@@ -100,7 +100,7 @@ impl Crowd {
             previous: vec![Point::default(); people],
             model: *model,
             profiles: match human {
-                true => tracks.iter().map(|t| model.profile_of(seed, t.id)).collect(),
+                true => tracks.iter().map(|t| model.world_profile_of(seed, t.id)).collect(),
                 false => Vec::new(),
             },
             aware: vec![Awareness::default(); if human { people } else { 0 }],

@@ -10,13 +10,16 @@
 //! aware of: the fitted model's (since 2026-12-24, [`HumanModel::FITTED`]) is Karamouzas, Skinner & Guy's
 //! force in the time to collision, a collision counting at [`HumanParams::clearance`] between centres; the
 //! ORCA-rule fit's ([`HumanModel::ORCA_RULE_FIT`], the world before) ORCA taking the share
-//! [`HumanParams::responsibility`] of the avoidance. They respond to the others' present position and velocity
-//! only.
+//! [`HumanParams::responsibility`] of the avoidance; a candidate, [`HumanModel::SPEED_BERTH_FIT`], widens the
+//! clearance with walking speed ([`HumanParams::clearance_per_speed`]). They respond to the others' present
+//! position and velocity only.
 //!
 //! People differ ([`Profile`], after HuNavSim's behaviour profiles): `regular` people respond as above,
 //! `impassive` people never give way, `scared` people keep a wider berth and notice from farther away. Each
 //! person's profile is drawn from the episode's seed and their id ([`HumanModel::profile_of`]), with the fitted
-//! shares. Which parameters the data settles and which it cannot is in `docs/crowd-model.md`.
+//! shares; in the simulator a share of people ignore the robot whatever their profile
+//! ([`HumanModel::world_profile_of`], [`HumanModel::robot_impassive`]: the recordings hold no robot). Which
+//! parameters the data settles and which it cannot is in `docs/crowd-model.md`.
 
 use crate::orca::{Neighbour, Orca};
 use rpl_core::Point;
@@ -58,6 +61,12 @@ pub struct HumanParams {
     pub responsibility: f32,
     /// The time constant of approaching the preferred velocity (s).
     pub relax_s: f32,
+    /// With [`Avoidance::TimeToCollision`]: the clearance grows by this much (m) per m/s that the person's
+    /// preferred speed lies above [`WALKING_REFERENCE`] (and shrinks below it, to at least [`MIN_CLEARANCE`]),
+    /// as the space a walker takes grows linearly with their speed (Seyfried et al. 2005, the fundamental
+    /// diagram of pedestrian movement). 0: the clearance does not depend on speed. The other rules ignore it.
+    #[serde(default)]
+    pub clearance_per_speed: f32,
 }
 
 /// The rule by which an aware person avoids.
@@ -213,8 +222,13 @@ impl Profile {
 pub struct HumanModel {
     pub regular: HumanParams,
     pub scared: HumanParams,
-    /// Shares of regular, impassive and scared people (summing to 1).
+    /// Shares of regular, impassive and scared people (summing to 1): how the recorded people avoid each other.
     pub shares: [f32; 3],
+    /// In the simulator, the share of people who, whatever their profile towards other people, never give way
+    /// to the robot ([`HumanModel::world_profile_of`]). Not fitted: the recordings hold no robot, and how people
+    /// treat one is what they cannot settle (`docs/crowd-model.md`). 0: the profiles as drawn from `shares`.
+    #[serde(default)]
+    pub robot_impassive: f32,
 }
 
 /// How far a person who must give way turns their preferred velocity to the right (rad; 5°).
@@ -229,6 +243,12 @@ pub fn keep_right(v: Point) -> Point {
 /// Others within this distance (m) make a crowd ([`HumanParams::free_clearance`]).
 pub const CROWDED_WITHIN: f32 = 2.0;
 
+/// The walking speed at which [`HumanParams::clearance_per_speed`] leaves the clearance as it is (m/s).
+pub const WALKING_REFERENCE: f32 = 1.0;
+
+/// The least clearance a speed makes (m), [`HumanParams::clearance_per_speed`].
+pub const MIN_CLEARANCE: f32 = 0.1;
+
 /// A person standing (slower than this, m/s) looks all around.
 pub const STANDING_SPEED: f32 = 0.2;
 
@@ -237,8 +257,9 @@ impl HumanModel {
     /// rule (`rpl-train fit-crowd --data ../shared/datasets --out DIR --start
     /// docs/crowd-model/time-to-collision/start.json`; the same numbers as
     /// `docs/crowd-model/time-to-collision/model.json`, tested; the fit's tables in `docs/crowd-model.md`): on
-    /// held-out ETH the nearest of the fitted models to the recordings. These are how people avoid each other;
-    /// how they would avoid a robot the recordings cannot say (`docs/crowd-model.md`).
+    /// held-out ETH the nearest of the fitted models to the recordings that make a world telling planners apart.
+    /// These are how people avoid each other; how they would avoid a robot the recordings cannot say
+    /// (`docs/crowd-model.md`).
     pub const FITTED: HumanModel = HumanModel {
         regular: HumanParams {
             fov_deg: 90.0,
@@ -253,6 +274,7 @@ impl HumanModel {
             horizon: TTC_HORIZON,
             responsibility: 0.5,
             relax_s: 0.54,
+            clearance_per_speed: 0.0,
         },
         scared: HumanParams {
             fov_deg: 90.0,
@@ -267,8 +289,10 @@ impl HumanModel {
             horizon: TTC_HORIZON,
             responsibility: 0.5,
             relax_s: 0.54,
+            clearance_per_speed: 0.0,
         },
         shares: [0.6, 0.2, 0.2],
+        robot_impassive: 0.0,
     };
 
     /// The model fitted on the six training scenes with the ORCA rule (`rpl-train fit-crowd --data
@@ -290,6 +314,7 @@ impl HumanModel {
             horizon: 1.0,
             responsibility: 0.25,
             relax_s: 0.8,
+            clearance_per_speed: 0.0,
         },
         scared: HumanParams {
             fov_deg: 360.0,
@@ -304,8 +329,53 @@ impl HumanModel {
             horizon: 1.0,
             responsibility: 0.25,
             relax_s: 0.8,
+            clearance_per_speed: 0.0,
         },
         shares: [0.5, 0.3, 0.2],
+        robot_impassive: 0.0,
+    };
+
+    /// The candidate world (not the default): the time-to-collision rule with a clearance growing with walking
+    /// speed, fitted on the six training scenes (`rpl-train fit-crowd --data ../shared/datasets --out DIR
+    /// --start docs/crowd-model/time-to-collision/start.json --speed-berth --robot-impassive 0.2`; the same
+    /// numbers as `docs/crowd-model/speed-berth/model.json`, tested): on held-out ETH nearer the recordings than
+    /// every baseline on ADE and on the minimum distances, but its people give way to a robot so readily that
+    /// the straight planner alone comes within 25 points of the ceiling (`docs/crowd-model.md`, "Does the berth
+    /// grow with walking speed"). The fit finds nobody who ignores another person; the share who ignore a robot,
+    /// [`HumanModel::robot_impassive`], is a choice the recordings cannot settle.
+    pub const SPEED_BERTH_FIT: HumanModel = HumanModel {
+        regular: HumanParams {
+            fov_deg: 90.0,
+            range: 6.0,
+            lookahead_s: 2.0,
+            delay_s: 0.2,
+            clearance: 0.2,
+            free_clearance: 0.8,
+            avoid: Avoidance::TimeToCollision,
+            force: 1.0,
+            force_range: SOCIAL_FORCE_RANGE,
+            horizon: 1.0,
+            responsibility: 0.5,
+            relax_s: 0.54,
+            clearance_per_speed: 0.2,
+        },
+        scared: HumanParams {
+            fov_deg: 90.0,
+            range: 9.0,
+            lookahead_s: 2.0,
+            delay_s: 0.2,
+            clearance: 0.3,
+            free_clearance: 1.2,
+            avoid: Avoidance::TimeToCollision,
+            force: 1.0,
+            force_range: 0.45,
+            horizon: 1.0,
+            responsibility: 0.5,
+            relax_s: 0.54,
+            clearance_per_speed: 0.2,
+        },
+        shares: [0.7, 0.0, 0.3],
+        robot_impassive: 0.2,
     };
 
     /// Where the fit starts: people who notice within 4 m and 200° after 0.4 s, keep 0.5 m, take half of the
@@ -324,6 +394,7 @@ impl HumanModel {
             horizon: 2.0,
             responsibility: 0.5,
             relax_s: 0.5,
+            clearance_per_speed: 0.0,
         },
         scared: HumanParams {
             fov_deg: 200.0,
@@ -338,8 +409,10 @@ impl HumanModel {
             horizon: 2.0,
             responsibility: 0.5,
             relax_s: 0.5,
+            clearance_per_speed: 0.0,
         },
         shares: [0.6, 0.2, 0.2],
+        robot_impassive: 0.0,
     };
 
     /// The model with every profile avoiding by `avoid`; switching to the time-to-collision rule starts from
@@ -378,6 +451,21 @@ impl HumanModel {
         Profile::Regular
     }
 
+    /// The profile person `id` shows the robot in an episode with seed `seed`: impassive with
+    /// [`HumanModel::robot_impassive`]'s odds (a draw of its own), else [`HumanModel::profile_of`]. With no such
+    /// share, exactly `profile_of`.
+    pub fn world_profile_of(&self, seed: u64, id: u32) -> Profile {
+        if self.robot_impassive > 0.0 {
+            let u = unit(mix(seed
+                ^ (id as u64).wrapping_mul(0x9FB2_1C65_1E98_DF25)
+                ^ 0x6A09_E667_F3BC_C909));
+            if u < self.robot_impassive as f64 {
+                return Profile::Impassive;
+            }
+        }
+        self.profile_of(seed, id)
+    }
+
     /// A model from a JSON file (as `rpl-train fit-crowd` writes it), checked.
     pub fn read(path: &std::path::Path) -> Result<HumanModel, String> {
         let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -407,15 +495,18 @@ impl HumanModel {
             if !(p.fov_deg.is_finite() && p.fov_deg > 0.0 && p.fov_deg <= 360.0) {
                 return Err(format!("{name}: fov_deg must be in (0, 360]"));
             }
-            let non_negative = [p.delay_s, p.lookahead_s, p.free_clearance];
+            let non_negative = [p.delay_s, p.lookahead_s, p.free_clearance, p.clearance_per_speed];
             if !non_negative.iter().all(|x| x.is_finite() && *x >= 0.0) {
                 return Err(format!(
-                    "{name}: delay_s, lookahead_s and free_clearance must be at least 0"
+                    "{name}: delay_s, lookahead_s, free_clearance and clearance_per_speed must be at least 0"
                 ));
             }
             if p.responsibility > 1.0 {
                 return Err(format!("{name}: responsibility must be at most 1"));
             }
+        }
+        if !(self.robot_impassive.is_finite() && (0.0..=1.0).contains(&self.robot_impassive)) {
+            return Err("robot_impassive must be within 0-1".into());
         }
         let sum: f32 = self.shares.iter().sum();
         if self.shares.iter().any(|s| !(s.is_finite() && *s >= 0.0)) || (sum - 1.0).abs() > 1e-3 {
@@ -483,6 +574,15 @@ impl HumanParams {
         }
     }
 
+    /// The time-to-collision rule's clearance (m) for a person whose preferred speed is `speed` (m/s),
+    /// [`HumanParams::clearance_per_speed`].
+    pub fn clearance_at(&self, speed: f32) -> f32 {
+        if self.clearance_per_speed == 0.0 {
+            return self.clearance;
+        }
+        (self.clearance + self.clearance_per_speed * (speed - WALKING_REFERENCE)).max(MIN_CLEARANCE)
+    }
+
     /// Steps of delay before responding.
     pub fn delay_steps(&self, dt: f32) -> u32 {
         (self.delay_s / dt).round() as u32
@@ -526,7 +626,7 @@ impl HumanParams {
                 velocity,
                 o.position,
                 o.velocity,
-                self.clearance,
+                self.clearance_at(speed),
                 self.force,
                 self.horizon,
             ),
@@ -669,6 +769,30 @@ mod tests {
     }
 
     #[test]
+    fn the_clearance_grows_with_walking_speed_only_when_asked() {
+        let mut p = HumanModel::FITTED.regular;
+        p.clearance_per_speed = 0.0;
+        assert_eq!(p.clearance_at(1.8), p.clearance);
+        p.clearance_per_speed = 0.2;
+        assert!((p.clearance_at(WALKING_REFERENCE) - p.clearance).abs() < 1e-6);
+        assert!((p.clearance_at(1.5) - (p.clearance + 0.1)).abs() < 1e-6);
+        // Slower walkers keep less, never under the floor.
+        assert!(p.clearance_at(0.8) < p.clearance);
+        assert_eq!(p.clearance_at(0.0), MIN_CLEARANCE.max(p.clearance - 0.2));
+        // A faster walker on a collision course is pushed off from farther out: someone standing 3 m ahead,
+        // 0.25 m to the side, is out of the way at the shipped clearance and in it with the wider one.
+        let (here, other) = (Point::new(0.0, 0.0), Point::new(3.0, 0.25));
+        let walking = Point::new(1.5, 0.0);
+        let f = |c: f32| ttc_force(here, walking, other, Point::default(), c, p.force, p.horizon);
+        assert_eq!(f(p.clearance), Point::default());
+        assert!(f(p.clearance_at(1.5)).y < 0.0);
+        // A model file may not ask for a negative growth.
+        let mut m = HumanModel::FITTED;
+        m.regular.clearance_per_speed = -0.1;
+        assert!(m.validate().is_err());
+    }
+
+    #[test]
     fn the_time_to_collision_force_pushes_off_a_collision_course_and_ignores_the_rest() {
         let (k, tau0, r) = (TTC_STRENGTH, TTC_HORIZON, 0.5);
         let here = Point::new(0.0, 0.0);
@@ -727,6 +851,33 @@ mod tests {
     }
 
     #[test]
+    fn a_share_of_people_ignore_the_robot_whatever_their_profile() {
+        // Without the share, the world's profiles are exactly the drawn ones (the worlds before it unchanged).
+        let mut m = HumanModel::SPEED_BERTH_FIT;
+        m.robot_impassive = 0.0;
+        assert!((0..5_000u32).all(|id| m.world_profile_of(7, id) == m.profile_of(7, id)));
+        // With it (the candidate fit has no impassive people among people, and a fifth of them ignore a robot):
+        // the others keep their drawn profile; the same person the same every time.
+        let m = HumanModel::SPEED_BERTH_FIT;
+        assert_eq!(m.shares[1], 0.0);
+        let n = 20_000u32;
+        let mut ignoring = 0;
+        for id in 0..n {
+            let p = m.world_profile_of(7, id);
+            assert_eq!(p, m.world_profile_of(7, id));
+            match p {
+                Profile::Impassive => ignoring += 1,
+                other => assert_eq!(other, m.profile_of(7, id)),
+            }
+        }
+        let share = ignoring as f32 / n as f32;
+        assert!((share - m.robot_impassive).abs() < 0.01, "{share}");
+        let mut bad = m;
+        bad.robot_impassive = 1.5;
+        assert!(bad.validate().is_err());
+    }
+
+    #[test]
     fn profiles_follow_their_shares_and_are_a_function_of_seed_and_id() {
         let m = HumanModel::START;
         let mut counts = [0usize; 3];
@@ -749,6 +900,8 @@ mod tests {
         let docs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/crowd-model");
         let ttc = docs.join("time-to-collision/model.json");
         assert_eq!(HumanModel::read(&ttc), Ok(HumanModel::FITTED));
+        let speed = docs.join("speed-berth/model.json");
+        assert_eq!(HumanModel::read(&speed), Ok(HumanModel::SPEED_BERTH_FIT));
         let orca = docs.join("orca-rule/model.json");
         assert_eq!(HumanModel::read(&orca), Ok(HumanModel::ORCA_RULE_FIT));
     }
@@ -761,8 +914,9 @@ mod tests {
             docs.join("social-force/model.json"),
             docs.join("time-to-collision/model.json"),
             docs.join("time-to-collision/start.json"),
+            docs.join("speed-berth/model.json"),
         ];
-        for dir in ["variants", "orca-rule/variants"] {
+        for dir in ["variants", "orca-rule/variants", "speed-berth/variants"] {
             for entry in std::fs::read_dir(docs.join(dir)).unwrap() {
                 files.push(entry.unwrap().path());
             }
