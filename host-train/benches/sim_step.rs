@@ -7,31 +7,51 @@ use rpl_train::rollout::{episode_spec, NOISE};
 use rpl_train::scene::{corridor, EpisodeConfig};
 use rpl_train::seed::derive;
 use rpl_train::sim::crowd::Pedestrians;
+use rpl_train::sim::human::HumanModel;
 use rpl_train::sim::{Episode, Simulator};
 
 fn bench(c: &mut Criterion) {
     let params = Params::PAPER;
-    bench_scene(c, "corridor", &corridor::scene(&params), Pedestrians::Replay);
+    let fitted = HumanModel::FITTED;
+    bench_scene(
+        c,
+        "corridor",
+        &corridor::scene(&params),
+        Pedestrians::Replay,
+        fitted,
+        "",
+    );
     // With the crowd data, the held-out ETH scene too (its map has many more wall segments).
     if let Some(dir) = std::env::var_os("RPL_DATA_DIR") {
         let def = rpl_train::scene::registry::find("eth").expect("registered");
         let dir = rpl_train::data::resolve_for_tests(std::path::Path::new(&dir));
         match def.load(&dir, &params) {
-            // Replayed people beside human-like ones (sim::human), side by side in one run.
+            // Replayed people beside human-like ones (sim::human), side by side in one run; and the candidate
+            // crowd model's (people noticing within 6 m, not 1 m: docs/crowd-model.md).
             Ok((eth, _)) => {
-                bench_scene(c, "eth", &eth, Pedestrians::Replay);
-                bench_scene(c, "eth", &eth, Pedestrians::Human);
+                bench_scene(c, "eth", &eth, Pedestrians::Replay, fitted, "");
+                bench_scene(c, "eth", &eth, Pedestrians::Human, fitted, "");
+                let candidate = HumanModel::SPEED_BERTH_FIT;
+                bench_scene(c, "eth", &eth, Pedestrians::Human, candidate, "_speed_berth");
             }
             Err(e) => eprintln!("skipping eth: {e}"),
         }
     }
 }
 
-fn bench_scene(c: &mut Criterion, name: &str, scene: &rpl_train::scene::Scene, pedestrians: Pedestrians) {
+fn bench_scene(
+    c: &mut Criterion,
+    name: &str,
+    scene: &rpl_train::scene::Scene,
+    pedestrians: Pedestrians,
+    human: HumanModel,
+    suffix: &str,
+) {
     let params = Params::PAPER;
     let sim = Simulator::new(scene, params);
     let config = EpisodeConfig {
         pedestrians,
+        human,
         ..EpisodeConfig::default()
     };
     let specs: Vec<_> = (0..16)
@@ -46,7 +66,7 @@ fn bench_scene(c: &mut Criterion, name: &str, scene: &rpl_train::scene::Scene, p
         Pedestrians::Replay => String::new(),
         _ => format!("_{pedestrians:?}").to_lowercase(),
     };
-    group.bench_function(format!("{name}_step_with_scan{people}"), |b| {
+    group.bench_function(format!("{name}_step_with_scan{people}{suffix}"), |b| {
         b.iter(|| {
             if ep.outcome().is_some() {
                 k = (k + 1) % specs.len();
