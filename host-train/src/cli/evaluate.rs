@@ -106,16 +106,8 @@ pub struct FitCrowdArgs {
     pub speed_berth: bool,
     /// The share of people who never give way to the robot in the simulator, written into the model
     /// (robot_impassive: a choice, as the recordings hold no robot; default: the start's).
-    #[arg(long, value_parser = share, conflicts_with = "evaluate")]
+    #[arg(long, value_parser = crate::share, conflicts_with = "evaluate")]
     pub robot_impassive: Option<f32>,
-}
-
-/// A share within 0-1.
-fn share(s: &str) -> Result<f32, String> {
-    match s.parse::<f32>() {
-        Ok(x) if (0.0..=1.0).contains(&x) => Ok(x),
-        _ => Err(format!("'{s}' is not a share within 0-1")),
-    }
 }
 
 #[derive(clap::Args)]

@@ -68,6 +68,13 @@ fn finite_non_negative(s: &str) -> Result<f32, String> {
     }
 }
 
+fn share(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(x) if (0.0..=1.0).contains(&x) => Ok(x),
+        _ => Err(format!("{s:?} is not a share within 0-1")),
+    }
+}
+
 #[derive(Subcommand)]
 enum DatasetCommand {
     /// Per scene: trajectories, companions, duration, map size and occupancy, and how many samples fall on
